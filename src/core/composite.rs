@@ -1,0 +1,326 @@
+//! Placing a video sprite on screen and compositing it over the background.
+//!
+//! Placement follows Sec. III-C of Kobayashi et al.: a sprite scaled by *s* and embedded at *P*,
+//! here with *P* the screen position of the sprite's anchor. Screen positions are OpenFX canonical
+//! coordinates (x right, y **up**, one unit per full-resolution square pixel); sprite pixels are
+//! y down, so a sprite texel `(u, v)` lands at `X = P.x + s·(u − a.x)`, `Y = P.y + s·(a.y − v)`.
+//!
+//! The compositor inverts that map at each output pixel centre, samples the sprite bilinearly in
+//! premultiplied space (texels outside the sprite are transparent), and composites with the
+//! premultiplied *over* operator `out = S + B·(1 − S.a)`. Output pixel `(x, y)` at render scale
+//! `r` and pixel aspect ratio `p` has its centre at canonical `((x + ½)·p / r.x, (y + ½) / r.y)`.
+
+use crate::core::colour::{decode_table, ColourMode};
+use crate::core::format::SpriteRef;
+use crate::core::pixels::{decode_row, encode_row, Channels, ImageMut, ImageRef, Layout};
+
+/// Where and how large a sprite is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// Canonical position *P* of the sprite's anchor.
+    pub position: [f64; 2],
+    /// Scale *s* (sprite pixels to canonical units); must be positive to draw.
+    pub scale: f64,
+}
+
+/// How canonical coordinates map to the pixels being rendered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Geometry {
+    /// Render scale (x, y), 1 at full resolution.
+    pub render_scale: [f64; 2],
+    /// Pixel aspect ratio of the output.
+    pub pixel_aspect: f64,
+}
+
+impl Geometry {
+    /// Full resolution, square pixels.
+    pub const IDENTITY: Geometry = Geometry { render_scale: [1.0, 1.0], pixel_aspect: 1.0 };
+}
+
+/// A sprite ready to draw: its pixels, its anchor (sprite-local, y down) and its placement.
+#[derive(Debug, Clone, Copy)]
+pub struct PlacedSprite<'a> {
+    /// RGBA8 straight-alpha pixels.
+    pub sprite: SpriteRef<'a>,
+    /// Anchor in sprite pixels.
+    pub anchor: [f32; 2],
+    /// Position and scale.
+    pub placement: Placement,
+}
+
+/// An integer pixel rectangle (x2, y2 exclusive).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PixelRect {
+    /// Left.
+    pub x1: i32,
+    /// Bottom.
+    pub y1: i32,
+    /// Right (exclusive).
+    pub x2: i32,
+    /// Top (exclusive).
+    pub y2: i32,
+}
+
+impl PixelRect {
+    /// The intersection, or an empty rectangle at `self`'s origin.
+    #[must_use]
+    pub fn intersect(&self, o: &PixelRect) -> PixelRect {
+        let r = PixelRect { x1: self.x1.max(o.x1), y1: self.y1.max(o.y1), x2: self.x2.min(o.x2), y2: self.y2.min(o.y2) };
+        if r.x1 >= r.x2 || r.y1 >= r.y2 {
+            PixelRect { x1: self.x1, y1: self.y1, x2: self.x1, y2: self.y1 }
+        } else {
+            r
+        }
+    }
+
+    /// Whether it holds no pixel.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.x1 >= self.x2 || self.y1 >= self.y2
+    }
+}
+
+/// The canonical rectangle (x1, y1, x2, y2) a placed sprite covers.
+#[must_use]
+pub fn sprite_canonical_bounds(w: u32, h: u32, anchor: [f32; 2], p: &Placement) -> [f64; 4] {
+    let s = p.scale;
+    let (ax, ay) = (f64::from(anchor[0]), f64::from(anchor[1]));
+    [
+        p.position[0] - s * ax,
+        p.position[1] - s * (f64::from(h) - ay),
+        p.position[0] + s * (f64::from(w) - ax),
+        p.position[1] + s * ay,
+    ]
+}
+
+/// Sampler over one sprite in the compositor's colour space.
+struct Sampler<'a> {
+    rgba: &'a [u8],
+    w: i64,
+    h: i64,
+    table: [f32; 256],
+}
+
+impl Sampler<'_> {
+    /// Premultiplied texel, transparent outside the sprite.
+    fn texel(&self, x: i64, y: i64) -> [f32; 4] {
+        if x < 0 || y < 0 || x >= self.w || y >= self.h {
+            return [0.0; 4];
+        }
+        let i = ((y * self.w + x) * 4) as usize;
+        let a = f32::from(self.rgba[i + 3]) / 255.0;
+        [
+            self.table[self.rgba[i] as usize] * a,
+            self.table[self.rgba[i + 1] as usize] * a,
+            self.table[self.rgba[i + 2] as usize] * a,
+            a,
+        ]
+    }
+
+    /// Bilinear sample at sprite coordinates `(u, v)` (texel `i` spans `i..i+1`).
+    fn sample(&self, u: f64, v: f64) -> [f32; 4] {
+        let fx = u - 0.5;
+        let fy = v - 0.5;
+        let x0 = fx.floor();
+        let y0 = fy.floor();
+        let tx = (fx - x0) as f32;
+        let ty = (fy - y0) as f32;
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let a = self.texel(x0, y0);
+        let b = self.texel(x0 + 1, y0);
+        let c = self.texel(x0, y0 + 1);
+        let d = self.texel(x0 + 1, y0 + 1);
+        let mut out = [0.0; 4];
+        for k in 0..4 {
+            let top = a[k] + (b[k] - a[k]) * tx;
+            let bottom = c[k] + (d[k] - c[k]) * tx;
+            out[k] = top + (bottom - top) * ty;
+        }
+        out
+    }
+}
+
+/// Why a composite could not run.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CompositeError {
+    /// The output does not cover the window.
+    #[error("the output image does not cover the render window")]
+    WindowOutsideOutput,
+    /// Background and output differ in channel layout (the plugin asks hosts to keep them equal).
+    #[error("background is {bg:?} but output is {out:?}")]
+    ChannelMismatch {
+        /// Background channels.
+        bg: Channels,
+        /// Output channels.
+        out: Channels,
+    },
+}
+
+/// What to composite.
+#[derive(Debug, Clone, Copy)]
+pub struct Job<'a> {
+    /// The sprite to draw, if any.
+    pub sprite: Option<PlacedSprite<'a>>,
+    /// Canonical → pixel mapping of the output.
+    pub geometry: Geometry,
+    /// How stored sprite colours are decoded.
+    pub colour: ColourMode,
+    /// Whether the background's colour is premultiplied by its alpha (the OpenFX default).
+    pub background_premultiplied: bool,
+}
+
+/// Renders `window` of `out`: the background (transparent where it has no pixels) with the sprite
+/// composited over it. Alpha-only images are passed through from the background.
+///
+/// # Errors
+/// [`CompositeError`] when the output does not cover `window` or the channel layouts differ.
+pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut ImageMut<'_>, window: PixelRect) -> Result<(), CompositeError> {
+    let ol: Layout = *out.layout();
+    let out_rect = PixelRect { x1: ol.x1, y1: ol.y1, x2: ol.x2(), y2: ol.y2() };
+    if window.is_empty() {
+        return Ok(());
+    }
+    if out_rect.intersect(&window) != window {
+        return Err(CompositeError::WindowOutsideOutput);
+    }
+    if let Some(bg) = background {
+        if bg.layout().channels != ol.channels {
+            return Err(CompositeError::ChannelMismatch { bg: bg.layout().channels, out: ol.channels });
+        }
+    }
+
+    let sprite_px = job.sprite.filter(|s| s.placement.scale > 0.0 && ol.channels != Channels::Alpha).map(|s| {
+        let [cx1, cy1, cx2, cy2] = sprite_canonical_bounds(s.sprite.width, s.sprite.height, s.anchor, &s.placement);
+        let sx = job.geometry.render_scale[0] / job.geometry.pixel_aspect;
+        let sy = job.geometry.render_scale[1];
+        let clamp = |v: f64| v.clamp(i32::MIN as f64 / 2.0, i32::MAX as f64 / 2.0) as i32;
+        let r = PixelRect { x1: clamp((cx1 * sx).floor()) - 1, y1: clamp((cy1 * sy).floor()) - 1, x2: clamp((cx2 * sx).ceil()) + 1, y2: clamp((cy2 * sy).ceil()) + 1 };
+        (s, r.intersect(&window))
+    });
+    let table = decode_table(job.colour);
+
+    let width = (window.x2 - window.x1) as usize;
+    let mut line = vec![[0.0f32; 4]; width];
+    for y in window.y1..window.y2 {
+        line.iter_mut().for_each(|p| *p = [0.0; 4]);
+        if let Some(bg) = background {
+            let bl = *bg.layout();
+            if let Some(row) = bg.row(y) {
+                let x1 = window.x1.max(bl.x1);
+                let x2 = window.x2.min(bl.x2());
+                if x1 < x2 {
+                    let from = (x1 - bl.x1) as usize;
+                    let to = (x2 - bl.x1) as usize;
+                    let at = (x1 - window.x1) as usize;
+                    decode_row(row, &bl, from, to, job.background_premultiplied, &mut line[at..at + (to - from)]);
+                }
+            }
+        }
+        if let Some((s, r)) = &sprite_px {
+            if y >= r.y1 && y < r.y2 && !r.is_empty() {
+                let sampler = Sampler { rgba: s.sprite.rgba, w: i64::from(s.sprite.width), h: i64::from(s.sprite.height), table };
+                let g = job.geometry;
+                let p = s.placement;
+                let cy = (f64::from(y) + 0.5) / g.render_scale[1];
+                let v = f64::from(s.anchor[1]) - (cy - p.position[1]) / p.scale;
+                for x in r.x1..r.x2 {
+                    let cx = (f64::from(x) + 0.5) * g.pixel_aspect / g.render_scale[0];
+                    let u = f64::from(s.anchor[0]) + (cx - p.position[0]) / p.scale;
+                    let sp = sampler.sample(u, v);
+                    if sp[3] <= 0.0 {
+                        continue;
+                    }
+                    let px = &mut line[(x - window.x1) as usize];
+                    let k = 1.0 - sp[3];
+                    for c in 0..4 {
+                        px[c] = sp[c] + px[c] * k;
+                    }
+                }
+            }
+        }
+        let row = out.row_mut(y).expect("window checked inside output");
+        encode_row(row, &ol, (window.x1 - ol.x1) as usize, &line);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::pixels::Depth;
+
+    fn rgba_f32(w: usize, h: usize) -> (Layout, Vec<u8>) {
+        let l = Layout { x1: 0, y1: 0, width: w, height: h, channels: Channels::Rgba, depth: Depth::F32, row_stride: (w * 16) as isize, origin: 0 };
+        (l, vec![0u8; w * h * 16])
+    }
+
+    fn px(buf: &[u8], w: usize, x: usize, y: usize) -> [f32; 4] {
+        let i = (y * w + x) * 16;
+        let f = |k: usize| f32::from_ne_bytes(buf[i + 4 * k..i + 4 * k + 4].try_into().unwrap());
+        [f(0), f(1), f(2), f(3)]
+    }
+
+    /// A 2×2 opaque red sprite with anchor at its bottom-centre.
+    fn red() -> Vec<u8> {
+        [255, 0, 0, 255].repeat(4)
+    }
+
+    #[test]
+    fn opaque_sprite_lands_where_placed_with_y_up() {
+        let (l, mut buf) = rgba_f32(8, 8);
+        let rgba = red();
+        let s = PlacedSprite { sprite: SpriteRef { width: 2, height: 2, rgba: &rgba }, anchor: [1.0, 2.0], placement: Placement { position: [4.0, 2.0], scale: 1.0 } };
+        let job = Job { sprite: Some(s), geometry: Geometry::IDENTITY, colour: ColourMode::AsFilmed, background_premultiplied: true };
+        let mut out = ImageMut::new(l, &mut buf).unwrap();
+        composite(&job, None, &mut out, PixelRect { x1: 0, y1: 0, x2: 8, y2: 8 }).unwrap();
+        // Anchor (bottom-centre) at (4, 2): sprite covers canonical x 3..5, y 2..4.
+        assert_eq!(px(&buf, 8, 3, 2), [1.0, 0.0, 0.0, 1.0]);
+        assert_eq!(px(&buf, 8, 4, 3), [1.0, 0.0, 0.0, 1.0]);
+        assert_eq!(px(&buf, 8, 3, 1)[3], 0.0);
+        assert_eq!(px(&buf, 8, 5, 2)[3], 0.0);
+        assert_eq!(px(&buf, 8, 3, 4)[3], 0.0);
+    }
+
+    #[test]
+    fn half_alpha_over_background() {
+        let (l, mut buf) = rgba_f32(4, 4);
+        let (bl, mut bbuf) = rgba_f32(4, 4);
+        for c in bbuf.chunks_exact_mut(16) {
+            for (k, v) in [0.0f32, 0.0, 1.0, 1.0].iter().enumerate() {
+                c[4 * k..4 * k + 4].copy_from_slice(&v.to_ne_bytes());
+            }
+        }
+        let rgba = [255u8, 255, 255, 128].repeat(16);
+        let s = PlacedSprite { sprite: SpriteRef { width: 4, height: 4, rgba: &rgba }, anchor: [0.0, 4.0], placement: Placement { position: [0.0, 0.0], scale: 1.0 } };
+        let job = Job { sprite: Some(s), geometry: Geometry::IDENTITY, colour: ColourMode::AsFilmed, background_premultiplied: true };
+        let bg = ImageRef::new(bl, &bbuf).unwrap();
+        let mut out = ImageMut::new(l, &mut buf).unwrap();
+        composite(&job, Some(&bg), &mut out, PixelRect { x1: 0, y1: 0, x2: 4, y2: 4 }).unwrap();
+        let a = 128.0 / 255.0;
+        let p = px(&buf, 4, 1, 1);
+        assert!((p[0] - a).abs() < 1e-6 && (p[2] - (a + (1.0 - a))).abs() < 1e-6 && (p[3] - 1.0).abs() < 1e-6, "{p:?}");
+    }
+
+    #[test]
+    fn render_scale_half_shrinks_footprint() {
+        let (l, mut buf) = rgba_f32(8, 8);
+        let rgba = [0u8, 255, 0, 255].repeat(16);
+        let s = PlacedSprite { sprite: SpriteRef { width: 4, height: 4, rgba: &rgba }, anchor: [0.0, 4.0], placement: Placement { position: [4.0, 4.0], scale: 1.0 } };
+        let job = Job { sprite: Some(s), geometry: Geometry { render_scale: [0.5, 0.5], pixel_aspect: 1.0 }, colour: ColourMode::AsFilmed, background_premultiplied: true };
+        let mut out = ImageMut::new(l, &mut buf).unwrap();
+        composite(&job, None, &mut out, PixelRect { x1: 0, y1: 0, x2: 8, y2: 8 }).unwrap();
+        // Canonical 4..8 is pixels 2..4 at half scale.
+        assert_eq!(px(&buf, 8, 2, 2)[3], 1.0);
+        assert_eq!(px(&buf, 8, 3, 3)[3], 1.0);
+        assert_eq!(px(&buf, 8, 4, 4)[3], 0.0);
+        assert_eq!(px(&buf, 8, 1, 1)[3], 0.0);
+    }
+
+    #[test]
+    fn window_outside_output_is_an_error() {
+        let (l, mut buf) = rgba_f32(2, 2);
+        let job = Job { sprite: None, geometry: Geometry::IDENTITY, colour: ColourMode::AsFilmed, background_premultiplied: true };
+        let mut out = ImageMut::new(l, &mut buf).unwrap();
+        assert_eq!(composite(&job, None, &mut out, PixelRect { x1: 0, y1: 0, x2: 3, y2: 2 }), Err(CompositeError::WindowOutsideOutput));
+    }
+}
