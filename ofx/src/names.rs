@@ -220,3 +220,16 @@ pub mod natron {
     /// `NatronOfxParamStringSublabelName`: a sublabel for string params shown in the node graph.
     pub const PARAM_STRING_SUBLABEL_NAME: &CStr = c"NatronOfxParamStringSublabelName";
 }
+
+/// Clip-preference and RoI property names are a prefix plus the clip name (spec: "Clip
+/// Preferences" and "Regions of Interest"); these are the prefixes.
+pub mod clip_prefix {
+    /// `OfxImageClipPropRoI_` + clip name, in getRegionsOfInterest outArgs.
+    pub const ROI: &str = "OfxImageClipPropRoI_";
+    /// `OfxImageClipPropComponents_` + clip name, in getClipPreferences outArgs.
+    pub const COMPONENTS: &str = "OfxImageClipPropComponents_";
+    /// `OfxImageClipPropDepth_` + clip name, in getClipPreferences outArgs.
+    pub const DEPTH: &str = "OfxImageClipPropDepth_";
+    /// `OfxImageClipPropPAR_` + clip name, in getClipPreferences outArgs.
+    pub const PAR: &str = "OfxImageClipPropPAR_";
+}

@@ -17,4 +17,5 @@ pub mod colour;
 pub mod composite;
 pub mod format;
 pub mod graph;
+pub mod params;
 pub mod pixels;

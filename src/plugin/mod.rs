@@ -1,1 +1,127 @@
-//! placeholder
+//! The SpriteGraph OpenFX plugin: translates between the host and the core, holds no algorithm.
+//!
+//! - [`describe`]: what the plugin and its parameters look like to the host.
+//! - [`instance`]: per-instance state: parameter handles and the graph cache.
+//! - [`render`]: the image edge (host memory → core views) and the render action.
+//!
+//! Every action is answered: known ones by an `action_*` function, unknown ones with ReplyDefault.
+//! Spec: <https://openfx.readthedocs.io/en/main/Reference/ofxImageEffectActions.html>
+
+mod describe;
+mod instance;
+mod render;
+
+use ofx::names;
+use ofx::plugin::{Action, ActionArgs, Plugin};
+use ofx::{Result, Status};
+use std::ffi::{CStr, CString};
+use std::path::PathBuf;
+
+/// Plugin identifier (reverse domain; permanent).
+pub const IDENTIFIER: &CStr = c"org.spritegraph.SpriteGraph";
+/// Name of the background clip.
+pub const SOURCE_CLIP: &CStr = c"Source";
+/// Environment variable naming an action in which the plugin panics on purpose. A test hook that
+/// proves no panic crosses into the host; unset in normal use.
+pub const INJECT_PANIC_ENV: &str = "SPRITEGRAPH_INJECT_PANIC";
+/// Environment variable overriding the log file path.
+pub const LOG_ENV: &str = "SPRITEGRAPH_LOG";
+
+/// Strings handed to the host, built once so they live as long as the plugin.
+#[derive(Debug)]
+pub(crate) struct ParamStrings {
+    pub name: CString,
+    pub label: CString,
+    pub hint: CString,
+    pub options: Vec<CString>,
+}
+
+/// The plugin object: immutable after construction.
+#[derive(Debug)]
+pub(crate) struct SpriteGraphPlugin {
+    pub params: Vec<ParamStrings>,
+    inject_panic: Option<String>,
+}
+
+fn make() -> &'static dyn Plugin {
+    let params = crate::core::params::PARAMS
+        .iter()
+        .map(|p| {
+            let c = |s: &str| CString::new(s).expect("parameter strings have no NUL");
+            let options = match p.kind {
+                crate::core::params::ParamKindSpec::Choice { options, .. } => options.iter().map(|o| c(o)).collect(),
+                _ => Vec::new(),
+            };
+            ParamStrings { name: c(p.name), label: c(p.label), hint: c(p.hint), options }
+        })
+        .collect();
+    let inject_panic = std::env::var(INJECT_PANIC_ENV).ok().filter(|s| !s.is_empty());
+    Box::leak(Box::new(SpriteGraphPlugin { params, inject_panic }))
+}
+
+ofx::export_plugin!(make);
+
+/// The version from Cargo: major, minor.
+fn cargo_version() -> (u32, u32) {
+    let major = env!("CARGO_PKG_VERSION_MAJOR").parse().unwrap_or(1);
+    let minor = env!("CARGO_PKG_VERSION_MINOR").parse().unwrap_or(0);
+    (major, minor)
+}
+
+impl Plugin for SpriteGraphPlugin {
+    fn identifier(&self) -> &'static CStr {
+        IDENTIFIER
+    }
+
+    fn version(&self) -> (u32, u32) {
+        cargo_version()
+    }
+
+    fn log_file(&self) -> PathBuf {
+        std::env::var_os(LOG_ENV).map(PathBuf::from).unwrap_or_else(|| std::env::temp_dir().join("spritegraph-ofx.log"))
+    }
+
+    fn action(&self, action: Action, args: ActionArgs) -> Result<Status> {
+        if let Some(target) = &self.inject_panic {
+            let name = match &action {
+                Action::Other(s) => s.clone(),
+                a => format!("{a:?}"),
+            };
+            if *target == name {
+                panic!("{INJECT_PANIC_ENV} asked for a panic in {name}");
+            }
+        }
+        match action {
+            Action::Load | Action::Unload => Ok(Status::OK),
+            Action::Describe => describe::action_describe(args).map(|()| Status::OK),
+            Action::DescribeInContext => describe::action_describe_in_context(self, args).map(|()| Status::OK),
+            Action::CreateInstance => instance::action_create_instance(args).map(|()| Status::OK),
+            Action::DestroyInstance => instance::action_destroy_instance(args).map(|()| Status::OK),
+            Action::InstanceChanged => instance::action_instance_changed(args),
+            Action::PurgeCaches => instance::action_purge_caches(args),
+            Action::GetRegionOfDefinition => render::action_get_region_of_definition(args),
+            Action::GetRegionsOfInterest => render::action_get_regions_of_interest(args),
+            Action::GetClipPreferences => render::action_get_clip_preferences(args),
+            Action::IsIdentity => render::action_is_identity(args),
+            Action::Render => render::action_render(args).map(|()| Status::OK),
+            Action::BeginSequenceRender | Action::EndSequenceRender => Ok(Status::OK),
+            _ => Ok(Status::REPLY_DEFAULT),
+        }
+    }
+}
+
+/// Sets `text` as the instance's persistent error message (logged too).
+pub(crate) fn show_error(args: &ActionArgs, text: &str) {
+    ofx::plugin::log(text);
+    let _ = ofx::message::set_persistent(args.effect.suites(), args.effect.raw() as *mut _, ofx::message::MessageKind::Error, "SpriteGraph", text);
+}
+
+/// Clears the instance's persistent message.
+pub(crate) fn clear_error(args: &ActionArgs) {
+    let _ = ofx::message::clear_persistent(args.effect.suites(), args.effect.raw() as *mut _);
+}
+
+/// `kOfxPropTime` of inArgs, 0 when absent.
+pub(crate) fn time_of(args: &ActionArgs) -> f64 {
+    args.in_args.get_double(names::PROP_TIME, 0).unwrap_or(0.0)
+}

@@ -1,0 +1,259 @@
+//! Per-instance state: parameter handles fetched once in CreateInstance, and the graph cache.
+//!
+//! Graphs are cached twice, as gyroflow does for its stabilisation managers: each instance keeps
+//! the graph it uses, and a small plugin-wide LRU shares a graph between instances that name the
+//! same file. The key holds the path and the file's identity (device, inode, size, modification
+//! time), so a rebuilt file is picked up; `reload` forces a fresh read. A miss is opened outside
+//! every lock and inserted afterwards: a rare double open beats holding a lock during I/O.
+
+use super::{clear_error, show_error};
+use crate::core::colour::ColourMode;
+use crate::core::composite::Placement;
+use crate::core::format::GraphFile;
+use crate::core::params as p;
+use lru::LruCache;
+use ofx::plugin::ActionArgs;
+use ofx::{names, Param, Result, Status};
+use parking_lot::Mutex;
+use std::num::NonZeroUsize;
+use std::path::PathBuf;
+use std::sync::{Arc, LazyLock};
+
+/// Identity of a graph file on disk.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub(crate) struct GraphKey {
+    path: PathBuf,
+    dev: u64,
+    ino: u64,
+    len: u64,
+    mtime_ns: i128,
+}
+
+impl GraphKey {
+    fn of(path: &str) -> std::io::Result<GraphKey> {
+        use std::os::unix::fs::MetadataExt;
+        let m = std::fs::metadata(path)?;
+        Ok(GraphKey {
+            path: PathBuf::from(path),
+            dev: m.dev(),
+            ino: m.ino(),
+            len: m.len(),
+            mtime_ns: i128::from(m.mtime()) * 1_000_000_000 + i128::from(m.mtime_nsec()),
+        })
+    }
+}
+
+const SHARED_CAPACITY: usize = 4;
+static SHARED: LazyLock<Mutex<LruCache<GraphKey, Arc<GraphFile>>>> =
+    LazyLock::new(|| Mutex::new(LruCache::new(NonZeroUsize::new(SHARED_CAPACITY).expect("capacity is not zero"))));
+
+/// What the instance can render from.
+#[derive(Debug, Clone)]
+pub(crate) enum GraphState {
+    /// No graph file set.
+    Unset,
+    /// A valid graph.
+    Ready(Arc<GraphFile>),
+    /// The file could not be used; the text names it and the problem.
+    Failed(String),
+}
+
+/// The parameter values that decide a frame, read at the action's time.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Values {
+    pub graph_file: String,
+    pub start_node: i32,
+    pub placement: Placement,
+    pub colour: ColourMode,
+}
+
+#[derive(Debug)]
+struct Params {
+    graph_file: Param,
+    start_node: Param,
+    start_position: Param,
+    start_scale: Param,
+    sprite_colour: Param,
+}
+
+/// One effect instance.
+#[derive(Debug)]
+pub(crate) struct Instance {
+    params: Params,
+    graph: Mutex<Option<(GraphKey, Arc<GraphFile>)>>,
+    shown_message: Mutex<Option<String>>,
+}
+
+// SAFETY: the parameter handles are host handles valid for the instance's life; the OpenFX spec
+// allows reading parameter values from any render thread of a fully-safe plugin. All mutable
+// state is behind locks.
+unsafe impl Send for Instance {}
+// SAFETY: as above.
+unsafe impl Sync for Instance {}
+
+fn cname(s: &str) -> std::ffi::CString {
+    std::ffi::CString::new(s).expect("parameter names have no NUL")
+}
+
+pub(crate) fn action_create_instance(args: ActionArgs) -> Result<()> {
+    let set = args.effect.params()?;
+    let get = |n: &str| set.get(&cname(n));
+    let params = Params {
+        graph_file: get(p::GRAPH_FILE)?,
+        start_node: get(p::START_NODE)?,
+        start_position: get(p::START_POSITION)?,
+        start_scale: get(p::START_SCALE)?,
+        sprite_colour: get(p::SPRITE_COLOUR)?,
+    };
+    let inst = Box::new(Instance { params, graph: Mutex::new(None), shown_message: Mutex::new(None) });
+    args.effect.set_instance_data(Box::into_raw(inst).cast())?;
+    if let Ok(inst) = instance(&args) {
+        let values = inst.values_at(0.0);
+        if let Ok(v) = values {
+            inst.report(&args, &inst.graph_state(&v.graph_file, false));
+        }
+    }
+    Ok(())
+}
+
+pub(crate) fn action_destroy_instance(args: ActionArgs) -> Result<()> {
+    // Natron was seen calling DestroyInstance twice on one handle: free once, then clear the
+    // pointer so the second call finds nothing.
+    let ptr = args.effect.instance_data().unwrap_or(std::ptr::null_mut());
+    if !ptr.is_null() {
+        args.effect.set_instance_data(std::ptr::null_mut())?;
+        // SAFETY: the pointer is the Box we leaked in CreateInstance, and it was just cleared, so
+        // this is the only free.
+        drop(unsafe { Box::from_raw(ptr.cast::<Instance>()) });
+        evict_unused();
+    }
+    Ok(())
+}
+
+/// The instance behind an action's effect handle.
+pub(crate) fn instance<'a>(args: &'a ActionArgs) -> Result<&'a Instance> {
+    let ptr = args.effect.instance_data()?;
+    // SAFETY: the pointer is either null or the Instance leaked in CreateInstance, which lives
+    // until DestroyInstance; hosts do not run DestroyInstance concurrently with other actions on
+    // the same instance.
+    unsafe { ptr.cast::<Instance>().as_ref() }.ok_or(Status::ERR_BAD_HANDLE)
+}
+
+fn evict_unused() {
+    let mut shared = SHARED.lock();
+    let unused: Vec<GraphKey> = shared.iter().filter(|(_, g)| Arc::strong_count(g) == 1).map(|(k, _)| k.clone()).collect();
+    for k in unused {
+        shared.pop(&k);
+    }
+}
+
+pub(crate) fn action_instance_changed(args: ActionArgs) -> Result<Status> {
+    let name = args.in_args.get_string(names::PROP_NAME, 0).unwrap_or_default();
+    let inst = instance(&args)?;
+    let time = super::time_of(&args);
+    match name.as_str() {
+        p::RELOAD => {
+            let v = inst.values_at(time)?;
+            let state = inst.graph_state(&v.graph_file, true);
+            inst.report(&args, &state);
+            Ok(Status::OK)
+        }
+        p::GRAPH_FILE => {
+            let v = inst.values_at(time)?;
+            let state = inst.graph_state(&v.graph_file, false);
+            inst.report(&args, &state);
+            Ok(Status::OK)
+        }
+        _ => Ok(Status::REPLY_DEFAULT),
+    }
+}
+
+pub(crate) fn action_purge_caches(args: ActionArgs) -> Result<Status> {
+    if let Ok(inst) = instance(&args) {
+        *inst.graph.lock() = None;
+    }
+    evict_unused();
+    Ok(Status::OK)
+}
+
+impl Instance {
+    /// Reads every parameter at `time`.
+    pub(crate) fn values_at(&self, time: f64) -> Result<Values> {
+        let pos = self.params.start_position.double2_at(time)?;
+        let colour = match self.params.sprite_colour.int_at(time)? {
+            1 => ColourMode::AsFilmed,
+            _ => ColourMode::SrgbToLinear,
+        };
+        Ok(Values {
+            graph_file: self.params.graph_file.string_at(time)?,
+            start_node: self.params.start_node.int_at(time)?,
+            placement: Placement { position: pos, scale: self.params.start_scale.double_at(time)? },
+            colour,
+        })
+    }
+
+    /// The graph for `path`, from the caches when the file is unchanged. `force` re-reads it.
+    pub(crate) fn graph_state(&self, path: &str, force: bool) -> GraphState {
+        let path = path.trim();
+        if path.is_empty() {
+            *self.graph.lock() = None;
+            return GraphState::Unset;
+        }
+        let key = match GraphKey::of(path) {
+            Ok(k) => k,
+            Err(e) => {
+                *self.graph.lock() = None;
+                return GraphState::Failed(format!("SpriteGraph: cannot open graph file '{path}': {e}"));
+            }
+        };
+        if force {
+            *self.graph.lock() = None;
+            SHARED.lock().pop(&key);
+        }
+        if let Some((k, g)) = &*self.graph.lock() {
+            if *k == key {
+                return GraphState::Ready(Arc::clone(g));
+            }
+        }
+        let shared = SHARED.lock().get(&key).cloned();
+        let graph = match shared {
+            Some(g) => g,
+            None => match crate::storage::open_graph(std::path::Path::new(path)) {
+                Ok(g) => {
+                    let g = Arc::new(g);
+                    SHARED.lock().put(key.clone(), Arc::clone(&g));
+                    g
+                }
+                Err(e) => {
+                    *self.graph.lock() = None;
+                    return GraphState::Failed(format!("SpriteGraph: cannot use graph file '{path}': {e}"));
+                }
+            },
+        };
+        *self.graph.lock() = Some((key, Arc::clone(&graph)));
+        GraphState::Ready(graph)
+    }
+
+    /// Shows the state's problem as the persistent message, or clears it; only talks to the host
+    /// when the message changes.
+    pub(crate) fn report(&self, args: &ActionArgs, state: &GraphState) {
+        let text = match state {
+            GraphState::Failed(t) => Some(t.clone()),
+            _ => None,
+        };
+        self.report_text(args, text);
+    }
+
+    /// Shows `text` (or clears the message for `None`) if it differs from what is shown.
+    pub(crate) fn report_text(&self, args: &ActionArgs, text: Option<String>) {
+        let mut shown = self.shown_message.lock();
+        if *shown == text {
+            return;
+        }
+        match &text {
+            Some(t) => show_error(args, t),
+            None => clear_error(args),
+        }
+        *shown = text;
+    }
+}

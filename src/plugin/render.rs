@@ -1,0 +1,253 @@
+//! Region of definition, regions of interest, clip preferences, identity and render: the image
+//! edge. Each host image is checked here (depth, components, bounds, rowBytes, which may be
+//! negative) and turned into a core view; the core does the pixels.
+//!
+//! Spec: <https://openfx.readthedocs.io/en/main/Reference/ofxImageEffectActions.html>,
+//! <https://openfx.readthedocs.io/en/main/Reference/ofxCoordSystems.html>
+
+use super::instance::{instance, GraphState, Instance, Values};
+use super::SOURCE_CLIP;
+use crate::core::composite::{composite, Geometry, Job, PixelRect, PlacedSprite};
+use crate::core::format::GraphFile;
+use crate::core::pixels::{Channels, Depth, ImageMut, ImageRef, Layout};
+use ofx::effect::ImageLayout;
+use ofx::plugin::ActionArgs;
+use ofx::{names, BitDepth, Components, Result, Status};
+use std::sync::Arc;
+
+/// Everything a frame needs once the parameters are read and the graph is loaded.
+struct Scene {
+    graph: Arc<GraphFile>,
+    node: u32,
+    values: Values,
+}
+
+/// Resolves the frame at `time`: `None` (background unchanged) when there is no usable graph, with
+/// the problem shown as the persistent message.
+fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Option<Scene>> {
+    let values = inst.values_at(time)?;
+    let state = inst.graph_state(&values.graph_file, false);
+    let graph = match state {
+        GraphState::Ready(g) => g,
+        other => {
+            inst.report(args, &other);
+            return Ok(None);
+        }
+    };
+    let count = graph.nodes().len();
+    let node = values.start_node;
+    if node < 0 || node as usize >= count {
+        let text = if count == 0 {
+            format!("SpriteGraph: graph file '{}' has no sprites", values.graph_file)
+        } else {
+            format!("SpriteGraph: startNode {node} is out of range: '{}' has nodes 0..={}", values.graph_file, count - 1)
+        };
+        inst.report_text(args, Some(text));
+        return Ok(None);
+    }
+    if let Err(e) = graph.sprite(node as u32) {
+        inst.report_text(args, Some(format!("SpriteGraph: cannot use graph file '{}': {e}", values.graph_file)));
+        return Ok(None);
+    }
+    inst.report_text(args, None);
+    Ok(Some(Scene { graph, node: node as u32, values }))
+}
+
+fn render_scale(args: &ActionArgs) -> [f64; 2] {
+    // Resolve thumbnails may come without a render scale (openfx-misc #56): default to 1.
+    args.in_args.get_doubles::<2>(names::IMAGE_EFFECT_PROP_RENDER_SCALE).ok().filter(|s| s.iter().all(|v| v.is_finite() && *v > 0.0)).unwrap_or([1.0, 1.0])
+}
+
+pub(crate) fn action_get_region_of_definition(args: ActionArgs) -> Result<Status> {
+    let src = args.effect.clip(SOURCE_CLIP)?;
+    if !src.connected() {
+        return Ok(Status::REPLY_DEFAULT);
+    }
+    let rod = src.region_of_definition(super::time_of(&args))?;
+    args.out_args.set_doubles(names::IMAGE_EFFECT_PROP_REGION_OF_DEFINITION, &[rod.x1, rod.y1, rod.x2, rod.y2])?;
+    Ok(Status::OK)
+}
+
+pub(crate) fn action_get_regions_of_interest(args: ActionArgs) -> Result<Status> {
+    // Each output pixel needs only the background pixel under it.
+    let roi = args.in_args.get_doubles::<4>(names::IMAGE_EFFECT_PROP_REGION_OF_INTEREST)?;
+    let name = ofx::effect::cstring(&format!("{}{}", names::clip_prefix::ROI, SOURCE_CLIP.to_string_lossy()))?;
+    args.out_args.set_doubles(&name, &roi)?;
+    Ok(Status::OK)
+}
+
+pub(crate) fn action_get_clip_preferences(args: ActionArgs) -> Result<Status> {
+    let src = args.effect.clip(SOURCE_CLIP)?;
+    let comps = src.properties().get_string(names::IMAGE_EFFECT_PROP_COMPONENTS, 0).ok().and_then(|s| Components::parse(&s)).unwrap_or(Components::Rgba);
+    let comp_name = match comps {
+        Components::Rgba => names::IMAGE_COMPONENT_RGBA,
+        Components::Rgb => names::IMAGE_COMPONENT_RGB,
+        Components::Alpha => names::IMAGE_COMPONENT_ALPHA,
+    };
+    let out_comps = ofx::effect::cstring(&format!("{}{}", names::clip_prefix::COMPONENTS, names::IMAGE_EFFECT_OUTPUT_CLIP_NAME.to_string_lossy()))?;
+    args.out_args.set_string(&out_comps, 0, comp_name)?;
+    let premult = if comps == Components::Rgb { names::IMAGE_OPAQUE } else { names::IMAGE_PRE_MULTIPLIED };
+    args.out_args.set_string(names::IMAGE_EFFECT_PROP_PREMULTIPLICATION, 0, premult)?;
+    Ok(Status::OK)
+}
+
+pub(crate) fn action_is_identity(args: ActionArgs) -> Result<Status> {
+    let inst = instance(&args)?;
+    let time = super::time_of(&args);
+    if scene(&args, inst, time)?.is_none() {
+        args.out_args.set_string(names::PROP_NAME, 0, SOURCE_CLIP)?;
+        args.out_args.set_double(names::PROP_TIME, 0, time)?;
+        return Ok(Status::OK);
+    }
+    Ok(Status::REPLY_DEFAULT)
+}
+
+fn depth_of(l: &ImageLayout) -> Result<Depth> {
+    match l.depth {
+        BitDepth::Byte => Ok(Depth::U8),
+        BitDepth::Short => Ok(Depth::U16),
+        BitDepth::Float => Ok(Depth::F32),
+        BitDepth::Half => Err(Status::ERR_IMAGE_FORMAT),
+    }
+}
+
+fn channels_of(l: &ImageLayout) -> Channels {
+    match l.components {
+        Components::Rgba => Channels::Rgba,
+        Components::Rgb => Channels::Rgb,
+        Components::Alpha => Channels::Alpha,
+    }
+}
+
+/// Host image memory for rows `y1..y2` of an image: the lowest address and span covering them,
+/// and the core layout over that span.
+struct Rows {
+    start: *mut u8,
+    len: usize,
+    layout: Layout,
+}
+
+fn rows(l: &ImageLayout, y1: i32, y2: i32) -> Result<Rows> {
+    let width = (l.bounds.x2 - l.bounds.x1) as usize;
+    let height = (y2 - y1).max(0) as usize;
+    let row_len = width * l.depth.bytes() * l.components.channels();
+    let rb = l.row_bytes;
+    let first = (y1 - l.bounds.y1) as isize * rb;
+    let last = first + (height.max(1) as isize - 1) * rb;
+    let lo = first.min(last);
+    let len = (first.max(last) - lo) as usize + row_len;
+    // SAFETY: y1..y2 lie inside the image bounds (checked by the caller), so every address from
+    // `lo` to `lo + len` is inside the host's image buffer.
+    let start = unsafe { l.data.offset(lo) };
+    let layout = Layout { x1: l.bounds.x1, y1, width, height, channels: channels_of(l), depth: depth_of(l)?, row_stride: rb, origin: (first - lo) as usize };
+    Ok(Rows { start, len, layout })
+}
+
+/// Raw output memory shared by the render bands; each band touches only its own rows.
+struct Shared<'a> {
+    out: ImageLayout,
+    bg: Option<ImageRef<'a>>,
+    job: Job<'a>,
+    window: PixelRect,
+    bands: u32,
+}
+// SAFETY: the output pointer is written through disjoint row bands, one per thread; everything
+// else is read-only.
+unsafe impl Sync for Shared<'_> {}
+
+fn render_band(s: &Shared<'_>, index: u32) -> std::result::Result<(), Status> {
+    let rows_total = s.window.y2 - s.window.y1;
+    let per = (rows_total + s.bands as i32 - 1) / s.bands as i32;
+    let y1 = s.window.y1 + per * index as i32;
+    let y2 = (y1 + per).min(s.window.y2);
+    if y1 >= y2 {
+        return Ok(());
+    }
+    let r = rows(&s.out, y1, y2)?;
+    // SAFETY: `r` covers exactly this band's rows of the output image, which no other band
+    // touches, and the image outlives the render call.
+    let bytes = unsafe { std::slice::from_raw_parts_mut(r.start, r.len) };
+    let mut out = ImageMut::new(r.layout, bytes).map_err(|_| Status::ERR_VALUE)?;
+    let window = PixelRect { x1: s.window.x1, y1, x2: s.window.x2, y2 };
+    composite(&s.job, s.bg.as_ref(), &mut out, window).map_err(|e| match e {
+        crate::core::composite::CompositeError::ChannelMismatch { .. } => Status::ERR_IMAGE_FORMAT,
+        crate::core::composite::CompositeError::WindowOutsideOutput => Status::ERR_VALUE,
+    })
+}
+
+pub(crate) fn action_render(args: ActionArgs) -> Result<()> {
+    let time = super::time_of(&args);
+    let w = args.in_args.get_ints::<4>(names::IMAGE_EFFECT_PROP_RENDER_WINDOW)?;
+    let scale = render_scale(&args);
+    let inst = instance(&args)?;
+    let suites = args.effect.suites();
+
+    let out_clip = args.effect.clip(names::IMAGE_EFFECT_OUTPUT_CLIP_NAME)?;
+    let out_img = out_clip.image(time, None)?.ok_or(Status::FAILED)?;
+    let ol = out_img.layout()?;
+    if ol.depth == BitDepth::Half {
+        inst.report_text(&args, Some("SpriteGraph: 16-bit half-float images are not supported; use 8-bit, 16-bit or 32-bit float".into()));
+        return Err(Status::ERR_IMAGE_FORMAT);
+    }
+    let src_clip = args.effect.clip(SOURCE_CLIP)?;
+    let src_img = if src_clip.connected() { src_clip.image(time, None)? } else { None };
+    let sl = match &src_img {
+        Some(i) => {
+            let l = i.layout()?;
+            if l.depth != ol.depth || l.components != ol.components {
+                inst.report_text(&args, Some(format!("SpriteGraph: the background is {:?} {:?} but the output is {:?} {:?}", l.depth, l.components, ol.depth, ol.components)));
+                return Err(Status::ERR_IMAGE_FORMAT);
+            }
+            Some((l, i.properties().get_string(names::IMAGE_EFFECT_PROP_PREMULTIPLICATION, 0).ok()))
+        }
+        None => None,
+    };
+
+    let bounds = PixelRect { x1: ol.bounds.x1, y1: ol.bounds.y1, x2: ol.bounds.x2, y2: ol.bounds.y2 };
+    let window = PixelRect { x1: w[0], y1: w[1], x2: w[2], y2: w[3] }.intersect(&bounds);
+    if window.is_empty() {
+        return Ok(());
+    }
+
+    let scene = scene(&args, inst, time)?;
+    if args.effect.aborted() {
+        return Ok(());
+    }
+
+    let bg = match &sl {
+        Some((l, _)) if l.bounds.y2 > l.bounds.y1 && l.bounds.x2 > l.bounds.x1 => {
+            let r = rows(l, l.bounds.y1, l.bounds.y2)?;
+            // SAFETY: `r` spans the whole source image, which the host keeps alive and unchanged
+            // until we release it after the render; we only read it.
+            let bytes = unsafe { std::slice::from_raw_parts(r.start as *const u8, r.len) };
+            Some(ImageRef::new(r.layout, bytes).map_err(|_| Status::ERR_VALUE)?)
+        }
+        _ => None,
+    };
+    let premultiplied = !matches!(&sl, Some((_, Some(p))) if p.as_str() == names::IMAGE_UN_PRE_MULTIPLIED.to_str().unwrap_or_default());
+
+    let placed = match &scene {
+        Some(s) => {
+            let node = s.graph.nodes()[s.node as usize];
+            let sprite = s.graph.sprite(s.node).map_err(|_| Status::FAILED)?;
+            Some(PlacedSprite { sprite, anchor: node.anchor, placement: s.values.placement })
+        }
+        None => None,
+    };
+    let colour = scene.as_ref().map_or(crate::core::colour::ColourMode::AsFilmed, |s| s.values.colour);
+    let job = Job { sprite: placed, geometry: Geometry { render_scale: scale, pixel_aspect: ol.pixel_aspect }, colour, background_premultiplied: premultiplied };
+
+    let rows_total = (window.y2 - window.y1) as u32;
+    let bands = ofx::multithread::num_cpus(suites).min(rows_total.div_ceil(16)).clamp(1, 64);
+    let shared = Shared { out: ol, bg, job, window, bands };
+    let failed = parking_lot::Mutex::new(None);
+    ofx::multithread::run(suites, bands, &|i, _| {
+        if let Err(e) = render_band(&shared, i) {
+            *failed.lock() = Some(e);
+        }
+    })?;
+    match failed.into_inner() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
