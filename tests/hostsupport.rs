@@ -1,0 +1,1 @@
+//! HostSupport host (filled in next).

@@ -1,0 +1,377 @@
+//! The plugin driven through the Rust test host: describe, parameters with keyframes, composite
+//! pixels against an independent reference, tiles, render scale, bad graphs, missing suites and
+//! panics.
+
+use crate::common::*;
+use ofx_testhost::{Comps, Depth, HostConfig, PValue, RenderRequest, FAILED, OK, REPLY_DEFAULT};
+use std::process::Command;
+
+const FILTER: &str = "OfxImageEffectContextFilter";
+const GENERAL: &str = "OfxImageEffectContextGeneral";
+const W: i32 = 40;
+const H: i32 = 30;
+
+fn path_value(p: &std::path::Path) -> PValue {
+    PValue::Str(p.display().to_string())
+}
+
+#[test]
+fn describes_in_both_contexts_with_script_names_and_ranges() {
+    let (host, mut p) = loaded(HostConfig::default(), FILTER);
+    assert_eq!(p.identifier(), "org.spritegraph.SpriteGraph");
+    assert_eq!(p.version(), (1, 0));
+    assert_eq!(p.describe_in_context(GENERAL), OK);
+    let d = p.descriptor.as_ref().unwrap();
+    assert_eq!(d.props.get_str("OfxPropLabel").as_deref(), Some("SpriteGraph"));
+    assert_eq!(d.props.get_strs("OfxImageEffectPropSupportedContexts"), [FILTER, GENERAL]);
+    assert_eq!(d.props.get_strs("OfxImageEffectPropSupportedPixelDepths"), ["OfxBitDepthByte", "OfxBitDepthShort", "OfxBitDepthFloat"]);
+    assert_eq!(d.props.get_int("OfxImageEffectPropSupportsMultiResolution", 0), Some(1));
+    assert_eq!(d.props.get_int("OfxImageEffectPropSupportsTiles", 0), Some(1));
+    assert_eq!(d.props.get_str("OfxImageEffectPluginRenderThreadSafety").as_deref(), Some("OfxImageEffectRenderFullySafe"));
+    for ctx in [FILTER, GENERAL] {
+        for clip in ["Source", "Output"] {
+            let c = p.clip_props(ctx, clip).unwrap_or_else(|| panic!("{clip} in {ctx}"));
+            assert_eq!(c.get_strs("OfxImageEffectPropSupportedComponents"), ["OfxImageComponentRGBA", "OfxImageComponentRGB", "OfxImageComponentAlpha"]);
+        }
+        let names = p.param_names(ctx);
+        for n in ["graphFile", "reload", "startNode", "startPosition", "startScale", "spriteColour"] {
+            assert!(names.iter().any(|x| x == n), "{n} missing in {ctx}: {names:?}");
+        }
+        let pos = p.param_props(ctx, "startPosition").unwrap();
+        assert_eq!(pos.get_str("OfxParamPropType").as_deref(), Some("OfxParamTypeDouble2D"));
+        assert_eq!(pos.get_str("OfxParamPropDoubleType").as_deref(), Some("OfxParamDoubleTypeXYAbsolute"));
+        assert_eq!(pos.get_int("OfxParamPropAnimates", 0), Some(1));
+        assert!(pos.get_doubles("OfxParamPropMin").iter().all(|v| *v < -1.0) && pos.get_doubles("OfxParamPropDisplayMax").iter().all(|v| *v > 1.0));
+        let scale = p.param_props(ctx, "startScale").unwrap();
+        assert!(scale.get_double("OfxParamPropMin", 0).unwrap() > 0.0 && scale.get_double("OfxParamPropDisplayMax", 0).unwrap() > 1.0);
+        let file = p.param_props(ctx, "graphFile").unwrap();
+        assert_eq!(file.get_str("OfxParamPropStringMode").as_deref(), Some("OfxParamStringIsFilePath"));
+        assert_eq!(file.get_int("OfxParamPropAnimates", 0), Some(0));
+        assert_eq!(file.get_int("OfxParamPropStringFilePathExists", 0), Some(1));
+        assert_eq!(file.get_str("OfxParamPropScriptName").as_deref(), Some("graphFile"));
+        let colour = p.param_props(ctx, "spriteColour").unwrap();
+        assert_eq!(colour.get_strs("OfxParamPropChoiceOption").len(), 2);
+        assert_eq!(colour.get_int("OfxParamPropDefault", 0), Some(0));
+    }
+    drop(host);
+    assert_eq!(p.unload(), OK);
+}
+
+#[test]
+fn resolve_defaults_colour_to_as_filmed() {
+    let (_host, p) = loaded(HostConfig { name: "DaVinciResolveLite".into(), ..HostConfig::default() }, GENERAL);
+    assert_eq!(p.param_props(GENERAL, "spriteColour").unwrap().get_int("OfxParamPropDefault", 0), Some(1));
+}
+
+#[test]
+fn binary_exports_only_entry_points_and_links_no_opencv() {
+    let bin = bundle().join("Contents/Linux-x86-64/SpriteGraph.ofx");
+    let syms = Command::new("nm").args(["-D", "--defined-only"]).arg(&bin).output().expect("nm");
+    let text = String::from_utf8_lossy(&syms.stdout);
+    let mut exported: Vec<&str> = text.lines().filter(|l| l.contains(" T ")).filter_map(|l| l.split_whitespace().last()).collect();
+    exported.sort();
+    assert_eq!(exported, ["OfxGetNumberOfPlugins", "OfxGetPlugin", "OfxSetHost"]);
+    let dynamic = Command::new("readelf").arg("-d").arg(&bin).output().expect("readelf");
+    let text = String::from_utf8_lossy(&dynamic.stdout);
+    let needed: Vec<&str> = text.lines().filter(|l| l.contains("(NEEDED)")).collect();
+    assert!(!needed.is_empty(), "{text}");
+    assert!(needed.iter().all(|l| !l.to_lowercase().contains("opencv")), "{needed:?}");
+    let ldd = Command::new("ldd").arg(&bin).output().expect("ldd");
+    assert!(!String::from_utf8_lossy(&ldd.stdout).to_lowercase().contains("opencv"));
+    let b = bundle();
+    assert!(b.join("Contents/Resources/org.spritegraph.SpriteGraph.png").is_file());
+    let plist = std::fs::read_to_string(b.join("Contents/Info.plist")).unwrap();
+    assert!(plist.contains("<key>CFBundleExecutable</key>") && plist.contains("<string>SpriteGraph.ofx</string>"));
+}
+
+/// Renders the composite at several depths, components, times and scales and compares with the
+/// reference compositor, within one code value.
+#[test]
+fn composite_matches_reference_for_depths_components_and_scales() {
+    let dir = tempfile::tempdir().unwrap();
+    let gpath = write_graph(dir.path());
+    let g = graph();
+    for depth in [Depth::Byte, Depth::Short, Depth::Float] {
+        for comps in [Comps::Rgba, Comps::Rgb] {
+            let (host, p) = loaded(HostConfig::default(), FILTER);
+            let bounds = [0, 0, W, H];
+            let mut inst = p.create_instance(&host, FILTER, Some(source(bounds, depth, comps))).unwrap();
+            assert_eq!(p.set_param(&inst, "graphFile", None, path_value(&gpath)), OK);
+            // Keyframed position: (10, 4) at t=0, (30, 14) at t=10; linear in between.
+            assert_eq!(p.set_param(&inst, "startPosition", Some(0.0), PValue::Num(vec![10.0, 4.0])), OK);
+            assert_eq!(p.set_param(&inst, "startPosition", Some(10.0), PValue::Num(vec![30.0, 14.0])), OK);
+            assert_eq!(p.set_param(&inst, "startScale", None, PValue::Num(vec![1.7])), OK);
+            assert_eq!(p.set_param(&inst, "startNode", None, PValue::Num(vec![1.0])), OK);
+            let (st, prefs) = p.clip_preferences(&inst);
+            assert_eq!(st, OK);
+            assert_eq!(prefs.get_str("OfxImageClipPropComponents_Output").as_deref(), Some(comps.name()));
+            assert_eq!(p.sequence(&inst, true, [0.0, 10.0], [1.0, 1.0]), OK);
+            for (t, pos) in [(0.0, [10.0, 4.0]), (5.0, [20.0, 9.0]), (10.0, [30.0, 14.0]), (12.0, [30.0, 14.0])] {
+                for rs in [1.0, 0.5] {
+                    let (w, h) = ((W as f64 * rs) as i32, (H as f64 * rs) as i32);
+                    let mut req = RenderRequest::full(t, w, h, depth, comps);
+                    req.scale = [rs, rs];
+                    let (st, out) = p.render(&inst, &req);
+                    assert_eq!(st, OK, "{depth:?} {comps:?} t={t} rs={rs}");
+                    // At render scale 0.5 the host hands over a half-size background.
+                    let bg = if rs == 1.0 { background(bounds, depth, comps, t) } else { background([0, 0, W, H], depth, comps, t) };
+                    let s = &g.sprites[1];
+                    let a = [g.nodes[1].anchor[0] as f64, g.nodes[1].anchor[1] as f64];
+                    let diff = max_code_diff(&out, |x, y| reference(s, a, pos, 1.7, rs, true, &bg, x, y));
+                    let tol = if depth == Depth::Float { 0.01 } else { 1.0 };
+                    assert!(diff <= tol, "{depth:?} {comps:?} t={t} rs={rs}: off by {diff} codes");
+                    // The sprite is really there: some pixel differs from the background.
+                    let changed = (0..h).any(|y| (0..w).any(|x| (0..comps.count()).any(|c| (out.value(x, y, c) - bg.value(x, y, c)).abs() > 0.05)));
+                    assert!(changed, "sprite not drawn: {depth:?} {comps:?} t={t} rs={rs}");
+                }
+            }
+            assert_eq!(p.sequence(&inst, false, [0.0, 10.0], [1.0, 1.0]), OK);
+            assert_eq!(inst.outstanding_source_images(), 0, "every fetched image is released");
+            assert_eq!(p.destroy_instance(&mut inst), OK);
+            // Natron was seen destroying twice: must be harmless.
+            assert_eq!(p.destroy_instance(&mut inst), OK);
+        }
+    }
+}
+
+#[test]
+fn as_filmed_colour_and_alpha_passthrough() {
+    let dir = tempfile::tempdir().unwrap();
+    let gpath = write_graph(dir.path());
+    let g = graph();
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let bounds = [0, 0, W, H];
+    let inst = p.create_instance(&host, FILTER, Some(source(bounds, Depth::Byte, Comps::Rgba))).unwrap();
+    p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
+    p.set_param(&inst, "spriteColour", None, PValue::Num(vec![1.0]));
+    let (st, out) = p.render(&inst, &RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba));
+    assert_eq!(st, OK);
+    let bg = background(bounds, Depth::Byte, Comps::Rgba, 0.0);
+    let a = [g.nodes[0].anchor[0] as f64, g.nodes[0].anchor[1] as f64];
+    assert!(max_code_diff(&out, |x, y| reference(&g.sprites[0], a, [20.0, 5.0], 1.0, 1.0, false, &bg, x, y)) <= 1.0);
+    // The linear decode would be far off.
+    assert!(max_code_diff(&out, |x, y| reference(&g.sprites[0], a, [20.0, 5.0], 1.0, 1.0, true, &bg, x, y)) > 10.0);
+
+    // Alpha-only: the background alpha passes through.
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source(bounds, Depth::Float, Comps::Alpha))).unwrap();
+    p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
+    let (st, out) = p.render(&inst, &RenderRequest::full(0.0, W, H, Depth::Float, Comps::Alpha));
+    assert_eq!(st, OK);
+    let bg = background(bounds, Depth::Float, Comps::Alpha, 0.0);
+    assert!(out.data == bg.data, "alpha passed through");
+}
+
+#[test]
+fn tiles_negative_row_bytes_and_offset_bounds_agree_with_full_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let gpath = write_graph(dir.path());
+    let (host, p) = loaded(HostConfig { threads: 3, ..HostConfig::default() }, GENERAL);
+    // A background whose bounds do not start at 0.
+    let bounds = [-5, -3, W, H];
+    let inst = p.create_instance(&host, GENERAL, Some(source(bounds, Depth::Float, Comps::Rgba))).unwrap();
+    p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    p.set_param(&inst, "startPosition", None, PValue::Num(vec![3.0, 0.0]));
+    p.set_param(&inst, "startScale", None, PValue::Num(vec![2.3]));
+    let mut full_req = RenderRequest::full(0.0, W, H, Depth::Float, Comps::Rgba);
+    full_req.bounds = bounds;
+    full_req.window = bounds;
+    let (st, full) = p.render(&inst, &full_req);
+    assert_eq!(st, OK);
+    let mut neg = full_req.clone();
+    neg.negative_row_bytes = true;
+    let (st, flipped) = p.render(&inst, &neg);
+    assert_eq!(st, OK);
+    assert!(flipped.data == full.data, "negative rowBytes gives the same pixels");
+    // Four tiles, each rendered into its own image whose bounds are the tile.
+    let (mx, my) = (7, 11);
+    for tile in [[-5, -3, mx, my], [mx, -3, W, my], [-5, my, mx, H], [mx, my, W, H]] {
+        let mut r = full_req.clone();
+        r.window = tile;
+        r.bounds = tile;
+        r.negative_row_bytes = tile[0] == mx;
+        let (st, part) = p.render(&inst, &r);
+        assert_eq!(st, OK);
+        for y in tile[1]..tile[3] {
+            for x in tile[0]..tile[2] {
+                for c in 0..4 {
+                    assert_eq!(part.code(x, y, c), full.code(x, y, c), "tile {tile:?} at ({x},{y})");
+                }
+            }
+        }
+    }
+    // The sprite reaches into negative coordinates.
+    let bg = background(bounds, Depth::Float, Comps::Rgba, 0.0);
+    assert!((-5..0).any(|x| (0..4).any(|c| (full.value(x, 2, c) - bg.value(x, 2, c)).abs() > 0.01)));
+}
+
+#[test]
+fn region_of_definition_interest_and_identity() {
+    let dir = tempfile::tempdir().unwrap();
+    let gpath = write_graph(dir.path());
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Float, Comps::Rgba))).unwrap();
+    assert_eq!(p.region_of_definition(&inst, 0.0, [1.0, 1.0]), (OK, Some([0.0, 0.0, W as f64, H as f64])));
+    assert_eq!(p.region_of_definition(&inst, 3.0, [0.5, 0.5]), (OK, Some([0.0, 0.0, W as f64, H as f64])));
+    assert_eq!(p.regions_of_interest(&inst, 0.0, [1.0, 1.0], [1.0, 2.0, 30.0, 20.0]), (OK, Some([1.0, 2.0, 30.0, 20.0])));
+    // No graph: identity on Source at the same time.
+    assert_eq!(p.is_identity(&inst, 4.0, [1.0, 1.0], [0, 0, W, H]), (OK, Some(("Source".to_string(), 4.0))));
+    assert_eq!(inst.persistent_message(), None, "an empty path is not an error");
+    p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    assert_eq!(p.is_identity(&inst, 4.0, [1.0, 1.0], [0, 0, W, H]).0, REPLY_DEFAULT);
+    let (st, prefs) = p.clip_preferences(&inst);
+    assert_eq!(st, OK);
+    assert_eq!(prefs.get_str("OfxImageEffectPropPreMultiplication").as_deref(), Some("OfxImageAlphaPremultiplied"));
+
+    // Unconnected Source (Natron asks for the RoD before inputs are connected).
+    let inst = p.create_instance(&host, FILTER, None).unwrap();
+    assert_eq!(p.region_of_definition(&inst, 0.0, [1.0, 1.0]).0, REPLY_DEFAULT);
+}
+
+fn assert_background(p: &ofx_testhost::Plugin, inst: &ofx_testhost::Instance) {
+    let (st, out) = p.render(inst, &RenderRequest::full(2.0, W, H, Depth::Byte, Comps::Rgba));
+    assert_eq!(st, OK);
+    assert!(out.data == background([0, 0, W, H], Depth::Byte, Comps::Rgba, 2.0).data, "background unchanged");
+    assert_eq!(p.is_identity(inst, 2.0, [1.0, 1.0], [0, 0, W, H]).1.map(|i| i.0), Some("Source".into()));
+}
+
+#[test]
+fn bad_graph_files_give_background_and_a_persistent_message_until_fixed() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = write_graph(dir.path());
+    let bytes = std::fs::read(&good).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("truncated.sgraph", bytes[..bytes.len() - 10].to_vec(), "truncated"),
+        ("empty.sgraph", vec![], "too short"),
+        ("magic.sgraph", b"PNG? no, just text that is long enough to pass the header size check, surely it is".repeat(3), "magic"),
+        ("version.sgraph", { let mut b = bytes.clone(); b[8] = 9; b }, "version 9"),
+        ("checksum.sgraph", { let mut b = bytes.clone(); b[200] ^= 0x55; b }, "checksum"),
+        ("pixels.sgraph", { let mut b = bytes.clone(); let n = b.len(); b[n - 3] ^= 1; b }, "sprite 1 pixel checksum"),
+    ];
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
+    p.set_param(&inst, "startNode", None, PValue::Num(vec![1.0]));
+    let missing = dir.path().join("missing.sgraph");
+    p.set_param(&inst, "graphFile", None, path_value(&missing));
+    let m = inst.persistent_message().expect("message for a missing file");
+    assert_eq!(m.kind, "OfxMessageError");
+    assert!(m.text.contains("missing.sgraph") && m.text.contains("No such file"), "{}", m.text);
+    assert_background(&p, &inst);
+    for (name, content, needle) in cases {
+        let path = dir.path().join(name);
+        std::fs::write(&path, content).unwrap();
+        p.set_param(&inst, "graphFile", None, path_value(&path));
+        // The message shows at once or, for damage found lazily, at the first render.
+        assert_background(&p, &inst);
+        let m = inst.persistent_message().unwrap_or_else(|| panic!("no message for {name}"));
+        assert!(m.text.contains(name) && m.text.contains(needle), "{name}: {}", m.text);
+    }
+    // An absurd start node is named too.
+    p.set_param(&inst, "graphFile", None, path_value(&good));
+    p.set_param(&inst, "startNode", None, PValue::Num(vec![7.0]));
+    assert_background(&p, &inst);
+    assert!(inst.persistent_message().unwrap().text.contains("startNode 7 is out of range"));
+    // A valid file and node clear the message.
+    p.set_param(&inst, "startNode", None, PValue::Num(vec![0.0]));
+    p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
+    let (st, out) = p.render(&inst, &RenderRequest::full(2.0, W, H, Depth::Byte, Comps::Rgba));
+    assert_eq!(st, OK);
+    assert_eq!(inst.persistent_message(), None);
+    assert!(out.data != background([0, 0, W, H], Depth::Byte, Comps::Rgba, 2.0).data, "sprite drawn");
+}
+
+#[test]
+fn rebuilt_file_is_picked_up_and_reload_rereads() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_graph(dir.path());
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
+    p.set_param(&inst, "graphFile", None, path_value(&path));
+    p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
+    let req = RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba);
+    let first = p.render(&inst, &req).1;
+    // Rewrite the file with other sprite colours (the writer renames a new file into place).
+    let mut g = graph();
+    for s in &mut g.sprites {
+        for px in s.rgba.chunks_exact_mut(4) {
+            px[0] = 255 - px[0];
+        }
+    }
+    spritegraph::core::format::write_file(&g, &path).unwrap();
+    let second = p.render(&inst, &req).1;
+    assert!(first.data != second.data, "a rebuilt file is noticed by its identity");
+    assert_eq!(p.changed(&inst, "OfxTypeParameter", "reload", 0.0), OK);
+    assert!(p.render(&inst, &req).1.data == second.data);
+    assert_eq!(inst.persistent_message(), None);
+}
+
+#[test]
+fn half_float_is_refused_with_a_message_and_missing_render_scale_defaults() {
+    let dir = tempfile::tempdir().unwrap();
+    let gpath = write_graph(dir.path());
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
+    p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    let (st, _) = p.render(&inst, &RenderRequest::full(0.0, W, H, Depth::Half, Comps::Rgba));
+    assert_eq!(st, 1000, "kOfxStatErrImageFormat");
+    assert!(inst.persistent_message().unwrap().text.contains("half-float"));
+    let mut r = RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba);
+    r.omit_render_scale = true;
+    assert_eq!(p.render(&inst, &r).0, OK);
+    // Depth differing between input and output is refused, not misread.
+    let (st, _) = p.render(&inst, &RenderRequest::full(0.0, W, H, Depth::Float, Comps::Rgba));
+    assert_eq!(st, 1000);
+}
+
+#[test]
+fn message_suite_v1_fallback_when_v2_is_missing() {
+    let cfg = HostConfig { missing_suites: vec!["OfxMessageSuite:2".into()], ..HostConfig::default() };
+    let (host, p) = loaded(cfg, FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
+    p.set_param(&inst, "graphFile", None, PValue::Str("/nonexistent/50%.sgraph".into()));
+    let m = inst.messages();
+    assert_eq!(m.len(), 1, "{m:?}");
+    assert!(m[0].text.contains("/nonexistent/50%.sgraph"), "percent signs survive printf: {}", m[0].text);
+    assert_background(&p, &inst);
+}
+
+#[test]
+fn missing_required_suite_is_refused_without_crashing() {
+    let host = ofx_testhost::Host::new(HostConfig { missing_suites: vec!["OfxParameterSuite:1".into()], ..HostConfig::default() });
+    let err = host.load(&bundle()).err().expect("load must fail");
+    assert!(err.contains("OfxSetHost = 4"), "{err}");
+}
+
+#[test]
+fn injected_panic_comes_back_as_a_status() {
+    // Runs in a child process: the environment variable is read once when the plugin loads.
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
+        return;
+    }
+    let exe = std::env::current_exe().unwrap();
+    let out = Command::new(exe)
+        .args(["plugin::panic_child", "--exact", "--nocapture", "--test-threads=1"])
+        .env("SPRITEGRAPH_INJECT_PANIC", "Render")
+        .env("SPRITEGRAPH_LOG", std::env::temp_dir().join(format!("sg-panic-{}.log", std::process::id())))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "child failed: {text}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("render status 1") && text.contains("1 passed"), "{text}");
+}
+
+#[test]
+fn panic_child() {
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_err() {
+        return;
+    }
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, 8, 8], Depth::Byte, Comps::Rgba))).unwrap();
+    let (st, _) = p.render(&inst, &RenderRequest::full(0.0, 8, 8, Depth::Byte, Comps::Rgba));
+    println!("render status {st}");
+    assert_eq!(st, FAILED);
+    // The plugin still answers afterwards.
+    assert_eq!(p.region_of_definition(&inst, 0.0, [1.0, 1.0]).0, OK);
+}
