@@ -7,6 +7,7 @@
 
 pub mod core;
 mod plugin;
+pub mod example;
 pub mod storage;
 
 pub use crate::core::format::{FormatError, GraphFile};

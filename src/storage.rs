@@ -18,7 +18,7 @@ impl AsRef<[u8]> for Mapped {
 /// [`FormatError::Io`] when the file cannot be opened or mapped; otherwise what
 /// [`GraphFile::from_bytes`] reports.
 pub fn open_graph(path: &Path) -> Result<GraphFile, FormatError> {
-    let io = |op, source| FormatError::Io { op, path: path.display().to_string(), source };
+    let io = |op, cause| FormatError::Io { op, path: path.display().to_string(), cause };
     let file = std::fs::File::open(path).map_err(|e| io("open", e))?;
     let meta = file.metadata().map_err(|e| io("stat", e))?;
     if !meta.is_file() {

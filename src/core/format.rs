@@ -89,14 +89,14 @@ const ORDER: [Section; SECTION_COUNT] = [Section::Meta, Section::Nodes, Section:
 #[derive(Debug, thiserror::Error)]
 pub enum FormatError {
     /// The file could not be read or written.
-    #[error("{op} {path}: {source}")]
+    #[error("{op} {path}: {cause}")]
     Io {
         /// What was being done.
         op: &'static str,
         /// The file.
         path: String,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (in the message, not chained, so it is printed once).
+        cause: std::io::Error,
     },
     /// Shorter than the header and section table.
     #[error("file is {len} bytes, too short for a graph header ({need} bytes)")]
@@ -193,7 +193,7 @@ pub enum FormatError {
 }
 
 fn io_err(op: &'static str, path: &Path, source: std::io::Error) -> FormatError {
-    FormatError::Io { op, path: path.display().to_string(), source }
+    FormatError::Io { op, path: path.display().to_string(), cause: source }
 }
 
 const fn align8(n: usize) -> usize {

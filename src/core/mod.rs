@@ -19,3 +19,4 @@ pub mod format;
 pub mod graph;
 pub mod params;
 pub mod pixels;
+pub mod stats;

@@ -1,0 +1,84 @@
+//! Graph statistics: the paper's Table I columns (frames, preprocessing seconds, sprites) plus
+//! edge counts and the share of nodes in the largest strongly connected component.
+
+use crate::core::graph::{Edge, EdgeKind, GraphMeta, Node};
+use petgraph::graph::DiGraph;
+use serde::Serialize;
+
+/// What `spritegraph info` prints. Keys named by issues are part of the interface.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GraphStats {
+    /// Source frames read.
+    pub frames: u32,
+    /// Nodes (sprites, mirrors included).
+    pub sprites: usize,
+    /// Of which mirrored.
+    pub mirrored_sprites: usize,
+    /// Sequential edges.
+    pub sequential_edges: usize,
+    /// Crossover edges.
+    pub crossover_edges: usize,
+    /// Nodes in the largest strongly connected component, as a share of all nodes (0 for none).
+    pub largest_scc_fraction: f64,
+    /// Build wall time in seconds.
+    pub build_seconds: f64,
+    /// Source width.
+    pub width: u32,
+    /// Source height.
+    pub height: u32,
+}
+
+/// Sizes of the strongly connected components, largest first (Tarjan's algorithm).
+#[must_use]
+pub fn scc_sizes(nodes: usize, edges: &[Edge]) -> Vec<usize> {
+    let mut g = DiGraph::<(), ()>::with_capacity(nodes, edges.len());
+    for _ in 0..nodes {
+        g.add_node(());
+    }
+    for e in edges {
+        g.add_edge(petgraph::graph::NodeIndex::new(e.from as usize), petgraph::graph::NodeIndex::new(e.to as usize), ());
+    }
+    let mut sizes: Vec<usize> = petgraph::algo::tarjan_scc(&g).iter().map(Vec::len).collect();
+    sizes.sort_unstable_by(|a, b| b.cmp(a));
+    sizes
+}
+
+/// Computes the statistics of a graph.
+#[must_use]
+pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
+    let largest = scc_sizes(nodes.len(), edges).first().copied().unwrap_or(0);
+    GraphStats {
+        frames: meta.frames,
+        sprites: nodes.len(),
+        mirrored_sprites: nodes.iter().filter(|n| n.mirrored).count(),
+        sequential_edges: edges.iter().filter(|e| e.kind == EdgeKind::Sequential).count(),
+        crossover_edges: edges.iter().filter(|e| e.kind == EdgeKind::Crossover).count(),
+        largest_scc_fraction: if nodes.is_empty() { 0.0 } else { largest as f64 / nodes.len() as f64 },
+        build_seconds: meta.build_seconds,
+        width: meta.width,
+        height: meta.height,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::graph::BBox;
+
+    fn node(id: u32) -> Node {
+        Node { id, source_frame: id, mirrored: id % 2 == 1, bbox: BBox { x: 0, y: 0, w: 1, h: 1 }, anchor: [0.0, 0.0] }
+    }
+
+    #[test]
+    fn counts_and_scc() {
+        let nodes: Vec<Node> = (0..5).map(node).collect();
+        let e = |from, to, kind| Edge { from, to, kind, d: [0.0; 2], s: 1.0 };
+        // 0 -> 1 -> 2 -> 0 is a cycle of 3; 3 -> 4 is a dead end.
+        let edges = vec![e(0, 1, EdgeKind::Sequential), e(1, 2, EdgeKind::Sequential), e(2, 0, EdgeKind::Crossover), e(3, 4, EdgeKind::Sequential)];
+        let s = stats(&GraphMeta::default(), &nodes, &edges);
+        assert_eq!((s.sprites, s.mirrored_sprites, s.sequential_edges, s.crossover_edges), (5, 2, 3, 1));
+        assert!((s.largest_scc_fraction - 0.6).abs() < 1e-12);
+        assert_eq!(scc_sizes(5, &edges), vec![3, 1, 1]);
+        assert_eq!(stats(&GraphMeta::default(), &[], &[]).largest_scc_fraction, 0.0);
+    }
+}
