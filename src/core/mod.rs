@@ -13,10 +13,13 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod align;
 pub mod colour;
 pub mod composite;
 pub mod format;
 pub mod graph;
 pub mod params;
+pub mod segment;
+pub mod shape;
 pub mod pixels;
 pub mod stats;

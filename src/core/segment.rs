@@ -1,0 +1,292 @@
+//! Sprite extraction, the plain-Rust half (Sec. III-A): a clip-level background model (per-pixel
+//! median over sampled frames), a difference mask, morphological clean-up, the main figure kept by
+//! tracking its box from frame to frame, and a soft matte edge. The graph-cut refinement (GrabCut)
+//! is the builder's, on top of this mask.
+//!
+//! A clip-level median suits a static camera: unlike an online model (MOG2), it does not absorb a
+//! figure that stands still for a while.
+//!
+//! Images are RGB8, rows top to bottom; masks are one byte per pixel (0 or 255; mattes 0..=255).
+
+use rayon::prelude::*;
+
+/// Per-pixel, per-channel median of `frames` (each `w * h * 3` bytes).
+///
+/// # Panics
+/// 1. If `frames` is empty or a frame has the wrong length.
+#[must_use]
+pub fn median_background(frames: &[&[u8]], w: usize, h: usize) -> Vec<u8> {
+    assert!(!frames.is_empty(), "median of no frames");
+    assert!(frames.iter().all(|f| f.len() == w * h * 3), "frame sizes differ");
+    let n = frames.len();
+    let mut out = vec![0u8; w * h * 3];
+    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
+        let mut v = vec![0u8; n];
+        for (i, o) in row.iter_mut().enumerate() {
+            let at = y * w * 3 + i;
+            for (k, f) in frames.iter().enumerate() {
+                v[k] = f[at];
+            }
+            v.sort_unstable();
+            *o = v[n / 2];
+        }
+    });
+    out
+}
+
+/// 255 where any channel differs from the background by more than `threshold`.
+#[must_use]
+pub fn difference_mask(frame: &[u8], background: &[u8], threshold: u8) -> Vec<u8> {
+    frame
+        .chunks_exact(3)
+        .zip(background.chunks_exact(3))
+        .map(|(a, b)| {
+            let d = (0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap_or(0);
+            if d > threshold {
+                255
+            } else {
+                0
+            }
+        })
+        .collect()
+}
+
+fn morph(mask: &[u8], w: usize, h: usize, dilate: bool) -> Vec<u8> {
+    let mut out = vec![0u8; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let mut v = !dilate;
+            'n: for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                    let on = xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < h && mask[yy as usize * w + xx as usize] != 0;
+                    if dilate && on {
+                        v = true;
+                        break 'n;
+                    }
+                    if !dilate && !on {
+                        v = false;
+                        break 'n;
+                    }
+                }
+            }
+            out[y * w + x] = if v { 255 } else { 0 };
+        }
+    }
+    out
+}
+
+/// Morphological opening (erode then dilate, 3×3), removing specks.
+#[must_use]
+pub fn open(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
+    morph(&morph(mask, w, h, false), w, h, true)
+}
+
+/// Morphological closing (dilate then erode, 3×3), filling pinholes.
+#[must_use]
+pub fn close(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
+    morph(&morph(mask, w, h, true), w, h, false)
+}
+
+/// A connected component of a mask.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Component {
+    /// Label in the label image (1-based).
+    pub label: u32,
+    /// Pixels.
+    pub area: usize,
+    /// Box x, y, w, h.
+    pub bbox: [usize; 4],
+}
+
+/// 8-connected components of a mask: labels per pixel (0 = background) and the components.
+#[must_use]
+pub fn components(mask: &[u8], w: usize, h: usize) -> (Vec<u32>, Vec<Component>) {
+    let mut labels = vec![0u32; w * h];
+    let mut comps = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..w * h {
+        if mask[start] == 0 || labels[start] != 0 {
+            continue;
+        }
+        let label = comps.len() as u32 + 1;
+        let (mut x0, mut y0, mut x1, mut y1, mut area) = (usize::MAX, usize::MAX, 0, 0, 0);
+        labels[start] = label;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            let (x, y) = (i % w, i / w);
+            area += 1;
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                    if xx < 0 || yy < 0 || xx as usize >= w || yy as usize >= h {
+                        continue;
+                    }
+                    let j = yy as usize * w + xx as usize;
+                    if mask[j] != 0 && labels[j] == 0 {
+                        labels[j] = label;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        comps.push(Component { label, area, bbox: [x0, y0, x1 - x0 + 1, y1 - y0 + 1] });
+    }
+    (labels, comps)
+}
+
+fn overlap(a: [usize; 4], b: [usize; 4]) -> usize {
+    let x0 = a[0].max(b[0]);
+    let y0 = a[1].max(b[1]);
+    let x1 = (a[0] + a[2]).min(b[0] + b[2]);
+    let y1 = (a[1] + a[3]).min(b[1] + b[3]);
+    if x1 > x0 && y1 > y0 {
+        (x1 - x0) * (y1 - y0)
+    } else {
+        0
+    }
+}
+
+/// Keeps the main figure: among components of at least `min_area` pixels, the one overlapping
+/// `previous` (the last frame's box, grown by its own size) the most, else the largest. Nearby
+/// fragments (limbs cut off by a similar background) whose boxes touch the chosen one's grown box
+/// are kept too. Returns the mask of what is kept and its box, or `None` when nothing qualifies.
+#[must_use]
+pub fn main_figure(mask: &[u8], w: usize, h: usize, min_area: usize, previous: Option<[usize; 4]>) -> Option<(Vec<u8>, [usize; 4])> {
+    let (labels, comps) = components(mask, w, h);
+    let big: Vec<&Component> = comps.iter().filter(|c| c.area >= min_area).collect();
+    let grow = |b: [usize; 4], k: usize| -> [usize; 4] {
+        let (gx, gy) = (b[2] / k, b[3] / k);
+        [b[0].saturating_sub(gx), b[1].saturating_sub(gy), b[2] + 2 * gx, b[3] + 2 * gy]
+    };
+    let chosen = match previous {
+        Some(p) => {
+            let g = grow(p, 2);
+            big.iter().copied().filter(|c| overlap(c.bbox, g) > 0).max_by_key(|c| (overlap(c.bbox, g), c.area)).or_else(|| big.iter().copied().max_by_key(|c| c.area))
+        }
+        None => big.iter().copied().max_by_key(|c| c.area),
+    }?;
+    let near = grow(chosen.bbox, 8);
+    let keep: Vec<u32> = comps.iter().filter(|c| c.label == chosen.label || (c.area * 20 >= min_area && overlap(c.bbox, near) > 0)).map(|c| c.label).collect();
+    let mut out = vec![0u8; w * h];
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (i, l) in labels.iter().enumerate() {
+        if *l != 0 && keep.contains(l) {
+            out[i] = 255;
+            let (x, y) = (i % w, i / w);
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+        }
+    }
+    Some((out, [x0, y0, x1 - x0 + 1, y1 - y0 + 1]))
+}
+
+/// Fills holes: background pixels not connected to the image border become foreground.
+#[must_use]
+pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let inv: Vec<u8> = mask.iter().map(|m| if *m == 0 { 255 } else { 0 }).collect();
+    let (labels, comps) = components(&inv, w, h);
+    let border: Vec<u32> = comps.iter().filter(|c| c.bbox[0] == 0 || c.bbox[1] == 0 || c.bbox[0] + c.bbox[2] == w || c.bbox[1] + c.bbox[3] == h).map(|c| c.label).collect();
+    mask.iter().zip(&labels).map(|(m, l)| if *m != 0 || (*l != 0 && !border.contains(l)) { 255 } else { 0 }).collect()
+}
+
+/// A soft matte: the 3×3 mean of the binary mask, so the figure's edge gets partial alpha.
+#[must_use]
+pub fn feather(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let mut out = vec![0u8; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let mut sum = 0u32;
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (xx, yy) = ((x as i64 + dx).clamp(0, w as i64 - 1) as usize, (y as i64 + dy).clamp(0, h as i64 - 1) as usize);
+                    sum += u32::from(mask[yy * w + xx]);
+                }
+            }
+            out[y * w + x] = ((sum + 4) / 9) as u8;
+        }
+    }
+    out
+}
+
+/// Intersection over union of two binary masks (1 when both are empty).
+#[must_use]
+pub fn iou(a: &[u8], b: &[u8]) -> f64 {
+    let (mut i, mut u) = (0usize, 0usize);
+    for (x, y) in a.iter().zip(b) {
+        let (x, y) = (*x >= 128, *y >= 128);
+        i += usize::from(x && y);
+        u += usize::from(x || y);
+    }
+    if u == 0 {
+        1.0
+    } else {
+        i as f64 / u as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_ignores_a_passing_object() {
+        let (w, h) = (4, 1);
+        let bg = vec![10u8; 12];
+        let mut moving: Vec<Vec<u8>> = (0..5).map(|_| bg.clone()).collect();
+        moving[1][0] = 200;
+        moving[3][0] = 220;
+        let refs: Vec<&[u8]> = moving.iter().map(|v| &v[..]).collect();
+        assert_eq!(median_background(&refs, w, h), bg);
+    }
+
+    #[test]
+    fn main_figure_tracks_and_ignores_specks() {
+        let (w, h) = (20, 10);
+        let mut m = vec![0u8; w * h];
+        for y in 2..8 {
+            for x in 3..6 {
+                m[y * w + x] = 255; // the figure, 18 px
+            }
+        }
+        for y in 1..9 {
+            for x in 12..17 {
+                m[y * w + x] = 255; // a larger passer-by, 40 px
+            }
+        }
+        m[19] = 255; // a speck
+        let (keep, b) = main_figure(&m, w, h, 10, Some([3, 2, 3, 6])).unwrap();
+        assert_eq!(b, [3, 2, 3, 6], "tracked the previous box, not the largest blob");
+        assert_eq!(keep.iter().filter(|v| **v != 0).count(), 18);
+        let (_, b) = main_figure(&m, w, h, 10, None).unwrap();
+        assert_eq!(b, [12, 1, 5, 8]);
+        assert!(main_figure(&m, w, h, 100, None).is_none());
+    }
+
+    #[test]
+    fn morphology_holes_feather_and_iou() {
+        let (w, h) = (7, 7);
+        let mut m = vec![0u8; w * h];
+        for y in 1..6 {
+            for x in 1..6 {
+                m[y * w + x] = 255;
+            }
+        }
+        m[3 * w + 3] = 0;
+        assert_eq!(fill_holes(&m, w, h)[3 * w + 3], 255);
+        assert_eq!(close(&m, w, h)[3 * w + 3], 255);
+        let mut speck = vec![0u8; w * h];
+        speck[10] = 255;
+        assert!(open(&speck, w, h).iter().all(|v| *v == 0));
+        let f = feather(&m, w, h);
+        assert!(f[w + 1] > 0 && f[w + 1] < 255 && f[2 * w + 2] == 255 - 255 / 9 || f[2 * w + 2] > 200);
+        assert_eq!(iou(&m, &m), 1.0);
+        assert!(iou(&m, &vec![0; w * h]) == 0.0);
+    }
+}

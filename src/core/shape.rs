@@ -1,0 +1,239 @@
+//! Shape comparison for crossover edges, the coarse stages of Sec. III-B: the bounding-box aspect
+//! ratio (Eq. 1) and shape contexts on the outer contour (Eq. 2–3).
+//!
+//! Reference: J. Kobayashi, C. Bi, S. Takahashi, "Sophisticated Construction and Search of 2D
+//! Motion Graphs for Synthesizing Videos", Sec. III-B; S. Belongie, J. Malik, J. Puzicha, "Shape
+//! matching and object recognition using shape contexts", IEEE TPAMI 24(4), 2002,
+//! doi:10.1109/34.993558.
+
+/// Radial bins of a shape context (Belongie et al.'s usual choice).
+pub const RADIAL_BINS: usize = 5;
+/// Angular bins of a shape context.
+pub const ANGULAR_BINS: usize = 12;
+/// Length of one shape-context histogram.
+pub const BINS: usize = RADIAL_BINS * ANGULAR_BINS;
+
+/// Eq. (1): aspect-ratio dissimilarity `D_a = |a_i − a_j| / a_i + |a_i − a_j| / a_j`, `a = w / h`.
+#[must_use]
+pub fn aspect_dissimilarity(a_i: f64, a_j: f64) -> f64 {
+    let d = (a_i - a_j).abs();
+    d / a_i + d / a_j
+}
+
+/// The outer contour of the largest blob of a mask (`w × h`, non-zero = inside), traced with
+/// Moore-neighbour tracing from the first inside pixel in raster order, as pixel centres in order.
+/// Empty for an empty mask.
+#[must_use]
+pub fn outer_contour(mask: &[u8], w: usize, h: usize) -> Vec<[f32; 2]> {
+    let inside = |x: i64, y: i64| x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && mask[y as usize * w + x as usize] != 0;
+    let Some(start) = (0..w * h).find(|&i| mask[i] != 0) else { return Vec::new() };
+    let (sx, sy) = ((start % w) as i64, (start / w) as i64);
+    // Clockwise neighbours starting west.
+    const N: [(i64, i64); 8] = [(-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1)];
+    let mut out = vec![[sx as f32 + 0.5, sy as f32 + 0.5]];
+    let (mut cx, mut cy) = (sx, sy);
+    // We entered the start pixel from the west (its west neighbour is outside by raster order).
+    let mut back = 0usize;
+    let limit = 4 * w * h + 8;
+    for _ in 0..limit {
+        let mut found = None;
+        for k in 1..=8 {
+            let d = (back + k) % 8;
+            let (nx, ny) = (cx + N[d].0, cy + N[d].1);
+            if inside(nx, ny) {
+                found = Some((nx, ny, d));
+                break;
+            }
+        }
+        let Some((nx, ny, d)) = found else { break }; // isolated pixel
+        // The new backtrack direction points from the new pixel to the previous neighbour checked.
+        back = (d + 4 + 1) % 8;
+        cx = nx;
+        cy = ny;
+        if cx == sx && cy == sy {
+            break;
+        }
+        out.push([cx as f32 + 0.5, cy as f32 + 0.5]);
+    }
+    out
+}
+
+/// `n` points spaced uniformly by arc length along a closed contour.
+#[must_use]
+pub fn resample(contour: &[[f32; 2]], n: usize) -> Vec<[f32; 2]> {
+    if contour.is_empty() || n == 0 {
+        return Vec::new();
+    }
+    let m = contour.len();
+    let seg = |i: usize| {
+        let (a, b) = (contour[i], contour[(i + 1) % m]);
+        ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
+    };
+    let total: f32 = (0..m).map(seg).sum();
+    if total <= 0.0 {
+        return vec![contour[0]; n];
+    }
+    let step = total / n as f32;
+    let mut out = Vec::with_capacity(n);
+    let (mut i, mut acc) = (0usize, 0.0f32);
+    for k in 0..n {
+        let target = k as f32 * step;
+        while acc + seg(i) < target && i < m - 1 {
+            acc += seg(i);
+            i += 1;
+        }
+        let l = seg(i).max(1e-6);
+        let t = ((target - acc) / l).clamp(0.0, 1.0);
+        let (a, b) = (contour[i], contour[(i + 1) % m]);
+        out.push([a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]);
+    }
+    out
+}
+
+/// Shape contexts of contour points already normalised by the sprite height: for each point, a
+/// log-polar histogram (radius from 1/32 to 2 heights in [`RADIAL_BINS`] log steps, clamped at
+/// both ends; [`ANGULAR_BINS`] angles) of where the other points fall, normalised to sum 1.
+/// These are the feature vectors `f_{i,k}` of Eq. (2).
+#[must_use]
+pub fn shape_contexts(points: &[[f32; 2]]) -> Vec<[f32; BINS]> {
+    let n = points.len();
+    let (r_min, r_max) = (1.0f32 / 32.0, 2.0f32);
+    let log_span = (r_max / r_min).ln();
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let mut hist = [0.0f32; BINS];
+            for (j, q) in points.iter().enumerate() {
+                if i == j {
+                    continue;
+                }
+                let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                let r = (dx * dx + dy * dy).sqrt().max(r_min);
+                let rb = (((r / r_min).ln() / log_span) * RADIAL_BINS as f32).floor().clamp(0.0, RADIAL_BINS as f32 - 1.0) as usize;
+                let a = dy.atan2(dx) + std::f32::consts::PI;
+                let ab = ((a / std::f32::consts::TAU) * ANGULAR_BINS as f32).floor().clamp(0.0, ANGULAR_BINS as f32 - 1.0) as usize;
+                hist[rb * ANGULAR_BINS + ab] += 1.0;
+            }
+            let s = (n.max(2) - 1) as f32;
+            hist.iter_mut().for_each(|v| *v /= s);
+            hist
+        })
+        .collect()
+}
+
+fn dist(a: &[f32; BINS], b: &[f32; BINS]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt()
+}
+
+/// Eq. (2)–(3): `D_c = Σ_k ‖f_{i,k} − f_{j,m*}‖ / N_i + Σ_k ‖f_{j,k} − f_{i,n*}‖ / N_j`, each
+/// descriptor matched to its nearest descriptor of the other sprite, both ways.
+#[must_use]
+pub fn shape_context_dissimilarity(fi: &[[f32; BINS]], fj: &[[f32; BINS]]) -> f64 {
+    if fi.is_empty() || fj.is_empty() {
+        return f64::INFINITY;
+    }
+    let one_way = |a: &[[f32; BINS]], b: &[[f32; BINS]]| -> f64 {
+        a.iter().map(|x| b.iter().map(|y| dist(x, y)).fold(f32::MAX, f32::min) as f64).sum::<f64>() / a.len() as f64
+    };
+    one_way(fi, fj) + one_way(fj, fi)
+}
+
+/// The contour descriptor of a sprite mask: `n` points along the outer contour, normalised by the
+/// mask's box height (Fig. 3(b)), and their shape contexts.
+#[must_use]
+pub fn describe(mask: &[u8], w: usize, h: usize, n: usize) -> (Vec<[f32; 2]>, Vec<[f32; BINS]>) {
+    let c = outer_contour(mask, w, h);
+    let hn = h.max(1) as f32;
+    let pts: Vec<[f32; 2]> = resample(&c, n).into_iter().map(|p| [p[0] / hn, p[1] / hn]).collect();
+    let sc = shape_contexts(&pts);
+    (pts, sc)
+}
+
+/// A cheap whole-sprite summary for the shortlist: the mean of its shape contexts.
+#[must_use]
+pub fn summary(sc: &[[f32; BINS]]) -> [f32; BINS] {
+    let mut m = [0.0f32; BINS];
+    for h in sc {
+        for (a, b) in m.iter_mut().zip(h) {
+            *a += b;
+        }
+    }
+    let n = sc.len().max(1) as f32;
+    m.iter_mut().for_each(|v| *v /= n);
+    m
+}
+
+/// Mirrors shape contexts left-right (angle θ ↦ π − θ), so a mirrored sprite's descriptors come
+/// without re-tracing it.
+#[must_use]
+pub fn mirror_contexts(sc: &[[f32; BINS]]) -> Vec<[f32; BINS]> {
+    sc.iter()
+        .map(|h| {
+            let mut out = [0.0f32; BINS];
+            for r in 0..RADIAL_BINS {
+                for a in 0..ANGULAR_BINS {
+                    // Bin a covers angles [a, a+1)·30° − 180°; mirroring x maps angle φ to π − φ.
+                    let m = (ANGULAR_BINS + ANGULAR_BINS / 2 - 1 - a) % ANGULAR_BINS;
+                    out[r * ANGULAR_BINS + m] = h[r * ANGULAR_BINS + a];
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rect_mask(w: usize, h: usize, x0: usize, y0: usize, x1: usize, y1: usize) -> Vec<u8> {
+        (0..w * h).map(|i| if (x0..x1).contains(&(i % w)) && (y0..y1).contains(&(i / w)) { 255 } else { 0 }).collect()
+    }
+
+    #[test]
+    fn aspect_is_symmetric_and_zero_on_equal() {
+        assert_eq!(aspect_dissimilarity(0.5, 0.5), 0.0);
+        assert!((aspect_dissimilarity(0.5, 1.0) - aspect_dissimilarity(1.0, 0.5)).abs() < 1e-12);
+        assert!((aspect_dissimilarity(0.5, 1.0) - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn contour_of_a_rectangle_walks_its_border() {
+        let m = rect_mask(10, 8, 2, 1, 7, 6);
+        let c = outer_contour(&m, 10, 8);
+        // The border of a 5×5 square has 16 pixels.
+        assert_eq!(c.len(), 16);
+        assert!(c.iter().all(|p| p[0] == 2.5 || p[0] == 6.5 || p[1] == 1.5 || p[1] == 5.5));
+        let r = resample(&c, 32);
+        assert_eq!(r.len(), 32);
+    }
+
+    #[test]
+    fn shape_contexts_tell_shapes_apart() {
+        let tall = rect_mask(20, 40, 5, 2, 15, 38);
+        let tall2 = rect_mask(22, 40, 6, 3, 16, 39);
+        let wide = rect_mask(40, 20, 2, 5, 38, 15);
+        let (_, a) = describe(&tall, 20, 40, 48);
+        let (_, b) = describe(&tall2, 22, 40, 48);
+        let (_, c) = describe(&wide, 40, 20, 48);
+        let same = shape_context_dissimilarity(&a, &b);
+        let other = shape_context_dissimilarity(&a, &c);
+        assert!(same < other * 0.5, "same {same} other {other}");
+        assert!((shape_context_dissimilarity(&a, &c) - shape_context_dissimilarity(&c, &a)).abs() < 1e-9);
+        assert!(a.iter().all(|h| (h.iter().sum::<f32>() - 1.0).abs() < 1e-4));
+    }
+
+    #[test]
+    fn mirrored_contexts_match_a_mirrored_shape() {
+        // An L shape and its mirror image.
+        let (w, h) = (20, 30);
+        let l: Vec<u8> = (0..w * h).map(|i| { let (x, y) = (i % w, i / w); if (2..8).contains(&x) && (2..28).contains(&y) || (2..18).contains(&x) && (22..28).contains(&y) { 255 } else { 0 } }).collect();
+        let flipped: Vec<u8> = (0..w * h).map(|i| l[(i / w) * w + (w - 1 - i % w)]).collect();
+        let (_, a) = describe(&l, w, h, 64);
+        let (_, b) = describe(&flipped, w, h, 64);
+        let direct = shape_context_dissimilarity(&a, &b);
+        let via_mirror = shape_context_dissimilarity(&mirror_contexts(&a), &b);
+        assert!(via_mirror < direct * 0.5, "mirror {via_mirror} direct {direct}");
+    }
+}
