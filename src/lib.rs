@@ -8,8 +8,12 @@
 pub mod core;
 mod plugin;
 pub mod example;
+pub mod quality;
 pub mod storage;
 pub mod synth;
 
 pub use crate::core::format::{FormatError, GraphFile};
 pub use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage};
+
+#[cfg(feature = "builder")]
+pub mod builder;

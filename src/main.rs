@@ -1,11 +1,14 @@
 //! `spritegraph`: build, inspect and export 2D motion graphs.
+//!
+//! Subcommands: `synth` (the synthetic actor), `build` (video → graph), `info`, `export`,
+//! `example`, `bench quality` and `bench build`.
 
-use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
-use spritegraph::core::stats::stats;
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use spritegraph::core::stats::{stats, GraphStats};
 use spritegraph::storage::open_graph;
-use std::io::Write;
-use std::path::PathBuf;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
 
 /// SpriteGraph: video sprites in a 2D motion graph (Kobayashi et al.), for OpenFX hosts.
 #[derive(Debug, Parser)]
@@ -17,6 +20,27 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Render the synthetic actor (frames, true masks, part maps, truth.json) into a folder.
+    Synth {
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Frames of the script to render (the full script is 600).
+        #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u32).range(1..=600))]
+        frames: u32,
+        /// Width (height is 3/4 of it).
+        #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(64..=4096))]
+        width: u32,
+        /// Seed of the background and the noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Also write video.mp4 (needs OpenCV's video writer).
+        #[arg(long)]
+        video: bool,
+    },
+    /// Build a motion graph from a video or an image sequence (`dir/frame_%04d.png`).
+    #[cfg(feature = "builder")]
+    Build(BuildArgs),
     /// Print a graph file's statistics (frames, sprites, edges, strongly connected share).
     Info {
         /// The .sgraph file.
@@ -42,6 +66,108 @@ enum Command {
         #[arg(long, default_value_t = 24, value_parser = clap::value_parser!(u32).range(1..=10_000))]
         poses: u32,
     },
+    /// Benchmarks and quality figures.
+    #[cfg(feature = "builder")]
+    #[command(subcommand)]
+    Bench(Bench),
+}
+
+#[cfg(feature = "builder")]
+#[derive(Debug, Subcommand)]
+enum Bench {
+    /// Segmentation IoU, crossover precision/recall and sequential d error on the synthetic actor.
+    Quality(BenchArgs),
+    /// Milliseconds per frame per stage, and the shortlist's recall against exhaustive matching.
+    Build(BenchArgs),
+}
+
+#[cfg(feature = "builder")]
+#[derive(Debug, Args)]
+struct BenchArgs {
+    /// Frames of the synthetic script.
+    #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u32).range(2..=600))]
+    frames: u32,
+    /// Width of the synthetic clip.
+    #[arg(long, default_value_t = 640)]
+    width: u32,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Keep the synthetic data here instead of a temporary folder.
+    #[arg(long)]
+    keep: Option<PathBuf>,
+}
+
+#[cfg(feature = "builder")]
+#[derive(Debug, Args)]
+struct BuildArgs {
+    /// Input video file, or an image sequence pattern such as `frames/frame_%04d.png`.
+    input: PathBuf,
+    /// Output graph file (.sgraph), written atomically.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// First frame to use (0-based).
+    #[arg(long, default_value_t = 0)]
+    first: u32,
+    /// Last frame to use (inclusive); default: the end.
+    #[arg(long)]
+    last: Option<u32>,
+    /// Region of interest `x,y,w,h` in source pixels; the rest of the frame is ignored.
+    #[arg(long, value_parser = parse_rect)]
+    roi: Option<[u32; 4]>,
+    /// Integer downscale factor applied after the region of interest.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=16))]
+    downscale: u32,
+    /// Do not add mirrored sprites (they are on by default, doubling the nodes as in Table I).
+    #[arg(long)]
+    no_mirrors: bool,
+    /// Background difference threshold in 8-bit codes (max over R, G, B).
+    #[arg(long, default_value_t = 28)]
+    threshold: u8,
+    /// Smallest blob, in pixels, that can be the figure; smaller blobs are ignored.
+    #[arg(long, default_value_t = 400)]
+    min_area: usize,
+    /// GrabCut iterations refining each frame's mask (0: background model only).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(0..=10))]
+    grabcut_iterations: i32,
+    /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation.
+    #[arg(long)]
+    mattes: Option<PathBuf>,
+    /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too).
+    #[arg(long, value_parser = parse_rect)]
+    seed_box: Option<[u32; 4]>,
+    /// Eq. (1) threshold: largest aspect-ratio dissimilarity of a crossover pair.
+    #[arg(long, default_value_t = 0.12)]
+    max_aspect: f64,
+    /// Eq. (2) threshold: largest shape-context dissimilarity of a crossover pair.
+    #[arg(long, default_value_t = 0.11)]
+    max_shape: f64,
+    /// Eq. (4) threshold: largest aligned colour difference (RGB in 0..1) of a crossover pair.
+    #[arg(long, default_value_t = 0.085)]
+    max_colour: f64,
+    /// Candidates per sprite kept by the shortlist before exact matching (0: exhaustive).
+    #[arg(long, default_value_t = 24)]
+    shortlist: usize,
+    /// Frames closer than this are never joined by a crossover.
+    #[arg(long, default_value_t = 12)]
+    min_gap: u32,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Print the statistics as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_rect(s: &str) -> std::result::Result<[u32; 4], String> {
+    let v: Vec<u32> = s.split(',').map(|p| p.trim().parse::<u32>()).collect::<std::result::Result<_, _>>().map_err(|e| format!("expected x,y,w,h: {e}"))?;
+    match v.as_slice() {
+        [x, y, w, h] if *w > 0 && *h > 0 => Ok([*x, *y, *w, *h]),
+        _ => Err("expected four numbers x,y,w,h with w, h > 0".into()),
+    }
 }
 
 #[derive(serde::Serialize)]
@@ -52,8 +178,8 @@ struct Export<'a> {
 }
 
 /// Writes `bytes` to `path` atomically (temporary file beside it, then rename).
-fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let mut tmp = tempfile::NamedTempFile::new_in(dir).with_context(|| format!("cannot write in {}", dir.display()))?;
     tmp.write_all(bytes).with_context(|| format!("writing {}", path.display()))?;
     tmp.as_file().sync_all()?;
@@ -61,23 +187,203 @@ fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+fn print_stats(file: &Path, s: &GraphStats) {
+    println!("file                  {}", file.display());
+    println!("frames                {}", s.frames);
+    println!("preprocessing (s)     {:.1}", s.build_seconds);
+    println!("sprites               {} ({} mirrored)", s.sprites, s.mirrored_sprites);
+    println!("sequential edges      {}", s.sequential_edges);
+    println!("crossover edges       {}", s.crossover_edges);
+    println!("largest SCC           {:.1}%", s.largest_scc_fraction * 100.0);
+    println!("source size           {}x{}", s.width, s.height);
+}
+
+fn show_progress(quiet: bool) -> bool {
+    !quiet && std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none() && std::env::var("TERM").map_or(true, |t| t != "dumb")
+}
+
+fn synth(output: &Path, frames: u32, width: u32, seed: u64, video: bool) -> Result<spritegraph::synth::Truth> {
+    let height = width * 3 / 4;
+    let actor = spritegraph::synth::Actor::new(width, height, seed);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let truth = spritegraph::synth::write_dataset(output, &actor, frames, &|| {
+        done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    })
+    .map_err(anyhow::Error::msg)?;
+    if video {
+        #[cfg(feature = "builder")]
+        {
+            let rgb: Vec<Vec<u8>> = (0..frames).map(|f| actor.frame(f).rgb).collect();
+            spritegraph::builder::video::write(&output.join("video.mp4"), &rgb, width, height, 25.0)?;
+        }
+        #[cfg(not(feature = "builder"))]
+        bail!("--video needs the builder feature (OpenCV)");
+    }
+    Ok(truth)
+}
+
+#[cfg(feature = "builder")]
+fn build_options(a: &BuildArgs) -> Result<spritegraph::builder::BuildOptions> {
+    use spritegraph::builder::{video::ReadOptions, BuildOptions};
+    if let Some(l) = a.last {
+        if l < a.first {
+            bail!("--last {l} is before --first {}", a.first);
+        }
+    }
+    for (name, v) in [("--max-aspect", a.max_aspect), ("--max-shape", a.max_shape), ("--max-colour", a.max_colour)] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("{name} must be a non-negative number, got {v}");
+        }
+    }
+    let mut o = BuildOptions {
+        read: ReadOptions { first: a.first, last: a.last, roi: a.roi, downscale: a.downscale },
+        threshold: a.threshold,
+        min_area: a.min_area.max(1),
+        grabcut_iterations: a.grabcut_iterations,
+        seed_box: a.seed_box.map(|r| r.map(|v| v as usize)),
+        mattes: a.mattes.clone(),
+        progress: show_progress(a.quiet || a.json),
+        ..BuildOptions::default()
+    };
+    o.matching.max_aspect = a.max_aspect;
+    o.matching.max_shape = a.max_shape;
+    o.matching.max_colour = a.max_colour;
+    o.matching.shortlist = a.shortlist;
+    o.matching.min_gap = a.min_gap;
+    o.matching.mirrors = !a.no_mirrors;
+    Ok(o)
+}
+
+#[cfg(feature = "builder")]
+fn set_threads(n: Option<usize>) -> Result<()> {
+    if let Some(n) = n {
+        if n == 0 {
+            bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("thread pool")?;
+    }
+    Ok(())
+}
+
+#[cfg(feature = "builder")]
+fn cmd_build(a: BuildArgs) -> Result<()> {
+    set_threads(a.threads)?;
+    let opts = build_options(&a)?;
+    let (g, report) = spritegraph::builder::build(&a.input, &a.output, &opts).with_context(|| format!("building {}", a.input.display()))?;
+    let s = stats(&g.meta, &g.nodes, &g.edges);
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+        return Ok(());
+    }
+    print_stats(&a.output, &s);
+    let f = report.frames.max(1) as f64;
+    println!("frames with a figure  {}/{}", report.cut_frames, report.frames);
+    println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  write {:.2}", report.seconds.decode, report.seconds.segment, report.seconds.matching, report.seconds.write);
+    println!("ms per frame          {:.1}", (report.seconds.decode + report.seconds.segment + report.seconds.matching + report.seconds.write) * 1000.0 / f);
+    let c = report.assemble.counts;
+    println!("pairs                 considered {}  Eq.1 {}  shortlist {}  Eq.2 {}  Eq.4 {}  local minima {}", c.considered, c.aspect, c.shortlisted, c.shape, c.colour, c.minima);
+    println!("pruned (not in SCC)   {} nodes, {} edges", report.assemble.pruned_nodes, report.assemble.pruned_edges);
+    Ok(())
+}
+
+#[cfg(feature = "builder")]
+fn bench(which: Bench) -> Result<()> {
+    let (a, quality) = match which {
+        Bench::Quality(a) => (a, true),
+        Bench::Build(a) => (a, false),
+    };
+    let tmp = tempfile::tempdir()?;
+    let dir = a.keep.clone().unwrap_or_else(|| tmp.path().to_path_buf());
+    std::fs::create_dir_all(&dir)?;
+    let truth = synth(&dir, a.frames, a.width, 1, false)?;
+    let mut opts = spritegraph::builder::BuildOptions { progress: show_progress(a.json), ..Default::default() };
+    let input = dir.join("frames/frame_%04d.png");
+    let out = dir.join("bench.sgraph");
+    let t = std::time::Instant::now();
+    let (g, report) = spritegraph::builder::build(&input, &out, &opts)?;
+    let wall = t.elapsed().as_secs_f64();
+    let n = report.frames.max(1) as f64;
+    if quality {
+        let masks: Vec<Vec<u8>> = (0..a.frames).map(|f| image::open(dir.join(format!("masks/mask_{f:04}.png"))).map(|i| i.to_luma8().into_raw())).collect::<std::result::Result<_, _>>()?;
+        let (iou, worst) = spritegraph::quality::segmentation_iou(&report.masks, &masks);
+        let frame_of: Vec<u32> = report.cuts.iter().map(|c| c.frame).collect();
+        let (precision, recall, n_true) = spritegraph::quality::crossover_scores(&report.assemble.pairs, &frame_of, &truth, opts.matching.min_gap);
+        let (d_err, root_err) = spritegraph::quality::sequential_errors(&g, &truth);
+        let q = spritegraph::quality::Quality { iou, iou_worst: worst, crossover_precision: precision, crossover_recall: recall, pairs_found: report.assemble.pairs.len(), pairs_true: n_true, sequential_d_error_px: d_err, sequential_root_error_px: root_err };
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&q)?);
+        } else {
+            println!("frames                    {}", report.frames);
+            println!("segmentation IoU          mean {:.4}  worst {:.4}", q.iou, q.iou_worst);
+            println!("crossover precision       {:.3} ({} pairs joined, pose RMSE <= {} rad)", q.crossover_precision, q.pairs_found, spritegraph::quality::POSE_RMSE_OK);
+            println!("crossover recall          {:.3} ({} truly similar pairs)", q.crossover_recall, q.pairs_true);
+            println!("sequential d error (px)   {:.3} vs true anchor motion, {:.3} vs true root motion", q.sequential_d_error_px, q.sequential_root_error_px);
+        }
+        return Ok(());
+    }
+    // Shortlist recall: the pairs exhaustive matching finds, and how many the shortlist keeps.
+    opts.matching.shortlist = 0;
+    let shapes = spritegraph::core::assemble::shapes(&report.cuts);
+    let t = std::time::Instant::now();
+    let (exhaustive, _) = spritegraph::core::crossover::find_pairs(&shapes, &opts.matching);
+    let exhaustive_s = t.elapsed().as_secs_f64();
+    let found = |p: &spritegraph::core::crossover::Pair| report.assemble.pairs.iter().any(|q| q.a == p.a && q.b == p.b && q.mirror == p.mirror);
+    let kept = exhaustive.iter().filter(|p| found(p)).count();
+    let shortlist_recall = if exhaustive.is_empty() { 1.0 } else { kept as f64 / exhaustive.len() as f64 };
+    #[derive(serde::Serialize)]
+    struct BuildBench {
+        frames: usize,
+        ms_per_frame: f64,
+        decode_ms_per_frame: f64,
+        segment_ms_per_frame: f64,
+        match_ms_per_frame: f64,
+        write_ms_per_frame: f64,
+        shortlist_recall: f64,
+        exhaustive_pairs: usize,
+        exhaustive_match_ms_per_frame: f64,
+        threads: usize,
+    }
+    let s = report.seconds;
+    let b = BuildBench {
+        frames: report.frames,
+        ms_per_frame: wall * 1000.0 / n,
+        decode_ms_per_frame: s.decode * 1000.0 / n,
+        segment_ms_per_frame: s.segment * 1000.0 / n,
+        match_ms_per_frame: s.matching * 1000.0 / n,
+        write_ms_per_frame: s.write * 1000.0 / n,
+        shortlist_recall,
+        exhaustive_pairs: exhaustive.len(),
+        exhaustive_match_ms_per_frame: exhaustive_s * 1000.0 / n,
+        threads: rayon::current_num_threads(),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&b)?);
+    } else {
+        println!("frames {} at {}x{}, {} threads", b.frames, a.width, a.width * 3 / 4, b.threads);
+        println!("ms per frame: all {:.1} = decode {:.1} + segment {:.1} + match/attributes {:.1} + write {:.1}", b.ms_per_frame, b.decode_ms_per_frame, b.segment_ms_per_frame, b.match_ms_per_frame, b.write_ms_per_frame);
+        println!("shortlist recall {:.3} of {} exhaustive pairs (exhaustive matching {:.1} ms per frame)", b.shortlist_recall, b.exhaustive_pairs, b.exhaustive_match_ms_per_frame);
+    }
+    Ok(())
+}
+
 fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Synth { output, frames, width, seed, video } => {
+            let t = synth(&output, frames, width, seed, video)?;
+            eprintln!("wrote {} frames of {}x{} to {}", t.frames.len(), t.width, t.height, output.display());
+        }
+        #[cfg(feature = "builder")]
+        Command::Build(a) => cmd_build(a)?,
+        #[cfg(feature = "builder")]
+        Command::Bench(b) => bench(b)?,
         Command::Info { file, json } => {
             let g = open_graph(&file).with_context(|| format!("cannot read graph {}", file.display()))?;
             let s = stats(g.meta(), g.nodes(), g.edges());
             if json {
                 println!("{}", serde_json::to_string_pretty(&s)?);
             } else {
-                println!("file                  {}", file.display());
-                println!("frames                {}", s.frames);
-                println!("preprocessing (s)     {:.1}", s.build_seconds);
-                println!("sprites               {} ({} mirrored)", s.sprites, s.mirrored_sprites);
-                println!("sequential edges      {}", s.sequential_edges);
-                println!("crossover edges       {}", s.crossover_edges);
-                println!("largest SCC           {:.1}%", s.largest_scc_fraction * 100.0);
-                println!("source size           {}x{}", s.width, s.height);
+                print_stats(&file, &s);
             }
         }
         Command::Export { file, output } => {

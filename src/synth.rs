@@ -449,3 +449,63 @@ mod tests {
         assert!(script(150, 640, 480).0.rmse(&p) > 0.5);
     }
 }
+
+/// The ground-truth file of a synthetic clip (`truth.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Truth {
+    /// Frame width.
+    pub width: u32,
+    /// Frame height.
+    pub height: u32,
+    /// Frames per second.
+    pub fps: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Part names; part id `k` in the part maps is `parts[k - 1]`.
+    pub parts: Vec<String>,
+    /// Per-frame truth.
+    pub frames: Vec<FrameTruth>,
+}
+
+/// Writes `frames` frames of the standard script into `dir`: `frames/frame_NNNN.png` (the clip,
+/// readable as the image sequence `frames/frame_%04d.png`), `masks/mask_NNNN.png`,
+/// `parts/parts_NNNN.png` and `truth.json`. Calls `progress` once per frame written.
+///
+/// # Errors
+/// I/O and encoding errors, naming the file.
+pub fn write_dataset(dir: &std::path::Path, actor: &Actor, frames: u32, progress: &(dyn Fn() + Sync)) -> Result<Truth, String> {
+    for sub in ["frames", "masks", "parts"] {
+        std::fs::create_dir_all(dir.join(sub)).map_err(|e| format!("create {}: {e}", dir.join(sub).display()))?;
+    }
+    let (w, h) = (actor.width, actor.height);
+    let truths: Vec<FrameTruth> = (0..frames)
+        .into_par_iter()
+        .map(|f| {
+            let fr = actor.frame(f);
+            let save = |sub: &str, name: String, img: image::DynamicImage| -> Result<(), String> {
+                let p = dir.join(sub).join(name);
+                img.save(&p).map_err(|e| format!("write {}: {e}", p.display()))
+            };
+            let rgb = image::RgbImage::from_raw(w, h, fr.rgb).ok_or("frame size")?;
+            save("frames", format!("frame_{f:04}.png"), rgb.into())?;
+            let mask = image::GrayImage::from_raw(w, h, fr.mask).ok_or("mask size")?;
+            save("masks", format!("mask_{f:04}.png"), mask.into())?;
+            let parts = image::GrayImage::from_raw(w, h, fr.parts).ok_or("parts size")?;
+            save("parts", format!("parts_{f:04}.png"), parts.into())?;
+            progress();
+            Ok(fr.truth)
+        })
+        .collect::<Result<_, String>>()?;
+    let truth = Truth { width: w, height: h, fps: 25.0, seed: actor.seed, parts: PARTS.iter().map(|s| s.to_string()).collect(), frames: truths };
+    let json = serde_json::to_vec_pretty(&truth).map_err(|e| e.to_string())?;
+    let path = dir.join("truth.json");
+    let tmp = dir.join(".truth.json.tmp");
+    std::fs::write(&tmp, json).and_then(|()| std::fs::rename(&tmp, &path)).map_err(|e| format!("write {}: {e}", path.display()))?;
+    Ok(truth)
+}
+
+/// The left-right mirror of a pose (swap sides, negate angles), for scoring mirrored matches.
+#[must_use]
+pub fn mirror_pose(p: &Pose) -> Pose {
+    Pose { torso: -p.torso, shoulder_l: -p.shoulder_r, elbow_l: -p.elbow_r, shoulder_r: -p.shoulder_l, elbow_r: -p.elbow_l, hip_l: -p.hip_r, knee_l: -p.knee_r, hip_r: -p.hip_l, knee_r: -p.knee_l }
+}

@@ -196,6 +196,12 @@ fn io_err(op: &'static str, path: &Path, source: std::io::Error) -> FormatError 
     FormatError::Io { op, path: path.display().to_string(), cause: source }
 }
 
+/// Whether a stored CRC matches. Fuzz builds (`--cfg fuzzing`) accept any CRC so the fuzzer can
+/// reach the structural checks behind them; those are what it is there to exercise.
+fn crc_ok(bytes: &[u8], stored: u32) -> bool {
+    cfg!(fuzzing) || crc32fast::hash(bytes) == stored
+}
+
 const fn align8(n: usize) -> usize {
     (n + 7) & !7
 }
@@ -425,7 +431,7 @@ impl GraphFile {
                 max: *SUPPORTED_VERSIONS.end(),
             });
         }
-        if crc32fast::hash(&b[..60]) != u32::from_le_bytes([b[60], b[61], b[62], b[63]]) {
+        if !crc_ok(&b[..60], u32::from_le_bytes([b[60], b[61], b[62], b[63]])) {
             return Err(FormatError::HeaderChecksum);
         }
         if h.u32() as usize != HEADER_LEN {
@@ -441,7 +447,7 @@ impl GraphFile {
         }
         let table_crc = h.u32();
         let table = &b[HEADER_LEN..DATA_START];
-        if crc32fast::hash(table) != table_crc {
+        if !crc_ok(table, table_crc) {
             return Err(FormatError::TableChecksum);
         }
 
@@ -467,7 +473,7 @@ impl GraphFile {
             if b.get(expected_start..off).is_some_and(|pad| pad.iter().any(|&x| x != 0)) {
                 return Err(layout("padding before it is not zero"));
             }
-            if section != Section::Pixels && crc32fast::hash(body) != crc {
+            if section != Section::Pixels && !crc_ok(body, crc) {
                 return Err(FormatError::SectionChecksum(section));
             }
             if i == SECTION_COUNT - 1 && end != b.len() {
@@ -601,7 +607,7 @@ impl GraphFile {
         let range = self.pixels.get(i).ok_or(FormatError::NoSprite { id, count: self.nodes.len() })?;
         let b: &[u8] = (*self.bytes).as_ref();
         let rgba = &b[range.clone()];
-        let ok = *self.verified[i].get_or_init(|| crc32fast::hash(rgba) == self.crcs[i]);
+        let ok = *self.verified[i].get_or_init(|| crc_ok(rgba, self.crcs[i]));
         if !ok {
             return Err(FormatError::SpriteChecksum(id));
         }

@@ -14,8 +14,10 @@
 #![deny(missing_docs)]
 
 pub mod align;
+pub mod assemble;
 pub mod colour;
 pub mod composite;
+pub mod crossover;
 pub mod format;
 pub mod graph;
 pub mod params;

@@ -91,23 +91,35 @@ pub fn resample(contour: &[[f32; 2]], n: usize) -> Vec<[f32; 2]> {
 }
 
 /// Shape contexts of contour points already normalised by the sprite height: for each point, a
-/// log-polar histogram (radius from 1/32 to 2 heights in [`RADIAL_BINS`] log steps, clamped at
+/// log-polar histogram (radius from 1/16 to 2 heights in [`RADIAL_BINS`] log steps, clamped at
 /// both ends; [`ANGULAR_BINS`] angles) of where the other points fall, normalised to sum 1.
 /// These are the feature vectors `f_{i,k}` of Eq. (2).
 #[must_use]
 pub fn shape_contexts(points: &[[f32; 2]]) -> Vec<[f32; BINS]> {
-    let n = points.len();
-    let (r_min, r_max) = (1.0f32 / 32.0, 2.0f32);
+    contexts_against(points, points)
+}
+
+/// Shape contexts of `centres` counting the points of `others` (a centre that is also among the
+/// others is skipped by distance 0). With `others` the dense contour, a descriptor barely depends
+/// on where along the contour the uniform samples happen to start.
+#[must_use]
+pub fn contexts_against(centres: &[[f32; 2]], others: &[[f32; 2]]) -> Vec<[f32; BINS]> {
+    let points = centres;
+    let n = others.len();
+    let (r_min, r_max) = (1.0f32 / 16.0, 2.0f32);
     let log_span = (r_max / r_min).ln();
     points
         .iter()
         .enumerate()
         .map(|(i, p)| {
+            let _ = i;
             let mut hist = [0.0f32; BINS];
-            for (j, q) in points.iter().enumerate() {
-                if i == j {
+            let mut counted = 0usize;
+            for q in others {
+                if q == p {
                     continue;
                 }
+                counted += 1;
                 let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
                 let r = (dx * dx + dy * dy).sqrt().max(r_min);
                 let rb = (((r / r_min).ln() / log_span) * RADIAL_BINS as f32).floor().clamp(0.0, RADIAL_BINS as f32 - 1.0) as usize;
@@ -115,7 +127,7 @@ pub fn shape_contexts(points: &[[f32; 2]]) -> Vec<[f32; BINS]> {
                 let ab = ((a / std::f32::consts::TAU) * ANGULAR_BINS as f32).floor().clamp(0.0, ANGULAR_BINS as f32 - 1.0) as usize;
                 hist[rb * ANGULAR_BINS + ab] += 1.0;
             }
-            let s = (n.max(2) - 1) as f32;
+            let s = counted.max(1).min(n.max(1)) as f32;
             hist.iter_mut().for_each(|v| *v /= s);
             hist
         })
@@ -139,14 +151,16 @@ pub fn shape_context_dissimilarity(fi: &[[f32; BINS]], fj: &[[f32; BINS]]) -> f6
     one_way(fi, fj) + one_way(fj, fi)
 }
 
-/// The contour descriptor of a sprite mask: `n` points along the outer contour, normalised by the
-/// mask's box height (Fig. 3(b)), and their shape contexts.
+/// The contour descriptor of a sprite mask: `n` points sampled uniformly along the outer contour,
+/// normalised by the mask's box height (Fig. 3(b)), and their shape contexts over the whole
+/// (dense) contour.
 #[must_use]
 pub fn describe(mask: &[u8], w: usize, h: usize, n: usize) -> (Vec<[f32; 2]>, Vec<[f32; BINS]>) {
     let c = outer_contour(mask, w, h);
     let hn = h.max(1) as f32;
     let pts: Vec<[f32; 2]> = resample(&c, n).into_iter().map(|p| [p[0] / hn, p[1] / hn]).collect();
-    let sc = shape_contexts(&pts);
+    let dense: Vec<[f32; 2]> = c.iter().map(|p| [p[0] / hn, p[1] / hn]).collect();
+    let sc = contexts_against(&pts, &dense);
     (pts, sc)
 }
 

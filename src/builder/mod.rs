@@ -1,0 +1,305 @@
+//! `spritegraph build`: from a video to a 2D motion graph (Sec. III of Kobayashi et al.).
+//!
+//! Stages, each with a progress bar and a timing: **decode** ([`video`], OpenCV), **segment**
+//! (clip-level median background → difference mask → main figure tracked by its box →
+//! GrabCut refinement in [`grabcut`] → soft matte), **match** (crossover edges, coarse to fine,
+//! [`crate::core::crossover`]), **attributes** and graph assembly ([`crate::core::assemble`]),
+//! **write** (atomic, [`crate::core::format::write_file`]).
+//!
+//! OpenCV types stay in `video` and `grabcut`; everything else is the plain-Rust core.
+
+pub mod grabcut;
+pub mod video;
+
+use crate::core::assemble::{assemble, AssembleReport, SpriteCut};
+use crate::core::crossover::MatchOptions;
+use crate::core::graph::{BBox, GraphMeta, MotionGraph};
+use crate::core::segment;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Everything that can stop a build.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// The input could not be opened or decoded.
+    #[error("cannot read video {path}: {why}")]
+    Video {
+        /// The input.
+        path: String,
+        /// What went wrong.
+        why: String,
+    },
+    /// The input has no frames (in the chosen range).
+    #[error("video {path} has no frames in the chosen range")]
+    EmptyVideo {
+        /// The input.
+        path: String,
+    },
+    /// No moving figure was found in any frame.
+    #[error("no moving figure found: no frame differs from the background by more than the threshold over at least {min_area} pixels")]
+    NoFigure {
+        /// The minimum blob area used.
+        min_area: usize,
+    },
+    /// A user matte could not be used.
+    #[error("matte {path}: {why}")]
+    Matte {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// An option is out of range.
+    #[error("{0}")]
+    BadOption(String),
+    /// OpenCV failed during segmentation.
+    #[error("segmentation failed: {0}")]
+    Segment(String),
+    /// Writing the graph failed (nothing is left at the output path).
+    #[error(transparent)]
+    Write(#[from] crate::core::format::FormatError),
+}
+
+/// Build options (validated from the command line).
+#[derive(Debug, Clone)]
+pub struct BuildOptions {
+    /// Frame range and shaping.
+    pub read: video::ReadOptions,
+    /// Difference threshold against the background, in 8-bit codes.
+    pub threshold: u8,
+    /// Smallest blob kept as the figure, in pixels.
+    pub min_area: usize,
+    /// GrabCut iterations (0 = background model only).
+    pub grabcut_iterations: i32,
+    /// Frames sampled for the median background.
+    pub background_samples: usize,
+    /// Seed rectangle x, y, w, h: the figure's box in the first frame.
+    pub seed_box: Option<[usize; 4]>,
+    /// Folder of user mattes (one grey image per frame, `NNNN.png` or sorted names).
+    pub mattes: Option<PathBuf>,
+    /// Crossover matching.
+    pub matching: MatchOptions,
+    /// Show progress bars.
+    pub progress: bool,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, matching: MatchOptions::default(), progress: true }
+    }
+}
+
+/// Seconds per stage.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct StageSeconds {
+    /// Decoding.
+    pub decode: f64,
+    /// Background model and segmentation.
+    pub segment: f64,
+    /// Crossover matching and graph assembly.
+    pub matching: f64,
+    /// Writing the file.
+    pub write: f64,
+}
+
+/// What a build did.
+#[derive(Debug, Clone)]
+pub struct BuildReport {
+    /// Frames read.
+    pub frames: usize,
+    /// Frames where a figure was cut.
+    pub cut_frames: usize,
+    /// Per-stage seconds.
+    pub seconds: StageSeconds,
+    /// Matching report.
+    pub assemble: AssembleReport,
+    /// The cut-out masks, full frame, per frame (for quality checks).
+    pub masks: Vec<Option<Vec<u8>>>,
+    /// The cut sprites (originals), in frame order.
+    pub cuts: Vec<SpriteCut>,
+    /// Frame width.
+    pub width: u32,
+}
+
+fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
+    let pb = if show { ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr()) } else { ProgressBar::hidden() };
+    pb.set_style(ProgressStyle::with_template("{prefix:>10} {bar:40} {pos}/{len} {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    pb.set_prefix(stage.to_string());
+    pb
+}
+
+/// Cuts the figure out of each frame. Returns per-frame full-frame mattes (0..255) and boxes.
+fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<(Vec<u8>, [usize; 4])>>, BuildError> {
+    let (w, h) = (frames.width as usize, frames.height as usize);
+    let n = frames.rgb.len();
+    if let Some(dir) = &opts.mattes {
+        return user_mattes(dir, w, h, n, pb);
+    }
+    let step = (n / opts.background_samples.max(1)).max(1);
+    let sampled: Vec<&[u8]> = frames.rgb.iter().step_by(step).map(|f| &f[..]).collect();
+    let bg = segment::median_background(&sampled, w, h);
+    // Tracking is sequential (each frame starts from the last box); it is cheap.
+    let mut prev = opts.seed_box;
+    let mut coarse = Vec::with_capacity(n);
+    for f in &frames.rgb {
+        let diff = segment::difference_mask(f, &bg, opts.threshold);
+        let fig = segment::main_figure(&diff, w, h, opts.min_area, prev);
+        if let Some((_, b)) = &fig {
+            prev = Some(*b);
+        }
+        coarse.push(fig);
+    }
+    // Refinement is per frame and parallel.
+    coarse
+        .into_par_iter()
+        .zip(frames.rgb.par_iter())
+        .map(|(fig, f)| {
+            let out = match fig {
+                None => None,
+                Some((mask, b)) => {
+                    let margin = 12;
+                    let rx = b[0].saturating_sub(margin);
+                    let ry = b[1].saturating_sub(margin);
+                    let rw = (b[0] + b[2] + margin).min(w) - rx;
+                    let rh = (b[1] + b[3] + margin).min(h) - ry;
+                    let mut crop: Vec<u8> = (0..rh).flat_map(|y| mask[(ry + y) * w + rx..(ry + y) * w + rx + rw].to_vec()).collect();
+                    crop = segment::fill_holes(&segment::close(&crop, rw, rh), rw, rh);
+                    if opts.grabcut_iterations > 0 && rw > 2 && rh > 2 {
+                        let mut full = vec![0u8; w * h];
+                        for y in 0..rh {
+                            full[(ry + y) * w + rx..(ry + y) * w + rx + rw].copy_from_slice(&crop[y * rw..(y + 1) * rw]);
+                        }
+                        crop = grabcut::refine(f, w, &full, [rx, ry, rw, rh], opts.grabcut_iterations)?;
+                    }
+                    let kept = segment::main_figure(&crop, rw, rh, opts.min_area / 4, None);
+                    kept.map(|(m, kb)| {
+                        let m = segment::fill_holes(&m, rw, rh);
+                        let matte = segment::feather(&m, rw, rh);
+                        let mut full = vec![0u8; w * h];
+                        for y in 0..rh {
+                            full[(ry + y) * w + rx..(ry + y) * w + rx + rw].copy_from_slice(&matte[y * rw..(y + 1) * rw]);
+                        }
+                        // Box of the feathered matte (one pixel wider than the hard mask).
+                        let bx = (rx + kb[0]).saturating_sub(1);
+                        let by = (ry + kb[1]).saturating_sub(1);
+                        let bx1 = (rx + kb[0] + kb[2] + 1).min(w);
+                        let by1 = (ry + kb[1] + kb[3] + 1).min(h);
+                        (full, [bx, by, bx1 - bx, by1 - by])
+                    })
+                }
+            };
+            pb.inc(1);
+            Ok(out)
+        })
+        .collect()
+}
+
+fn user_mattes(dir: &Path, w: usize, h: usize, n: usize, pb: &ProgressBar) -> Result<Vec<Option<(Vec<u8>, [usize; 4])>>, BuildError> {
+    let err = |why: String| BuildError::Matte { path: dir.display().to_string(), why };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir).map_err(|e| err(e.to_string()))?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect();
+    files.sort();
+    if files.len() < n {
+        return Err(err(format!("{} mattes for {n} frames", files.len())));
+    }
+    files
+        .iter()
+        .take(n)
+        .map(|p| {
+            let img = image::open(p).map_err(|e| BuildError::Matte { path: p.display().to_string(), why: e.to_string() })?.to_luma8();
+            if img.width() as usize != w || img.height() as usize != h {
+                return Err(BuildError::Matte { path: p.display().to_string(), why: format!("is {}x{}, frames are {w}x{h}", img.width(), img.height()) });
+            }
+            let m = img.into_raw();
+            pb.inc(1);
+            let (xs, ys): (Vec<usize>, Vec<usize>) = m.iter().enumerate().filter(|(_, v)| **v >= 128).map(|(i, _)| (i % w, i / w)).unzip();
+            if xs.is_empty() {
+                return Ok(None);
+            }
+            let (x0, x1) = (*xs.iter().min().unwrap_or(&0), *xs.iter().max().unwrap_or(&0));
+            let (y0, y1) = (*ys.iter().min().unwrap_or(&0), *ys.iter().max().unwrap_or(&0));
+            Ok(Some((m, [x0, y0, x1 - x0 + 1, y1 - y0 + 1])))
+        })
+        .collect()
+}
+
+/// Runs the whole build and writes `output` atomically.
+///
+/// # Errors
+/// The first [`BuildError`]; no file is left at `output` on failure.
+pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(MotionGraph, BuildReport), BuildError> {
+    let t0 = Instant::now();
+    let mut seconds = StageSeconds::default();
+    // Fail early on an unwritable destination rather than after the whole build.
+    let dir = output.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        return Err(BuildError::Write(crate::core::format::FormatError::Io { op: "write into", path: dir.display().to_string(), cause: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder") }));
+    }
+
+    let pb = bar(opts.progress, 0, "decode");
+    pb.set_length(opts.read.last.map_or(0, |l| u64::from(l + 1 - opts.read.first)));
+    let frames = video::read(input, &opts.read, &|n| pb.set_position(n))?;
+    pb.finish();
+    seconds.decode = t0.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let pb = bar(opts.progress, frames.rgb.len() as u64, "segment");
+    let cuts_full = segment_frames(&frames, opts, &pb)?;
+    pb.finish();
+    let (w, h) = (frames.width as usize, frames.height as usize);
+    let mut cuts = Vec::new();
+    let mut masks = Vec::with_capacity(cuts_full.len());
+    for (i, c) in cuts_full.into_iter().enumerate() {
+        match c {
+            None => masks.push(None),
+            Some((matte, b)) => {
+                let mut rgba = Vec::with_capacity(b[2] * b[3] * 4);
+                for y in b[1]..b[1] + b[3] {
+                    for x in b[0]..b[0] + b[2] {
+                        let p = (y * w + x) * 3;
+                        let f = &frames.rgb[i];
+                        rgba.extend_from_slice(&[f[p], f[p + 1], f[p + 2], matte[y * w + x]]);
+                    }
+                }
+                cuts.push(SpriteCut { frame: i as u32 + opts.read.first, bbox: BBox { x: b[0] as i32, y: b[1] as i32, w: b[2] as u32, h: b[3] as u32 }, rgba });
+                masks.push(Some(matte.iter().map(|v| if *v >= 128 { 255 } else { 0 }).collect()));
+            }
+        }
+    }
+    let _ = h;
+    seconds.segment = t.elapsed().as_secs_f64();
+    if cuts.is_empty() {
+        return Err(BuildError::NoFigure { min_area: opts.min_area });
+    }
+
+    let t = Instant::now();
+    let pb = bar(opts.progress, 1, "match");
+    let mut params = std::collections::BTreeMap::new();
+    for (k, v) in [
+        ("threshold", opts.threshold.to_string()),
+        ("min_area", opts.min_area.to_string()),
+        ("grabcut_iterations", opts.grabcut_iterations.to_string()),
+        ("max_aspect", opts.matching.max_aspect.to_string()),
+        ("max_shape", opts.matching.max_shape.to_string()),
+        ("max_colour", opts.matching.max_colour.to_string()),
+        ("shortlist", opts.matching.shortlist.to_string()),
+        ("min_gap", opts.matching.min_gap.to_string()),
+        ("mirrors", opts.matching.mirrors.to_string()),
+        ("anchor", "bottom-centre".to_string()),
+    ] {
+        params.insert(k.to_string(), v);
+    }
+    let meta = GraphMeta { writer: format!("spritegraph {}", env!("CARGO_PKG_VERSION")), width: frames.width, height: frames.height, frames: frames.rgb.len() as u32, fps: frames.fps, build_seconds: 0.0, source: input.display().to_string(), params };
+    let (mut graph, assemble_report) = assemble(&cuts, frames.width, &opts.matching, meta);
+    pb.inc(1);
+    pb.finish();
+    seconds.matching = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    graph.meta.build_seconds = t0.elapsed().as_secs_f64();
+    crate::core::format::write_file(&graph, output)?;
+    seconds.write = t.elapsed().as_secs_f64();
+    let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), seconds, assemble: assemble_report, masks, cuts, width: frames.width };
+    Ok((graph, report))
+}

@@ -1,0 +1,199 @@
+//! Assembling the 2D motion graph from the cut sprites (Sec. III-B, III-C): nodes for every sprite
+//! and its mirror image, sequential edges both ways between temporally adjacent frames, crossover
+//! edges from each similar pair `(S_i, S_j)` to the sequential neighbours of the other sprite (never
+//! `S_i` to `S_j` itself), then dead ends pruned by keeping the largest strongly connected component.
+//!
+//! Displacements are of the anchor, in source pixels with y down; sequential `s = 1`; crossover
+//! `s_{i,j} = h_i / h_j` (Sec. III-C).
+
+use crate::core::align::MatchSprite;
+use crate::core::crossover::{find_pairs, MatchOptions, Pair, SpriteShape, StageCounts};
+use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage};
+use crate::core::shape::describe;
+use crate::core::stats::scc_sizes;
+use rayon::prelude::*;
+use std::collections::{HashMap, HashSet};
+
+/// Contour points per sprite for the shape contexts.
+pub const CONTOUR_POINTS: usize = 96;
+/// Height sprites are resampled to for alignment and Eq. (4).
+pub const MATCH_HEIGHT: usize = 48;
+
+/// One cut-out sprite: its source frame, box in the frame, and RGBA8 straight-alpha pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpriteCut {
+    /// Source frame.
+    pub frame: u32,
+    /// Box in the frame.
+    pub bbox: BBox,
+    /// `bbox.w × bbox.h × 4` bytes.
+    pub rgba: Vec<u8>,
+}
+
+impl SpriteCut {
+    /// The anchor: bottom centre of the box, in sprite pixels.
+    #[must_use]
+    pub fn anchor(&self) -> [f32; 2] {
+        [self.bbox.w as f32 / 2.0, self.bbox.h as f32]
+    }
+}
+
+/// What assembling found.
+#[derive(Debug, Clone, Default)]
+pub struct AssembleReport {
+    /// Per-stage pair counts.
+    pub counts: StageCounts,
+    /// The similar pairs kept (original indices).
+    pub pairs: Vec<Pair>,
+    /// Nodes before pruning.
+    pub nodes_before_prune: usize,
+    /// Nodes removed by the largest-SCC prune.
+    pub pruned_nodes: usize,
+    /// Edges removed with them.
+    pub pruned_edges: usize,
+}
+
+/// The matcher's description of each cut.
+#[must_use]
+pub fn shapes(cuts: &[SpriteCut]) -> Vec<SpriteShape> {
+    cuts.par_iter()
+        .map(|c| {
+            let (w, h) = (c.bbox.w as usize, c.bbox.h as usize);
+            let mask: Vec<u8> = c.rgba.chunks_exact(4).map(|p| if p[3] >= 128 { 255 } else { 0 }).collect();
+            let (_, contexts) = describe(&mask, w, h, CONTOUR_POINTS);
+            SpriteShape {
+                frame: c.frame,
+                size: [c.bbox.w, c.bbox.h],
+                anchor: c.anchor(),
+                contexts,
+                sprite: MatchSprite::new(&c.rgba, w, h, MATCH_HEIGHT, false),
+                mirrored: MatchSprite::new(&c.rgba, w, h, MATCH_HEIGHT, true),
+            }
+        })
+        .collect()
+}
+
+fn mirror_image(c: &SpriteCut) -> Vec<u8> {
+    let (w, h) = (c.bbox.w as usize, c.bbox.h as usize);
+    let mut out = vec![0u8; w * h * 4];
+    for y in 0..h {
+        for x in 0..w {
+            let s = (y * w + (w - 1 - x)) * 4;
+            out[(y * w + x) * 4..(y * w + x) * 4 + 4].copy_from_slice(&c.rgba[s..s + 4]);
+        }
+    }
+    out
+}
+
+/// Builds the graph. `frame_width` is the source width (mirrored boxes are mirrored about it).
+#[must_use]
+pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta: GraphMeta) -> (MotionGraph, AssembleReport) {
+    let n = cuts.len();
+    let total = if opts.mirrors { 2 * n } else { n };
+    let mut nodes = Vec::with_capacity(total);
+    let mut sprites = Vec::with_capacity(total);
+    for (i, c) in cuts.iter().enumerate() {
+        nodes.push(Node { id: i as u32, source_frame: c.frame, mirrored: false, bbox: c.bbox, anchor: c.anchor() });
+        sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: c.rgba.clone() });
+    }
+    if opts.mirrors {
+        for (i, c) in cuts.iter().enumerate() {
+            let b = BBox { x: frame_width as i32 - c.bbox.x - c.bbox.w as i32, ..c.bbox };
+            nodes.push(Node { id: (n + i) as u32, source_frame: c.frame, mirrored: true, bbox: b, anchor: c.anchor() });
+            sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: mirror_image(c) });
+        }
+    }
+
+    // Sequential edges, both ways, between temporally adjacent frames.
+    let mut edges = Vec::new();
+    let mut seen = HashSet::new();
+    let mut seq: HashMap<u32, Vec<(u32, [f32; 2])>> = HashMap::new();
+    let global = |c: &SpriteCut| [c.bbox.x as f32 + c.anchor()[0], c.bbox.y as f32 + c.anchor()[1]];
+    for k in 0..n.saturating_sub(1) {
+        if cuts[k + 1].frame != cuts[k].frame + 1 {
+            continue;
+        }
+        let (a, b) = (global(&cuts[k]), global(&cuts[k + 1]));
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let mut add = |from: u32, to: u32, d: [f32; 2], edges: &mut Vec<Edge>| {
+            if seen.insert((from, to)) {
+                edges.push(Edge { from, to, kind: EdgeKind::Sequential, d, s: 1.0 });
+                seq.entry(from).or_default().push((to, d));
+            }
+        };
+        add(k as u32, k as u32 + 1, d, &mut edges);
+        add(k as u32 + 1, k as u32, [-d[0], -d[1]], &mut edges);
+        if opts.mirrors {
+            let (ma, mb) = ((n + k) as u32, (n + k + 1) as u32);
+            add(ma, mb, [-d[0], d[1]], &mut edges);
+            add(mb, ma, [d[0], -d[1]], &mut edges);
+        }
+    }
+
+    // Crossover edges.
+    let shp = shapes(cuts);
+    let (pairs, counts) = find_pairs(&shp, opts);
+    let mut joins: Vec<(u32, u32, [f32; 2], f32)> = Vec::new();
+    for p in &pairs {
+        let (a, b) = (p.a as u32, p.b as u32);
+        let bn = if p.mirror { n as u32 + b } else { b };
+        joins.push((a, bn, p.d, p.s));
+        if opts.mirrors {
+            // The mirror-symmetric pair: a′ with b′ (or a′ with b), displacement mirrored.
+            let an = n as u32 + a;
+            let bm = if p.mirror { b } else { n as u32 + b };
+            joins.push((an, bm, [-p.d[0], p.d[1]], p.s));
+        }
+    }
+    for (i, j, d_ij, s_ij) in joins {
+        let d_ji = [-d_ij[0] / s_ij, -d_ij[1] / s_ij];
+        let s_ji = 1.0 / s_ij;
+        for (from, via, d0, s0) in [(i, j, d_ij, s_ij), (j, i, d_ji, s_ji)] {
+            for &(to, dseq) in seq.get(&via).map(Vec::as_slice).unwrap_or(&[]) {
+                if to == from || !seen.insert((from, to)) {
+                    continue;
+                }
+                edges.push(Edge { from, to, kind: EdgeKind::Crossover, d: [d0[0] + s0 * dseq[0], d0[1] + s0 * dseq[1]], s: s0 });
+            }
+        }
+    }
+
+    let mut report = AssembleReport { counts, pairs, nodes_before_prune: nodes.len(), ..AssembleReport::default() };
+    let graph = MotionGraph { meta, nodes, edges, sprites };
+    let graph = prune_to_largest_scc(graph, &mut report);
+    (graph, report)
+}
+
+/// Keeps only the nodes of the largest strongly connected component, renumbering them in order.
+fn prune_to_largest_scc(g: MotionGraph, report: &mut AssembleReport) -> MotionGraph {
+    if g.nodes.is_empty() {
+        return g;
+    }
+    let mut pg = petgraph::graph::DiGraph::<(), ()>::new();
+    for _ in 0..g.nodes.len() {
+        pg.add_node(());
+    }
+    for e in &g.edges {
+        pg.add_edge(petgraph::graph::NodeIndex::new(e.from as usize), petgraph::graph::NodeIndex::new(e.to as usize), ());
+    }
+    let sccs = petgraph::algo::tarjan_scc(&pg);
+    // Ties go to the component holding the earliest node (the originals come first).
+    let Some(best) = sccs.iter().max_by_key(|c| (c.len(), std::cmp::Reverse(c.iter().map(|i| i.index()).min().unwrap_or(0)))) else { return g };
+    debug_assert_eq!(best.len(), scc_sizes(g.nodes.len(), &g.edges)[0]);
+    let keep: HashSet<usize> = best.iter().map(|i| i.index()).collect();
+    let mut remap = vec![u32::MAX; g.nodes.len()];
+    let mut nodes = Vec::new();
+    let mut sprites = Vec::new();
+    for (i, (node, sprite)) in g.nodes.into_iter().zip(g.sprites).enumerate() {
+        if keep.contains(&i) {
+            remap[i] = nodes.len() as u32;
+            nodes.push(Node { id: nodes.len() as u32, ..node });
+            sprites.push(sprite);
+        }
+    }
+    let before = g.edges.len();
+    let edges: Vec<Edge> = g.edges.into_iter().filter(|e| remap[e.from as usize] != u32::MAX && remap[e.to as usize] != u32::MAX).map(|e| Edge { from: remap[e.from as usize], to: remap[e.to as usize], ..e }).collect();
+    report.pruned_nodes = report.nodes_before_prune - nodes.len();
+    report.pruned_edges = before - edges.len();
+    MotionGraph { meta: g.meta, nodes, edges, sprites }
+}
