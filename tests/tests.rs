@@ -3,6 +3,7 @@
 //! The plugin tests load the assembled bundle `target/bundle/SpriteGraph.ofx.bundle`; build it
 //! first with `bundle/build` (the README's test command does).
 
+mod build;
 mod common;
 mod hostsupport;
 mod plugin;

@@ -1,0 +1,156 @@
+//! `spritegraph build` end to end on the synthetic actor: quality thresholds against the ground
+//! truth, the statistics, the graph opening and rendering in the plugin, and bad input.
+
+use crate::common::*;
+use ofx_testhost::{Comps, Depth, HostConfig, PValue, RenderRequest, OK};
+use spritegraph::builder::{build, BuildOptions, BuildReport};
+use spritegraph::MotionGraph;
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::OnceLock;
+
+struct Built {
+    _dir: tempfile::TempDir,
+    root: PathBuf,
+    graph: MotionGraph,
+    report: BuildReport,
+    truth: spritegraph::synth::Truth,
+}
+
+/// One synthetic clip and its build, shared by the tests of this module.
+fn built() -> &'static Built {
+    static B: OnceLock<Built> = OnceLock::new();
+    B.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().to_path_buf();
+        let actor = spritegraph::synth::Actor::new(640, 480, 1);
+        let truth = spritegraph::synth::write_dataset(&root, &actor, spritegraph::synth::SCRIPT_FRAMES, &|| {}).unwrap();
+        let opts = BuildOptions { progress: false, ..BuildOptions::default() };
+        let (graph, report) = build(&root.join("frames/frame_%04d.png"), &root.join("actor.sgraph"), &opts).unwrap();
+        Built { _dir: dir, root, graph, report, truth }
+    })
+}
+
+#[test]
+fn synthetic_actor_meets_the_quality_thresholds() {
+    let b = built();
+    let masks: Vec<Vec<u8>> = (0..b.truth.frames.len()).map(|f| image::open(b.root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+    let (iou, worst) = spritegraph::quality::segmentation_iou(&b.report.masks, &masks);
+    assert!(iou >= 0.97, "mean IoU {iou}");
+    assert!(worst >= 0.90, "worst IoU {worst}");
+    let frame_of: Vec<u32> = b.report.cuts.iter().map(|c| c.frame).collect();
+    let (precision, recall, n_true) = spritegraph::quality::crossover_scores(&b.report.assemble.pairs, &frame_of, &b.truth, 12);
+    assert!(n_true > 50, "the script revisits poses: {n_true} true pairs");
+    assert!(precision >= 0.9, "crossover precision {precision}");
+    assert!(recall >= 0.7, "crossover recall {recall}");
+    let (d_err, _) = spritegraph::quality::sequential_errors(&b.graph, &b.truth);
+    assert!(d_err <= 1.0, "sequential d error {d_err} px");
+}
+
+#[test]
+fn graph_has_mirrors_crossovers_and_one_component() {
+    let b = built();
+    let s = spritegraph::core::stats::stats(&b.graph.meta, &b.graph.nodes, &b.graph.edges);
+    assert_eq!(s.frames, 600);
+    assert_eq!(s.mirrored_sprites * 2, s.sprites, "every sprite has its mirror");
+    assert!(s.sprites >= 1100, "{} sprites", s.sprites);
+    assert!(s.crossover_edges > 500, "{} crossovers", s.crossover_edges);
+    assert!((s.largest_scc_fraction - 1.0).abs() < 1e-12, "pruned to one SCC");
+    // Sequential edges of an original and its mirror carry mirrored displacements.
+    let n = b.graph.nodes.len() / 2;
+    let seq = |from: usize| b.graph.edges.iter().find(|e| e.from as usize == from && e.to as usize == from + 1 && e.kind == spritegraph::EdgeKind::Sequential).copied();
+    if let (Some(o), Some(m)) = (seq(10), seq(n + 10)) {
+        assert_eq!(o.d[0], -m.d[0]);
+        assert_eq!(o.d[1], m.d[1]);
+    }
+    // No crossover joins a pair to itself, and crossovers carry s = h_i / h_j.
+    for e in b.graph.edges.iter().filter(|e| e.kind == spritegraph::EdgeKind::Crossover) {
+        assert_ne!(e.from, e.to);
+        assert!(e.s > 0.5 && e.s < 2.0, "{e:?}");
+    }
+}
+
+#[test]
+fn built_graph_renders_in_the_plugin() {
+    let b = built();
+    let (host, p) = loaded(HostConfig { project_size: [640.0, 480.0], ..HostConfig::default() }, "OfxImageEffectContextFilter");
+    let inst = p.create_instance(&host, "OfxImageEffectContextFilter", Some(source([0, 0, 160, 120], Depth::Byte, Comps::Rgba))).unwrap();
+    p.set_param(&inst, "graphFile", None, PValue::Str(b.root.join("actor.sgraph").display().to_string()));
+    p.set_param(&inst, "startNode", None, PValue::Num(vec![42.0]));
+    p.set_param(&inst, "startPosition", None, PValue::Num(vec![80.0, 5.0]));
+    p.set_param(&inst, "startScale", None, PValue::Num(vec![0.3]));
+    let (st, out) = p.render(&inst, &RenderRequest::full(0.0, 160, 120, Depth::Byte, Comps::Rgba));
+    assert_eq!(st, OK);
+    assert_eq!(inst.persistent_message(), None);
+    let bg = background([0, 0, 160, 120], Depth::Byte, Comps::Rgba, 0.0);
+    let changed = (0..120).flat_map(|y| (0..160).map(move |x| (x, y))).filter(|&(x, y)| (0..3).any(|c| out.code(x, y, c) != bg.code(x, y, c))).count();
+    assert!(changed > 200, "the actor sprite covers {changed} pixels");
+}
+
+fn cli() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_spritegraph"))
+}
+
+#[test]
+fn info_and_export_print_the_documented_keys() {
+    let b = built();
+    let g = b.root.join("actor.sgraph");
+    let out = cli().args(["info", "--json"]).arg(&g).output().unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in ["frames", "sprites", "sequential_edges", "crossover_edges", "largest_scc_fraction", "build_seconds", "width", "height"] {
+        assert!(v.get(k).is_some(), "info --json lacks {k}: {v}");
+    }
+    assert_eq!(v["sprites"].as_u64(), Some(b.graph.nodes.len() as u64));
+    assert!(v["build_seconds"].as_f64().unwrap() > 0.0);
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("graph.json");
+    assert!(cli().arg("export").arg(&g).arg("-o").arg(&json).status().unwrap().success());
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let node = &v["nodes"][0];
+    for k in ["id", "source_frame", "mirrored", "bbox", "anchor"] {
+        assert!(node.get(k).is_some(), "node lacks {k}");
+    }
+    let kinds: Vec<&str> = v["edges"].as_array().unwrap().iter().map(|e| e["kind"].as_str().unwrap()).collect();
+    assert!(kinds.contains(&"sequential") && kinds.contains(&"crossover"));
+    for k in ["from", "to", "kind", "d", "s"] {
+        assert!(v["edges"][0].get(k).is_some(), "edge lacks {k}");
+    }
+}
+
+fn fails_with(args: &[&std::ffi::OsStr], needle: &str) {
+    let out = cli().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains(needle), "expected '{needle}' in: {err}");
+}
+
+#[test]
+fn bad_input_gives_clear_errors_and_no_output_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.sgraph");
+    let o = out.as_os_str();
+    // Missing video.
+    fails_with(&["build".as_ref(), dir.path().join("nope.mp4").as_os_str(), "-o".as_ref(), o], "cannot read video");
+    // An empty file is not a video.
+    let empty = dir.path().join("empty.mp4");
+    std::fs::write(&empty, b"").unwrap();
+    fails_with(&["build".as_ref(), empty.as_os_str(), "-o".as_ref(), o], "cannot read video");
+    // A clip where nothing moves has no figure.
+    let still = dir.path().join("still");
+    std::fs::create_dir_all(&still).unwrap();
+    let img = image::RgbImage::from_fn(64, 48, |x, y| image::Rgb([(x * 3) as u8, (y * 5) as u8, 90]));
+    for f in 0..6 {
+        img.save(still.join(format!("f_{f:04}.png"))).unwrap();
+    }
+    fails_with(&["build".as_ref(), still.join("f_%04d.png").as_os_str(), "-o".as_ref(), o, "-q".as_ref()], "no moving figure");
+    // An unwritable destination.
+    let b = built();
+    fails_with(&["build".as_ref(), b.root.join("frames/frame_%04d.png").as_os_str(), "-o".as_ref(), "/nonexistent-dir/x.sgraph".as_ref(), "--last".as_ref(), "30".as_ref(), "-q".as_ref()], "no such folder");
+    // Absurd options are usage errors.
+    let st = cli().args(["build", "x.mp4", "-o", "y.sgraph", "--downscale", "0"]).output().unwrap();
+    assert_eq!(st.status.code(), Some(2));
+    fails_with(&["build".as_ref(), "x.mp4".as_ref(), "-o".as_ref(), o, "--first".as_ref(), "9".as_ref(), "--last".as_ref(), "3".as_ref()], "before --first");
+    assert!(!out.exists(), "no partial output");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".tmp")).count(), 0);
+}
