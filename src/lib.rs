@@ -8,6 +8,7 @@
 pub mod core;
 mod plugin;
 pub mod example;
+pub mod pictures;
 pub mod quality;
 pub mod storage;
 pub mod synth;

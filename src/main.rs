@@ -57,6 +57,25 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Write a contact sheet of the sprites (PNG) with node ids ("m" marks mirrors).
+    Sheet {
+        /// The .sgraph file.
+        file: PathBuf,
+        /// Output PNG.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Show every n-th node (default: enough for about 240 thumbnails).
+        #[arg(long)]
+        every: Option<usize>,
+    },
+    /// Plot the graph (SVG): nodes in frame order, sequential edges blue, crossovers red (Fig. 2).
+    Plot {
+        /// The .sgraph file.
+        file: PathBuf,
+        /// Output SVG.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Write a small generated example graph (a stick figure walk cycle).
     Example {
         /// Output .sgraph path.
@@ -390,6 +409,18 @@ fn run() -> Result<()> {
             let g = open_graph(&file).with_context(|| format!("cannot read graph {}", file.display()))?;
             let json = serde_json::to_vec_pretty(&Export { meta: g.meta(), nodes: g.nodes(), edges: g.edges() })?;
             write_atomic(&output, &json)?;
+        }
+        Command::Sheet { file, output, every } => {
+            let g = open_graph(&file).with_context(|| format!("cannot read graph {}", file.display()))?;
+            let every = every.unwrap_or_else(|| g.nodes().len().div_ceil(240).max(1));
+            let img = spritegraph::pictures::contact_sheet(&g, every, 20, 64)?;
+            let mut png = Vec::new();
+            img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+            write_atomic(&output, &png)?;
+        }
+        Command::Plot { file, output } => {
+            let g = open_graph(&file).with_context(|| format!("cannot read graph {}", file.display()))?;
+            write_atomic(&output, spritegraph::pictures::plot_svg(&g).as_bytes())?;
         }
         Command::Example { output, poses } => {
             let g = spritegraph::example::example_graph(poses, 3.0);

@@ -154,3 +154,20 @@ fn bad_input_gives_clear_errors_and_no_output_file() {
     assert!(!out.exists(), "no partial output");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".tmp")).count(), 0);
 }
+
+#[test]
+fn sheet_and_plot_pictures() {
+    let b = built();
+    let dir = tempfile::tempdir().unwrap();
+    let (png, svg) = (dir.path().join("sheet.png"), dir.path().join("graph.svg"));
+    let g = b.root.join("actor.sgraph");
+    assert!(cli().arg("sheet").arg(&g).arg("-o").arg(&png).status().unwrap().success());
+    assert!(cli().arg("plot").arg(&g).arg("-o").arg(&svg).status().unwrap().success());
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.width(), 20 * 64);
+    // Thumbnails show the red shirt of the actor.
+    assert!(img.pixels().filter(|p| p[0] > 150 && p[1] < 90 && p[2] < 90).count() > 2000);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.contains("#2f6fdb") && text.contains("#d8362f"));
+    assert_eq!(text.matches("<circle").count(), b.graph.nodes.len());
+}

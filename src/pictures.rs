@@ -1,0 +1,126 @@
+//! Pictures of a graph for people: a contact sheet of sprites with node ids, and a plot of the
+//! graph in the style of the paper's Fig. 2 (nodes in frame order, sequential edges blue,
+//! crossover edges red).
+
+use crate::core::format::GraphFile;
+use crate::core::graph::EdgeKind;
+use std::fmt::Write as _;
+
+/// 3×5 bitmap digits, one row per byte (bit 2 = left column).
+const DIGITS: [[u8; 5]; 10] = [
+    [7, 5, 5, 5, 7],
+    [2, 6, 2, 2, 7],
+    [7, 1, 7, 4, 7],
+    [7, 1, 7, 1, 7],
+    [5, 5, 7, 1, 1],
+    [7, 4, 7, 1, 7],
+    [7, 4, 7, 5, 7],
+    [7, 1, 1, 1, 1],
+    [7, 5, 7, 5, 7],
+    [7, 5, 7, 1, 7],
+];
+
+/// Draws `text` (digits; any other character as a gap, `m` as a small bar) at `(x, y)`, `scale`
+/// pixels per font pixel.
+fn draw_text(img: &mut image::RgbImage, x: u32, y: u32, text: &str, scale: u32, colour: [u8; 3]) {
+    let mut cx = x;
+    for ch in text.chars() {
+        if let Some(d) = ch.to_digit(10) {
+            for (row, bits) in DIGITS[d as usize].iter().enumerate() {
+                for col in 0..3 {
+                    if bits & (4 >> col) != 0 {
+                        for dy in 0..scale {
+                            for dx in 0..scale {
+                                let (px, py) = (cx + col * scale + dx, y + row as u32 * scale + dy);
+                                if px < img.width() && py < img.height() {
+                                    img.put_pixel(px, py, image::Rgb(colour));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        } else if ch == 'm' {
+            for dx in 0..3 * scale {
+                let (px, py) = (cx + dx, y + 2 * scale);
+                if px < img.width() && py < img.height() {
+                    img.put_pixel(px, py, image::Rgb([200, 40, 40]));
+                }
+            }
+        }
+        cx += 4 * scale;
+    }
+}
+
+/// A contact sheet: every `every`-th node as a thumbnail in a `cell × cell·4/3` box over a
+/// checkerboard, labelled with its node id (and "m" for mirrored).
+///
+/// # Errors
+/// A damaged sprite.
+pub fn contact_sheet(g: &GraphFile, every: usize, columns: u32, cell: u32) -> Result<image::RgbImage, crate::core::format::FormatError> {
+    let ids: Vec<usize> = (0..g.nodes().len()).step_by(every.max(1)).collect();
+    let ch = cell * 4 / 3;
+    let rows = (ids.len() as u32).div_ceil(columns).max(1);
+    let mut img = image::RgbImage::new(columns * cell, rows * (ch + 12));
+    for (k, &id) in ids.iter().enumerate() {
+        let (ox, oy) = ((k as u32 % columns) * cell, (k as u32 / columns) * (ch + 12));
+        let s = g.sprite(id as u32)?;
+        let scale = (f64::from(cell - 4) / f64::from(s.width)).min(f64::from(ch - 4) / f64::from(s.height));
+        for y in 0..ch {
+            for x in 0..cell {
+                let checker = if ((x / 8) + (y / 8)) % 2 == 0 { 70.0 } else { 95.0 };
+                let (sx, sy) = ((f64::from(x) - 2.0) / scale, (f64::from(y) - 2.0) / scale);
+                let mut c = [checker; 3];
+                if sx >= 0.0 && sy >= 0.0 && (sx as u32) < s.width && (sy as u32) < s.height {
+                    let i = ((sy as u32 * s.width + sx as u32) * 4) as usize;
+                    let a = f64::from(s.rgba[i + 3]) / 255.0;
+                    for k in 0..3 {
+                        c[k] = f64::from(s.rgba[i + k]) * a + checker * (1.0 - a);
+                    }
+                }
+                img.put_pixel(ox + x, oy + y, image::Rgb([c[0] as u8, c[1] as u8, c[2] as u8]));
+            }
+        }
+        let label = format!("{id}{}", if g.nodes()[id].mirrored { "m" } else { "" });
+        draw_text(&mut img, ox + 2, oy + ch + 3, &label, 1, [235, 235, 235]);
+    }
+    Ok(img)
+}
+
+/// An SVG of the graph: originals on one row, mirrors on another, x by source frame; sequential
+/// edges blue, crossover edges red arcs (Fig. 2).
+#[must_use]
+pub fn plot_svg(g: &GraphFile) -> String {
+    let nodes = g.nodes();
+    let max_frame = nodes.iter().map(|n| n.source_frame).max().unwrap_or(0).max(1) as f64;
+    let (w, h) = (1600.0, 520.0);
+    let pos = |i: usize| {
+        let n = &nodes[i];
+        let x: f64 = 40.0 + (w - 80.0) * f64::from(n.source_frame) / max_frame;
+        let y: f64 = if n.mirrored { 360.0 } else { 160.0 };
+        (x, y)
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}">"#);
+    let _ = writeln!(s, r##"<rect width="100%" height="100%" fill="#fbfbf8"/>"##);
+    let _ = writeln!(s, r##"<text x="40" y="30" font-family="sans-serif" font-size="16">{} nodes: originals (top) and mirrors (bottom) by source frame; sequential edges blue, crossover edges red</text>"##, nodes.len());
+    for e in g.edges() {
+        let (a, b) = (pos(e.from as usize), pos(e.to as usize));
+        match e.kind {
+            EdgeKind::Sequential => {
+                let _ = writeln!(s, r##"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#2f6fdb" stroke-width="2"/>"##, a.0, a.1, b.0, b.1);
+            }
+            EdgeKind::Crossover => {
+                let lift = if (a.1 - b.1).abs() < 1.0 { -(a.0 - b.0).abs().min(300.0) * 0.35 } else { 0.0 };
+                let (mx, my) = ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0 + if a.1 > 200.0 && b.1 > 200.0 { -lift } else { lift });
+                let _ = writeln!(s, r##"<path d="M{:.1},{:.1} Q{:.1},{:.1} {:.1},{:.1}" fill="none" stroke="#d8362f" stroke-opacity="0.35" stroke-width="1"/>"##, a.0, a.1, mx, my, b.0, b.1);
+            }
+        }
+    }
+    for i in 0..nodes.len() {
+        let (x, y) = pos(i);
+        let _ = writeln!(s, r##"<circle cx="{x:.1}" cy="{y:.1}" r="2.2" fill="#222"/>"##);
+    }
+    s.push_str("</svg>\n");
+    s
+}
