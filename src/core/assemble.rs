@@ -159,7 +159,7 @@ pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta:
     }
 
     let mut report = AssembleReport { counts, pairs, nodes_before_prune: nodes.len(), ..AssembleReport::default() };
-    let graph = MotionGraph { meta, nodes, edges, sprites };
+    let graph = MotionGraph { meta, nodes, edges, sprites, ..MotionGraph::default() };
     let graph = prune_to_largest_scc(graph, &mut report);
     (graph, report)
 }
@@ -195,5 +195,5 @@ fn prune_to_largest_scc(g: MotionGraph, report: &mut AssembleReport) -> MotionGr
     let edges: Vec<Edge> = g.edges.into_iter().filter(|e| remap[e.from as usize] != u32::MAX && remap[e.to as usize] != u32::MAX).map(|e| Edge { from: remap[e.from as usize], to: remap[e.to as usize], ..e }).collect();
     report.pruned_nodes = report.nodes_before_prune - nodes.len();
     report.pruned_edges = before - edges.len();
-    MotionGraph { meta: g.meta, nodes, edges, sprites }
+    MotionGraph { meta: g.meta, nodes, edges, sprites, ..MotionGraph::default() }
 }

@@ -9,16 +9,18 @@
 //! | 0..8 | magic [`MAGIC`] = `89 'S' 'G' 'R' 'A' 'P' 'H' 0A` (the high byte and newline catch text-mode damage, as PNG's do) |
 //! | 8..12 | format version, u32 (this reader: [`SUPPORTED_VERSIONS`]) |
 //! | 12..16 | header length, u32 = 64 |
-//! | 16..20 | section count, u32 = 4 |
+//! | 16..20 | section count, u32 = 4 (version 1) or 6 (version 2) |
 //! | 20..24 | flags, u32 = 0 |
 //! | 24..32 | file length, u64 (must equal the real length) |
 //! | 32..36 | CRC-32 of the section table |
 //! | 36..60 | reserved, zero |
 //! | 60..64 | CRC-32 of bytes 0..60 |
-//! | 64.. | section table: 4 entries of 32 bytes: kind u32, flags u32, offset u64, length u64, CRC-32 u32, reserved u32 |
+//! | 64.. | section table: one 32-byte entry per section: kind u32, flags u32, offset u64, length u64, CRC-32 u32, reserved u32 |
 //!
-//! Sections follow in the order META (kind 1), NODES (2), EDGES (3), PIXELS (4); each starts at the
-//! previous end rounded up to 8 (zero padding), and PIXELS ends at the file's end.
+//! Sections follow in the order META (kind 1), NODES (2), EDGES (3), then in version 2 POINTS (5)
+//! and MATCHES (6), then PIXELS (4); each starts at the previous end rounded up to 8 (zero
+//! padding), and PIXELS ends at the file's end. A version-1 file (no points) is still read, with
+//! no feature points.
 //!
 //! - **META**: UTF-8 JSON of [`GraphMeta`] (writer, source size, frames, fps, build seconds, build
 //!   parameters), at most [`MAX_META_BYTES`].
@@ -27,6 +29,10 @@
 //!   start of PIXELS), pixel length u64, pixel CRC-32 u32, reserved u32.
 //! - **EDGES**: one 32-byte record per edge: from u32, to u32, kind u8 (0 sequential, 1 crossover),
 //!   3 reserved bytes, reserved u32, d.x f32, d.y f32, s f32, reserved f32.
+//! - **POINTS** (v2): per node in order, a u32 count then that many feature points as (x f32, y f32)
+//!   in sprite pixels (Sec. IV-A). All counts zero means the graph carries no points.
+//! - **MATCHES** (v2): per edge in order, a u32 count then that many correspondences (k u16, k′ u16):
+//!   feature point k of the edge's source sprite is point k′ of its destination.
 //! - **PIXELS**: the sprite images back to back in node order, each `w × h × 4` bytes of RGBA8 with
 //!   **straight (not premultiplied) alpha**, colour as filmed (sRGB), rows top to bottom.
 //!
@@ -52,10 +58,10 @@ use std::sync::{Arc, OnceLock};
 
 /// The 8 bytes every `.sgraph` file starts with.
 pub const MAGIC: [u8; 8] = [0x89, b'S', b'G', b'R', b'A', b'P', b'H', b'\n'];
-/// The format version this writer produces.
-pub const VERSION: u32 = 1;
+/// The format version this writer produces (2: feature points and correspondences).
+pub const VERSION: u32 = 2;
 /// The versions this reader accepts.
-pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 1..=1;
+pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 1..=2;
 /// Largest META section accepted.
 pub const MAX_META_BYTES: u64 = 1 << 20;
 /// Most nodes accepted.
@@ -65,10 +71,8 @@ pub const MAX_EDGES: u64 = 1 << 24;
 
 const HEADER_LEN: usize = 64;
 const ENTRY_LEN: usize = 32;
-const SECTION_COUNT: usize = 4;
 const NODE_LEN: usize = 64;
 const EDGE_LEN: usize = 32;
-const DATA_START: usize = HEADER_LEN + ENTRY_LEN * SECTION_COUNT;
 
 /// Section kinds, in file order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,9 +85,20 @@ pub enum Section {
     Edges = 3,
     /// Sprite pixels.
     Pixels = 4,
+    /// Feature points per node (v2).
+    Points = 5,
+    /// Correspondences per edge (v2).
+    Matches = 6,
 }
 
-const ORDER: [Section; SECTION_COUNT] = [Section::Meta, Section::Nodes, Section::Edges, Section::Pixels];
+/// The sections of a version, in file order.
+fn order(version: u32) -> &'static [Section] {
+    if version == 1 {
+        &[Section::Meta, Section::Nodes, Section::Edges, Section::Pixels]
+    } else {
+        &[Section::Meta, Section::Nodes, Section::Edges, Section::Points, Section::Matches, Section::Pixels]
+    }
+}
 
 /// Everything that can be wrong with a graph file.
 #[derive(Debug, thiserror::Error)]
@@ -267,7 +282,28 @@ pub fn to_bytes(g: &MotionGraph) -> Result<Vec<u8>, FormatError> {
         put_f32(&mut edges, 0.0);
     }
 
-    let sizes = [meta.len(), nodes.len(), edges.len(), pixel_offset as usize];
+    let mut points = Vec::new();
+    for i in 0..g.nodes.len() {
+        let p = g.points.get(i).map_or(&[][..], Vec::as_slice);
+        put_u32(&mut points, p.len() as u32);
+        for [x, y] in p {
+            put_f32(&mut points, *x);
+            put_f32(&mut points, *y);
+        }
+    }
+    let mut matches = Vec::new();
+    for i in 0..g.edges.len() {
+        let m = g.matches.get(i).map_or(&[][..], Vec::as_slice);
+        put_u32(&mut matches, m.len() as u32);
+        for [a, b] in m {
+            matches.extend_from_slice(&a.to_le_bytes());
+            matches.extend_from_slice(&b.to_le_bytes());
+        }
+    }
+
+    const SECTION_COUNT: usize = 6;
+    const DATA_START: usize = HEADER_LEN + ENTRY_LEN * SECTION_COUNT;
+    let sizes = [meta.len(), nodes.len(), edges.len(), points.len(), matches.len(), pixel_offset as usize];
     let mut offsets = [0usize; SECTION_COUNT];
     let mut at = DATA_START;
     for (o, s) in offsets.iter_mut().zip(sizes) {
@@ -278,9 +314,10 @@ pub fn to_bytes(g: &MotionGraph) -> Result<Vec<u8>, FormatError> {
     let file_len = at;
 
     let mut table = Vec::with_capacity(ENTRY_LEN * SECTION_COUNT);
-    let crcs = [crc32fast::hash(&meta), crc32fast::hash(&nodes), crc32fast::hash(&edges), 0];
+    let crcs = [crc32fast::hash(&meta), crc32fast::hash(&nodes), crc32fast::hash(&edges), crc32fast::hash(&points), crc32fast::hash(&matches), 0];
+    let kinds = order(VERSION);
     for i in 0..SECTION_COUNT {
-        put_u32(&mut table, ORDER[i] as u32);
+        put_u32(&mut table, kinds[i] as u32);
         put_u32(&mut table, 0);
         put_u64(&mut table, offsets[i] as u64);
         put_u64(&mut table, sizes[i] as u64);
@@ -300,11 +337,11 @@ pub fn to_bytes(g: &MotionGraph) -> Result<Vec<u8>, FormatError> {
     let hcrc = crc32fast::hash(&out[..60]);
     put_u32(&mut out, hcrc);
     out.extend_from_slice(&table);
-    for (i, body) in [&meta[..], &nodes[..], &edges[..]].into_iter().enumerate() {
+    for (i, body) in [&meta[..], &nodes[..], &edges[..], &points[..], &matches[..]].into_iter().enumerate() {
         out.resize(offsets[i], 0);
         out.extend_from_slice(body);
     }
-    out.resize(offsets[3], 0);
+    out.resize(offsets[5], 0);
     for s in &g.sprites {
         out.extend_from_slice(&s.rgba);
     }
@@ -386,6 +423,9 @@ pub struct GraphFile {
     pixels: Vec<Range<usize>>,
     crcs: Vec<u32>,
     verified: Vec<OnceLock<bool>>,
+    points: Vec<Vec<[f32; 2]>>,
+    matches: Vec<Vec<[u16; 2]>>,
+    version: u32,
 }
 
 impl std::fmt::Debug for GraphFile {
@@ -412,14 +452,12 @@ impl GraphFile {
     /// The [`FormatError`] naming the first problem found.
     pub fn from_bytes(bytes: Bytes) -> Result<GraphFile, FormatError> {
         let b: &[u8] = (*bytes).as_ref();
-        if b.len() < DATA_START {
-            if b.len() >= 8 && b[..8] != MAGIC {
-                return Err(FormatError::BadMagic);
-            }
-            return Err(FormatError::TooShort { len: b.len(), need: DATA_START });
-        }
-        if b[..8] != MAGIC {
+        let min = HEADER_LEN + ENTRY_LEN * 4;
+        if b.len() >= 8 && b[..8] != MAGIC {
             return Err(FormatError::BadMagic);
+        }
+        if b.len() < min {
+            return Err(FormatError::TooShort { len: b.len(), need: min });
         }
         let mut h = Cursor::new(&b[..HEADER_LEN]);
         let _ = h.take::<8>();
@@ -437,8 +475,14 @@ impl GraphFile {
         if h.u32() as usize != HEADER_LEN {
             return Err(FormatError::BadHeader("header length is not 64"));
         }
-        if h.u32() as usize != SECTION_COUNT {
-            return Err(FormatError::BadHeader("section count is not 4"));
+        let kinds = order(version);
+        let section_count = kinds.len();
+        if h.u32() as usize != section_count {
+            return Err(FormatError::BadHeader("section count does not match the version"));
+        }
+        let data_start = HEADER_LEN + ENTRY_LEN * section_count;
+        if b.len() < data_start {
+            return Err(FormatError::TooShort { len: b.len(), need: data_start });
         }
         let _flags = h.u32();
         let file_len = h.u64();
@@ -446,15 +490,15 @@ impl GraphFile {
             return Err(FormatError::Length { expected: file_len, actual: b.len() as u64 });
         }
         let table_crc = h.u32();
-        let table = &b[HEADER_LEN..DATA_START];
+        let table = &b[HEADER_LEN..data_start];
         if !crc_ok(table, table_crc) {
             return Err(FormatError::TableChecksum);
         }
 
         let mut t = Cursor::new(table);
-        let mut ranges = Vec::with_capacity(SECTION_COUNT);
-        let mut expected_start = DATA_START;
-        for (i, section) in ORDER.into_iter().enumerate() {
+        let mut ranges = Vec::with_capacity(section_count);
+        let mut expected_start = data_start;
+        for (i, &section) in kinds.iter().enumerate() {
             let layout = |why| FormatError::Layout { section, why };
             let kind = t.u32();
             let _flags = t.u32();
@@ -476,7 +520,7 @@ impl GraphFile {
             if section != Section::Pixels && !crc_ok(body, crc) {
                 return Err(FormatError::SectionChecksum(section));
             }
-            if i == SECTION_COUNT - 1 && end != b.len() {
+            if i == section_count - 1 && end != b.len() {
                 return Err(layout("does not end at the end of the file"));
             }
             expected_start = end;
@@ -497,7 +541,8 @@ impl GraphFile {
         if n_nodes as u64 > MAX_NODES {
             return Err(FormatError::Limit { what: "node count", value: n_nodes as u64, limit: MAX_NODES });
         }
-        let pixels_len = ranges[3].len();
+        let pix = ranges[section_count - 1].clone();
+        let pixels_len = pix.len();
         let mut nodes = Vec::with_capacity(n_nodes);
         let mut pixels = Vec::with_capacity(n_nodes);
         let mut crcs = Vec::with_capacity(n_nodes);
@@ -523,13 +568,13 @@ impl GraphFile {
             if off != next_pixel as u64 {
                 return Err(FormatError::PixelRange { index, why: "does not follow the previous sprite" });
             }
-            let start = ranges[3].start + next_pixel;
+            let start = pix.start + next_pixel;
             let end = usize::try_from(len)
                 .ok()
                 .and_then(|l| next_pixel.checked_add(l))
                 .filter(|&e| e <= pixels_len)
                 .ok_or(FormatError::PixelRange { index, why: "runs past the pixel section" })?;
-            pixels.push(start..ranges[3].start + end);
+            pixels.push(start..pix.start + end);
             next_pixel = end;
             crcs.push(crc);
             nodes.push(node);
@@ -567,17 +612,86 @@ impl GraphFile {
             edges.push(e);
         }
 
+        let (points, matches) = if version >= 2 { Self::read_points(&b[ranges[3].clone()], &b[ranges[4].clone()], n_nodes, &edges)? } else { (Vec::new(), Vec::new()) };
         let verified = (0..n_nodes).map(|_| OnceLock::new()).collect();
-        Ok(GraphFile { bytes, meta, nodes, edges, pixels, crcs, verified })
+        Ok(GraphFile { bytes, meta, nodes, edges, pixels, crcs, verified, points, matches, version })
     }
 
-    /// Reads a whole file into memory and opens it (use the memory-mapped opener in front ends).
+    /// Parses POINTS and MATCHES; all-zero counts mean "no points" (empty lists).
+fn read_points(pb: &[u8], mb: &[u8], nodes: usize, edges: &[Edge]) -> Result<(Vec<Vec<[f32; 2]>>, Vec<Vec<[u16; 2]>>), FormatError> {
+    let bad = |section, why| FormatError::Layout { section, why };
+    let mut at = 0usize;
+    fn take(at: &mut usize, b: &[u8], n: usize, section: Section) -> Result<std::ops::Range<usize>, FormatError> {
+        let end = at.checked_add(n).filter(|&e| e <= b.len()).ok_or(FormatError::Layout { section, why: "runs past the end of the section" })?;
+        let r = *at..end;
+        *at = end;
+        Ok(r)
+    }
+    let mut points = Vec::with_capacity(nodes);
+    for _ in 0..nodes {
+        let r = take(&mut at, pb, 4, Section::Points)?;
+        let n = u32::from_le_bytes(pb[r].try_into().expect("4 bytes")) as usize;
+        if n > graph::MAX_POINTS_PER_SPRITE {
+            return Err(FormatError::Limit { what: "points on a sprite", value: n as u64, limit: graph::MAX_POINTS_PER_SPRITE as u64 });
+        }
+        let r = take(&mut at, pb, n * 8, Section::Points)?;
+        points.push(pb[r].chunks_exact(8).map(|c| [f32::from_le_bytes(c[0..4].try_into().expect("4")), f32::from_le_bytes(c[4..8].try_into().expect("4"))]).collect::<Vec<_>>());
+    }
+    if at != pb.len() {
+        return Err(bad(Section::Points, "holds bytes no sprite owns"));
+    }
+    at = 0;
+    let mut matches = Vec::with_capacity(edges.len());
+    for _ in edges {
+        let r = take(&mut at, mb, 4, Section::Matches)?;
+        let n = u32::from_le_bytes(mb[r].try_into().expect("4 bytes")) as usize;
+        if n > graph::MAX_POINTS_PER_SPRITE {
+            return Err(FormatError::Limit { what: "correspondences on an edge", value: n as u64, limit: graph::MAX_POINTS_PER_SPRITE as u64 });
+        }
+        let r = take(&mut at, mb, n * 4, Section::Matches)?;
+        matches.push(mb[r].chunks_exact(4).map(|c| [u16::from_le_bytes([c[0], c[1]]), u16::from_le_bytes([c[2], c[3]])]).collect::<Vec<_>>());
+    }
+    if at != mb.len() {
+        return Err(bad(Section::Matches, "holds bytes no edge owns"));
+    }
+    if points.iter().all(Vec::is_empty) && matches.iter().all(Vec::is_empty) {
+        return Ok((Vec::new(), Vec::new()));
+    }
+    graph::check_points(&points, &matches, edges)?;
+    Ok((points, matches))
+}
+
+/// Reads a whole file into memory and opens it (use the memory-mapped opener in front ends).
     ///
     /// # Errors
     /// [`FormatError::Io`] if it cannot be read, else as [`GraphFile::from_bytes`].
     pub fn read(path: &Path) -> Result<GraphFile, FormatError> {
         let v = std::fs::read(path).map_err(|e| io_err("read", path, e))?;
         GraphFile::from_bytes(Arc::new(v))
+    }
+
+    /// The file's format version.
+    #[must_use]
+    pub fn version(&self) -> u32 {
+        self.version
+    }
+
+    /// Feature points of node `id` (sprite pixels); empty when the graph has none.
+    #[must_use]
+    pub fn points(&self, id: u32) -> &[[f32; 2]] {
+        self.points.get(id as usize).map_or(&[], Vec::as_slice)
+    }
+
+    /// Correspondences of edge `index`; empty when the graph has no points.
+    #[must_use]
+    pub fn matches(&self, index: usize) -> &[[u16; 2]] {
+        self.matches.get(index).map_or(&[], Vec::as_slice)
+    }
+
+    /// Whether the graph carries feature points.
+    #[must_use]
+    pub fn has_points(&self) -> bool {
+        !self.points.is_empty()
     }
 
     /// Provenance and build parameters.
@@ -625,7 +739,7 @@ impl GraphFile {
                 self.sprite(id).map(|s| graph::SpriteImage { width: s.width, height: s.height, rgba: s.rgba.to_vec() })
             })
             .collect::<Result<_, _>>()?;
-        Ok(MotionGraph { meta: self.meta.clone(), nodes: self.nodes.clone(), edges: self.edges.clone(), sprites })
+        Ok(MotionGraph { meta: self.meta.clone(), nodes: self.nodes.clone(), edges: self.edges.clone(), sprites, points: self.points.clone(), matches: self.matches.clone() })
     }
 }
 
@@ -655,6 +769,9 @@ pub(crate) mod tests {
         g
     }
 
+    /// Start of the data in a version-2 file (header plus six table entries).
+    const DATA_START: usize = HEADER_LEN + ENTRY_LEN * 6;
+
     fn open(b: Vec<u8>) -> Result<GraphFile, FormatError> {
         GraphFile::from_bytes(Arc::new(b))
     }
@@ -678,6 +795,32 @@ pub(crate) mod tests {
         let f = open(to_bytes(&g).unwrap()).unwrap();
         assert_eq!(f.to_graph().unwrap(), g);
         assert_eq!(f.sprite(3).unwrap().rgba, &g.sprites[3].rgba[..]);
+    }
+
+    #[test]
+    fn points_and_matches_round_trip() {
+        let mut g = sample(4);
+        g.points = (0..4).map(|i| (0..i + 1).map(|k| [k as f32 + 0.5, i as f32 * 2.0]).collect()).collect();
+        g.matches = g.edges.iter().map(|e| if e.from < e.to { vec![[0, 0]] } else { vec![] }).collect();
+        let f = open(to_bytes(&g).unwrap()).unwrap();
+        assert_eq!(f.version(), 2);
+        assert!(f.has_points());
+        assert_eq!(f.points(3).len(), 4);
+        assert_eq!(f.to_graph().unwrap(), g);
+        // A correspondence naming a point the sprite lacks is refused by the writer.
+        let mut bad = g.clone();
+        bad.matches[0] = vec![[9, 0]];
+        assert!(matches!(to_bytes(&bad), Err(FormatError::Graph(GraphError::Points(_)))));
+    }
+
+    #[test]
+    fn version_1_files_are_read_without_points() {
+        let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/v1-example.sgraph")).unwrap();
+        let f = open(bytes).unwrap();
+        assert_eq!(f.version(), 1);
+        assert_eq!(f.nodes().len(), 2);
+        assert!(!f.has_points() && f.points(0).is_empty() && f.matches(0).is_empty());
+        assert!(f.sprite(1).is_ok());
     }
 
     #[test]
@@ -771,7 +914,7 @@ pub(crate) mod tests {
         assert!(matches!(open(b), Err(FormatError::Layout { section: Section::Edges, .. })));
         // A length that runs past the end.
         let mut b = to_bytes(&sample(2)).unwrap();
-        let o = entry_offset(3) + 16;
+        let o = entry_offset(5) + 16;
         b[o..o + 8].copy_from_slice(&u64::MAX.to_le_bytes());
         reseal(&mut b);
         assert!(matches!(open(b), Err(FormatError::Layout { section: Section::Pixels, .. })));

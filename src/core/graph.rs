@@ -106,6 +106,12 @@ pub struct MotionGraph {
     pub edges: Vec<Edge>,
     /// One image per node, same order.
     pub sprites: Vec<SpriteImage>,
+    /// Feature points of each node, in sprite pixels (Sec. IV-A); empty when the graph has none,
+    /// else one list per node.
+    pub points: Vec<Vec<[f32; 2]>>,
+    /// For each edge `e_{i,j}`, the correspondences `[k, k′]`: feature point `k` of `S_i` is point
+    /// `k′` of `S_j`; empty when the graph has no points, else one list per edge.
+    pub matches: Vec<Vec<[u16; 2]>>,
 }
 
 /// Errors in a graph's structure (checked by the writer and, independently, by the reader).
@@ -175,7 +181,13 @@ pub enum GraphError {
         /// Edge index.
         index: usize,
     },
+    /// Point or correspondence lists that do not match the nodes or edges.
+    #[error("feature points: {0}")]
+    Points(String),
 }
+
+/// Most feature points on one sprite.
+pub const MAX_POINTS_PER_SPRITE: usize = 4096;
 
 /// Largest sprite side the format accepts.
 pub const MAX_SPRITE_SIDE: u32 = 16_384;
@@ -191,6 +203,31 @@ pub(crate) fn check_node(index: usize, n: &Node) -> Result<(), GraphError> {
     }
     if !n.anchor.iter().all(|v| v.is_finite()) {
         return Err(GraphError::BadAnchor { index });
+    }
+    Ok(())
+}
+
+/// Checks point lists and correspondences against the nodes and edges.
+pub(crate) fn check_points(points: &[Vec<[f32; 2]>], matches: &[Vec<[u16; 2]>], edges: &[Edge]) -> Result<(), GraphError> {
+    if points.is_empty() && matches.is_empty() {
+        return Ok(());
+    }
+    if matches.len() != edges.len() {
+        return Err(GraphError::Points(format!("{} correspondence lists for {} edges", matches.len(), edges.len())));
+    }
+    for (i, p) in points.iter().enumerate() {
+        if p.len() > MAX_POINTS_PER_SPRITE {
+            return Err(GraphError::Points(format!("sprite {i} has {} points, over {MAX_POINTS_PER_SPRITE}", p.len())));
+        }
+        if !p.iter().flatten().all(|v| v.is_finite()) {
+            return Err(GraphError::Points(format!("sprite {i} has a non-finite point")));
+        }
+    }
+    for (i, (m, e)) in matches.iter().zip(edges).enumerate() {
+        let (nf, nt) = (points.get(e.from as usize).map_or(0, Vec::len), points.get(e.to as usize).map_or(0, Vec::len));
+        if m.iter().any(|[a, b]| usize::from(*a) >= nf || usize::from(*b) >= nt) {
+            return Err(GraphError::Points(format!("edge {i} names a point its sprites do not have")));
+        }
     }
     Ok(())
 }
@@ -215,6 +252,9 @@ impl MotionGraph {
         if self.nodes.len() != self.sprites.len() {
             return Err(GraphError::SpriteCount { nodes: self.nodes.len(), sprites: self.sprites.len() });
         }
+        if !(self.points.is_empty() && self.matches.is_empty()) && self.points.len() != self.nodes.len() {
+            return Err(GraphError::Points(format!("{} point lists for {} nodes", self.points.len(), self.nodes.len())));
+        }
         for (i, (n, s)) in self.nodes.iter().zip(&self.sprites).enumerate() {
             check_node(i, n)?;
             let want = u64::from(n.bbox.w) * u64::from(n.bbox.h) * 4;
@@ -226,7 +266,7 @@ impl MotionGraph {
         for (i, e) in self.edges.iter().enumerate() {
             check_edge(i, e, self.nodes.len())?;
         }
-        Ok(())
+        check_points(&self.points, &self.matches, &self.edges)
     }
 
     /// Number of edges of a kind.
