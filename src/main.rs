@@ -5,7 +5,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use spritegraph::core::stats::{stats, GraphStats};
+use spritegraph::core::stats::GraphStats;
 use spritegraph::storage::open_graph;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -215,6 +215,7 @@ fn print_stats(file: &Path, s: &GraphStats) {
     println!("crossover edges       {}", s.crossover_edges);
     println!("largest SCC           {:.1}%", s.largest_scc_fraction * 100.0);
     println!("source size           {}x{}", s.width, s.height);
+    println!("points per sprite     {:.1} ({:.1}% of edges carry correspondences)", s.points_per_sprite, s.edges_with_correspondences * 100.0);
 }
 
 fn show_progress(quiet: bool) -> bool {
@@ -289,7 +290,7 @@ fn cmd_build(a: BuildArgs) -> Result<()> {
     set_threads(a.threads)?;
     let opts = build_options(&a)?;
     let (g, report) = spritegraph::builder::build(&a.input, &a.output, &opts).with_context(|| format!("building {}", a.input.display()))?;
-    let s = stats(&g.meta, &g.nodes, &g.edges);
+    let s = spritegraph::core::stats::stats_with_points(&g.meta, &g.nodes, &g.edges, &g.points, &g.matches);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&s)?);
         return Ok(());
@@ -297,8 +298,9 @@ fn cmd_build(a: BuildArgs) -> Result<()> {
     print_stats(&a.output, &s);
     let f = report.frames.max(1) as f64;
     println!("frames with a figure  {}/{}", report.cut_frames, report.frames);
-    println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  write {:.2}", report.seconds.decode, report.seconds.segment, report.seconds.matching, report.seconds.write);
-    println!("ms per frame          {:.1}", (report.seconds.decode + report.seconds.segment + report.seconds.matching + report.seconds.write) * 1000.0 / f);
+    let sec = report.seconds;
+    println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  points {:.2}  write {:.2}", sec.decode, sec.segment, sec.matching, sec.points, sec.write);
+    println!("ms per frame          {:.1}", (sec.decode + sec.segment + sec.matching + sec.points + sec.write) * 1000.0 / f);
     let c = report.assemble.counts;
     println!("pairs                 considered {}  Eq.1 {}  shortlist {}  Eq.2 {}  Eq.4 {}  local minima {}", c.considered, c.aspect, c.shortlisted, c.shape, c.colour, c.minima);
     println!("pruned (not in SCC)   {} nodes, {} edges", report.assemble.pruned_nodes, report.assemble.pruned_edges);
@@ -398,7 +400,9 @@ fn run() -> Result<()> {
         Command::Bench(b) => bench(b)?,
         Command::Info { file, json } => {
             let g = open_graph(&file).with_context(|| format!("cannot read graph {}", file.display()))?;
-            let s = stats(g.meta(), g.nodes(), g.edges());
+            let points: Vec<Vec<[f32; 2]>> = if g.has_points() { (0..g.nodes().len() as u32).map(|i| g.points(i).to_vec()).collect() } else { Vec::new() };
+            let matches: Vec<Vec<[u16; 2]>> = if g.has_points() { (0..g.edges().len()).map(|i| g.matches(i).to_vec()).collect() } else { Vec::new() };
+            let s = spritegraph::core::stats::stats_with_points(g.meta(), g.nodes(), g.edges(), &points, &matches);
             if json {
                 println!("{}", serde_json::to_string_pretty(&s)?);
             } else {

@@ -9,6 +9,7 @@
 //! OpenCV types stay in `video` and `grabcut`; everything else is the plain-Rust core.
 
 pub mod grabcut;
+pub mod points;
 pub mod video;
 
 use crate::core::assemble::{assemble, AssembleReport, SpriteCut};
@@ -81,13 +82,15 @@ pub struct BuildOptions {
     pub mattes: Option<PathBuf>,
     /// Crossover matching.
     pub matching: MatchOptions,
+    /// Feature points (Sec. IV-A).
+    pub points: points::PointOptions,
     /// Show progress bars.
     pub progress: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, matching: MatchOptions::default(), progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, matching: MatchOptions::default(), points: points::PointOptions::default(), progress: true }
     }
 }
 
@@ -100,6 +103,8 @@ pub struct StageSeconds {
     pub segment: f64,
     /// Crossover matching and graph assembly.
     pub matching: f64,
+    /// Feature points and their correspondences.
+    pub points: f64,
     /// Writing the file.
     pub write: f64,
 }
@@ -267,7 +272,6 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
             }
         }
     }
-    let _ = h;
     seconds.segment = t.elapsed().as_secs_f64();
     if cuts.is_empty() {
         return Err(BuildError::NoFigure { min_area: opts.min_area });
@@ -297,8 +301,19 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     seconds.matching = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
+    let pb = bar(opts.progress, 2, "points");
+    let full_mattes: Vec<Option<Vec<u8>>> = masks.clone();
+    let fp = points::track_frames(&frames.rgb, opts.read.first, w, h, &cuts, &full_mattes, &opts.points)?;
+    pb.inc(1);
+    points::attach(&mut graph, &cuts, &fp, &opts.points)?;
+    pb.finish();
+    seconds.points = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let pb = bar(opts.progress, 1, "write");
     graph.meta.build_seconds = t0.elapsed().as_secs_f64();
     crate::core::format::write_file(&graph, output)?;
+    pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
     let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), seconds, assemble: assemble_report, masks, cuts, width: frames.width };
     Ok((graph, report))

@@ -24,4 +24,5 @@ pub mod params;
 pub mod segment;
 pub mod shape;
 pub mod pixels;
+pub mod points;
 pub mod stats;

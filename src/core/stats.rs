@@ -26,6 +26,10 @@ pub struct GraphStats {
     pub width: u32,
     /// Source height.
     pub height: u32,
+    /// Mean feature points per sprite (0 without points).
+    pub points_per_sprite: f64,
+    /// Share of edges carrying at least one correspondence (0 without points).
+    pub edges_with_correspondences: f64,
 }
 
 /// Sizes of the strongly connected components, largest first (Tarjan's algorithm).
@@ -57,7 +61,22 @@ pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
         build_seconds: meta.build_seconds,
         width: meta.width,
         height: meta.height,
+        points_per_sprite: 0.0,
+        edges_with_correspondences: 0.0,
     }
+}
+
+/// [`stats`] plus the feature-point figures.
+#[must_use]
+pub fn stats_with_points(meta: &GraphMeta, nodes: &[Node], edges: &[Edge], points: &[Vec<[f32; 2]>], matches: &[Vec<[u16; 2]>]) -> GraphStats {
+    let mut s = stats(meta, nodes, edges);
+    if !points.is_empty() {
+        s.points_per_sprite = points.iter().map(Vec::len).sum::<usize>() as f64 / points.len() as f64;
+    }
+    if !matches.is_empty() {
+        s.edges_with_correspondences = matches.iter().filter(|m| !m.is_empty()).count() as f64 / matches.len() as f64;
+    }
+    s
 }
 
 #[cfg(test)]

@@ -1,0 +1,221 @@
+//! Feature points on every sprite (Sec. IV-A), the OpenCV half: Harris corners inside each matte
+//! (`goodFeaturesToTrack` with the Harris detector), pyramidal Lucas–Kanade tracking from frame to
+//! frame with a forward–backward check and the paper's flow-norm rejection, re-seeding every N
+//! frames with Eq. (5) joining the tracked and the new set, and correspondences across crossover
+//! edges by carrying the points with the edge's displacement and scale, refining by optical flow
+//! and mapping by Eq. (5).
+//!
+//! References: C. Harris, M. Stephens, "A combined corner and edge detector", Alvey 1988;
+//! J.-Y. Bouguet, "Pyramidal implementation of the Lucas Kanade feature tracker", Intel 2000.
+
+use super::BuildError;
+use crate::core::assemble::SpriteCut;
+use crate::core::graph::{EdgeKind, MotionGraph};
+use crate::core::points::{carry, correspondences, mirror, nearest};
+use opencv::core::{Mat, Point2f, Size, TermCriteria, Vector, CV_8UC1};
+use opencv::prelude::*;
+use opencv::{imgproc, video};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Options of the point stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointOptions {
+    /// Most corners detected per sprite.
+    pub max_points: i32,
+    /// Minimum distance between detected corners (pixels).
+    pub min_distance: f64,
+    /// Re-seed every this many frames (the paper's N = 30).
+    pub reseed_every: u32,
+    /// Forward–backward round-trip error above which a tracked point is dropped (pixels).
+    pub max_fb_error: f32,
+    /// Flow vectors longer than this are rejected as erroneous (pixels), the paper's rule.
+    pub max_flow: f32,
+    /// Eq. (5) gate: nearest points farther than this are not joined (pixels).
+    pub map_gate: f32,
+}
+
+impl Default for PointOptions {
+    fn default() -> Self {
+        PointOptions { max_points: 60, min_distance: 7.0, reseed_every: 30, max_fb_error: 1.0, max_flow: 30.0, map_gate: 6.0 }
+    }
+}
+
+fn cv(e: opencv::Error) -> BuildError {
+    BuildError::Segment(e.message)
+}
+
+fn gray_mat(rgb: &[u8], w: usize, h: usize) -> Result<Mat, BuildError> {
+    let m = Mat::new_rows_cols_with_data(h as i32, (w * 3) as i32, rgb).map_err(cv)?;
+    let m = m.reshape(3, h as i32).map_err(cv)?;
+    let mut g = Mat::default();
+    imgproc::cvt_color_def(&m, &mut g, imgproc::COLOR_RGB2GRAY).map_err(cv)?;
+    Ok(g)
+}
+
+/// Gray image of a straight-alpha RGBA sprite over black.
+fn sprite_gray(rgba: &[u8], w: usize, h: usize) -> Result<Mat, BuildError> {
+    let g: Vec<u8> = rgba.chunks_exact(4).map(|p| ((u32::from(p[0]) * 77 + u32::from(p[1]) * 150 + u32::from(p[2]) * 29) * u32::from(p[3]) / (256 * 255)) as u8).collect();
+    let m = Mat::new_rows_cols_with_data(h as i32, w as i32, &g).map_err(cv)?;
+    m.try_clone().map_err(cv)
+}
+
+/// Pyramidal LK from `a` to `b` with a forward–backward check and the flow-norm rule.
+fn track(a: &Mat, b: &Mat, pts: &[[f32; 2]], o: &PointOptions) -> Result<Vec<Option<[f32; 2]>>, BuildError> {
+    if pts.is_empty() {
+        return Ok(Vec::new());
+    }
+    let prev: Vector<Point2f> = pts.iter().map(|p| Point2f::new(p[0], p[1])).collect();
+    let (mut next, mut back) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
+    let (mut st1, mut st2) = (Vector::<u8>::new(), Vector::<u8>::new());
+    let (mut e1, mut e2) = (Vector::<f32>::new(), Vector::<f32>::new());
+    let crit = TermCriteria::new(3, 30, 0.01).map_err(cv)?;
+    let win = Size::new(15, 15);
+    video::calc_optical_flow_pyr_lk(a, b, &prev, &mut next, &mut st1, &mut e1, win, 3, crit, 0, 1e-4).map_err(cv)?;
+    video::calc_optical_flow_pyr_lk(b, a, &next, &mut back, &mut st2, &mut e2, win, 3, crit, 0, 1e-4).map_err(cv)?;
+    Ok((0..pts.len())
+        .map(|i| {
+            let (p, n, q) = (prev.get(i).ok()?, next.get(i).ok()?, back.get(i).ok()?);
+            let ok = st1.get(i).ok()? == 1 && st2.get(i).ok()? == 1;
+            let fb = ((q.x - p.x).powi(2) + (q.y - p.y).powi(2)).sqrt();
+            let flow = ((n.x - p.x).powi(2) + (n.y - p.y).powi(2)).sqrt();
+            (ok && fb <= o.max_fb_error && flow <= o.max_flow).then_some([n.x, n.y])
+        })
+        .collect())
+}
+
+fn detect(gray: &Mat, matte: &[u8], w: usize, h: usize, bbox: [usize; 4], o: &PointOptions) -> Result<Vec<[f32; 2]>, BuildError> {
+    let mut mask = Mat::new_rows_cols_with_default(h as i32, w as i32, CV_8UC1, opencv::core::Scalar::all(0.0)).map_err(cv)?;
+    {
+        let m = mask.data_bytes_mut().map_err(cv)?;
+        for y in bbox[1]..bbox[1] + bbox[3] {
+            for x in bbox[0]..bbox[0] + bbox[2] {
+                // Two pixels inside the silhouette: corners on its edge mix in the background.
+                let at = |xx: usize, yy: usize| matte.get(yy * w + xx).is_some_and(|v| *v >= 128);
+                let inside = x >= 2 && y >= 2 && x + 2 < w && y + 2 < h && at(x, y) && at(x - 2, y) && at(x + 2, y) && at(x, y - 2) && at(x, y + 2);
+                m[y * w + x] = if inside { 255 } else { 0 };
+            }
+        }
+    }
+    let mut corners = Vector::<Point2f>::new();
+    imgproc::good_features_to_track(gray, &mut corners, o.max_points, 0.01, o.min_distance, &mask, 3, true, 0.04).map_err(cv)?;
+    Ok(corners.iter().map(|p| [p.x, p.y]).collect())
+}
+
+/// Per-frame points in frame coordinates and the sequential correspondences `(c → c+1)` and
+/// `(c+1 → c)` between consecutive cuts.
+#[derive(Debug, Clone)]
+pub struct FramePoints {
+    /// Points of each cut (frame pixels).
+    pub points: Vec<Vec<[f32; 2]>>,
+    /// Forward correspondences of cut `c` to `c + 1` (when consecutive).
+    pub forward: Vec<Vec<[u16; 2]>>,
+    /// Backward correspondences of cut `c + 1` to `c`.
+    pub backward: Vec<Vec<[u16; 2]>>,
+}
+
+/// Tracks points through the cut frames.
+///
+/// # Errors
+/// OpenCV failures.
+pub fn track_frames(frames: &[Vec<u8>], first_frame: u32, w: usize, h: usize, cuts: &[SpriteCut], mattes: &[Option<Vec<u8>>], o: &PointOptions) -> Result<FramePoints, BuildError> {
+    let grays: Vec<Mat> = cuts.par_iter().map(|c| gray_mat(&frames[(c.frame - first_frame) as usize], w, h)).collect::<Result<_, _>>()?;
+    let n = cuts.len();
+    let mut points: Vec<Vec<[f32; 2]>> = Vec::with_capacity(n);
+    let mut forward = vec![Vec::new(); n];
+    let mut backward = vec![Vec::new(); n];
+    let mut seg_start = 0u32;
+    for c in 0..n {
+        let f = cuts[c].frame;
+        let b = cuts[c].bbox;
+        let bbox = [b.x as usize, b.y as usize, b.w as usize, b.h as usize];
+        let matte = mattes[(f - first_frame) as usize].as_deref().unwrap_or(&[]);
+        let consecutive = c > 0 && cuts[c - 1].frame + 1 == f;
+        let inside = |p: [f32; 2]| {
+            let (x, y) = (p[0].round() as i64, p[1].round() as i64);
+            x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && matte.get(y as usize * w + x as usize).is_some_and(|v| *v >= 128)
+        };
+        if !consecutive {
+            seg_start = f;
+            points.push(detect(&grays[c], matte, w, h, bbox, o)?);
+            continue;
+        }
+        let tracked: Vec<Option<[f32; 2]>> = track(&grays[c - 1], &grays[c], &points[c - 1], o)?.into_iter().map(|p| p.filter(|&p| inside(p))).collect();
+        if (f - seg_start) % o.reseed_every.max(1) == 0 {
+            // Re-seed: a fresh set, joined to the tracked one both ways by Eq. (5).
+            let fresh = detect(&grays[c], matte, w, h, bbox, o)?;
+            let (fw, bw) = correspondences(&tracked, &fresh, o.map_gate);
+            forward[c - 1] = fw;
+            backward[c - 1] = bw;
+            points.push(fresh);
+        } else {
+            let mut kept = Vec::new();
+            for (k, p) in tracked.iter().enumerate() {
+                if let Some(p) = p {
+                    forward[c - 1].push([k as u16, kept.len() as u16]);
+                    backward[c - 1].push([kept.len() as u16, k as u16]);
+                    kept.push(*p);
+                }
+            }
+            points.push(kept);
+        }
+    }
+    Ok(FramePoints { points, forward, backward })
+}
+
+/// Fills `graph.points` and `graph.matches` from the tracked frame points: sequential edges take
+/// the tracking correspondences (mirrored nodes the same, with mirrored points); crossover edges
+/// carry the source sprite's points by the edge's `(d, s)`, refine them by optical flow from the
+/// carried sprite to the destination sprite, and map them by Eq. (5).
+///
+/// # Errors
+/// OpenCV failures.
+pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: &PointOptions) -> Result<(), BuildError> {
+    let cut_of: HashMap<u32, usize> = cuts.iter().enumerate().map(|(i, c)| (c.frame, i)).collect();
+    let node_cut: Vec<usize> = graph.nodes.iter().map(|n| cut_of[&n.source_frame]).collect();
+    graph.points = graph
+        .nodes
+        .iter()
+        .zip(&node_cut)
+        .map(|(n, &c)| {
+            let local: Vec<[f32; 2]> = fp.points[c].iter().map(|p| [p[0] - n.bbox.x as f32, p[1] - n.bbox.y as f32]).collect();
+            if n.mirrored {
+                // The mirrored node's box is mirrored about the frame; its points mirror within the sprite.
+                let orig = &cuts[c];
+                let local: Vec<[f32; 2]> = fp.points[c].iter().map(|p| [p[0] - orig.bbox.x as f32, p[1] - orig.bbox.y as f32]).collect();
+                mirror(&local, n.bbox.w)
+            } else {
+                local
+            }
+        })
+        .collect();
+    let grays: Vec<Mat> = graph.sprites.par_iter().map(|s| sprite_gray(&s.rgba, s.width as usize, s.height as usize)).collect::<Result<_, _>>()?;
+    let matches: Vec<Vec<[u16; 2]>> = graph
+        .edges
+        .par_iter()
+        .map(|e| {
+            let (a, b) = (e.from as usize, e.to as usize);
+            let (ca, cb) = (node_cut[a], node_cut[b]);
+            if e.kind == EdgeKind::Sequential {
+                let m = if cb == ca + 1 { fp.forward[ca].clone() } else if ca == cb + 1 { fp.backward[cb].clone() } else { Vec::new() };
+                return Ok(m);
+            }
+            let (na, nb) = (&graph.nodes[a], &graph.nodes[b]);
+            let carried: Vec<[f32; 2]> = graph.points[a].iter().map(|&p| carry(p, na.anchor, e.d, e.s, nb.anchor)).collect();
+            // S_a drawn in S_b's frame: p′ = p / s + t with t = A_b − (A_a + d) / s.
+            let t = [nb.anchor[0] - (na.anchor[0] + e.d[0]) / e.s, nb.anchor[1] - (na.anchor[1] + e.d[1]) / e.s];
+            let m = Mat::from_slice_2d(&[[1.0 / f64::from(e.s), 0.0, f64::from(t[0])], [0.0, 1.0 / f64::from(e.s), f64::from(t[1])]]).map_err(cv)?;
+            let mut warped = Mat::default();
+            imgproc::warp_affine(&grays[a], &mut warped, &m, Size::new(nb.bbox.w as i32, nb.bbox.h as i32), imgproc::INTER_LINEAR, opencv::core::BORDER_CONSTANT, opencv::core::Scalar::all(0.0)).map_err(cv)?;
+            let refined = track(&warped, &grays[b], &carried, o)?;
+            let targets = &graph.points[b];
+            Ok(refined
+                .iter()
+                .enumerate()
+                .filter_map(|(k, p)| p.and_then(|p| nearest(targets, p, o.map_gate)).map(|k2| [k as u16, k2 as u16]))
+                .collect())
+        })
+        .collect::<Result<_, BuildError>>()?;
+    graph.matches = matches;
+    Ok(())
+}
