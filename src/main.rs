@@ -67,6 +67,9 @@ enum Command {
         /// Show every n-th node (default: enough for about 240 thumbnails).
         #[arg(long)]
         every: Option<usize>,
+        /// Overlay feature points (green) and their flow to the next frame (yellow), as Fig. 9.
+        #[arg(long)]
+        points: bool,
     },
     /// Plot the graph (SVG): nodes in frame order, sequential edges blue, crossovers red (Fig. 2).
     Plot {
@@ -98,6 +101,8 @@ enum Bench {
     Quality(BenchArgs),
     /// Milliseconds per frame per stage, and the shortlist's recall against exhaustive matching.
     Build(BenchArgs),
+    /// Feature points: median tracking error, crossover correspondences on the same body part.
+    Points(BenchArgs),
 }
 
 #[cfg(feature = "builder")]
@@ -170,6 +175,21 @@ struct BuildArgs {
     /// Frames closer than this are never joined by a crossover.
     #[arg(long, default_value_t = 12)]
     min_gap: u32,
+    /// Most Harris corners detected per sprite.
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(i32).range(1..=4096))]
+    max_points: i32,
+    /// Minimum distance between detected corners, pixels.
+    #[arg(long, default_value_t = 7.0)]
+    min_distance: f64,
+    /// Re-detect points every N frames and join the sets by Eq. (5) (the paper's N = 30).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    reseed_every: u32,
+    /// Drop tracked points whose forward-backward round trip misses by more than this, pixels.
+    #[arg(long, default_value_t = 1.0)]
+    max_fb_error: f32,
+    /// Reject flow vectors longer than this, pixels (the paper's rule).
+    #[arg(long, default_value_t = 30.0)]
+    max_flow: f32,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -271,6 +291,16 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::builder::BuildOptions> {
     o.matching.shortlist = a.shortlist;
     o.matching.min_gap = a.min_gap;
     o.matching.mirrors = !a.no_mirrors;
+    for (name, v) in [("--min-distance", a.min_distance), ("--max-fb-error", f64::from(a.max_fb_error)), ("--max-flow", f64::from(a.max_flow))] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{name} must be a positive number, got {v}");
+        }
+    }
+    o.points.max_points = a.max_points;
+    o.points.min_distance = a.min_distance;
+    o.points.reseed_every = a.reseed_every;
+    o.points.max_fb_error = a.max_fb_error;
+    o.points.max_flow = a.max_flow;
     Ok(o)
 }
 
@@ -309,9 +339,10 @@ fn cmd_build(a: BuildArgs) -> Result<()> {
 
 #[cfg(feature = "builder")]
 fn bench(which: Bench) -> Result<()> {
-    let (a, quality) = match which {
-        Bench::Quality(a) => (a, true),
-        Bench::Build(a) => (a, false),
+    let (a, quality, points) = match which {
+        Bench::Quality(a) => (a, true, false),
+        Bench::Build(a) => (a, false, false),
+        Bench::Points(a) => (a, false, true),
     };
     let tmp = tempfile::tempdir()?;
     let dir = a.keep.clone().unwrap_or_else(|| tmp.path().to_path_buf());
@@ -324,6 +355,19 @@ fn bench(which: Bench) -> Result<()> {
     let (g, report) = spritegraph::builder::build(&input, &out, &opts)?;
     let wall = t.elapsed().as_secs_f64();
     let n = report.frames.max(1) as f64;
+    if points {
+        let parts: Vec<Vec<u8>> = (0..a.frames).map(|f| image::open(dir.join(format!("parts/parts_{f:04}.png"))).map(|i| i.to_luma8().into_raw())).collect::<std::result::Result<_, _>>()?;
+        let frames: Vec<u32> = report.cuts.iter().map(|c| c.frame).collect();
+        let q = spritegraph::quality::point_quality(&truth, &parts, &frames, &report.frame_points.points, &report.frame_points.forward, &report.frame_points.seeded, &g);
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&q)?);
+        } else {
+            println!("median tracking error     {:.3} px over runs of up to {} frames ({} samples)", q.median_track_error_px, opts.points.reseed_every, q.track_samples);
+            println!("crossover same body part  {:.3} ({} correspondences)", q.crossover_same_part, q.crossover_samples);
+            println!("points per sprite         {:.1}", q.points_per_sprite);
+        }
+        return Ok(());
+    }
     if quality {
         let masks: Vec<Vec<u8>> = (0..a.frames).map(|f| image::open(dir.join(format!("masks/mask_{f:04}.png"))).map(|i| i.to_luma8().into_raw())).collect::<std::result::Result<_, _>>()?;
         let (iou, worst) = spritegraph::quality::segmentation_iou(&report.masks, &masks);
@@ -414,10 +458,13 @@ fn run() -> Result<()> {
             let json = serde_json::to_vec_pretty(&Export { meta: g.meta(), nodes: g.nodes(), edges: g.edges() })?;
             write_atomic(&output, &json)?;
         }
-        Command::Sheet { file, output, every } => {
+        Command::Sheet { file, output, every, points } => {
             let g = open_graph(&file).with_context(|| format!("cannot read graph {}", file.display()))?;
-            let every = every.unwrap_or_else(|| g.nodes().len().div_ceil(240).max(1));
-            let img = spritegraph::pictures::contact_sheet(&g, every, 20, 64)?;
+            if points && !g.has_points() {
+                bail!("{} has no feature points (built before format version 2?)", file.display());
+            }
+            let (every, columns, cell) = if points { (every.unwrap_or_else(|| g.nodes().len().div_ceil(40).max(1)), 10, 128) } else { (every.unwrap_or_else(|| g.nodes().len().div_ceil(240).max(1)), 20, 64) };
+            let img = spritegraph::pictures::contact_sheet_points(&g, every, columns, cell, points)?;
             let mut png = Vec::new();
             img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
             write_atomic(&output, &png)?;

@@ -58,6 +58,27 @@ fn draw_text(img: &mut image::RgbImage, x: u32, y: u32, text: &str, scale: u32, 
 /// # Errors
 /// A damaged sprite.
 pub fn contact_sheet(g: &GraphFile, every: usize, columns: u32, cell: u32) -> Result<image::RgbImage, crate::core::format::FormatError> {
+    contact_sheet_points(g, every, columns, cell, false)
+}
+
+fn line(img: &mut image::RgbImage, a: [f64; 2], b: [f64; 2], colour: [u8; 3]) {
+    let n = ((b[0] - a[0]).abs().max((b[1] - a[1]).abs()).ceil() as usize).max(1);
+    for i in 0..=n {
+        let t = i as f64 / n as f64;
+        let (x, y) = (a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
+        if x >= 0.0 && y >= 0.0 && (x as u32) < img.width() && (y as u32) < img.height() {
+            img.put_pixel(x as u32, y as u32, image::Rgb(colour));
+        }
+    }
+}
+
+/// [`contact_sheet`], optionally with each sprite's feature points (green dots) and, where the
+/// sequential edge to the next frame carries a correspondence, the point's flow there (yellow
+/// segment), as the paper's Fig. 9.
+///
+/// # Errors
+/// A damaged sprite.
+pub fn contact_sheet_points(g: &GraphFile, every: usize, columns: u32, cell: u32, points: bool) -> Result<image::RgbImage, crate::core::format::FormatError> {
     let ids: Vec<usize> = (0..g.nodes().len()).step_by(every.max(1)).collect();
     let ch = cell * 4 / 3;
     let rows = (ids.len() as u32).div_ceil(columns).max(1);
@@ -79,6 +100,34 @@ pub fn contact_sheet(g: &GraphFile, every: usize, columns: u32, cell: u32) -> Re
                     }
                 }
                 img.put_pixel(ox + x, oy + y, image::Rgb([c[0] as u8, c[1] as u8, c[2] as u8]));
+            }
+        }
+        if points {
+            let to_cell = |p: [f32; 2]| [f64::from(ox) + 2.0 + f64::from(p[0]) * scale, f64::from(oy) + 2.0 + f64::from(p[1]) * scale];
+            let next = g.edges().iter().position(|e| e.from as usize == id && e.kind == EdgeKind::Sequential && g.nodes()[e.to as usize].source_frame == g.nodes()[id].source_frame + 1);
+            if let Some(ei) = next {
+                let e = g.edges()[ei];
+                let (na, nb) = (&g.nodes()[id], &g.nodes()[e.to as usize]);
+                for [k, k2] in g.matches(ei) {
+                    let p = g.points(id as u32)[usize::from(*k)];
+                    let q = g.points(e.to)[usize::from(*k2)];
+                    // The point's position in the next frame, in this sprite's pixels.
+                    let q_here = [q[0] - nb.anchor[0] + na.anchor[0] + e.d[0], q[1] - nb.anchor[1] + na.anchor[1] + e.d[1]];
+                    let (a, b) = (to_cell(p), to_cell(q_here));
+                    // Flow is small: draw it four times longer so it shows.
+                    line(&mut img, a, [a[0] + (b[0] - a[0]) * 4.0, a[1] + (b[1] - a[1]) * 4.0], [250, 220, 40]);
+                }
+            }
+            for p in g.points(id as u32) {
+                let c = to_cell(*p);
+                for dy in -1i32..=1 {
+                    for dx in -1i32..=1 {
+                        let (x, y) = (c[0] as i32 + dx, c[1] as i32 + dy);
+                        if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
+                            img.put_pixel(x as u32, y as u32, image::Rgb([40, 230, 60]));
+                        }
+                    }
+                }
             }
         }
         let label = format!("{id}{}", if g.nodes()[id].mirrored { "m" } else { "" });

@@ -145,3 +145,138 @@ pub fn sequential_errors(graph: &crate::core::graph::MotionGraph, truth: &Truth)
     let n = n.max(1) as f64;
     (ea / n, er / n)
 }
+
+/// The capsule of each body part as a pair of joints (same order as [`crate::synth::PARTS`]).
+const PART_JOINTS: [(&str, &str); 10] = [
+    ("shoulder_l", "elbow_l"),
+    ("elbow_l", "hand_l"),
+    ("hip_l", "knee_l"),
+    ("knee_l", "ankle_l"),
+    ("root", "neck"),
+    ("neck", "head"),
+    ("hip_r", "knee_r"),
+    ("knee_r", "ankle_r"),
+    ("shoulder_r", "elbow_r"),
+    ("elbow_r", "hand_r"),
+];
+
+/// The part id (1-based, as in the part maps) on the other side of the body.
+#[must_use]
+pub fn opposite_part(id: u8) -> u8 {
+    match id {
+        1 => 9,
+        2 => 10,
+        3 => 7,
+        4 => 8,
+        7 => 3,
+        8 => 4,
+        9 => 1,
+        10 => 2,
+        other => other,
+    }
+}
+
+fn part_frame(truth: &Truth, frame: usize, part: u8) -> Option<([f32; 2], [f32; 2], [f32; 2])> {
+    let (ja, jb) = PART_JOINTS.get(usize::from(part).checked_sub(1)?)?;
+    let j = &truth.frames[frame].joints;
+    let (a, b) = (j.get(*ja)?, j.get(*jb)?);
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l = (dx * dx + dy * dy).sqrt().max(1e-6);
+    let u = [dx / l, dy / l];
+    Some((*a, u, [-u[1], u[0]]))
+}
+
+/// Figures of the feature-point stage (keys named by issue 4 are part of the interface).
+#[derive(Debug, Clone, Serialize)]
+pub struct PointQuality {
+    /// Median distance between a tracked point and where its body part really carried it, over
+    /// the runs between re-seeds (pixels).
+    pub median_track_error_px: f64,
+    /// Share of crossover correspondences whose two points lie on the same body part.
+    pub crossover_same_part: f64,
+    /// Mean points per sprite.
+    pub points_per_sprite: f64,
+    /// Tracked (point, frame) samples scored.
+    pub track_samples: usize,
+    /// Crossover correspondences scored.
+    pub crossover_samples: usize,
+}
+
+/// Scores tracking and crossover correspondences against the truth. `cut_points[c]` are the
+/// points of cut `c` (frame pixels) with `forward[c]` its correspondences to cut `c + 1`;
+/// `seeded[c]` marks cuts whose points were freshly detected; `parts[f]` is the part map of frame
+/// `f` (width `truth.width`).
+#[must_use]
+pub fn point_quality(truth: &Truth, parts: &[Vec<u8>], cut_frames: &[u32], cut_points: &[Vec<[f32; 2]>], forward: &[Vec<[u16; 2]>], seeded: &[bool], graph: &crate::core::graph::MotionGraph) -> PointQuality {
+    let w = truth.width as usize;
+    let part_at = |f: usize, p: [f32; 2]| -> u8 {
+        let (x, y) = (p[0].round().max(0.0) as usize, p[1].round().max(0.0) as usize);
+        parts.get(f).and_then(|m| m.get(y * w + x.min(w - 1))).copied().unwrap_or(0)
+    };
+    // Tracking: follow each point of a segment start forward until the next re-seed.
+    let mut errors = Vec::new();
+    let n = cut_frames.len();
+    let mut c = 0;
+    while c < n {
+        let f0 = cut_frames[c];
+        if !seeded[c] {
+            c += 1;
+            continue;
+        }
+        for (k0, &p0) in cut_points[c].iter().enumerate() {
+            let part = part_at(f0 as usize, p0);
+            let Some((a, u, nn)) = part_frame(truth, f0 as usize, part) else { continue };
+            let local = [(p0[0] - a[0]) * u[0] + (p0[1] - a[1]) * u[1], (p0[0] - a[0]) * nn[0] + (p0[1] - a[1]) * nn[1]];
+            let mut k = k0;
+            let mut cc = c;
+            while cc + 1 < n && cut_frames[cc + 1] == cut_frames[cc] + 1 && !seeded[cc + 1] {
+                let Some(next) = forward[cc].iter().find(|m| usize::from(m[0]) == k).map(|m| usize::from(m[1])) else { break };
+                cc += 1;
+                k = next;
+                let f = cut_frames[cc] as usize;
+                let Some((a2, u2, n2)) = part_frame(truth, f, part) else { break };
+                let truth_p = [a2[0] + local[0] * u2[0] + local[1] * n2[0], a2[1] + local[0] * u2[1] + local[1] * n2[1]];
+                let p = cut_points[cc][k];
+                errors.push(f64::from(((p[0] - truth_p[0]).powi(2) + (p[1] - truth_p[1]).powi(2)).sqrt()));
+            }
+        }
+        c += 1;
+    }
+    errors.sort_by(f64::total_cmp);
+    let median = errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN);
+
+    // Crossovers: do both ends of each correspondence lie on the same body part?
+    let frame_pos = |node: usize, p: [f32; 2]| -> (usize, [f32; 2]) {
+        let nd = &graph.nodes[node];
+        let f = nd.source_frame as usize;
+        if nd.mirrored {
+            // Back to the original sprite's pixels, then to the frame.
+            let ox = truth.width as i32 - nd.bbox.x - nd.bbox.w as i32;
+            (f, [ox as f32 + nd.bbox.w as f32 - p[0], nd.bbox.y as f32 + p[1]])
+        } else {
+            (f, [nd.bbox.x as f32 + p[0], nd.bbox.y as f32 + p[1]])
+        }
+    };
+    let (mut same, mut total) = (0usize, 0usize);
+    for (e, m) in graph.edges.iter().zip(&graph.matches) {
+        if e.kind != crate::core::graph::EdgeKind::Crossover {
+            continue;
+        }
+        let (a, b) = (e.from as usize, e.to as usize);
+        for [k, k2] in m {
+            let (fa, pa) = frame_pos(a, graph.points[a][usize::from(*k)]);
+            let (fb, pb) = frame_pos(b, graph.points[b][usize::from(*k2)]);
+            let (qa, mut qb) = (part_at(fa, pa), part_at(fb, pb));
+            if qa == 0 || qb == 0 {
+                continue;
+            }
+            if graph.nodes[a].mirrored != graph.nodes[b].mirrored {
+                qb = opposite_part(qb);
+            }
+            total += 1;
+            same += usize::from(qa == qb);
+        }
+    }
+    let pps = if graph.points.is_empty() { 0.0 } else { graph.points.iter().map(Vec::len).sum::<usize>() as f64 / graph.points.len() as f64 };
+    PointQuality { median_track_error_px: median, crossover_same_part: if total == 0 { 0.0 } else { same as f64 / total as f64 }, points_per_sprite: pps, track_samples: errors.len(), crossover_samples: total }
+}

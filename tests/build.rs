@@ -171,3 +171,46 @@ fn sheet_and_plot_pictures() {
     assert!(text.starts_with("<svg") && text.contains("#2f6fdb") && text.contains("#d8362f"));
     assert_eq!(text.matches("<circle").count(), b.graph.nodes.len());
 }
+
+#[test]
+fn feature_points_meet_the_thresholds() {
+    let b = built();
+    let g = &b.graph;
+    assert_eq!(g.points.len(), g.nodes.len());
+    assert!(g.points.iter().all(|p| !p.is_empty()), "every sprite has feature points");
+    let with = g.matches.iter().filter(|m| !m.is_empty()).count();
+    assert!(with as f64 >= 0.99 * g.edges.len() as f64, "{with} of {} edges carry correspondences", g.edges.len());
+    let parts: Vec<Vec<u8>> = (0..b.truth.frames.len()).map(|f| image::open(b.root.join(format!("parts/parts_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+    let frames: Vec<u32> = b.report.cuts.iter().map(|c| c.frame).collect();
+    let fp = &b.report.frame_points;
+    let q = spritegraph::quality::point_quality(&b.truth, &parts, &frames, &fp.points, &fp.forward, &fp.seeded, g);
+    assert!(q.track_samples > 1000 && q.crossover_samples > 1000, "{q:?}");
+    assert!(q.median_track_error_px <= 1.5, "median tracking error {}", q.median_track_error_px);
+    assert!(q.crossover_same_part >= 0.9, "crossover same part {}", q.crossover_same_part);
+    assert!(q.points_per_sprite >= 10.0);
+    // Mirrored nodes carry the mirrored points of their original.
+    let n = g.nodes.len() / 2;
+    let (o, m) = (&g.points[5], &g.points[n + 5]);
+    assert_eq!(o.len(), m.len());
+    let w = g.nodes[5].bbox.w as f32;
+    assert!(o.iter().zip(m).all(|(p, q)| (p[0] - (w - q[0])).abs() < 1e-4 && p[1] == q[1]));
+    // The file holds them, and info reports them.
+    let file = spritegraph::storage::open_graph(&b.root.join("actor.sgraph")).unwrap();
+    assert_eq!(file.version(), 2);
+    assert_eq!(file.points(7), &g.points[7][..]);
+    let out = cli().args(["info", "--json"]).arg(b.root.join("actor.sgraph")).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["points_per_sprite"].as_f64().unwrap() >= 10.0);
+    assert!(v["edges_with_correspondences"].as_f64().unwrap() >= 0.99);
+    // The Fig. 9 picture.
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("points.png");
+    assert!(cli().args(["sheet", "--points"]).arg(b.root.join("actor.sgraph")).arg("-o").arg(&png).status().unwrap().success());
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert!(img.pixels().filter(|p| p[0] == 40 && p[1] == 230 && p[2] == 60).count() > 500, "green feature points drawn");
+    // A version-1 file has no points to draw: a clear error.
+    let v1 = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/v1-example.sgraph");
+    let out = cli().args(["sheet", "--points"]).arg(&v1).arg("-o").arg(dir.path().join("x.png")).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no feature points"));
+}

@@ -126,6 +126,8 @@ pub struct BuildReport {
     pub cuts: Vec<SpriteCut>,
     /// Frame width.
     pub width: u32,
+    /// The tracked points per cut (frame pixels) and sequential correspondences.
+    pub frame_points: points::FramePoints,
 }
 
 fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
@@ -315,6 +317,6 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     crate::core::format::write_file(&graph, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), seconds, assemble: assemble_report, masks, cuts, width: frames.width };
+    let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), seconds, assemble: assemble_report, masks, cuts, width: frames.width, frame_points: fp };
     Ok((graph, report))
 }

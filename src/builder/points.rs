@@ -37,7 +37,7 @@ pub struct PointOptions {
 
 impl Default for PointOptions {
     fn default() -> Self {
-        PointOptions { max_points: 60, min_distance: 7.0, reseed_every: 30, max_fb_error: 1.0, max_flow: 30.0, map_gate: 6.0 }
+        PointOptions { max_points: 60, min_distance: 7.0, reseed_every: 30, max_fb_error: 1.0, max_flow: 30.0, map_gate: 4.0 }
     }
 }
 
@@ -112,6 +112,8 @@ pub struct FramePoints {
     pub forward: Vec<Vec<[u16; 2]>>,
     /// Backward correspondences of cut `c + 1` to `c`.
     pub backward: Vec<Vec<[u16; 2]>>,
+    /// Whether cut `c`'s points were freshly detected (segment start or re-seed).
+    pub seeded: Vec<bool>,
 }
 
 /// Tracks points through the cut frames.
@@ -124,6 +126,7 @@ pub fn track_frames(frames: &[Vec<u8>], first_frame: u32, w: usize, h: usize, cu
     let mut points: Vec<Vec<[f32; 2]>> = Vec::with_capacity(n);
     let mut forward = vec![Vec::new(); n];
     let mut backward = vec![Vec::new(); n];
+    let mut seeded = vec![false; n];
     let mut seg_start = 0u32;
     for c in 0..n {
         let f = cuts[c].frame;
@@ -137,13 +140,21 @@ pub fn track_frames(frames: &[Vec<u8>], first_frame: u32, w: usize, h: usize, cu
         };
         if !consecutive {
             seg_start = f;
+            seeded[c] = true;
             points.push(detect(&grays[c], matte, w, h, bbox, o)?);
             continue;
         }
         let tracked: Vec<Option<[f32; 2]>> = track(&grays[c - 1], &grays[c], &points[c - 1], o)?.into_iter().map(|p| p.filter(|&p| inside(p))).collect();
-        if (f - seg_start) % o.reseed_every.max(1) == 0 {
+        // Re-seed every N frames, and early when occlusion has eaten most of the set.
+        let survivors = tracked.iter().flatten().count();
+        let starved = survivors < 8.max(points[c - 1].len() / 3);
+        if starved {
+            seg_start = f;
+        }
+        if starved || (f - seg_start) % o.reseed_every.max(1) == 0 {
             // Re-seed: a fresh set, joined to the tracked one both ways by Eq. (5).
             let fresh = detect(&grays[c], matte, w, h, bbox, o)?;
+            seeded[c] = true;
             let (fw, bw) = correspondences(&tracked, &fresh, o.map_gate);
             forward[c - 1] = fw;
             backward[c - 1] = bw;
@@ -160,7 +171,7 @@ pub fn track_frames(frames: &[Vec<u8>], first_frame: u32, w: usize, h: usize, cu
             points.push(kept);
         }
     }
-    Ok(FramePoints { points, forward, backward })
+    Ok(FramePoints { points, forward, backward, seeded })
 }
 
 /// Fills `graph.points` and `graph.matches` from the tracked frame points: sequential edges take
