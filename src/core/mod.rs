@@ -26,3 +26,4 @@ pub mod shape;
 pub mod pixels;
 pub mod points;
 pub mod stats;
+pub mod traversal;
