@@ -10,6 +10,7 @@ mod plugin;
 pub mod example;
 pub mod pictures;
 pub mod quality;
+pub mod scenario;
 pub mod storage;
 pub mod synth;
 

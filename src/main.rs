@@ -103,6 +103,25 @@ enum Bench {
     Build(BenchArgs),
     /// Feature points: median tracking error, crossover correspondences on the same body part.
     Points(BenchArgs),
+    /// Handle-driven search on the synthetic actor: handle error, solve time, reversal rate.
+    Search(SearchArgs),
+}
+
+#[cfg(feature = "builder")]
+#[derive(Debug, Args)]
+struct SearchArgs {
+    /// A graph built from the synthetic actor (default: synthesise and build one).
+    #[arg(long)]
+    graph: Option<PathBuf>,
+    /// Frames of the scripted handle track.
+    #[arg(long, default_value_t = 100)]
+    frames: usize,
+    /// Frames of the speed run.
+    #[arg(long, default_value_t = 1000)]
+    speed_frames: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
 }
 
 #[cfg(feature = "builder")]
@@ -343,6 +362,7 @@ fn bench(which: Bench) -> Result<()> {
         Bench::Quality(a) => (a, true, false),
         Bench::Build(a) => (a, false, false),
         Bench::Points(a) => (a, false, true),
+        Bench::Search(s) => return bench_search(s),
     };
     let tmp = tempfile::tempdir()?;
     let dir = a.keep.clone().unwrap_or_else(|| tmp.path().to_path_buf());
@@ -427,6 +447,85 @@ fn bench(which: Bench) -> Result<()> {
         println!("frames {} at {}x{}, {} threads", b.frames, a.width, a.width * 3 / 4, b.threads);
         println!("ms per frame: all {:.1} = decode {:.1} + segment {:.1} + match/attributes {:.1} + write {:.1}", b.ms_per_frame, b.decode_ms_per_frame, b.segment_ms_per_frame, b.match_ms_per_frame, b.write_ms_per_frame);
         println!("shortlist recall {:.3} of {} exhaustive pairs (exhaustive matching {:.1} ms per frame)", b.shortlist_recall, b.exhaustive_pairs, b.exhaustive_match_ms_per_frame);
+    }
+    Ok(())
+}
+
+#[cfg(feature = "builder")]
+fn bench_search(a: SearchArgs) -> Result<()> {
+    use spritegraph::core::traversal::{lost_share, mean_handle_error, reversal_rate, solve, Search};
+    let tmp = tempfile::tempdir()?;
+    let path = match a.graph {
+        Some(p) => p,
+        None => {
+            synth(tmp.path(), 600, 640, 1, false)?;
+            let opts = spritegraph::builder::BuildOptions { progress: false, ..Default::default() };
+            let out = tmp.path().join("actor.sgraph");
+            spritegraph::builder::build(&tmp.path().join("frames/frame_%04d.png"), &out, &opts)?;
+            out
+        }
+    };
+    let g = open_graph(&path)?;
+    let (start, handles) = spritegraph::scenario::hand_and_root(&g, g.meta().width, g.meta().height, a.frames, [320.0, 40.0], 1.0).context("the graph lacks the scenario's start frame or feature points")?;
+    let run = |global: bool, handles: &[spritegraph::core::traversal::Handle], frames: usize| {
+        let opt = Search { global, ..Search::default() };
+        let t = std::time::Instant::now();
+        let p = solve(&g, &start, handles, frames, &opt);
+        (p, t.elapsed().as_secs_f64() * 1000.0)
+    };
+    let (gp, _) = run(false, &handles, a.frames);
+    let (bp, _) = run(true, &handles, a.frames);
+    // Speed: four handles over a long track (the scenario repeated, two more handles fixed).
+    let mut long = handles.clone();
+    for h in &mut long {
+        let p = h.positions.clone();
+        h.positions = (0..a.speed_frames).map(|t| p[t % p.len()]).collect();
+    }
+    for k in 0..2 {
+        let mut h = long[k].clone();
+        h.mode = spritegraph::core::traversal::HandleMode::Fix;
+        h.point = (h.point + 3) % g.points(start.node).len().max(1);
+        long.push(h);
+    }
+    let (_, greedy_ms) = run(false, &long, a.speed_frames);
+    let (_, global_ms) = run(true, &long, a.speed_frames);
+    #[derive(serde::Serialize)]
+    struct SearchBench {
+        nodes: usize,
+        frames: usize,
+        greedy_mean_px: f64,
+        global_mean_px: f64,
+        greedy_solve_ms: f64,
+        global_solve_ms: f64,
+        speed_frames: usize,
+        speed_handles: usize,
+        greedy_reversal_rate: f64,
+        global_reversal_rate: f64,
+        greedy_lost_share: f64,
+        global_lost_share: f64,
+    }
+    let b = SearchBench {
+        nodes: g.nodes().len(),
+        frames: a.frames,
+        greedy_mean_px: mean_handle_error(&g, &start, &handles, &gp),
+        global_mean_px: mean_handle_error(&g, &start, &handles, &bp),
+        greedy_solve_ms: greedy_ms,
+        global_solve_ms: global_ms,
+        speed_frames: a.speed_frames,
+        speed_handles: long.len(),
+        greedy_reversal_rate: reversal_rate(&gp),
+        global_reversal_rate: reversal_rate(&bp),
+        greedy_lost_share: lost_share(&g, &start, &handles, &gp),
+        global_lost_share: lost_share(&g, &start, &handles, &bp),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&b)?);
+    } else {
+        println!("graph {} nodes; scripted track {} frames (right hand up and down, torso left to right)", b.nodes, b.frames);
+        println!("mean handle error    greedy {:.2} px   global {:.2} px", b.greedy_mean_px, b.global_mean_px);
+        println!("reversal rate        greedy {:.3}      global {:.3}", b.greedy_reversal_rate, b.global_reversal_rate);
+        println!("points lost          greedy {:.3}      global {:.3}", b.greedy_lost_share, b.global_lost_share);
+        println!("solve {} frames, {} handles, L = 7: greedy {:.1} ms   global {:.1} ms", b.speed_frames, b.speed_handles, b.greedy_solve_ms, b.global_solve_ms);
     }
     Ok(())
 }

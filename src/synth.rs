@@ -263,6 +263,12 @@ fn skeleton(p: &Pose, root: [f32; 2], k: f32) -> (Vec<Capsule>, BTreeMap<String,
     (parts, joints)
 }
 
+/// Joint positions (pixels) of a pose at `root` in a frame `height` pixels high.
+#[must_use]
+pub fn joints(p: &Pose, root: [f32; 2], height: u32) -> BTreeMap<String, [f32; 2]> {
+    skeleton(p, root, height as f32 / 480.0).1
+}
+
 /// Coverage (0..1, 1-pixel soft edge), texture coordinates along and across the capsule.
 fn capsule_hit(c: &Capsule, p: [f32; 2]) -> Option<(f32, f32, f32)> {
     let (abx, aby) = (c.b[0] - c.a[0], c.b[1] - c.a[1]);

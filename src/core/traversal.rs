@@ -61,7 +61,7 @@ pub struct Search {
 
 impl Default for Search {
     fn default() -> Self {
-        Search { global: false, look_ahead: 7, beam: 6, crossover_cost: 2.0, reversal_cost: 40.0, lost_cost: 60.0 }
+        Search { global: false, look_ahead: 7, beam: 8, crossover_cost: 2.0, reversal_cost: 80.0, lost_cost: 60.0 }
     }
 }
 
@@ -114,10 +114,30 @@ pub fn screen(node: &Node, p: [f32; 2], pos: [f64; 2], scale: f64) -> [f64; 2] {
     [pos[0] + scale * f64::from(p[0] - node.anchor[0]), pos[1] - scale * f64::from(p[1] - node.anchor[1])]
 }
 
+/// Gate (sprite pixels of the destination) for re-binding a point the edge does not carry: none,
+/// as Eq. (5) has none; a point always has a nearest successor on a sprite with points.
+const REBIND_GATE: f32 = f32::INFINITY;
+
 fn step_state(g: &GraphFile, s: &State, edge: u32) -> State {
     let e = g.edges()[edge as usize];
     let m = g.matches(edge as usize);
-    let ids = s.ids.iter().map(|k| k.and_then(|k| m.iter().find(|c| c[0] == k).map(|c| c[1]))).collect();
+    let (from, to) = (&g.nodes()[e.from as usize], &g.nodes()[e.to as usize]);
+    let (pf, pt) = (g.points(e.from), g.points(e.to));
+    // Identity follows the edge's correspondence; a point the edge does not carry is re-bound by
+    // Eq. (5) to the destination point nearest to where the edge carries its position.
+    let ids = s
+        .ids
+        .iter()
+        .map(|k| {
+            let k = (*k)?;
+            if let Some(c) = m.iter().find(|c| c[0] == k) {
+                return Some(c[1]);
+            }
+            let p = pf.get(usize::from(k))?;
+            let q = crate::core::points::carry(*p, from.anchor, e.d, e.s, to.anchor);
+            crate::core::points::nearest(pt, q, REBIND_GATE).and_then(|i| u16::try_from(i).ok())
+        })
+        .collect();
     State { node: e.to, prev: Some(s.node), pos: [s.pos[0] + s.scale * f64::from(e.d[0]), s.pos[1] - s.scale * f64::from(e.d[1])], scale: s.scale * f64::from(e.s), ids, cost: s.cost }
 }
 
@@ -208,50 +228,56 @@ fn solve_greedy(g: &GraphFile, adj: &[Vec<u32>], start: &Start, handles: &[Handl
     path
 }
 
-/// The first edge of the best look-ahead: a beam over up to `look_ahead` edges, each candidate
-/// scored by the best (lowest) per-frame handle error it reaches plus its transition costs.
+/// The first edge of the best look-ahead: one beam over up to `look_ahead` edges, each state
+/// remembering the edge it started with; a first edge scores the best (lowest) handle error plus
+/// transition costs reached through it, averaged with its own immediate error so nearer frames
+/// weigh more.
 fn greedy_choice(g: &GraphFile, adj: &[Vec<u32>], s: &State, handles: &[Handle], t: usize, opt: &Search) -> Option<u32> {
-    let mut best: Option<(f64, u32)> = None;
-    for &first in &adj[s.node as usize] {
+    let firsts = &adj[s.node as usize];
+    if firsts.is_empty() {
+        return None;
+    }
+    let mut now = Vec::with_capacity(firsts.len());
+    let mut beam: Vec<(f64, usize, State)> = Vec::new();
+    for (fi, &first) in firsts.iter().enumerate() {
         let mut st = step_state(g, s, first);
         st.cost = transition_cost(g, s, first, opt);
-        let now = handle_error(g, &st, handles, t, opt.lost_cost) + st.cost;
-        let mut score = now;
-        let mut beam = vec![st];
-        for depth in 1..opt.look_ahead.max(1) {
-            let mut next: Vec<State> = Vec::new();
-            for b in &beam {
-                for &e in &adj[b.node as usize] {
-                    let mut n = step_state(g, b, e);
-                    n.cost = b.cost + transition_cost(g, b, e, opt);
-                    next.push(n);
-                }
-            }
-            let ft = t + depth;
-            let mut scored: Vec<(f64, State)> = next.into_iter().map(|n| (handle_error(g, &n, handles, ft, opt.lost_cost) + n.cost, n)).collect();
-            scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.node.cmp(&b.1.node)));
-            scored.truncate(opt.beam.max(1));
-            if let Some((c, _)) = scored.first() {
-                // The best sprite within reach, discounted so that nearer frames weigh more.
-                score = score.min(now * 0.5 + c * 0.5);
-            }
-            beam = scored.into_iter().map(|(_, n)| n).collect();
-            if beam.is_empty() {
-                break;
-            }
-        }
-        if best.is_none_or(|(b, _)| score < b) {
-            best = Some((score, first));
-        }
+        let e = handle_error(g, &st, handles, t, opt.lost_cost) + st.cost;
+        now.push(e);
+        beam.push((e, fi, st));
     }
-    best.map(|(_, e)| e)
+    let mut best_reach = now.clone();
+    for depth in 1..opt.look_ahead.max(1) {
+        beam.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        beam.truncate(opt.beam.max(1));
+        let mut next = Vec::with_capacity(beam.len() * 8);
+        for (_, fi, b) in &beam {
+            for &e in &adj[b.node as usize] {
+                let mut n = step_state(g, b, e);
+                n.cost = b.cost + transition_cost(g, b, e, opt);
+                let err = handle_error(g, &n, handles, t + depth, opt.lost_cost) + n.cost;
+                if err < best_reach[*fi] {
+                    best_reach[*fi] = err;
+                }
+                next.push((err, *fi, n));
+            }
+        }
+        if next.is_empty() {
+            break;
+        }
+        beam = next;
+    }
+    (0..firsts.len())
+        .map(|fi| (0.5 * now[fi] + 0.5 * best_reach[fi], fi))
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .map(|(_, fi)| firsts[fi])
 }
 
 fn solve_global(g: &GraphFile, adj: &[Vec<u32>], start: &Start, handles: &[Handle], frames: usize, opt: &Search) -> Vec<Step> {
     if !active(handles) {
         return solve_greedy(g, adj, start, handles, frames, opt);
     }
-    let width = (opt.beam * 12).max(16);
+    let width = (opt.beam * 24).max(32);
     // Beam entries: state and a back-pointer (layer index of the parent, edge taken).
     let mut layers: Vec<Vec<(State, usize, Option<u32>)>> = vec![vec![(initial(start, handles), 0, None)]];
     for t in 1..frames {
@@ -410,5 +436,28 @@ mod tests {
         assert_eq!(path[1].position, [16.0, 6.0]);
         assert_eq!(path[2].scale, 2.0);
         assert_eq!(path[2].position, [10.0, 10.0]);
+    }
+}
+
+/// The share of (frame, active handle) samples whose feature point was lost along a path.
+#[must_use]
+pub fn lost_share(g: &GraphFile, start: &Start, handles: &[Handle], path: &[Step]) -> f64 {
+    let mut s = initial(start, handles);
+    let (mut lost, mut n) = (0usize, 0usize);
+    for st in path {
+        if let Some(e) = st.edge {
+            s = step_state(g, &s, e);
+        }
+        for (h, id) in handles.iter().zip(&s.ids) {
+            if h.mode != HandleMode::Off {
+                n += 1;
+                lost += usize::from(id.and_then(|k| g.points(s.node).get(usize::from(k))).is_none());
+            }
+        }
+    }
+    if n == 0 {
+        0.0
+    } else {
+        lost as f64 / n as f64
     }
 }

@@ -1,0 +1,54 @@
+//! Scripted handle tracks on the synthetic actor, for `spritegraph bench search` and the demo:
+//! from the standing pose before the right arm rises, the right hand is moved up and back down,
+//! then a torso point is carried from left to right at walking speed, the hand going along.
+
+use crate::core::format::GraphFile;
+use crate::core::traversal::{screen, Handle, HandleMode, Start};
+
+/// The source frame the scenario starts from (standing, arms down).
+pub const START_FRAME: u32 = 120;
+
+/// The scenario on `g` (built from the synthetic actor at `width × height`), for `frames` frames,
+/// starting at canonical `position` with `scale`. `None` when the graph lacks the start frame or
+/// points.
+#[must_use]
+pub fn hand_and_root(g: &GraphFile, width: u32, height: u32, frames: usize, position: [f64; 2], scale: f64) -> Option<(Start, Vec<Handle>)> {
+    let node = g.nodes().iter().position(|n| n.source_frame == START_FRAME && !n.mirrored)? as u32;
+    let nd = &g.nodes()[node as usize];
+    let (pose, root) = crate::synth::script(START_FRAME, width, height);
+    // Joint positions come from the synthetic skeleton at the start frame.
+    let joints = crate::synth::joints(&pose, root, height);
+    let pts = g.points(node);
+    if pts.is_empty() {
+        return None;
+    }
+    let local = |j: [f32; 2]| [j[0] - nd.bbox.x as f32, j[1] - nd.bbox.y as f32];
+    let nearest = |target: [f32; 2]| -> usize {
+        let t = local(target);
+        (0..pts.len()).min_by(|&a, &b| {
+            let da = (pts[a][0] - t[0]).powi(2) + (pts[a][1] - t[1]).powi(2);
+            let db = (pts[b][0] - t[0]).powi(2) + (pts[b][1] - t[1]).powi(2);
+            da.total_cmp(&db)
+        }).unwrap_or(0)
+    };
+    let hand = nearest(joints["hand_r"]);
+    let torso = nearest(joints["root"]);
+    let start = Start { node, position, scale };
+    let at = |k: usize| screen(nd, pts[k], position, scale);
+    let (h0, r0) = (at(hand), at(torso));
+    // First 60 % of the track: the hand goes up and back down while the torso stays; then the
+    // torso walks right at the actor's walking speed and the hand goes along with it.
+    let lift = f64::from(nd.bbox.h) * 0.45 * scale;
+    let raise = ((frames as f64) * 0.6).max(2.0);
+    let speed = 3.4 * scale;
+    let walk = |t: usize| (t as f64 - raise).max(0.0) * speed;
+    let hand_track: Vec<[f64; 2]> = (0..frames)
+        .map(|t| {
+            let u = t as f64 / raise;
+            let up = if u <= 0.5 { u * 2.0 } else { (2.0 - u * 2.0).max(0.0) };
+            [h0[0] + walk(t), h0[1] + lift * up]
+        })
+        .collect();
+    let root_track: Vec<[f64; 2]> = (0..frames).map(|t| [r0[0] + walk(t), r0[1]]).collect();
+    Some((start, vec![Handle { mode: HandleMode::Move, point: hand, positions: hand_track }, Handle { mode: HandleMode::Move, point: torso, positions: root_track }]))
+}
