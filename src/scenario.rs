@@ -8,6 +8,37 @@ use crate::core::traversal::{screen, Handle, HandleMode, Start};
 /// The source frame the scenario starts from (standing, arms down).
 pub const START_FRAME: u32 = 120;
 
+/// The point of `node` whose identity, carried `frames` steps along the forward sequential edges,
+/// rises the most in the sprite (source pixels, y down).
+fn lifted_point(g: &GraphFile, node: u32, frames: usize) -> Option<usize> {
+    let start = g.points(node);
+    let mut ids: Vec<Option<usize>> = (0..start.len()).map(Some).collect();
+    let mut cur = node;
+    for _ in 0..frames {
+        let n = &g.nodes()[cur as usize];
+        let (ei, e) = g.edges().iter().enumerate().find(|(_, e)| e.from == cur && e.kind == crate::core::graph::EdgeKind::Sequential && g.nodes()[e.to as usize].source_frame == n.source_frame + 1)?;
+        let m = g.matches(ei);
+        for id in &mut ids {
+            *id = id.and_then(|k| m.iter().find(|c| usize::from(c[0]) == k).map(|c| usize::from(c[1])));
+        }
+        cur = e.to;
+    }
+    let (a, b) = (&g.nodes()[node as usize], &g.nodes()[cur as usize]);
+    let end = g.points(cur);
+    ids.iter()
+        .enumerate()
+        .filter_map(|(k, id)| {
+            let q = end.get((*id)?)?;
+            // Rise in frame pixels: the box moves too.
+            let y0 = a.bbox.y as f32 + start[k][1];
+            let y1 = b.bbox.y as f32 + q[1];
+            Some((y0 - y1, k))
+        })
+        .max_by(|x, y| x.0.total_cmp(&y.0))
+        .filter(|(rise, _)| *rise > 1.0)
+        .map(|(_, k)| k)
+}
+
 /// The scenario on `g` (built from the synthetic actor at `width × height`), for `frames` frames,
 /// starting at canonical `position` with `scale`. `None` when the graph lacks the start frame or
 /// points.
@@ -31,7 +62,10 @@ pub fn hand_and_root(g: &GraphFile, width: u32, height: u32, frames: usize, posi
             da.total_cmp(&db)
         }).unwrap_or(0)
     };
-    let hand = nearest(joints["hand_r"]);
+    // The hand point: of the start sprite's points, the one the recorded arm raise lifts the most
+    // (followed along the forward sequential edges for 4 frames), so it is a point on the arm that
+    // the graph can move; the point nearest the hand joint when none survives.
+    let hand = lifted_point(g, node, 4).unwrap_or_else(|| nearest(joints["hand_r"]));
     let torso = nearest(joints["root"]);
     let start = Start { node, position, scale };
     let at = |k: usize| screen(nd, pts[k], position, scale);

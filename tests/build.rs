@@ -76,6 +76,7 @@ fn built_graph_renders_in_the_plugin() {
     let (host, p) = loaded(HostConfig { project_size: [640.0, 480.0], ..HostConfig::default() }, "OfxImageEffectContextFilter");
     let inst = p.create_instance(&host, "OfxImageEffectContextFilter", Some(source([0, 0, 160, 120], Depth::Byte, Comps::Rgba))).unwrap();
     p.set_param(&inst, "graphFile", None, PValue::Str(b.root.join("actor.sgraph").display().to_string()));
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     p.set_param(&inst, "startNode", None, PValue::Num(vec![42.0]));
     p.set_param(&inst, "startPosition", None, PValue::Num(vec![80.0, 5.0]));
     p.set_param(&inst, "startScale", None, PValue::Num(vec![0.3]));

@@ -97,6 +97,8 @@ fn composite_matches_reference_for_depths_components_and_scales() {
             let bounds = [0, 0, W, H];
             let mut inst = p.create_instance(&host, FILTER, Some(source(bounds, depth, comps))).unwrap();
             assert_eq!(p.set_param(&inst, "graphFile", None, path_value(&gpath)), OK);
+            // Before startFrame the start sprite is held at the start placement (a static composite).
+            p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
             // Keyframed position: (10, 4) at t=0, (30, 14) at t=10; linear in between.
             assert_eq!(p.set_param(&inst, "startPosition", Some(0.0), PValue::Num(vec![10.0, 4.0])), OK);
             assert_eq!(p.set_param(&inst, "startPosition", Some(10.0), PValue::Num(vec![30.0, 14.0])), OK);
@@ -143,6 +145,8 @@ fn as_filmed_colour_and_alpha_passthrough() {
     let bounds = [0, 0, W, H];
     let inst = p.create_instance(&host, FILTER, Some(source(bounds, Depth::Byte, Comps::Rgba))).unwrap();
     p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    // Before startFrame the start sprite is held at the start placement (a static composite).
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
     p.set_param(&inst, "spriteColour", None, PValue::Num(vec![1.0]));
     let (st, out) = p.render(&inst, &RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba));
@@ -157,6 +161,8 @@ fn as_filmed_colour_and_alpha_passthrough() {
     let (host, p) = loaded(HostConfig::default(), FILTER);
     let inst = p.create_instance(&host, FILTER, Some(source(bounds, Depth::Float, Comps::Alpha))).unwrap();
     p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    // Before startFrame the start sprite is held at the start placement (a static composite).
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
     let (st, out) = p.render(&inst, &RenderRequest::full(0.0, W, H, Depth::Float, Comps::Alpha));
     assert_eq!(st, OK);
@@ -173,6 +179,8 @@ fn tiles_negative_row_bytes_and_offset_bounds_agree_with_full_frame() {
     let bounds = [-5, -3, W, H];
     let inst = p.create_instance(&host, GENERAL, Some(source(bounds, Depth::Float, Comps::Rgba))).unwrap();
     p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    // Before startFrame the start sprite is held at the start placement (a static composite).
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     p.set_param(&inst, "startPosition", None, PValue::Num(vec![3.0, 0.0]));
     p.set_param(&inst, "startScale", None, PValue::Num(vec![2.3]));
     let mut full_req = RenderRequest::full(0.0, W, H, Depth::Float, Comps::Rgba);
@@ -220,6 +228,8 @@ fn region_of_definition_interest_and_identity() {
     assert_eq!(p.is_identity(&inst, 4.0, [1.0, 1.0], [0, 0, W, H]), (OK, Some(("Source".to_string(), 4.0))));
     assert_eq!(inst.persistent_message(), None, "an empty path is not an error");
     p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    // Before startFrame the start sprite is held at the start placement (a static composite).
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     assert_eq!(p.is_identity(&inst, 4.0, [1.0, 1.0], [0, 0, W, H]).0, REPLY_DEFAULT);
     let (st, prefs) = p.clip_preferences(&inst);
     assert_eq!(st, OK);
@@ -263,6 +273,8 @@ fn bad_graph_files_give_background_and_a_persistent_message_until_fixed() {
         let path = dir.path().join(name);
         std::fs::write(&path, content).unwrap();
         p.set_param(&inst, "graphFile", None, path_value(&path));
+        // Before startFrame the start sprite is held at the start placement (a static composite).
+        p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
         // The message shows at once or, for damage found lazily, at the first render.
         assert_background(&p, &inst);
         let m = inst.persistent_message().unwrap_or_else(|| panic!("no message for {name}"));
@@ -270,6 +282,8 @@ fn bad_graph_files_give_background_and_a_persistent_message_until_fixed() {
     }
     // An absurd start node is named too.
     p.set_param(&inst, "graphFile", None, path_value(&good));
+    // Before startFrame the start sprite is held at the start placement (a static composite).
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     p.set_param(&inst, "startNode", None, PValue::Num(vec![7.0]));
     assert_background(&p, &inst);
     assert!(inst.persistent_message().unwrap().text.contains("startNode 7 is out of range"));
@@ -289,6 +303,8 @@ fn rebuilt_file_is_picked_up_and_reload_rereads() {
     let (host, p) = loaded(HostConfig::default(), FILTER);
     let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
     p.set_param(&inst, "graphFile", None, path_value(&path));
+    // Before startFrame the start sprite is held at the start placement (a static composite).
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
     let req = RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba);
     let first = p.render(&inst, &req).1;
@@ -314,6 +330,8 @@ fn half_float_is_refused_with_a_message_and_missing_render_scale_defaults() {
     let (host, p) = loaded(HostConfig::default(), FILTER);
     let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
     p.set_param(&inst, "graphFile", None, path_value(&gpath));
+    // Before startFrame the start sprite is held at the start placement (a static composite).
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     let (st, _) = p.render(&inst, &RenderRequest::full(0.0, W, H, Depth::Half, Comps::Rgba));
     assert_eq!(st, 1000, "kOfxStatErrImageFormat");
     assert!(inst.persistent_message().unwrap().text.contains("half-float"));

@@ -15,12 +15,15 @@
 
 pub mod align;
 pub mod assemble;
+pub mod burnin;
 pub mod colour;
 pub mod composite;
 pub mod crossover;
 pub mod format;
 pub mod graph;
+pub mod handles;
 pub mod params;
+pub mod performance;
 pub mod segment;
 pub mod shape;
 pub mod pixels;

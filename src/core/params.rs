@@ -39,6 +39,11 @@ pub enum ParamKindSpec {
         /// Display range, canonical.
         display: (f64, f64),
     },
+    /// A check box.
+    Bool {
+        /// Default value.
+        default: bool,
+    },
     /// One of several options.
     Choice {
         /// Option labels, in index order.
@@ -61,6 +66,8 @@ pub struct ParamSpec {
     pub kind: ParamKindSpec,
     /// Whether it can be keyframed.
     pub animates: bool,
+    /// The page it is shown on.
+    pub page: &'static str,
 }
 
 /// `graphFile`: the `.sgraph` file to render.
@@ -76,18 +83,82 @@ pub const START_SCALE: &str = "startScale";
 /// `spriteColour`: how stored sprite colours reach the host.
 pub const SPRITE_COLOUR: &str = "spriteColour";
 
+/// `startFrame`: the frame the performance starts on.
+pub const START_FRAME: &str = "startFrame";
+/// `lookAhead`: the paper's L.
+pub const LOOK_AHEAD: &str = "lookAhead";
+/// `search`: greedy (Eq. 6) or global.
+pub const SEARCH: &str = "search";
+/// `showPoints`: draw feature points in the viewer.
+pub const SHOW_POINTS: &str = "showPoints";
+/// `showTransitions`: draw where bound points go within L edges.
+pub const SHOW_TRANSITIONS: &str = "showTransitions";
+/// `burnIn`: draw "Node n" and "Back f" into the image.
+pub const BURN_IN: &str = "burnIn";
+/// Number of handles.
+pub const HANDLES: usize = 4;
+/// Options of `search`, in index order.
+pub const SEARCH_OPTIONS: &[&str] = &["greedy", "global"];
+/// Options of `handleNMode`, in index order.
+pub const HANDLE_MODE_OPTIONS: &[&str] = &["Off", "Move", "Fix"];
+
+/// Script names of handle `n` (1-based): mode, point, position.
+#[must_use]
+pub fn handle_names(n: usize) -> [String; 3] {
+    [format!("handle{n}Mode"), format!("handle{n}Point"), format!("handle{n}Position")]
+}
+
 /// Options of `spriteColour`, in index order (index 0 ↔ [`crate::core::colour::ColourMode::SrgbToLinear`]).
 pub const SPRITE_COLOUR_OPTIONS: &[&str] = &["sRGB to linear", "As filmed"];
 
-/// Every parameter, in display order.
+const CONTROLS: &str = "Controls";
+const HANDLE_PAGE: &str = "Handles";
+
+/// The parameters that are not handles, in display order (handles follow, see [`all`]).
 pub const PARAMS: &[ParamSpec] = &[
-    ParamSpec { name: GRAPH_FILE, label: "Graph file", hint: "The .sgraph motion graph built by `spritegraph build`.", kind: ParamKindSpec::FilePath, animates: false },
-    ParamSpec { name: RELOAD, label: "Reload", hint: "Read the graph file again (after rebuilding it).", kind: ParamKindSpec::PushButton, animates: false },
-    ParamSpec { name: START_NODE, label: "Start node", hint: "Id of the sprite the performance starts from.", kind: ParamKindSpec::Int { default: 0, range: (0, 1 << 20), display: (0, 2000) }, animates: false },
-    ParamSpec { name: START_POSITION, label: "Start position", hint: "Where the start sprite's anchor (bottom centre of its box) is placed, in canonical coordinates.", kind: ParamKindSpec::Point { default_normalised: [0.5, 0.1], range: (-1.0e6, 1.0e6), display: (-2000.0, 6000.0) }, animates: true },
-    ParamSpec { name: START_SCALE, label: "Start scale", hint: "Scale of the start sprite (1 = as filmed).", kind: ParamKindSpec::Double { default: 1.0, range: (0.01, 100.0), display: (0.1, 4.0) }, animates: true },
-    ParamSpec { name: SPRITE_COLOUR, label: "Sprite colour", hint: "sRGB to linear: decode the filmed colours for a linear working space (Natron). As filmed: pass them through (Resolve, display-referred hosts).", kind: ParamKindSpec::Choice { options: SPRITE_COLOUR_OPTIONS, default: 0 }, animates: false },
+    ParamSpec { name: GRAPH_FILE, label: "Graph file", hint: "The .sgraph motion graph built by `spritegraph build`.", kind: ParamKindSpec::FilePath, animates: false, page: CONTROLS },
+    ParamSpec { name: RELOAD, label: "Reload", hint: "Read the graph file again (after rebuilding it).", kind: ParamKindSpec::PushButton, animates: false, page: CONTROLS },
+    ParamSpec { name: START_NODE, label: "Start node", hint: "Id of the sprite the performance starts from.", kind: ParamKindSpec::Int { default: 0, range: (0, 1 << 20), display: (0, 2000) }, animates: false, page: CONTROLS },
+    ParamSpec { name: START_POSITION, label: "Start position", hint: "Where the start sprite's anchor (bottom centre of its box) is placed, in canonical coordinates.", kind: ParamKindSpec::Point { default_normalised: [0.5, 0.1], range: (-1.0e6, 1.0e6), display: (-2000.0, 6000.0) }, animates: true, page: CONTROLS },
+    ParamSpec { name: START_SCALE, label: "Start scale", hint: "Scale of the start sprite (1 = as filmed).", kind: ParamKindSpec::Double { default: 1.0, range: (0.01, 100.0), display: (0.1, 4.0) }, animates: true, page: CONTROLS },
+    ParamSpec { name: SPRITE_COLOUR, label: "Sprite colour", hint: "sRGB to linear: decode the filmed colours for a linear working space (Natron). As filmed: pass them through (Resolve, display-referred hosts).", kind: ParamKindSpec::Choice { options: SPRITE_COLOUR_OPTIONS, default: 0 }, animates: false, page: CONTROLS },
+    ParamSpec { name: START_FRAME, label: "Start frame", hint: "The frame the performance starts on; before it the start sprite is held.", kind: ParamKindSpec::Int { default: 0, range: (-100_000, 1_000_000), display: (0, 1000) }, animates: false, page: CONTROLS },
+    ParamSpec { name: LOOK_AHEAD, label: "Look-ahead", hint: "Edges the greedy search judges ahead (the paper's L).", kind: ParamKindSpec::Int { default: 7, range: (1, 64), display: (1, 16) }, animates: false, page: CONTROLS },
+    ParamSpec { name: SEARCH, label: "Search", hint: "greedy: the paper's Eq. 6 walk, frame by frame. global: the whole handle track at once (better, slower).", kind: ParamKindSpec::Choice { options: SEARCH_OPTIONS, default: 0 }, animates: false, page: CONTROLS },
+    ParamSpec { name: SHOW_POINTS, label: "Show points", hint: "Draw the current sprite's feature points in the viewer.", kind: ParamKindSpec::Bool { default: true }, animates: false, page: CONTROLS },
+    ParamSpec { name: SHOW_TRANSITIONS, label: "Show transitions", hint: "Draw where each bound point goes in the sprites reachable within the look-ahead.", kind: ParamKindSpec::Bool { default: true }, animates: false, page: CONTROLS },
+    ParamSpec { name: BURN_IN, label: "Burn in", hint: "Draw \"Node n\" (the source frame of the sprite) and \"Back f\" (the background frame) into the image.", kind: ParamKindSpec::Bool { default: false }, animates: false, page: CONTROLS },
 ];
+
+/// Every parameter: [`PARAMS`] then, for each handle, its mode, point and position.
+#[must_use]
+pub fn all() -> Vec<OwnedParamSpec> {
+    let mut v: Vec<OwnedParamSpec> = PARAMS.iter().map(|p| OwnedParamSpec { name: p.name.to_string(), label: p.label.to_string(), hint: p.hint.to_string(), kind: p.kind, animates: p.animates, page: p.page }).collect();
+    for n in 1..=HANDLES {
+        let [mode, point, position] = handle_names(n);
+        v.push(OwnedParamSpec { name: mode, label: format!("Handle {n}"), hint: "Off, Move (its feature point follows the handle, Eq. 6) or Fix (its point should stay where the handle is).".into(), kind: ParamKindSpec::Choice { options: HANDLE_MODE_OPTIONS, default: 0 }, animates: false, page: HANDLE_PAGE });
+        v.push(OwnedParamSpec { name: point, label: format!("Handle {n} point"), hint: "The feature point of the start sprite this handle drives (-1: none). Clicking a point in the viewer binds it.".into(), kind: ParamKindSpec::Int { default: -1, range: (-1, 4095), display: (-1, 200) }, animates: false, page: HANDLE_PAGE });
+        v.push(OwnedParamSpec { name: position, label: format!("Handle {n} position"), hint: "Where the bound point should be, canonical coordinates; keyframe it on the timeline or drag it in the viewer.".into(), kind: ParamKindSpec::Point { default_normalised: [0.5, 0.5], range: (-1.0e6, 1.0e6), display: (-2000.0, 6000.0) }, animates: true, page: HANDLE_PAGE });
+    }
+    v
+}
+
+/// A parameter spec with owned strings (handles are numbered at run time).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OwnedParamSpec {
+    /// Script name.
+    pub name: String,
+    /// Label.
+    pub label: String,
+    /// Tooltip.
+    pub hint: String,
+    /// Control and values.
+    pub kind: ParamKindSpec,
+    /// Whether it animates.
+    pub animates: bool,
+    /// Page.
+    pub page: &'static str,
+}
 
 /// The spec of a parameter by script name.
 #[must_use]
@@ -117,5 +188,8 @@ mod tests {
             }
         }
         assert_eq!(spec(START_SCALE).map(|p| p.animates), Some(true));
+        let every = all();
+        assert_eq!(every.len(), PARAMS.len() + 3 * HANDLES);
+        assert!(every.iter().any(|p| p.name == "handle4Position" && p.animates));
     }
 }

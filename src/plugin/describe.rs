@@ -6,13 +6,13 @@
 //! them to (-1, 1).
 
 use super::{SpriteGraphPlugin, SOURCE_CLIP};
-use crate::core::params::{ParamKindSpec, PARAMS};
+use crate::core::params::{all, ParamKindSpec};
 use ofx::names;
 use ofx::plugin::ActionArgs;
 use ofx::{ParamKind, Result};
 
 const DESCRIPTION: &str = "Composites video sprites from a SpriteGraph motion graph (.sgraph) over the Source clip. \
-Build the graph from footage of a person with `spritegraph build`; this version places the start sprite at Start position and Start scale.";
+Build the graph from footage of a person with `spritegraph build`, then keyframe feature-point handles (page Handles) and the plugin searches the graph for the sprites whose points follow them.";
 
 pub(crate) fn action_describe(args: ActionArgs) -> Result<()> {
     let p = args.effect.properties()?;
@@ -56,8 +56,19 @@ pub(crate) fn action_describe_in_context(plugin: &SpriteGraphPlugin, args: Actio
     let resolve = host.to_ascii_lowercase().contains("resolve");
 
     let params = args.effect.params()?;
-    let page = params.define(ParamKind::Page, c"Controls")?;
-    for (spec, s) in PARAMS.iter().zip(&plugin.params) {
+    let specs = all();
+    let mut pages: Vec<(&'static str, ofx::PropertySet, usize)> = Vec::new();
+    for spec in &specs {
+        if !pages.iter().any(|p| p.0 == spec.page) {
+            let name = ofx::effect::cstring(spec.page)?;
+            // Page names are permanent too; leak the few so they outlive the plugin as hosts expect.
+            let name: &'static std::ffi::CStr = Box::leak(name.into_boxed_c_str());
+            let page = params.define(ParamKind::Page, name)?;
+            let _ = page.set_string(names::PROP_LABEL, 0, name);
+            pages.push((spec.page, page, 0));
+        }
+    }
+    for (spec, s) in specs.iter().zip(&plugin.params) {
         let kind = match spec.kind {
             ParamKindSpec::FilePath => ParamKind::String,
             ParamKindSpec::PushButton => ParamKind::PushButton,
@@ -65,6 +76,7 @@ pub(crate) fn action_describe_in_context(plugin: &SpriteGraphPlugin, args: Actio
             ParamKindSpec::Double { .. } => ParamKind::Double,
             ParamKindSpec::Point { .. } => ParamKind::Double2D,
             ParamKindSpec::Choice { .. } => ParamKind::Choice,
+            ParamKindSpec::Bool { .. } => ParamKind::Boolean,
         };
         let p = params.define(kind, &s.name)?;
         p.set_string(names::PROP_LABEL, 0, &s.label)?;
@@ -104,6 +116,9 @@ pub(crate) fn action_describe_in_context(plugin: &SpriteGraphPlugin, args: Actio
                 p.set_doubles(names::PARAM_PROP_DISPLAY_MIN, &[display.0, display.0])?;
                 p.set_doubles(names::PARAM_PROP_DISPLAY_MAX, &[display.1, display.1])?;
             }
+            ParamKindSpec::Bool { default } => {
+                p.set_int(names::PARAM_PROP_DEFAULT, 0, i32::from(default))?;
+            }
             ParamKindSpec::Choice { default, .. } => {
                 for (i, o) in s.options.iter().enumerate() {
                     p.set_string(names::PARAM_PROP_CHOICE_OPTION, i, o)?;
@@ -112,7 +127,10 @@ pub(crate) fn action_describe_in_context(plugin: &SpriteGraphPlugin, args: Actio
                 p.set_int(names::PARAM_PROP_DEFAULT, 0, default as i32)?;
             }
         }
-        let _ = page.set_string(names::PARAM_PROP_PAGE_CHILD, PARAMS.iter().position(|q| q.name == spec.name).unwrap_or(0), &s.name);
+        if let Some(page) = pages.iter_mut().find(|p| p.0 == spec.page) {
+            let _ = page.1.set_string(names::PARAM_PROP_PAGE_CHILD, page.2, &s.name);
+            page.2 += 1;
+        }
     }
     Ok(())
 }

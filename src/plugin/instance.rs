@@ -14,6 +14,7 @@ use crate::core::params as p;
 use lru::LruCache;
 use ofx::plugin::ActionArgs;
 use ofx::{names, Param, Result, Status};
+
 use parking_lot::Mutex;
 use std::num::NonZeroUsize;
 use std::path::PathBuf;
@@ -65,6 +66,19 @@ pub(crate) struct Values {
     pub start_node: i32,
     pub placement: Placement,
     pub colour: ColourMode,
+    pub start_frame: i32,
+    pub look_ahead: i32,
+    pub global: bool,
+    pub burn_in: bool,
+    pub show_points: bool,
+    pub show_transitions: bool,
+}
+
+#[derive(Debug)]
+pub(crate) struct HandleParams {
+    pub mode: Param,
+    pub point: Param,
+    pub position: Param,
 }
 
 #[derive(Debug)]
@@ -74,7 +88,29 @@ struct Params {
     start_position: Param,
     start_scale: Param,
     sprite_colour: Param,
+    start_frame: Param,
+    look_ahead: Param,
+    search: Param,
+    show_points: Param,
+    show_transitions: Param,
+    burn_in: Param,
+    handles: Vec<HandleParams>,
 }
+
+/// Everything a solved path depends on; equal keys give the same path.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub(crate) struct PathKey {
+    graph: GraphKey,
+    start_node: u32,
+    start: [u64; 3],
+    start_frame: i32,
+    frames: usize,
+    look_ahead: i32,
+    global: bool,
+    handles: Vec<(u8, i32, Vec<[u64; 2]>)>,
+}
+
+const PATH_CACHE: usize = 4;
 
 /// One effect instance.
 #[derive(Debug)]
@@ -82,6 +118,7 @@ pub(crate) struct Instance {
     params: Params,
     graph: Mutex<Option<(GraphKey, Arc<GraphFile>)>>,
     shown_message: Mutex<Option<String>>,
+    paths: Mutex<LruCache<PathKey, Arc<Vec<crate::core::traversal::Step>>>>,
 }
 
 // SAFETY: the parameter handles are host handles valid for the instance's life; the OpenFX spec
@@ -98,14 +135,28 @@ fn cname(s: &str) -> std::ffi::CString {
 pub(crate) fn action_create_instance(args: ActionArgs) -> Result<()> {
     let set = args.effect.params()?;
     let get = |n: &str| set.get(&cname(n));
+    let handles = (1..=p::HANDLES)
+        .map(|n| {
+            let [m, k, pos] = p::handle_names(n);
+            Ok(HandleParams { mode: get(&m)?, point: get(&k)?, position: get(&pos)? })
+        })
+        .collect::<Result<Vec<_>>>()?;
     let params = Params {
         graph_file: get(p::GRAPH_FILE)?,
         start_node: get(p::START_NODE)?,
         start_position: get(p::START_POSITION)?,
         start_scale: get(p::START_SCALE)?,
         sprite_colour: get(p::SPRITE_COLOUR)?,
+        start_frame: get(p::START_FRAME)?,
+        look_ahead: get(p::LOOK_AHEAD)?,
+        search: get(p::SEARCH)?,
+        show_points: get(p::SHOW_POINTS)?,
+        show_transitions: get(p::SHOW_TRANSITIONS)?,
+        burn_in: get(p::BURN_IN)?,
+        handles,
     };
-    let inst = Box::new(Instance { params, graph: Mutex::new(None), shown_message: Mutex::new(None) });
+    let paths = Mutex::new(LruCache::new(NonZeroUsize::new(PATH_CACHE).expect("capacity is not zero")));
+    let inst = Box::new(Instance { params, graph: Mutex::new(None), shown_message: Mutex::new(None), paths });
     args.effect.set_instance_data(Box::into_raw(inst).cast())?;
     if let Ok(inst) = instance(&args) {
         let values = inst.values_at(0.0);
@@ -171,6 +222,7 @@ pub(crate) fn action_instance_changed(args: ActionArgs) -> Result<Status> {
 pub(crate) fn action_purge_caches(args: ActionArgs) -> Result<Status> {
     if let Ok(inst) = instance(&args) {
         *inst.graph.lock() = None;
+        inst.paths.lock().clear();
     }
     evict_unused();
     Ok(Status::OK)
@@ -189,7 +241,68 @@ impl Instance {
             start_node: self.params.start_node.int_at(time)?,
             placement: Placement { position: pos, scale: self.params.start_scale.double_at(time)? },
             colour,
+            start_frame: self.params.start_frame.int_at(time)?,
+            look_ahead: self.params.look_ahead.int_at(time)?,
+            global: self.params.search.int_at(time)? == 1,
+            burn_in: self.params.burn_in.bool_at(time)?,
+            show_points: self.params.show_points.bool_at(time)?,
+            show_transitions: self.params.show_transitions.bool_at(time)?,
         })
+    }
+
+    /// The solved path for the current parameters (cached by every value it depends on), the
+    /// start it was solved from, and the first frame it covers. `frames` is how many frames from
+    /// `startFrame` it spans.
+    ///
+    /// # Errors
+    /// A parameter that cannot be read, or a handle bound to a point the start sprite lacks
+    /// (the text says which).
+    pub(crate) fn path(&self, graph: &GraphFile, values: &Values, frames: usize) -> std::result::Result<(Arc<Vec<crate::core::traversal::Step>>, crate::core::traversal::Start), String> {
+        use crate::core::traversal::{solve, Handle, HandleMode, Search, Start};
+        let read = |e: Status| format!("SpriteGraph: cannot read a parameter ({e:?})");
+        let t0 = f64::from(values.start_frame);
+        let node = values.start_node as u32;
+        let pos = self.params.start_position.double2_at(t0).map_err(read)?;
+        let scale = self.params.start_scale.double_at(t0).map_err(read)?;
+        let start = Start { node, position: pos, scale };
+        let mut handles = Vec::new();
+        let mut key_handles = Vec::new();
+        for (n, h) in self.params.handles.iter().enumerate() {
+            let mode = match h.mode.int_at(t0).map_err(read)? {
+                1 => HandleMode::Move,
+                2 => HandleMode::Fix,
+                _ => HandleMode::Off,
+            };
+            let point = h.point.int_at(t0).map_err(read)?;
+            if mode == HandleMode::Off || point < 0 {
+                continue;
+            }
+            let available = graph.points(node).len();
+            if point as usize >= available {
+                return Err(format!("SpriteGraph: handle{} binds point {point}, but start node {node} has {available} feature points", n + 1));
+            }
+            let positions: Vec<[f64; 2]> = (0..frames).map(|k| h.position.double2_at(t0 + k as f64)).collect::<Result<_>>().map_err(read)?;
+            key_handles.push((mode as u8, point, positions.iter().map(|p| [p[0].to_bits(), p[1].to_bits()]).collect()));
+            handles.push(Handle { mode, point: point as usize, positions });
+        }
+        let key = PathKey {
+            graph: self.graph.lock().as_ref().map(|(k, _)| k.clone()).ok_or("SpriteGraph: no graph loaded")?,
+            start_node: node,
+            start: [pos[0].to_bits(), pos[1].to_bits(), scale.to_bits()],
+            start_frame: values.start_frame,
+            frames,
+            look_ahead: values.look_ahead,
+            global: values.global,
+            handles: key_handles,
+        };
+        if let Some(p) = self.paths.lock().get(&key) {
+            return Ok((Arc::clone(p), start));
+        }
+        // Solved outside the lock: a rare double solve beats stalling other render threads.
+        let search = Search { global: values.global, look_ahead: values.look_ahead.clamp(1, 64) as usize, ..Search::default() };
+        let path = Arc::new(solve(graph, &start, &handles, frames, &search));
+        self.paths.lock().put(key, Arc::clone(&path));
+        Ok((path, start))
     }
 
     /// The graph for `path`, from the caches when the file is unchanged. `force` re-reads it.

@@ -44,7 +44,7 @@ pub(crate) struct SpriteGraphPlugin {
 }
 
 fn make() -> &'static dyn Plugin {
-    let params = crate::core::params::PARAMS
+    let params = crate::core::params::all()
         .iter()
         .map(|p| {
             let c = |s: &str| CString::new(s).expect("parameter strings have no NUL");
@@ -52,7 +52,7 @@ fn make() -> &'static dyn Plugin {
                 crate::core::params::ParamKindSpec::Choice { options, .. } => options.iter().map(|o| c(o)).collect(),
                 _ => Vec::new(),
             };
-            ParamStrings { name: c(p.name), label: c(p.label), hint: c(p.hint), options }
+            ParamStrings { name: c(&p.name), label: c(&p.label), hint: c(&p.hint), options }
         })
         .collect();
     let inject_panic = std::env::var(INJECT_PANIC_ENV).ok().filter(|s| !s.is_empty());

@@ -7,7 +7,8 @@
 
 use super::instance::{instance, GraphState, Instance, Values};
 use super::SOURCE_CLIP;
-use crate::core::composite::{composite, Geometry, Job, PixelRect, PlacedSprite};
+use crate::core::composite::{composite, Geometry, Job, PixelRect, PlacedSprite, Placement};
+use crate::core::performance::step_at;
 use crate::core::format::GraphFile;
 use crate::core::pixels::{Channels, Depth, ImageMut, ImageRef, Layout};
 use ofx::effect::ImageLayout;
@@ -19,7 +20,18 @@ use std::sync::Arc;
 struct Scene {
     graph: Arc<GraphFile>,
     node: u32,
+    placement: Placement,
     values: Values,
+}
+
+/// Frames a path spans from `startFrame`: the effect's duration, so a global solve does not
+/// depend on which frame asked for it (the path holds its last step after that).
+fn path_frames(args: &ActionArgs) -> usize {
+    let d = args.effect.properties().ok().and_then(|p| p.get_double(names::IMAGE_EFFECT_INSTANCE_PROP_EFFECT_DURATION, 0).ok());
+    match d {
+        Some(d) if d.is_finite() && d >= 1.0 => (d.ceil() as usize).min(100_000),
+        _ => 1000,
+    }
 }
 
 /// Resolves the frame at `time`: `None` (background unchanged) when there is no usable graph, with
@@ -45,12 +57,25 @@ fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Option<Scene>>
         inst.report_text(args, Some(text));
         return Ok(None);
     }
-    if let Err(e) = graph.sprite(node as u32) {
+    // Before the start frame the start sprite is held, placed by the start parameters at the
+    // current time; from it on, the solved path decides.
+    let (node, placement) = if time < f64::from(values.start_frame) {
+        (node as u32, values.placement)
+    } else {
+        match inst.path(&graph, &values, path_frames(args)) {
+            Ok((path, start)) => step_at(&path, &start, i64::from(values.start_frame), time.floor() as i64),
+            Err(text) => {
+                inst.report_text(args, Some(text));
+                return Ok(None);
+            }
+        }
+    };
+    if let Err(e) = graph.sprite(node) {
         inst.report_text(args, Some(format!("SpriteGraph: cannot use graph file '{}': {e}", values.graph_file)));
         return Ok(None);
     }
     inst.report_text(args, None);
-    Ok(Some(Scene { graph, node: node as u32, values }))
+    Ok(Some(Scene { graph, node, placement, values }))
 }
 
 fn render_scale(args: &ActionArgs) -> [f64; 2] {
@@ -88,6 +113,9 @@ pub(crate) fn action_get_clip_preferences(args: ActionArgs) -> Result<Status> {
     args.out_args.set_string(&out_comps, 0, comp_name)?;
     let premult = if comps == Components::Rgb { names::IMAGE_OPAQUE } else { names::IMAGE_PRE_MULTIPLIED };
     args.out_args.set_string(names::IMAGE_EFFECT_PROP_PREMULTIPLICATION, 0, premult)?;
+    // The performance changes over time even with constant parameters; without this Natron renders
+    // the first frame once and reuses it (shared/OFX-HOSTS.md).
+    args.out_args.set_bool(names::IMAGE_EFFECT_PROP_FRAME_VARYING, true)?;
     Ok(Status::OK)
 }
 
@@ -230,7 +258,7 @@ pub(crate) fn action_render(args: ActionArgs) -> Result<()> {
         Some(s) => {
             let node = s.graph.nodes()[s.node as usize];
             let sprite = s.graph.sprite(s.node).map_err(|_| Status::FAILED)?;
-            Some(PlacedSprite { sprite, anchor: node.anchor, placement: s.values.placement })
+            Some(PlacedSprite { sprite, anchor: node.anchor, placement: s.placement })
         }
         None => None,
     };
@@ -246,8 +274,28 @@ pub(crate) fn action_render(args: ActionArgs) -> Result<()> {
             *failed.lock() = Some(e);
         }
     })?;
-    match failed.into_inner() {
-        Some(e) => Err(e),
-        None => Ok(()),
+    if let Some(e) = failed.into_inner() {
+        return Err(e);
     }
+    if let Some(s) = scene.as_ref().filter(|s| s.values.burn_in) {
+        burn_in(&ol, window, s, time, scale)?;
+    }
+    Ok(())
+}
+
+/// Draws "Node n" / "Back f" into the render window's part of the output (Fig. 11).
+fn burn_in(ol: &ImageLayout, window: PixelRect, s: &Scene, time: f64, scale: [f64; 2]) -> Result<()> {
+    let r = rows(ol, window.y1, window.y2)?;
+    // Narrow the view to the window's columns so no pixel outside the window is touched.
+    let px = ol.depth.bytes() * ol.components.channels();
+    let dx = (window.x1 - ol.bounds.x1) as usize * px;
+    let layout = Layout { x1: window.x1, width: (window.x2 - window.x1) as usize, origin: r.layout.origin + dx, ..r.layout };
+    // SAFETY: the span covers the window's rows of the output image, which this render owns.
+    let bytes = unsafe { std::slice::from_raw_parts_mut(r.start, r.len) };
+    let mut img = ImageMut::new(layout, bytes).map_err(|_| Status::ERR_VALUE)?;
+    let node = &s.graph.nodes()[s.node as usize];
+    let lines = crate::core::burnin::lines(node.source_frame, node.mirrored, time.floor() as i64);
+    let k = ((2.0 * scale[1]).round() as i32).max(1);
+    crate::core::burnin::draw(&mut img, &lines, (16.0 * scale[0]) as i32, (16.0 * scale[1]) as i32, k);
+    Ok(())
 }

@@ -277,6 +277,8 @@ int run(int argc, char** argv) {
   pos->y = 10;
   dynamic_cast<Dbl*>(inst->getParam("startScale"))->v = 2.0;
   dynamic_cast<Value<Param::ChoiceInstance, int>*>(inst->getParam("spriteColour"))->v = 1;
+  // Frames before startFrame hold the start sprite: a static composite to compare against.
+  dynamic_cast<Value<Param::IntegerInstance, int>*>(inst->getParam("startFrame"))->v = 1000;
   std::cout << "create " << inst->createInstanceAction() << "\n";
   std::cout << "prefs " << (inst->getClipPreferences() ? 1 : 0) << "\n";
 
