@@ -31,6 +31,11 @@ fn built() -> &'static Built {
     })
 }
 
+/// The graph built from the synthetic actor (shared with the synthesis tests).
+pub fn built_graph_path() -> PathBuf {
+    built().root.join("actor.sgraph")
+}
+
 #[test]
 fn synthetic_actor_meets_the_quality_thresholds() {
     let b = built();

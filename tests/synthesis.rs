@@ -1,0 +1,168 @@
+//! Synthesis through the plugin: handles keyed on the timeline drive the search; frames rendered in
+//! random order on 8 threads match a sequential render bit for bit; the plugin's frames match the
+//! host-free `spritegraph render` core; burn-in and frame-varying output.
+
+use crate::common::*;
+use ofx_testhost::{Comps, Depth, HostConfig, PValue, RenderRequest, OK};
+use spritegraph::core::handles::HandlesFile;
+use std::sync::Arc;
+
+const CTX: &str = "OfxImageEffectContextGeneral";
+const W: i32 = 320;
+const H: i32 = 240;
+const GREY: [f64; 3] = [0.3, 0.4, 0.5];
+
+fn grey_source() -> ofx_testhost::BackgroundSource {
+    let src: ofx_testhost::ImageSource = Arc::new(|_t| {
+        let mut img = ofx_testhost::HostImage::new([0, 0, W, H], Depth::Byte, Comps::Rgb);
+        for y in 0..H {
+            for x in 0..W {
+                for (c, v) in GREY.iter().enumerate() {
+                    img.set(x, y, c, *v);
+                }
+            }
+        }
+        img
+    });
+    (src, [0.0, 0.0, W as f64, H as f64], Depth::Byte, Comps::Rgb)
+}
+
+/// The scenario's handles for the built synthetic actor, scaled to a 320×240 frame.
+fn handles(graph: &std::path::Path) -> HandlesFile {
+    let g = spritegraph::storage::open_graph(graph).unwrap();
+    let (start, hs) = spritegraph::scenario::hand_and_root(&g, g.meta().width, g.meta().height, 40, [100.0, 20.0], 0.5).unwrap();
+    let keys = |h: &spritegraph::core::traversal::Handle| [0usize, 12, 24, 39].iter().map(|&k| [k as f64, h.positions[k][0], h.positions[k][1]]).collect::<Vec<_>>();
+    HandlesFile {
+        start_node: start.node,
+        start_position: start.position,
+        start_scale: start.scale,
+        start_frame: 0,
+        frames: 40,
+        look_ahead: 7,
+        search: spritegraph::core::handles::SearchSpec::Greedy,
+        handles: hs.iter().map(|h| spritegraph::core::handles::HandleSpec { mode: spritegraph::core::handles::ModeSpec::Move, point: h.point, keys: keys(h) }).collect(),
+    }
+}
+
+fn setup(hf: &HandlesFile, graph: &std::path::Path, burn_in: bool) -> (ofx_testhost::Host, ofx_testhost::Plugin, ofx_testhost::Instance) {
+    let (host, p) = loaded(HostConfig { project_size: [W as f64, H as f64], threads: 2, ..HostConfig::default() }, CTX);
+    let inst = p.create_instance(&host, CTX, Some(grey_source())).unwrap();
+    inst.props().set_doubles("OfxImageEffectInstancePropEffectDuration", &[f64::from(hf.frames)]);
+    assert_eq!(p.set_param(&inst, "graphFile", None, PValue::Str(graph.display().to_string())), OK);
+    p.set_param(&inst, "startNode", None, PValue::Num(vec![f64::from(hf.start_node)]));
+    p.set_param(&inst, "startPosition", None, PValue::Num(hf.start_position.to_vec()));
+    p.set_param(&inst, "startScale", None, PValue::Num(vec![hf.start_scale]));
+    p.set_param(&inst, "spriteColour", None, PValue::Num(vec![1.0]));
+    p.set_param(&inst, "burnIn", None, PValue::Num(vec![f64::from(u8::from(burn_in))]));
+    for (i, h) in hf.handles.iter().enumerate() {
+        let n = i + 1;
+        p.set_param(&inst, &format!("handle{n}Mode"), None, PValue::Num(vec![1.0]));
+        p.set_param(&inst, &format!("handle{n}Point"), None, PValue::Num(vec![h.point as f64]));
+        for k in &h.keys {
+            p.set_param(&inst, &format!("handle{n}Position"), Some(k[0]), PValue::Num(vec![k[1], k[2]]));
+        }
+    }
+    (host, p, inst)
+}
+
+fn built_graph() -> std::path::PathBuf {
+    crate::build::built_graph_path()
+}
+
+#[test]
+fn describes_the_synthesis_parameters_on_pages() {
+    let (_h, p) = loaded(HostConfig::default(), CTX);
+    let names = p.param_names(CTX);
+    for n in ["startFrame", "lookAhead", "search", "showPoints", "showTransitions", "burnIn", "handle1Mode", "handle1Point", "handle1Position", "handle4Position"] {
+        assert!(names.iter().any(|x| x == n), "{n} missing");
+    }
+    let la = p.param_props(CTX, "lookAhead").unwrap();
+    assert_eq!(la.get_int("OfxParamPropDefault", 0), Some(7));
+    assert_eq!(p.param_props(CTX, "search").unwrap().get_strs("OfxParamPropChoiceOption"), ["greedy", "global"]);
+    assert_eq!(p.param_props(CTX, "handle2Mode").unwrap().get_strs("OfxParamPropChoiceOption"), ["Off", "Move", "Fix"]);
+    let pos = p.param_props(CTX, "handle3Position").unwrap();
+    assert_eq!(pos.get_str("OfxParamPropDoubleType").as_deref(), Some("OfxParamDoubleTypeXYAbsolute"));
+    assert_eq!(pos.get_int("OfxParamPropAnimates", 0), Some(1));
+    assert_eq!(p.param_props(CTX, "handle1Point").unwrap().get_int("OfxParamPropDefault", 0), Some(-1));
+    let pages: Vec<String> = names.iter().filter(|n| *n == "Controls" || *n == "Handles").cloned().collect();
+    assert_eq!(pages, ["Controls", "Handles"]);
+}
+
+#[test]
+fn random_order_on_eight_threads_is_bit_identical_and_matches_the_host_free_render() {
+    let graph = built_graph();
+    let hf = handles(&graph);
+    let (_host, p, inst) = setup(&hf, &graph, false);
+    let (st, prefs) = p.clip_preferences(&inst);
+    assert_eq!(st, OK);
+    assert_eq!(prefs.get_int("OfxImageEffectFrameVarying", 0), Some(1), "declared frame-varying");
+    let req = |t: i32| RenderRequest::full(f64::from(t), W, H, Depth::Byte, Comps::Rgb);
+    let sequential: Vec<Vec<u8>> = (0..40).map(|t| {
+        let (st, img) = p.render(&inst, &req(t));
+        assert_eq!(st, OK, "frame {t}: {:?}", inst.persistent_message());
+        img.data
+    }).collect();
+    assert!(sequential.windows(2).filter(|w| w[0] != w[1]).count() > 20, "the performance moves");
+    // A fresh instance (empty path cache) renders in a scrambled order on 8 threads.
+    let (_host2, p2, inst2) = setup(&hf, &graph, false);
+    let mut order: Vec<i32> = (0..40).collect();
+    let mut r = spritegraph::synth::Rng::new(7);
+    for i in (1..order.len()).rev() {
+        order.swap(i, (r.next_u64() % (i as u64 + 1)) as usize);
+    }
+    let results = parking_lot::Mutex::new(vec![Vec::new(); 40]);
+    std::thread::scope(|s| {
+        for chunk in order.chunks(5) {
+            let (p2, inst2, results) = (&p2, &inst2, &results);
+            s.spawn(move || {
+                for &t in chunk {
+                    let (st, img) = p2.render(inst2, &RenderRequest::full(f64::from(t), W, H, Depth::Byte, Comps::Rgb));
+                    assert_eq!(st, OK);
+                    results.lock()[t as usize] = img.data;
+                }
+            });
+        }
+    });
+    let scrambled = results.into_inner();
+    for t in 0..40 {
+        assert!(scrambled[t] == sequential[t], "frame {t} differs between sequential and threaded renders");
+    }
+    // The host-free renderer (same core) gives the same pixels.
+    let g = spritegraph::storage::open_graph(&graph).unwrap();
+    let (start, hs, search, n) = hf.traversal();
+    let path = spritegraph::core::traversal::solve(&g, &start, &hs, n, &search);
+    let bg: Vec<u8> = [GREY[0], GREY[1], GREY[2]].map(|v| (v * 255.0).round() as u8).repeat((W * H) as usize);
+    for t in [0i64, 7, 19, 33] {
+        let (node, placement) = spritegraph::core::performance::step_at(&path, &start, 0, t);
+        let top_down = spritegraph::core::performance::render_rgb(&g, node, placement, &bg, W as usize, H as usize, None).unwrap();
+        let row = (W * 3) as usize;
+        let y_up: Vec<u8> = top_down.chunks(row).rev().flatten().copied().collect();
+        assert!(y_up == sequential[t as usize], "frame {t}: plugin and host-free render differ");
+    }
+}
+
+#[test]
+fn burn_in_marks_the_frame() {
+    let graph = built_graph();
+    let hf = handles(&graph);
+    let (_h1, p1, plain) = setup(&hf, &graph, false);
+    let (_h2, p2, burnt) = setup(&hf, &graph, true);
+    let (_, a) = p1.render(&plain, &RenderRequest::full(5.0, W, H, Depth::Byte, Comps::Rgb));
+    let (_, b) = p2.render(&burnt, &RenderRequest::full(5.0, W, H, Depth::Byte, Comps::Rgb));
+    let white = (0..40).flat_map(|y| (0..120).map(move |x| (x, y))).filter(|&(x, y)| (0..3).all(|c| b.code(x, y, c) == 255.0)).count();
+    assert!(white > 50, "{white} white text pixels in the bottom-left corner");
+    let changed_elsewhere = (60..H).flat_map(|y| (0..W).map(move |x| (x, y))).any(|(x, y)| (0..3).any(|c| a.code(x, y, c) != b.code(x, y, c)));
+    assert!(!changed_elsewhere, "burn-in stays in its corner");
+}
+
+#[test]
+fn a_handle_bound_to_a_missing_point_is_named() {
+    let graph = built_graph();
+    let mut hf = handles(&graph);
+    hf.handles[0].point = 4000;
+    let (_h, p, inst) = setup(&hf, &graph, false);
+    let (st, _) = p.render(&inst, &RenderRequest::full(3.0, W, H, Depth::Byte, Comps::Rgb));
+    assert_eq!(st, OK);
+    let m = inst.persistent_message().expect("message");
+    assert!(m.text.contains("handle1 binds point 4000"), "{}", m.text);
+}
