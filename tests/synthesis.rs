@@ -166,3 +166,59 @@ fn a_handle_bound_to_a_missing_point_is_named() {
     let m = inst.persistent_message().expect("message");
     assert!(m.text.contains("handle1 binds point 4000"), "{}", m.text);
 }
+
+#[test]
+fn pen_events_bind_a_point_and_key_the_handle() {
+    let graph = built_graph();
+    let mut hf = handles(&graph);
+    hf.handles.clear();
+    let (_h, p, inst) = setup(&hf, &graph, false);
+    let ov = p.overlay(&inst).expect("the plugin describes an overlay");
+    let g = spritegraph::storage::open_graph(&graph).unwrap();
+    let nd = g.nodes()[hf.start_node as usize];
+    let pts = g.points(hf.start_node);
+    let k = pts.len() / 2;
+    let at = spritegraph::core::traversal::screen(&nd, pts[k], hf.start_position, hf.start_scale);
+    // Far from every point: the pen is not used.
+    assert_eq!(ov.pen("Down", 0.0, [-500.0, -500.0]), ofx_testhost::REPLY_DEFAULT);
+    // Near point k (within the tolerance): it binds to handle 1 and keys its position.
+    assert_eq!(ov.pen("Down", 0.0, [at[0] + 2.0, at[1] - 1.0]), OK);
+    assert_eq!(inst.param_value("handle1Mode", 0.0), Some(PValue::Num(vec![1.0])));
+    let bound = match inst.param_value("handle1Point", 0.0) { Some(PValue::Num(v)) => v[0] as usize, other => panic!("{other:?}") };
+    let d = |q: [f32; 2]| ((q[0] - pts[k][0]).powi(2) + (q[1] - pts[k][1]).powi(2)).sqrt();
+    assert!(d(pts[bound]) < 0.01, "bound the clicked point");
+    assert_eq!(ov.pen("Motion", 0.0, [at[0] + 10.0, at[1] + 20.0]), OK);
+    assert_eq!(ov.pen("Up", 0.0, [at[0] + 12.0, at[1] + 22.0]), OK);
+    // Later, the pen picks the handle where it is and keys it at the new time.
+    let held = [at[0] + 12.0, at[1] + 22.0];
+    assert_eq!(ov.pen("Down", 6.0, held), OK);
+    assert_eq!(ov.pen("Motion", 6.0, [held[0] + 30.0, held[1]]), OK);
+    assert_eq!(ov.pen("Up", 6.0, [held[0] + 40.0, held[1]]), OK);
+    let keys = inst.param_keys("handle1Position");
+    assert_eq!(keys.iter().map(|k| k.0).collect::<Vec<_>>(), vec![0.0, 6.0]);
+    assert_eq!(keys[0].1, PValue::Num(vec![held[0], held[1]]));
+    assert_eq!(keys[1].1, PValue::Num(vec![held[0] + 40.0, held[1]]));
+    let log = inst.edit_log();
+    assert!(log.len() >= 8 && log.iter().filter(|l| *l == "end").count() * 2 == log.len(), "edits in blocks: {log:?}");
+    assert!(ov.redraws() > 0);
+    // Hovering without a pick is not used.
+    assert_eq!(ov.pen("Motion", 6.0, [0.0, 0.0]), ofx_testhost::REPLY_DEFAULT);
+
+    // Drawing at the start: every feature point in green, the bound one in blue, yellow transitions.
+    let (st, calls) = ov.draw(0.0);
+    assert_eq!(st, OK);
+    let mut colour = [0.0f32; 4];
+    let (mut green, mut blue, mut yellow) = (0, 0, 0);
+    for c in &calls {
+        match c {
+            ofx_testhost::DrawCall::Colour(c) => colour = *c,
+            ofx_testhost::DrawCall::Draw(_, _) if colour == spritegraph::core::overlay::POINT => green += 1,
+            ofx_testhost::DrawCall::Draw(_, _) if colour == spritegraph::core::overlay::MOVED => blue += 1,
+            ofx_testhost::DrawCall::Draw(_, _) if colour == spritegraph::core::overlay::TRANSITION => yellow += 1,
+            _ => {}
+        }
+    }
+    assert_eq!(green, pts.len());
+    assert_eq!(blue, 1);
+    assert!(yellow >= 3, "transition arrows: {yellow}");
+}

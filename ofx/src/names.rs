@@ -233,3 +233,30 @@ pub mod clip_prefix {
     /// `OfxImageClipPropPAR_` + clip name, in getClipPreferences outArgs.
     pub const PAR: &str = "OfxImageClipPropPAR_";
 }
+
+/// Interact actions and properties (ofxInteract.h, ofxDrawSuite.h).
+pub mod interact {
+    use super::c;
+    use crate::sys;
+    use std::ffi::CStr;
+    /// kOfxInteractActionDraw
+    pub const ACTION_DRAW: &CStr = c(sys::kOfxInteractActionDraw);
+    /// kOfxInteractActionPenMotion
+    pub const ACTION_PEN_MOTION: &CStr = c(sys::kOfxInteractActionPenMotion);
+    /// kOfxInteractActionPenDown
+    pub const ACTION_PEN_DOWN: &CStr = c(sys::kOfxInteractActionPenDown);
+    /// kOfxInteractActionPenUp
+    pub const ACTION_PEN_UP: &CStr = c(sys::kOfxInteractActionPenUp);
+    /// kOfxInteractActionLoseFocus
+    pub const ACTION_LOSE_FOCUS: &CStr = c(sys::kOfxInteractActionLoseFocus);
+    /// kOfxInteractPropPenPosition
+    pub const PROP_PEN_POSITION: &CStr = c(sys::kOfxInteractPropPenPosition);
+    /// kOfxInteractPropPixelScale
+    pub const PROP_PIXEL_SCALE: &CStr = c(sys::kOfxInteractPropPixelScale);
+    /// kOfxPropEffectInstance
+    pub const PROP_EFFECT_INSTANCE: &CStr = c(sys::kOfxPropEffectInstance);
+    /// kOfxInteractPropDrawContext
+    pub const PROP_DRAW_CONTEXT: &CStr = c(sys::kOfxInteractPropDrawContext);
+    /// kOfxDrawSuite
+    pub const DRAW_SUITE: &CStr = c(sys::kOfxDrawSuite);
+}

@@ -130,6 +130,12 @@ pub trait Plugin: Send + Sync + 'static {
     /// Answers one action: Ok(kOfxStatOK) or Ok(kOfxStatReplyDefault), or the error status.
     /// Unknown actions should return ReplyDefault.
     fn action(&self, action: Action, args: ActionArgs) -> Result<Status>;
+    /// Answers one overlay-interact action (`action` is the raw name, e.g. kOfxInteractActionPenDown);
+    /// `interact` is the interact handle. Default: ReplyDefault.
+    fn overlay(&self, action: &CStr, interact: crate::interact::Interact, in_args: PropertySet, out_args: PropertySet) -> Result<Status> {
+        let _ = (action, interact, in_args, out_args);
+        Ok(Status::REPLY_DEFAULT)
+    }
 }
 
 static PLUGIN: OnceLock<&'static dyn Plugin> = OnceLock::new();
@@ -217,6 +223,35 @@ fn main_entry_inner(action: *const c_char, handle: *const c_void, in_args: sys::
 
 unsafe extern "C" fn main_entry(action: *const c_char, handle: *const c_void, in_args: sys::OfxPropertySetHandle, out_args: sys::OfxPropertySetHandle) -> c_int {
     match catch_unwind(AssertUnwindSafe(|| main_entry_inner(action, handle, in_args, out_args))) {
+        Ok(st) => st.code(),
+        Err(_) => Status::FAILED.code(),
+    }
+}
+
+fn overlay_inner(action: *const c_char, handle: *const c_void, in_args: sys::OfxPropertySetHandle, out_args: sys::OfxPropertySetHandle) -> Status {
+    if action.is_null() {
+        return Status::ERR_BAD_HANDLE;
+    }
+    let (Some(plugin), Ok(suites)) = (PLUGIN.get(), Suites::get()) else { return Status::ERR_FATAL };
+    // SAFETY: the host passes a NUL-terminated action name.
+    let name = unsafe { CStr::from_ptr(action) };
+    let interact = crate::interact::Interact::new(handle as sys::OfxInteractHandle, suites);
+    match plugin.overlay(name, interact, PropertySet::new(in_args, suites.property), PropertySet::new(out_args, suites.property)) {
+        Ok(st) => st,
+        Err(st) => {
+            log(&format!("overlay {name:?} failed: {st:?}"));
+            st
+        }
+    }
+}
+
+/// The overlay interact's entry point (the value of kOfxImageEffectPluginPropOverlayInteractV1),
+/// behind `catch_unwind` like the main entry.
+///
+/// # Safety
+/// Called by the host with its own handles and NUL-terminated action names.
+pub unsafe extern "C" fn overlay_entry(action: *const c_char, handle: *const c_void, in_args: sys::OfxPropertySetHandle, out_args: sys::OfxPropertySetHandle) -> c_int {
+    match catch_unwind(AssertUnwindSafe(|| overlay_inner(action, handle, in_args, out_args))) {
         Ok(st) => st.code(),
         Err(_) => Status::FAILED.code(),
     }

@@ -35,6 +35,8 @@ pub struct Suites {
     pub message_v1: Option<&'static sys::OfxMessageSuiteV1>,
     /// OfxInteractSuiteV1 (optional; overlays).
     pub interact: Option<&'static sys::OfxInteractSuiteV1>,
+    /// OfxDrawSuiteV1 (optional; host-side overlay drawing, OpenFX 1.5).
+    pub draw: Option<&'static sys::OfxDrawSuiteV1>,
 }
 
 // SAFETY: every field is either a host-owned, immutable function table that the OpenFX spec says
@@ -102,6 +104,7 @@ impl Suites {
             message_v2: fetch_raw(host, names::MESSAGE_SUITE, 2),
             message_v1: fetch_raw(host, names::MESSAGE_SUITE, 1),
             interact: fetch_raw(host, names::INTERACT_SUITE, 1),
+            draw: fetch_raw(host, names::interact::DRAW_SUITE, 1),
         })
     }
 

@@ -22,6 +22,7 @@ pub mod crossover;
 pub mod format;
 pub mod graph;
 pub mod handles;
+pub mod overlay;
 pub mod params;
 pub mod performance;
 pub mod segment;

@@ -461,3 +461,58 @@ pub fn lost_share(g: &GraphFile, start: &Start, handles: &[Handle], path: &[Step
         lost as f64 / n as f64
     }
 }
+
+/// The identities (feature point indices in the sprite shown) of `ids0` — points of the start
+/// sprite — after the first `k` steps of `path`, carried as the search carries them.
+#[must_use]
+pub fn carry_ids(g: &GraphFile, start: &Start, ids0: &[Option<u16>], path: &[Step], k: usize) -> Vec<Option<u16>> {
+    let mut s = State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: ids0.to_vec(), cost: 0.0 };
+    for st in path.iter().take(k + 1).skip(1) {
+        if let Some(e) = st.edge {
+            s = step_state(g, &s, e);
+        }
+    }
+    s.ids
+}
+
+/// The start sprite's point that becomes point `point` of the sprite shown after `k` steps, if any.
+#[must_use]
+pub fn start_point_of(g: &GraphFile, start: &Start, path: &[Step], k: usize, point: u16) -> Option<usize> {
+    let all: Vec<Option<u16>> = (0..g.points(start.node).len()).map(|i| u16::try_from(i).ok()).collect();
+    let now = carry_ids(g, start, &all, path, k);
+    // Several start points may have merged into one (Eq. 5 is many-to-one): take the first.
+    now.iter().position(|id| *id == Some(point))
+}
+
+/// Where point `id` of `node` (placed at `pos`, `scale`) goes in the sprites reachable within
+/// `depth` edges: one canonical position per reachable (edge path, node), at most `limit`.
+#[must_use]
+pub fn reachable(g: &GraphFile, node: u32, pos: [f64; 2], scale: f64, id: u16, depth: usize, limit: usize) -> Vec<[f64; 2]> {
+    let adj = adjacency(g);
+    let mut out = Vec::new();
+    let mut frontier = vec![State { node, prev: None, pos, scale, ids: vec![Some(id)], cost: 0.0 }];
+    let mut seen = std::collections::HashSet::new();
+    seen.insert(node);
+    for _ in 0..depth {
+        let mut next = Vec::new();
+        for s in &frontier {
+            for &e in &adj[s.node as usize] {
+                let n = step_state(g, s, e);
+                if !seen.insert(n.node) {
+                    continue;
+                }
+                if let Some(k) = n.ids[0] {
+                    if let Some(p) = g.points(n.node).get(usize::from(k)) {
+                        out.push(screen(&g.nodes()[n.node as usize], *p, n.pos, n.scale));
+                        if out.len() >= limit {
+                            return out;
+                        }
+                    }
+                }
+                next.push(n);
+            }
+        }
+        frontier = next;
+    }
+    out
+}

@@ -36,6 +36,8 @@ pub(crate) fn action_describe(args: ActionArgs) -> Result<()> {
     p.set_string(names::IMAGE_EFFECT_PROP_RENDER_THREAD_SAFETY, 0, names::IMAGE_EFFECT_RENDER_FULLY_SAFE)?;
     p.set_bool(names::IMAGE_EFFECT_PROP_HOST_FRAME_THREADING, false)?;
     p.set_bool(names::IMAGE_EFFECT_PROP_FIELD_RENDER_TWICE_ALWAYS, false)?;
+    // The viewer overlay: feature points, handles, transitions, pen editing.
+    p.set_pointer(names::IMAGE_EFFECT_PROP_OVERLAY_INTERACT_V1, 0, ofx::plugin::overlay_entry as *mut std::ffi::c_void)?;
     Ok(())
 }
 

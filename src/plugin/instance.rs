@@ -74,7 +74,7 @@ pub(crate) struct Values {
     pub show_transitions: bool,
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct HandleParams {
     pub mode: Param,
     pub point: Param,
@@ -229,6 +229,11 @@ pub(crate) fn action_purge_caches(args: ActionArgs) -> Result<Status> {
 }
 
 impl Instance {
+    /// The handle parameters.
+    pub(crate) fn handles(&self) -> &[HandleParams] {
+        &self.params.handles
+    }
+
     /// Reads every parameter at `time`.
     pub(crate) fn values_at(&self, time: f64) -> Result<Values> {
         let pos = self.params.start_position.double2_at(time)?;

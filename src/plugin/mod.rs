@@ -8,7 +8,9 @@
 //! Spec: <https://openfx.readthedocs.io/en/main/Reference/ofxImageEffectActions.html>
 
 mod describe;
+mod gl;
 mod instance;
+mod overlay;
 mod render;
 
 use ofx::names;
@@ -107,6 +109,10 @@ impl Plugin for SpriteGraphPlugin {
             Action::BeginSequenceRender | Action::EndSequenceRender => Ok(Status::OK),
             _ => Ok(Status::REPLY_DEFAULT),
         }
+    }
+
+    fn overlay(&self, action: &CStr, interact: ofx::interact::Interact, in_args: ofx::PropertySet, out_args: ofx::PropertySet) -> Result<Status> {
+        overlay::action(action, interact, in_args, out_args)
     }
 }
 

@@ -17,11 +17,13 @@ use ofx::{names, BitDepth, Components, Result, Status};
 use std::sync::Arc;
 
 /// Everything a frame needs once the parameters are read and the graph is loaded.
-struct Scene {
-    graph: Arc<GraphFile>,
-    node: u32,
-    placement: Placement,
-    values: Values,
+pub(crate) struct Scene {
+    pub graph: Arc<GraphFile>,
+    pub node: u32,
+    pub placement: Placement,
+    pub values: Values,
+    /// The solved path, its start, and this frame's step index (`None` before the start frame).
+    pub path: Option<(Arc<Vec<crate::core::traversal::Step>>, crate::core::traversal::Start, usize)>,
 }
 
 /// Frames a path spans from `startFrame`: the effect's duration, so a global solve does not
@@ -36,7 +38,7 @@ fn path_frames(args: &ActionArgs) -> usize {
 
 /// Resolves the frame at `time`: `None` (background unchanged) when there is no usable graph, with
 /// the problem shown as the persistent message.
-fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Option<Scene>> {
+pub(crate) fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Option<Scene>> {
     let values = inst.values_at(time)?;
     let state = inst.graph_state(&values.graph_file, false);
     let graph = match state {
@@ -59,11 +61,18 @@ fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Option<Scene>>
     }
     // Before the start frame the start sprite is held, placed by the start parameters at the
     // current time; from it on, the solved path decides.
+    let mut solved = None;
     let (node, placement) = if time < f64::from(values.start_frame) {
         (node as u32, values.placement)
     } else {
         match inst.path(&graph, &values, path_frames(args)) {
-            Ok((path, start)) => step_at(&path, &start, i64::from(values.start_frame), time.floor() as i64),
+            Ok((path, start)) => {
+                let t = time.floor() as i64;
+                let k = ((t - i64::from(values.start_frame)).max(0) as usize).min(path.len().saturating_sub(1));
+                let at = step_at(&path, &start, i64::from(values.start_frame), t);
+                solved = Some((path, start, k));
+                at
+            }
             Err(text) => {
                 inst.report_text(args, Some(text));
                 return Ok(None);
@@ -75,7 +84,7 @@ fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Option<Scene>>
         return Ok(None);
     }
     inst.report_text(args, None);
-    Ok(Some(Scene { graph, node, placement, values }))
+    Ok(Some(Scene { graph, node, placement, values, path: solved }))
 }
 
 fn render_scale(args: &ActionArgs) -> [f64; 2] {

@@ -16,6 +16,7 @@ mod suites;
 
 pub use image::{Comps, Depth, HostImage};
 pub use objects::{ImageSource, Message, PValue};
+pub use suites::{DrawCall, Recorder};
 
 /// A Source clip: images by time, canonical RoD, depth, components.
 pub type BackgroundSource = (ImageSource, [f64; 4], Depth, Comps);
@@ -517,6 +518,92 @@ impl Plugin {
         let obj = clip.outputs.lock().remove(&r.time.to_bits()).expect("inserted above");
         img.from_host_order(&obj.bytes.lock());
         (st, img)
+    }
+}
+
+/// An overlay interact of an instance, driven with pen events and draws.
+pub struct Overlay {
+    obj: Box<InteractObj>,
+    entry: unsafe extern "C" fn(*const c_char, *const c_void, sys::OfxPropertySetHandle, sys::OfxPropertySetHandle) -> c_int,
+    effect: usize,
+}
+
+impl Plugin {
+    /// Creates the instance's overlay interact (Describe then CreateInstance on it), if the plugin
+    /// describes one.
+    pub fn overlay(&self, inst: &Instance) -> Option<Overlay> {
+        let ptr = self.descriptor.as_ref()?.props.get_ptr("OfxImageEffectPluginPropOverlayInteractV1")?;
+        if ptr == 0 {
+            return None;
+        }
+        // SAFETY: the plugin stored an OfxPluginEntryPoint there.
+        let entry: unsafe extern "C" fn(*const c_char, *const c_void, sys::OfxPropertySetHandle, sys::OfxPropertySetHandle) -> c_int = unsafe { std::mem::transmute(ptr) };
+        let obj = Box::new(InteractObj { props: PropSet::new(), redraws: Default::default() });
+        obj.props.set("OfxPropEffectInstance", vec![Value::Ptr(inst.handle() as usize)]);
+        obj.props.set_doubles("OfxInteractPropPixelScale", &[1.0, 1.0]);
+        obj.props.set_ints("OfxInteractPropBitDepth", &[8]);
+        obj.props.set_ints("OfxInteractPropHasAlpha", &[0]);
+        let o = Overlay { obj, entry, effect: inst.handle() as usize };
+        assert_eq!(o.call("OfxActionDescribe", None), OK);
+        assert_eq!(o.call("OfxActionCreateInstance", None), OK);
+        Some(o)
+    }
+}
+
+impl Overlay {
+    fn call(&self, action: &str, in_args: Option<&PropSet>) -> Status {
+        let a = c(action);
+        let h = &*self.obj as *const InteractObj as *const c_void;
+        // SAFETY: calling the plugin's overlay entry as a host does.
+        unsafe { (self.entry)(a.as_ptr(), h, in_args.map_or(std::ptr::null_mut(), |p| p.handle()), std::ptr::null_mut()) }
+    }
+
+    fn args(&self, time: f64) -> PropSet {
+        let a = PropSet::new();
+        a.set("OfxPropEffectInstance", vec![Value::Ptr(self.effect)]);
+        a.set_doubles("OfxPropTime", &[time]);
+        a.set_doubles("OfxImageEffectPropRenderScale", &[1.0, 1.0]);
+        a.set_doubles("OfxInteractPropPixelScale", &[1.0, 1.0]);
+        a.set_doubles("OfxInteractPropBackgroundColour", &[0.0, 0.0, 0.0]);
+        a
+    }
+
+    /// Sends a pen action ("Down", "Motion" or "Up") at canonical `pos`.
+    pub fn pen(&self, which: &str, time: f64, pos: [f64; 2]) -> Status {
+        let a = self.args(time);
+        a.set_doubles("OfxInteractPropPenPosition", &pos);
+        a.set_ints("OfxInteractPropPenViewportPosition", &[pos[0] as i32, pos[1] as i32]);
+        a.set_doubles("OfxInteractPropPenPressure", &[1.0]);
+        self.call(&format!("OfxInteractActionPen{which}"), Some(&a))
+    }
+
+    /// Sends Draw with a recording DrawSuite context; returns the status and the calls.
+    pub fn draw(&self, time: f64) -> (Status, Vec<DrawCall>) {
+        let rec = Box::new(Recorder::default());
+        let a = self.args(time);
+        a.set("OfxInteractPropDrawContext", vec![Value::Ptr(&*rec as *const Recorder as usize)]);
+        a.set_doubles("OfxInteractPropViewportSize", &[640.0, 480.0]);
+        let st = self.call("OfxInteractActionDraw", Some(&a));
+        let calls = rec.calls.lock().clone();
+        (st, calls)
+    }
+
+    /// Redraw requests the plugin made.
+    pub fn redraws(&self) -> usize {
+        self.obj.redraws.load(Ordering::SeqCst)
+    }
+}
+
+impl Drop for Overlay {
+    fn drop(&mut self) {
+        let _ = self.call("OfxActionDestroyInstance", None);
+    }
+}
+
+impl Instance {
+    /// The edit blocks the plugin opened and closed.
+    pub fn edit_log(&self) -> Vec<String> {
+        self.effect.params.edit_log.lock().clone()
     }
 }
 

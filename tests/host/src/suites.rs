@@ -703,8 +703,70 @@ pub(crate) unsafe extern "C" fn fetch_suite(host: sys::OfxPropertySetHandle, nam
         ("OfxMessageSuite", 1) => &MESSAGE_SUITE_V1 as *const _ as _,
         ("OfxMessageSuite", 2) => &MESSAGE_SUITE_V2 as *const _ as _,
         ("OfxInteractSuite", 1) => &INTERACT_SUITE as *const _ as _,
+        ("OfxDrawSuite", 1) => &DRAW_SUITE as *const _ as _,
         _ => std::ptr::null(),
     };
     p
 }
 
+
+// ------------------------------------------------------------------ draw suite (recording)
+
+/// One recorded draw call.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DrawCall {
+    /// setColour
+    Colour([f32; 4]),
+    /// draw(primitive, points)
+    Draw(u32, Vec<[f64; 2]>),
+}
+
+/// A draw context that records what the plugin paints.
+#[derive(Debug, Default)]
+pub struct Recorder {
+    /// The calls, in order.
+    pub calls: parking_lot::Mutex<Vec<DrawCall>>,
+}
+
+unsafe extern "C" fn draw_get_colour(_c: sys::OfxDrawContextHandle, _s: sys::OfxStandardColour, out: *mut sys::OfxRGBAColourF) -> c_int {
+    // SAFETY: out-pointer.
+    unsafe { *out = sys::OfxRGBAColourF { r: 1.0, g: 1.0, b: 1.0, a: 1.0 } };
+    OK
+}
+
+unsafe extern "C" fn draw_set_colour(c: sys::OfxDrawContextHandle, colour: *const sys::OfxRGBAColourF) -> c_int {
+    // SAFETY: the context is a Recorder; the colour a live struct.
+    let (Some(r), Some(col)) = (unsafe { (c as *const Recorder).as_ref() }, unsafe { colour.as_ref() }) else { return ERR_BAD_HANDLE };
+    r.calls.lock().push(DrawCall::Colour([col.r, col.g, col.b, col.a]));
+    OK
+}
+
+unsafe extern "C" fn draw_set_line_width(_c: sys::OfxDrawContextHandle, _w: f32) -> c_int {
+    OK
+}
+
+unsafe extern "C" fn draw_set_line_stipple(_c: sys::OfxDrawContextHandle, _p: sys::OfxDrawLineStipplePattern) -> c_int {
+    OK
+}
+
+unsafe extern "C" fn draw_draw(c: sys::OfxDrawContextHandle, prim: sys::OfxDrawPrimitive, pts: *const sys::OfxPointD, n: c_int) -> c_int {
+    // SAFETY: the context is a Recorder; `pts` has `n` points.
+    let Some(r) = (unsafe { (c as *const Recorder).as_ref() }) else { return ERR_BAD_HANDLE };
+    let v = (0..n.max(0) as usize).map(|i| unsafe { let p = *pts.add(i); [p.x, p.y] }).collect();
+    r.calls.lock().push(DrawCall::Draw(prim, v));
+    OK
+}
+
+unsafe extern "C" fn draw_text(_c: sys::OfxDrawContextHandle, _t: *const c_char, _p: *const sys::OfxPointD, _a: c_int) -> c_int {
+    OK
+}
+
+/// The recording draw suite.
+pub static DRAW_SUITE: sys::OfxDrawSuiteV1 = sys::OfxDrawSuiteV1 {
+    getColour: Some(draw_get_colour),
+    setColour: Some(draw_set_colour),
+    setLineWidth: Some(draw_set_line_width),
+    setLineStipple: Some(draw_set_line_stipple),
+    draw: Some(draw_draw),
+    drawText: Some(draw_text),
+};
