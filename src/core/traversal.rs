@@ -97,7 +97,12 @@ struct State {
     scale: f64,
     ids: Vec<Option<u16>>,
     cost: f64,
+    /// Cost of the re-binding the last step needed (canonical pixels).
+    jump: f64,
 }
+
+/// Fixed cost of re-binding a point that an edge does not carry, plus its distance.
+const REBIND_COST: f64 = 10.0;
 
 /// The graph's adjacency: outgoing edge indices per node, sorted (deterministic).
 fn adjacency(g: &GraphFile) -> Vec<Vec<u32>> {
@@ -125,6 +130,8 @@ fn step_state(g: &GraphFile, s: &State, edge: u32) -> State {
     let (pf, pt) = (g.points(e.from), g.points(e.to));
     // Identity follows the edge's correspondence; a point the edge does not carry is re-bound by
     // Eq. (5) to the destination point nearest to where the edge carries its position.
+    let scale = s.scale * f64::from(e.s);
+    let mut jump = 0.0;
     let ids = s
         .ids
         .iter()
@@ -135,10 +142,15 @@ fn step_state(g: &GraphFile, s: &State, edge: u32) -> State {
             }
             let p = pf.get(usize::from(k))?;
             let q = crate::core::points::carry(*p, from.anchor, e.d, e.s, to.anchor);
-            crate::core::points::nearest(pt, q, REBIND_GATE).and_then(|i| u16::try_from(i).ok())
+            let i = crate::core::points::nearest(pt, q, REBIND_GATE)?;
+            // A re-binding is a guess: it costs, so the search does not hop between points to
+            // chase a handle.
+            let r = pt[i];
+            jump += REBIND_COST + scale * f64::from(((r[0] - q[0]).powi(2) + (r[1] - q[1]).powi(2)).sqrt());
+            u16::try_from(i).ok()
         })
         .collect();
-    State { node: e.to, prev: Some(s.node), pos: [s.pos[0] + s.scale * f64::from(e.d[0]), s.pos[1] - s.scale * f64::from(e.d[1])], scale: s.scale * f64::from(e.s), ids, cost: s.cost }
+    State { node: e.to, prev: Some(s.node), pos: [s.pos[0] + s.scale * f64::from(e.d[0]), s.pos[1] - s.scale * f64::from(e.d[1])], scale, ids, cost: s.cost, jump }
 }
 
 /// Handle error of a state at frame offset `f`: distance of each bound point to its handle.
@@ -165,6 +177,7 @@ fn handle_error(g: &GraphFile, s: &State, handles: &[Handle], f: usize, lost: f6
 fn transition_cost(g: &GraphFile, s: &State, edge: u32, opt: &Search) -> f64 {
     let e = g.edges()[edge as usize];
     let mut c = if e.kind == EdgeKind::Crossover { opt.crossover_cost } else { 0.0 };
+    c += step_state(g, s, edge).jump;
     if s.prev == Some(e.to) || e.to == s.node {
         c += opt.reversal_cost;
     }
@@ -182,7 +195,7 @@ fn play_on(g: &GraphFile, adj: &[Vec<u32>], node: u32) -> Option<u32> {
 }
 
 fn initial(start: &Start, handles: &[Handle]) -> State {
-    State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: handles.iter().map(|h| u16::try_from(h.point).ok()).collect(), cost: 0.0 }
+    State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: handles.iter().map(|h| u16::try_from(h.point).ok()).collect(), cost: 0.0, jump: 0.0 }
 }
 
 fn to_step(s: &State, edge: Option<u32>) -> Step {
@@ -466,7 +479,7 @@ pub fn lost_share(g: &GraphFile, start: &Start, handles: &[Handle], path: &[Step
 /// sprite — after the first `k` steps of `path`, carried as the search carries them.
 #[must_use]
 pub fn carry_ids(g: &GraphFile, start: &Start, ids0: &[Option<u16>], path: &[Step], k: usize) -> Vec<Option<u16>> {
-    let mut s = State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: ids0.to_vec(), cost: 0.0 };
+    let mut s = State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: ids0.to_vec(), cost: 0.0, jump: 0.0 };
     for st in path.iter().take(k + 1).skip(1) {
         if let Some(e) = st.edge {
             s = step_state(g, &s, e);
@@ -490,7 +503,7 @@ pub fn start_point_of(g: &GraphFile, start: &Start, path: &[Step], k: usize, poi
 pub fn reachable(g: &GraphFile, node: u32, pos: [f64; 2], scale: f64, id: u16, depth: usize, limit: usize) -> Vec<[f64; 2]> {
     let adj = adjacency(g);
     let mut out = Vec::new();
-    let mut frontier = vec![State { node, prev: None, pos, scale, ids: vec![Some(id)], cost: 0.0 }];
+    let mut frontier = vec![State { node, prev: None, pos, scale, ids: vec![Some(id)], cost: 0.0, jump: 0.0 }];
     let mut seen = std::collections::HashSet::new();
     seen.insert(node);
     for _ in 0..depth {
