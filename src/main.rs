@@ -121,6 +121,15 @@ enum Bench {
     Points(BenchArgs),
     /// Handle-driven search on the synthetic actor: handle error, solve time, reversal rate.
     Search(SearchArgs),
+    /// Render cost of a 1920×1080 float RGBA frame (background copy + sprite) against a plain copy.
+    Render {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Repetitions of each measurement.
+        #[arg(long, default_value_t = 30)]
+        repeat: usize,
+    },
 }
 
 #[cfg(feature = "builder")]
@@ -477,6 +486,7 @@ fn bench(which: Bench) -> Result<()> {
         Bench::Build(a) => (a, false, false),
         Bench::Points(a) => (a, false, true),
         Bench::Search(s) => return bench_search(s),
+        Bench::Render { json, repeat } => return bench_render(json, repeat),
     };
     let tmp = tempfile::tempdir()?;
     let dir = a.keep.clone().unwrap_or_else(|| tmp.path().to_path_buf());
@@ -561,6 +571,57 @@ fn bench(which: Bench) -> Result<()> {
         println!("frames {} at {}x{}, {} threads", b.frames, a.width, a.width * 3 / 4, b.threads);
         println!("ms per frame: all {:.1} = decode {:.1} + segment {:.1} + match/attributes {:.1} + write {:.1}", b.ms_per_frame, b.decode_ms_per_frame, b.segment_ms_per_frame, b.match_ms_per_frame, b.write_ms_per_frame);
         println!("shortlist recall {:.3} of {} exhaustive pairs (exhaustive matching {:.1} ms per frame)", b.shortlist_recall, b.exhaustive_pairs, b.exhaustive_match_ms_per_frame);
+    }
+    Ok(())
+}
+
+#[cfg(feature = "builder")]
+fn bench_render(json: bool, repeat: usize) -> Result<()> {
+    use spritegraph::core::composite::{composite, Geometry, Job, PixelRect, PlacedSprite, Placement};
+    use spritegraph::core::pixels::{Channels, Depth, ImageMut, ImageRef, Layout};
+    let (w, h) = (1920usize, 1080usize);
+    let l = Layout { x1: 0, y1: 0, width: w, height: h, channels: Channels::Rgba, depth: Depth::F32, row_stride: (w * 16) as isize, origin: 0 };
+    let mut rng = spritegraph::synth::Rng::new(3);
+    let bg: Vec<u8> = (0..w * h * 4).flat_map(|i| if i % 4 == 3 { 1.0f32 } else { rng.unit() }.to_ne_bytes()).collect();
+    let mut out = vec![0u8; bg.len()];
+    let g = spritegraph::example::example_graph(4, 3.0);
+    let s = &g.sprites[1];
+    let sprite = spritegraph::core::format::SpriteRef { width: s.width, height: s.height, rgba: &s.rgba };
+    let job = Job { sprite: Some(PlacedSprite { sprite, anchor: g.nodes[1].anchor, placement: Placement { position: [960.0, 100.0], scale: 3.0 } }), geometry: Geometry::IDENTITY, colour: spritegraph::core::colour::ColourMode::SrgbToLinear, background_premultiplied: true };
+    let bgv = ImageRef::new(l, &bg)?;
+    let window = PixelRect { x1: 0, y1: 0, x2: w as i32, y2: h as i32 };
+    let (mut copy, mut render) = (Vec::new(), Vec::new());
+    for _ in 0..repeat.max(1) {
+        let t = std::time::Instant::now();
+        out.copy_from_slice(std::hint::black_box(&bg));
+        copy.push(t.elapsed().as_secs_f64() * 1000.0);
+        std::hint::black_box(&out);
+        let t = std::time::Instant::now();
+        let mut o = ImageMut::new(l, &mut out)?;
+        composite(&job, Some(&bgv), &mut o, window)?;
+        render.push(t.elapsed().as_secs_f64() * 1000.0);
+        std::hint::black_box(&out);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (c, r) = (median(&mut copy), median(&mut render));
+    #[derive(serde::Serialize)]
+    struct RenderBench {
+        width: usize,
+        height: usize,
+        sprite_pixels: u64,
+        copy_ms: f64,
+        render_ms: f64,
+        render_to_copy_ratio: f64,
+    }
+    let b = RenderBench { width: w, height: h, sprite_pixels: u64::from(s.width * s.height) * 9, copy_ms: c, render_ms: r, render_to_copy_ratio: r / c };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&b)?);
+    } else {
+        println!("1920x1080 float RGBA, sprite {}x{} at scale 3 (single thread, median of {repeat})", s.width, s.height);
+        println!("plain copy {:.2} ms   render (copy + sprite) {:.2} ms   ratio {:.2}", b.copy_ms, b.render_ms, b.render_to_copy_ratio);
     }
     Ok(())
 }

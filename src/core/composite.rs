@@ -108,7 +108,11 @@ impl Sampler<'_> {
             return [0.0; 4];
         }
         let i = ((y * self.w + x) * 4) as usize;
-        let a = f32::from(self.rgba[i + 3]) / 255.0;
+        let a8 = self.rgba[i + 3];
+        if a8 == 0 {
+            return [0.0; 4];
+        }
+        let a = f32::from(a8) / 255.0;
         [
             self.table[self.rgba[i] as usize] * a,
             self.table[self.rgba[i + 1] as usize] * a,
@@ -201,36 +205,77 @@ pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut Ima
 
     let width = (window.x2 - window.x1) as usize;
     let mut line = vec![[0.0f32; 4]; width];
+    // Same encoding in and out: rows are copied as bytes and only the sprite's span is decoded,
+    // composited and encoded again, so the cost stays close to a plain copy.
+    let same = background.is_some_and(|bg| {
+        let bl = bg.layout();
+        bl.depth == ol.depth && bl.channels == ol.channels && job.background_premultiplied
+    });
+    let px_bytes = ol.channels.count() * ol.depth.bytes();
     for y in window.y1..window.y2 {
-        line.iter_mut().for_each(|p| *p = [0.0; 4]);
+        let span = sprite_px.as_ref().filter(|(_, r)| y >= r.y1 && y < r.y2 && !r.is_empty()).map(|(s, r)| (s, r.x1, r.x2));
+        let (from, to) = match span {
+            Some((_, x1, x2)) if same => (x1, x2),
+            _ => (window.x1, window.x2),
+        };
+        if same {
+            let bg = background.expect("same implies a background");
+            let bl = *bg.layout();
+            let out_row = out.row_mut(y).expect("window checked inside output");
+            let dst = &mut out_row[(window.x1 - ol.x1) as usize * px_bytes..(window.x2 - ol.x1) as usize * px_bytes];
+            match bg.row(y) {
+                Some(src) if bl.x1 <= window.x1 && bl.x2() >= window.x2 => {
+                    dst.copy_from_slice(&src[(window.x1 - bl.x1) as usize * px_bytes..(window.x2 - bl.x1) as usize * px_bytes]);
+                }
+                _ => {
+                    // The background does not cover this row: decode what it has, zero the rest.
+                    dst.iter_mut().for_each(|b| *b = 0);
+                    if let Some(src) = bg.row(y) {
+                        let x1 = window.x1.max(bl.x1);
+                        let x2 = window.x2.min(bl.x2());
+                        if x1 < x2 {
+                            let a = (x1 - window.x1) as usize * px_bytes;
+                            let b = (x2 - window.x1) as usize * px_bytes;
+                            dst[a..b].copy_from_slice(&src[(x1 - bl.x1) as usize * px_bytes..(x2 - bl.x1) as usize * px_bytes]);
+                        }
+                    }
+                }
+            }
+            if span.is_none() {
+                continue;
+            }
+        }
+        let n = (to - from) as usize;
+        let seg = &mut line[..n];
+        seg.iter_mut().for_each(|p| *p = [0.0; 4]);
         if let Some(bg) = background {
             let bl = *bg.layout();
             if let Some(row) = bg.row(y) {
-                let x1 = window.x1.max(bl.x1);
-                let x2 = window.x2.min(bl.x2());
+                let x1 = from.max(bl.x1);
+                let x2 = to.min(bl.x2());
                 if x1 < x2 {
-                    let from = (x1 - bl.x1) as usize;
-                    let to = (x2 - bl.x1) as usize;
-                    let at = (x1 - window.x1) as usize;
-                    decode_row(row, &bl, from, to, job.background_premultiplied, &mut line[at..at + (to - from)]);
+                    let a = (x1 - bl.x1) as usize;
+                    let b = (x2 - bl.x1) as usize;
+                    let at = (x1 - from) as usize;
+                    decode_row(row, &bl, a, b, job.background_premultiplied, &mut seg[at..at + (b - a)]);
                 }
             }
         }
-        if let Some((s, r)) = &sprite_px {
-            if y >= r.y1 && y < r.y2 && !r.is_empty() {
+        if let Some((s, _)) = &sprite_px {
+            if let Some((_, sx1, sx2)) = span {
                 let sampler = Sampler { rgba: s.sprite.rgba, w: i64::from(s.sprite.width), h: i64::from(s.sprite.height), table };
                 let g = job.geometry;
                 let p = s.placement;
                 let cy = (f64::from(y) + 0.5) / g.render_scale[1];
                 let v = f64::from(s.anchor[1]) - (cy - p.position[1]) / p.scale;
-                for x in r.x1..r.x2 {
+                for x in sx1.max(from)..sx2.min(to) {
                     let cx = (f64::from(x) + 0.5) * g.pixel_aspect / g.render_scale[0];
                     let u = f64::from(s.anchor[0]) + (cx - p.position[0]) / p.scale;
                     let sp = sampler.sample(u, v);
                     if sp[3] <= 0.0 {
                         continue;
                     }
-                    let px = &mut line[(x - window.x1) as usize];
+                    let px = &mut seg[(x - from) as usize];
                     let k = 1.0 - sp[3];
                     for c in 0..4 {
                         px[c] = sp[c] + px[c] * k;
@@ -239,7 +284,7 @@ pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut Ima
             }
         }
         let row = out.row_mut(y).expect("window checked inside output");
-        encode_row(row, &ol, (window.x1 - ol.x1) as usize, &line);
+        encode_row(row, &ol, (from - ol.x1) as usize, seg);
     }
     Ok(())
 }
