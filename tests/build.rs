@@ -220,3 +220,15 @@ fn feature_points_meet_the_thresholds() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no feature points"));
 }
+
+#[test]
+fn builds_from_an_mp4_video() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(cli().args(["synth", "--frames", "40", "--video", "-o"]).arg(d).status().unwrap().success());
+    let out = cli().arg("build").arg(d.join("video.mp4")).arg("-o").arg(d.join("v.sgraph")).args(["-q", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["frames"].as_u64(), Some(40));
+    assert!(v["sprites"].as_u64().unwrap() >= 40);
+}
