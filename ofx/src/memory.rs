@@ -19,6 +19,8 @@ impl HostBuffer {
     ///
     /// # Errors
     /// kOfxStatErrMissingHostFeature without the suite, kOfxStatErrMemory when the host refuses.
+// The pointer is an opaque host handle handed back to the host, never dereferenced here.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
     pub fn new(suites: &'static Suites, handle: *mut c_void, len: usize) -> Result<HostBuffer> {
         let alloc = suites.memory.and_then(|m| m.memoryAlloc).ok_or(Status::ERR_MISSING_HOST_FEATURE)?;
         let mut p: *mut c_void = std::ptr::null_mut();

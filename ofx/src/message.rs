@@ -39,6 +39,8 @@ fn as_format(text: &str) -> String {
 
 /// Shows `text` as a persistent message on `handle` (an effect instance). Without the v2 suite it
 /// posts a one-off v1 message instead. A host answering ReplyDefault (Natron in batch) is fine.
+// The pointer is an opaque host handle handed back to the host, never dereferenced here.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
 pub fn set_persistent(suites: &Suites, handle: *mut c_void, kind: MessageKind, id: &str, text: &str) -> Result<()> {
     let id = cstring(id)?;
     let fmt = cstring(&as_format(text))?;
@@ -54,6 +56,8 @@ pub fn set_persistent(suites: &Suites, handle: *mut c_void, kind: MessageKind, i
 }
 
 /// Clears the persistent message on `handle` (nothing to do without the v2 suite).
+// The pointer is an opaque host handle handed back to the host, never dereferenced here.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
 pub fn clear_persistent(suites: &Suites, handle: *mut c_void) -> Result<()> {
     match suites.message_v2.and_then(|s| s.clearPersistentMessage) {
         // SAFETY: host function on a host handle.

@@ -98,6 +98,8 @@ impl PropertySet {
     }
 
     /// Sets the pointer at `index`.
+// The pointer is an opaque host handle handed back to the host, never dereferenced here.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
     pub fn set_pointer(&self, name: &CStr, index: usize, value: *mut c_void) -> Result<()> {
         call!(self, propSetPointer, name.as_ptr(), index as c_int, value).ok()
     }

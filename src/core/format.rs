@@ -534,7 +534,7 @@ impl GraphFile {
         let meta: GraphMeta = serde_json::from_slice(meta_bytes).map_err(|e| FormatError::Meta(e.to_string()))?;
 
         let node_bytes = &b[ranges[1].clone()];
-        if node_bytes.len() % NODE_LEN != 0 {
+        if !node_bytes.len().is_multiple_of(NODE_LEN) {
             return Err(FormatError::Layout { section: Section::Nodes, why: "length is not a whole number of records" });
         }
         let n_nodes = node_bytes.len() / NODE_LEN;
@@ -584,7 +584,7 @@ impl GraphFile {
         }
 
         let edge_bytes = &b[ranges[2].clone()];
-        if edge_bytes.len() % EDGE_LEN != 0 {
+        if !edge_bytes.len().is_multiple_of(EDGE_LEN) {
             return Err(FormatError::Layout { section: Section::Edges, why: "length is not a whole number of records" });
         }
         let n_edges = edge_bytes.len() / EDGE_LEN;

@@ -252,7 +252,7 @@ impl MotionGraph {
         if self.nodes.len() != self.sprites.len() {
             return Err(GraphError::SpriteCount { nodes: self.nodes.len(), sprites: self.sprites.len() });
         }
-        if !(self.points.is_empty() && self.matches.is_empty()) && self.points.len() != self.nodes.len() {
+        if (!self.points.is_empty() || !self.matches.is_empty()) && self.points.len() != self.nodes.len() {
             return Err(GraphError::Points(format!("{} point lists for {} nodes", self.points.len(), self.nodes.len())));
         }
         for (i, (n, s)) in self.nodes.iter().zip(&self.sprites).enumerate() {

@@ -182,7 +182,7 @@ pub(crate) fn action_destroy_instance(args: ActionArgs) -> Result<()> {
 }
 
 /// The instance behind an action's effect handle.
-pub(crate) fn instance<'a>(args: &'a ActionArgs) -> Result<&'a Instance> {
+pub(crate) fn instance(args: &ActionArgs) -> Result<&Instance> {
     let ptr = args.effect.instance_data()?;
     // SAFETY: the pointer is either null or the Instance leaked in CreateInstance, which lives
     // until DestroyInstance; hosts do not run DestroyInstance concurrently with other actions on

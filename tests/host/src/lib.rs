@@ -234,7 +234,8 @@ impl Plugin {
         unsafe { ((*self.plugin).pluginVersionMajor, (*self.plugin).pluginVersionMinor) }
     }
 
-    /// Calls the main entry point.
+    /// Calls the main entry point (`handle` goes to the plugin as is, never dereferenced here).
+    #[allow(clippy::not_unsafe_ptr_arg_deref)]
     pub fn call(&self, action: &str, handle: *const c_void, in_args: Option<&PropSet>, out_args: Option<&PropSet>) -> Status {
         // SAFETY: static plugin struct.
         let entry = unsafe { (*self.plugin).mainEntry }.expect("mainEntry");
@@ -675,8 +676,3 @@ unsafe impl Sync for Instance {}
 unsafe impl Send for Plugin {}
 // SAFETY: as above.
 unsafe impl Sync for Plugin {}
-
-/// Pointer-size string helper for tests that need a raw name.
-pub fn name_ptr(s: &CStr) -> *const c_char {
-    s.as_ptr()
-}
