@@ -546,6 +546,7 @@ fn bench(which: Bench) -> Result<()> {
         decode_ms_per_frame: f64,
         segment_ms_per_frame: f64,
         match_ms_per_frame: f64,
+        points_ms_per_frame: f64,
         write_ms_per_frame: f64,
         shortlist_recall: f64,
         exhaustive_pairs: usize,
@@ -559,6 +560,7 @@ fn bench(which: Bench) -> Result<()> {
         decode_ms_per_frame: s.decode * 1000.0 / n,
         segment_ms_per_frame: s.segment * 1000.0 / n,
         match_ms_per_frame: s.matching * 1000.0 / n,
+        points_ms_per_frame: s.points * 1000.0 / n,
         write_ms_per_frame: s.write * 1000.0 / n,
         shortlist_recall,
         exhaustive_pairs: exhaustive.len(),
@@ -569,7 +571,7 @@ fn bench(which: Bench) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&b)?);
     } else {
         println!("frames {} at {}x{}, {} threads", b.frames, a.width, a.width * 3 / 4, b.threads);
-        println!("ms per frame: all {:.1} = decode {:.1} + segment {:.1} + match/attributes {:.1} + write {:.1}", b.ms_per_frame, b.decode_ms_per_frame, b.segment_ms_per_frame, b.match_ms_per_frame, b.write_ms_per_frame);
+        println!("ms per frame: all {:.1} = decode {:.1} + segment {:.1} + match/attributes {:.1} + points {:.1} + write {:.1}", b.ms_per_frame, b.decode_ms_per_frame, b.segment_ms_per_frame, b.match_ms_per_frame, b.points_ms_per_frame, b.write_ms_per_frame);
         println!("shortlist recall {:.3} of {} exhaustive pairs (exhaustive matching {:.1} ms per frame)", b.shortlist_recall, b.exhaustive_pairs, b.exhaustive_match_ms_per_frame);
     }
     Ok(())

@@ -98,7 +98,7 @@ fn detect(gray: &Mat, matte: &[u8], w: usize, h: usize, bbox: [usize; 4], o: &Po
         }
     }
     let mut corners = Vector::<Point2f>::new();
-    imgproc::good_features_to_track(gray, &mut corners, o.max_points, 0.01, o.min_distance, &mask, 3, true, 0.04).map_err(cv)?;
+    imgproc::good_features_to_track(gray, &mut corners, o.max_points, 0.001, o.min_distance, &mask, 3, true, 0.04).map_err(cv)?;
     Ok(corners.iter().map(|p| [p.x, p.y]).collect())
 }
 

@@ -38,14 +38,74 @@ fn cv(path: &Path, e: opencv::Error) -> BuildError {
     BuildError::Video { path: path.display().to_string(), why: e.message }
 }
 
+/// The file name of frame `i` of a printf-style pattern with one `%d` or `%0Nd`.
+fn pattern_path(pattern: &str, i: u32) -> Option<String> {
+    let at = pattern.find('%')?;
+    let rest = &pattern[at + 1..];
+    let end = rest.find('d')?;
+    let spec = &rest[..end];
+    let width: usize = if spec.is_empty() { 0 } else { spec.parse().ok()? };
+    let number = if spec.starts_with('0') { format!("{i:0width$}") } else { format!("{i:width$}") };
+    Some(format!("{}{number}{}", &pattern[..at], &rest[end + 1..]))
+}
+
+/// An image sequence without a region of interest or downscale, decoded in parallel (PNG decoding
+/// is the slow part of reading a sequence, and OpenCV's reader is sequential). `None` when the
+/// pattern is not one this fast path understands, so the caller falls back to OpenCV.
+fn read_sequence_parallel(pattern: &str, opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Option<Result<Frames, BuildError>> {
+    use rayon::prelude::*;
+    if opts.roi.is_some() || opts.downscale > 1 || pattern.matches('%').count() != 1 {
+        return None;
+    }
+    // OpenCV starts a sequence at the first index that exists among 0..5; so do we.
+    let start = (0..5).find(|&i| pattern_path(pattern, i).is_some_and(|p| Path::new(&p).is_file()))?;
+    let mut paths = Vec::new();
+    let mut i = start;
+    while let Some(p) = pattern_path(pattern, i) {
+        if !Path::new(&p).is_file() {
+            break;
+        }
+        paths.push(p);
+        i += 1;
+    }
+    let first = opts.first as usize;
+    let last = opts.last.map_or(paths.len(), |l| (l as usize + 1).min(paths.len()));
+    if first >= last {
+        return Some(Err(BuildError::EmptyVideo { path: pattern.into() }));
+    }
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let decoded: Result<Vec<(u32, u32, Vec<u8>)>, BuildError> = paths[first..last]
+        .par_iter()
+        .map(|p| {
+            let img = image::open(p).map_err(|e| BuildError::Video { path: p.clone(), why: e.to_string() })?.to_rgb8();
+            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+            Ok((img.width(), img.height(), img.into_raw()))
+        })
+        .collect();
+    let decoded = match decoded {
+        Ok(d) => d,
+        Err(e) => return Some(Err(e)),
+    };
+    let (width, height) = (decoded[0].0, decoded[0].1);
+    if let Some((k, (w, h, _))) = decoded.iter().enumerate().find(|(_, (w, h, _))| (*w, *h) != (width, height)) {
+        return Some(Err(BuildError::Video { path: pattern.into(), why: format!("frame {} is {w}x{h}, the first is {width}x{height}", first + k) }));
+    }
+    Some(Ok(Frames { rgb: decoded.into_iter().map(|d| d.2).collect(), width, height, fps: 0.0 }))
+}
+
 /// Reads frames from `input`, calling `progress(frames_read)` as it goes.
 ///
 /// # Errors
 /// [`BuildError::Video`] when the input cannot be opened or decoded, [`BuildError::EmptyVideo`]
 /// when no frame is left after the range.
-pub fn read(input: &Path, opts: &ReadOptions, progress: &dyn Fn(u64)) -> Result<Frames, BuildError> {
+pub fn read(input: &Path, opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Result<Frames, BuildError> {
     let name = input.to_str().ok_or_else(|| BuildError::Video { path: input.display().to_string(), why: "path is not UTF-8".into() })?;
     let is_sequence = name.contains('%');
+    if is_sequence {
+        if let Some(r) = read_sequence_parallel(name, opts, progress) {
+            return r;
+        }
+    }
     if !is_sequence && !input.is_file() {
         return Err(BuildError::Video { path: name.into(), why: "no such file".into() });
     }
@@ -125,4 +185,15 @@ pub fn write(path: &Path, frames: &[Vec<u8>], width: u32, height: u32, fps: f64)
     }
     wr.release().map_err(|e| cv(path, e))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn patterns_expand_like_printf() {
+        assert_eq!(super::pattern_path("f/frame_%04d.png", 7).as_deref(), Some("f/frame_0007.png"));
+        assert_eq!(super::pattern_path("a%db", 12).as_deref(), Some("a12b"));
+        assert_eq!(super::pattern_path("x%3d.png", 5).as_deref(), Some("x  5.png"));
+        assert_eq!(super::pattern_path("none.png", 1), None);
+    }
 }
