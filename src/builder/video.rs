@@ -54,7 +54,9 @@ fn pattern_path(pattern: &str, i: u32) -> Option<String> {
 /// pattern is not one this fast path understands, so the caller falls back to OpenCV.
 fn read_sequence_parallel(pattern: &str, opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Option<Result<Frames, BuildError>> {
     use rayon::prelude::*;
-    if opts.roi.is_some() || opts.downscale > 1 || pattern.matches('%').count() != 1 {
+    // Only PNG (the image crate here decodes PNG only); other formats go through OpenCV.
+    let png = Path::new(pattern).extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if !png || opts.roi.is_some() || opts.downscale > 1 || pattern.matches('%').count() != 1 {
         return None;
     }
     // OpenCV starts a sequence at the first index that exists among 0..5; so do we.
