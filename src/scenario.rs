@@ -1,12 +1,13 @@
 //! Scripted handle tracks on the synthetic actor, for `spritegraph bench search` and the demo:
-//! from the standing pose before the right arm rises, the right hand is moved up and back down,
-//! then a torso point is carried from left to right at walking speed, the hand going along.
+//! from the pose where the right arm is half raised, the right hand is moved up and back down, then
+//! a torso point is carried from left to right at walking speed, the hand going along.
 
 use crate::core::format::GraphFile;
 use crate::core::traversal::{screen, Handle, HandleMode, Start};
 
-/// The source frame the scenario starts from (standing, arms down).
-pub const START_FRAME: u32 = 120;
+/// The source frame the scenario starts from (the right arm half raised, clear of the torso, so
+/// feature points on it can be tracked).
+pub const START_FRAME: u32 = 135;
 
 /// The point of `node` whose identity, carried `frames` steps along the forward sequential edges,
 /// rises the most in the sprite (source pixels, y down).
