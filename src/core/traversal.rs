@@ -174,10 +174,11 @@ fn handle_error(g: &GraphFile, s: &State, handles: &[Handle], f: usize, lost: f6
     err
 }
 
-fn transition_cost(g: &GraphFile, s: &State, edge: u32, opt: &Search) -> f64 {
+/// Cost of taking `edge` from `s` to `next` (the state `step_state` gave for it).
+fn transition_cost(g: &GraphFile, s: &State, next: &State, edge: u32, opt: &Search) -> f64 {
     let e = g.edges()[edge as usize];
     let mut c = if e.kind == EdgeKind::Crossover { opt.crossover_cost } else { 0.0 };
-    c += step_state(g, s, edge).jump;
+    c += next.jump;
     if s.prev == Some(e.to) || e.to == s.node {
         c += opt.reversal_cost;
     }
@@ -254,7 +255,7 @@ fn greedy_choice(g: &GraphFile, adj: &[Vec<u32>], s: &State, handles: &[Handle],
     let mut beam: Vec<(f64, usize, State)> = Vec::new();
     for (fi, &first) in firsts.iter().enumerate() {
         let mut st = step_state(g, s, first);
-        st.cost = transition_cost(g, s, first, opt);
+        st.cost = transition_cost(g, s, &st, first, opt);
         let e = handle_error(g, &st, handles, t, opt.lost_cost) + st.cost;
         now.push(e);
         beam.push((e, fi, st));
@@ -267,7 +268,7 @@ fn greedy_choice(g: &GraphFile, adj: &[Vec<u32>], s: &State, handles: &[Handle],
         for (_, fi, b) in &beam {
             for &e in &adj[b.node as usize] {
                 let mut n = step_state(g, b, e);
-                n.cost = b.cost + transition_cost(g, b, e, opt);
+                n.cost = b.cost + transition_cost(g, b, &n, e, opt);
                 let err = handle_error(g, &n, handles, t + depth, opt.lost_cost) + n.cost;
                 if err < best_reach[*fi] {
                     best_reach[*fi] = err;
@@ -299,7 +300,7 @@ fn solve_global(g: &GraphFile, adj: &[Vec<u32>], start: &Start, handles: &[Handl
         for (pi, (s, _, _)) in prev.iter().enumerate() {
             for &e in &adj[s.node as usize] {
                 let mut n = step_state(g, s, e);
-                n.cost = s.cost + transition_cost(g, s, e, opt) + handle_error(g, &n, handles, t, opt.lost_cost);
+                n.cost = s.cost + transition_cost(g, s, &n, e, opt) + handle_error(g, &n, handles, t, opt.lost_cost);
                 cand.push((n, pi, Some(e)));
             }
         }

@@ -72,27 +72,29 @@ int sg_param_set_value_at_time(void *param, double time, ...) {
     va_end(ap); return st;
 }
 
-int sg_param_get_derivative(void *param, double time, ...) {
+/* Derivative and integral both fill the param's doubles from a Rust helper. */
+static int get_doubles(void *param, int st_fill, const double *d, va_list ap) {
     int kind = 3, dims = 0;
     int st = sg_rust_param_shape(param, &kind, &dims);
     if (st != 0) return st;
     if (kind != 1) return ERR_UNKNOWN;
-    double d[4] = {0, 0, 0, 0};
-    st = sg_rust_param_derivative(param, time, d);
-    va_list ap; va_start(ap, time);
     for (int k = 0; k < dims && k < 4; ++k) { double *p = va_arg(ap, double *); if (p) *p = d[k]; }
+    return st_fill;
+}
+
+int sg_param_get_derivative(void *param, double time, ...) {
+    double d[4] = {0, 0, 0, 0};
+    int st = sg_rust_param_derivative(param, time, d);
+    va_list ap; va_start(ap, time);
+    st = get_doubles(param, st, d, ap);
     va_end(ap); return st;
 }
 
 int sg_param_get_integral(void *param, double t1, double t2, ...) {
-    int kind = 3, dims = 0;
-    int st = sg_rust_param_shape(param, &kind, &dims);
-    if (st != 0) return st;
-    if (kind != 1) return ERR_UNKNOWN;
     double d[4] = {0, 0, 0, 0};
-    st = sg_rust_param_integral(param, t1, t2, d);
+    int st = sg_rust_param_integral(param, t1, t2, d);
     va_list ap; va_start(ap, t2);
-    for (int k = 0; k < dims && k < 4; ++k) { double *p = va_arg(ap, double *); if (p) *p = d[k]; }
+    st = get_doubles(param, st, d, ap);
     va_end(ap); return st;
 }
 
