@@ -3,7 +3,7 @@
 
 use crate::common::*;
 use ofx_testhost::{Comps, Depth, HostConfig, PValue, RenderRequest, OK};
-use spritegraph::builder::{build, BuildOptions, BuildReport};
+use spritegraph::build::{build, BuildOptions, BuildReport};
 use spritegraph::MotionGraph;
 use std::path::PathBuf;
 use std::process::Command;
@@ -14,7 +14,7 @@ struct Built {
     root: PathBuf,
     graph: MotionGraph,
     report: BuildReport,
-    truth: spritegraph::synth::Truth,
+    truth: spritegraph::tools::synth::Truth,
 }
 
 /// One synthetic clip and its build, shared by the tests of this module.
@@ -23,8 +23,8 @@ fn built() -> &'static Built {
     B.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
         let root = dir.path().to_path_buf();
-        let actor = spritegraph::synth::Actor::new(640, 480, 1);
-        let truth = spritegraph::synth::write_dataset(&root, &actor, spritegraph::synth::SCRIPT_FRAMES, &|| {}).unwrap();
+        let actor = spritegraph::tools::synth::Actor::new(640, 480, 1);
+        let truth = spritegraph::tools::synth::write_dataset(&root, &actor, spritegraph::tools::synth::SCRIPT_FRAMES, &|| {}).unwrap();
         let opts = BuildOptions { progress: false, ..BuildOptions::default() };
         let (graph, report) = build(&root.join("frames/frame_%04d.png"), &root.join("actor.sgraph"), &opts).unwrap();
         Built { _dir: dir, root, graph, report, truth }
@@ -40,39 +40,51 @@ pub fn built_graph_path() -> PathBuf {
 fn synthetic_actor_meets_the_quality_thresholds() {
     let b = built();
     let masks: Vec<Vec<u8>> = (0..b.truth.frames.len()).map(|f| image::open(b.root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
-    let (iou, worst) = spritegraph::quality::segmentation_iou(&b.report.masks, &masks);
+    let (iou, worst) = spritegraph::tools::quality::segmentation_iou(&b.report.masks, &masks);
     assert!(iou >= 0.97, "mean IoU {iou}");
     assert!(worst >= 0.90, "worst IoU {worst}");
     let frame_of: Vec<u32> = b.report.cuts.iter().map(|c| c.frame).collect();
-    let (precision, recall, n_true) = spritegraph::quality::crossover_scores(&b.report.assemble.pairs, &frame_of, &b.truth, 12);
+    let (precision, recall, n_true) = spritegraph::tools::quality::crossover_scores(&b.report.assemble.pairs, &frame_of, &b.truth, 12);
     assert!(n_true > 50, "the script revisits poses: {n_true} true pairs");
     assert!(precision >= 0.9, "crossover precision {precision}");
     assert!(recall >= 0.7, "crossover recall {recall}");
-    let (d_err, _) = spritegraph::quality::sequential_errors(&b.graph, &b.truth);
+    let (d_err, _) = spritegraph::tools::quality::sequential_errors(&b.graph, &b.truth);
     assert!(d_err <= 1.0, "sequential d error {d_err} px");
 }
 
 #[test]
 fn graph_has_mirrors_crossovers_and_one_component() {
     let b = built();
-    let s = spritegraph::core::stats::stats(&b.graph.meta, &b.graph.nodes, &b.graph.edges);
+    let s = spritegraph::build::stats::stats(&b.graph.meta, &b.graph.nodes, &b.graph.edges);
     assert_eq!(s.frames, 600);
     assert_eq!(s.mirrored_sprites * 2, s.sprites, "every sprite has its mirror");
     assert!(s.sprites >= 1100, "{} sprites", s.sprites);
     assert!(s.crossover_edges > 500, "{} crossovers", s.crossover_edges);
-    assert!((s.largest_scc_fraction - 1.0).abs() < 1e-12, "pruned to one SCC");
+    // The prune to the largest SCC keeps the mirrored half and cuts almost nothing: a graph that
+    // fell apart into components would lose much more here.
+    let r = &b.report.assemble;
+    assert!(r.pruned_nodes * 50 <= r.nodes_before_prune, "the SCC prune cut {} of {} nodes", r.pruned_nodes, r.nodes_before_prune);
+    assert!(b.graph.nodes.iter().filter(|n| n.mirrored).count() * 2 == b.graph.nodes.len(), "mirrors and originals kept alike");
     // Sequential edges of an original and its mirror carry mirrored displacements.
-    let n = b.graph.nodes.len() / 2;
-    let seq = |from: usize| b.graph.edges.iter().find(|e| e.from as usize == from && e.to as usize == from + 1 && e.kind == spritegraph::EdgeKind::Sequential).copied();
-    if let (Some(o), Some(m)) = (seq(10), seq(n + 10)) {
-        assert_eq!(o.d[0], -m.d[0]);
-        assert_eq!(o.d[1], m.d[1]);
-    }
-    // No crossover joins a pair to itself, and crossovers carry s = h_i / h_j.
+    let node_of = |frame: u32, mirrored: bool| b.graph.nodes.iter().position(|n| n.source_frame == frame && n.mirrored == mirrored).expect("frame 10 and 11 are in the graph") as u32;
+    let seq = |from: u32, to: u32| *b.graph.edges.iter().find(|e| e.from == from && e.to == to && e.kind == spritegraph::EdgeKind::Sequential).expect("a sequential edge between frames 10 and 11");
+    let o = seq(node_of(10, false), node_of(11, false));
+    let m = seq(node_of(10, true), node_of(11, true));
+    assert_eq!(o.d[0], -m.d[0]);
+    assert_eq!(o.d[1], m.d[1]);
+    assert_ne!(o.d, [0.0, 0.0], "the actor moves between frames 10 and 11");
+    // No crossover joins a pair to itself, and each carries s = h_i / h_j (Sec. III-C), where S_j
+    // is the matched sprite: a sequential neighbour of the edge's destination (crossovers join
+    // S_i to the sprites incident to S_j, Fig. 2).
+    let h = |n: u32| b.graph.nodes[n as usize].bbox.h as f32;
+    let mut checked = 0;
     for e in b.graph.edges.iter().filter(|e| e.kind == spritegraph::EdgeKind::Crossover) {
         assert_ne!(e.from, e.to);
-        assert!(e.s > 0.5 && e.s < 2.0, "{e:?}");
+        let partners: Vec<u32> = b.graph.edges.iter().filter(|q| q.kind == spritegraph::EdgeKind::Sequential && q.from == e.to).map(|q| q.to).collect();
+        assert!(partners.iter().any(|&j| (e.s - h(e.from) / h(j)).abs() <= 1e-5 * e.s.max(1.0)), "{e:?}: s is not h_i / h_j for any neighbour j of the destination");
+        checked += 1;
     }
+    assert!(checked > 500, "{checked} crossovers checked");
 }
 
 #[test]
@@ -189,7 +201,7 @@ fn feature_points_meet_the_thresholds() {
     let parts: Vec<Vec<u8>> = (0..b.truth.frames.len()).map(|f| image::open(b.root.join(format!("parts/parts_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
     let frames: Vec<u32> = b.report.cuts.iter().map(|c| c.frame).collect();
     let fp = &b.report.frame_points;
-    let q = spritegraph::quality::point_quality(&b.truth, &parts, &frames, &fp.points, &fp.forward, &fp.seeded, g);
+    let q = spritegraph::tools::quality::point_quality(&b.truth, &parts, &frames, &fp.points, &fp.forward, &fp.seeded, g);
     assert!(q.track_samples > 1000 && q.crossover_samples > 1000, "{q:?}");
     assert!(q.median_track_error_px <= 1.5, "median tracking error {}", q.median_track_error_px);
     assert!(q.crossover_same_part >= 0.9, "crossover same part {}", q.crossover_same_part);

@@ -6,17 +6,31 @@ use spritegraph::{BBox, Edge, EdgeKind, MotionGraph, Node, SpriteImage};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// The assembled bundle.
+/// The assembled bundle, as shipped.
 pub fn bundle() -> PathBuf {
-    let b = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bundle/SpriteGraph.ofx.bundle");
-    assert!(b.join("Contents/Linux-x86-64/SpriteGraph.ofx").is_file(), "{} is missing: run bundle/build first", b.display());
+    bundle_in("target/bundle", "bundle/build")
+}
+
+/// The test-only variant with the panic-injection hook (`bundle/build --test-hooks`).
+pub fn test_hooks_bundle() -> PathBuf {
+    bundle_in("target/bundle-test-hooks", "bundle/build --test-hooks")
+}
+
+fn bundle_in(dir: &str, how: &str) -> PathBuf {
+    let b = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir).join("SpriteGraph.ofx.bundle");
+    assert!(b.join("Contents/Linux-x86-64/SpriteGraph.ofx").is_file(), "{} is missing: run {how} first", b.display());
     b
 }
 
-/// Loads, describes and describes in `context`.
+/// Loads the shipped bundle, describes and describes in `context`.
 pub fn loaded(config: HostConfig, context: &str) -> (Host, Plugin) {
+    loaded_from(&bundle(), config, context)
+}
+
+/// Loads `bundle`, describes and describes in `context`.
+pub fn loaded_from(bundle: &Path, config: HostConfig, context: &str) -> (Host, Plugin) {
     let host = Host::new(config);
-    let mut p = host.load(&bundle()).expect("load");
+    let mut p = host.load(bundle).expect("load");
     assert_eq!(p.describe(), ofx_testhost::OK);
     assert_eq!(p.describe_in_context(context), ofx_testhost::OK);
     (host, p)
@@ -91,7 +105,9 @@ fn srgb_to_linear(v: f64) -> f64 {
 
 /// Reference composite written independently of the plugin, in f64: the value (0..1) of every
 /// channel of output pixel (x, y) for the sprite `s` with anchor `a` placed at canonical `pos`
-/// with `scale`, over `bg`, at render scale `rs`.
+/// with `scale`, over `bg`, at render scale `rs`. (Many plain arguments on purpose: each test
+/// names every input of the reference at the call.)
+#[allow(clippy::too_many_arguments)]
 pub fn reference(s: &SpriteImage, a: [f64; 2], pos: [f64; 2], scale: f64, rs: f64, linear: bool, bg: &HostImage, x: i32, y: i32) -> [f64; 4] {
     // Canonical centre of the output pixel, then sprite texel coordinates (y down).
     let cx = (x as f64 + 0.5) / rs;
@@ -118,10 +134,10 @@ pub fn reference(s: &SpriteImage, a: [f64; 2], pos: [f64; 2], scale: f64, rs: f6
     let (tx, ty) = (u - x0, v - y0);
     let (x0, y0) = (x0 as i64, y0 as i64);
     let mut sp = [0.0; 4];
-    for k in 0..4 {
+    for (k, out) in sp.iter_mut().enumerate() {
         let t = texel(x0, y0)[k] * (1.0 - tx) + texel(x0 + 1, y0)[k] * tx;
         let b = texel(x0, y0 + 1)[k] * (1.0 - tx) + texel(x0 + 1, y0 + 1)[k] * tx;
-        sp[k] = t * (1.0 - ty) + b * ty;
+        *out = t * (1.0 - ty) + b * ty;
     }
     let mut b = [0.0; 4];
     if bg.contains(x, y) {

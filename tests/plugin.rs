@@ -362,34 +362,57 @@ fn missing_required_suite_is_refused_without_crashing() {
     assert!(err.contains("OfxSetHost = 4"), "{err}");
 }
 
-#[test]
-fn injected_panic_comes_back_as_a_status() {
-    // Runs in a child process: the environment variable is read once when the plugin loads.
-    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
-        return;
-    }
+/// Runs `panic_child` in a child process with the hook's environment variable set (it is read
+/// once when the plugin loads), against the shipped bundle or the test-hooks one.
+fn run_panic_child(test_hooks: bool) -> String {
     let exe = std::env::current_exe().unwrap();
     let out = Command::new(exe)
         .args(["plugin::panic_child", "--exact", "--nocapture", "--test-threads=1"])
         .env("SPRITEGRAPH_INJECT_PANIC", "Render")
+        .env("SPRITEGRAPH_CHILD_BUNDLE", if test_hooks { "test-hooks" } else { "shipped" })
         .env("SPRITEGRAPH_LOG", std::env::temp_dir().join(format!("sg-panic-{}.log", std::process::id())))
         .output()
         .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(out.status.success(), "child failed: {text}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(text.contains("render status 1") && text.contains("1 passed"), "{text}");
+    assert!(text.contains("1 passed"), "{text}");
+    text
+}
+
+#[test]
+fn injected_panic_comes_back_as_a_status() {
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
+        return;
+    }
+    let text = run_panic_child(true);
+    assert!(text.contains("render status 1"), "{text}");
+}
+
+#[test]
+fn the_shipped_bundle_has_no_panic_hook() {
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
+        return;
+    }
+    // The variable does nothing to the shipped plugin: the render succeeds.
+    let text = run_panic_child(false);
+    assert!(text.contains("render status 0"), "{text}");
+    // And the hook's name is nowhere in its binary.
+    let so = std::fs::read(bundle().join("Contents/Linux-x86-64/SpriteGraph.ofx")).unwrap();
+    let needle = b"SPRITEGRAPH_INJECT_PANIC";
+    assert!(!so.windows(needle.len()).any(|w| w == needle), "the shipped plugin carries the test hook");
+    let hooked = std::fs::read(test_hooks_bundle().join("Contents/Linux-x86-64/SpriteGraph.ofx")).unwrap();
+    assert!(hooked.windows(needle.len()).any(|w| w == needle), "the test-hooks variant lost its hook: the check above proves nothing");
 }
 
 #[test]
 fn panic_child() {
-    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_err() {
-        return;
-    }
-    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let Ok(which) = std::env::var("SPRITEGRAPH_CHILD_BUNDLE") else { return };
+    let b = if which == "test-hooks" { test_hooks_bundle() } else { bundle() };
+    let (host, p) = loaded_from(&b, HostConfig::default(), FILTER);
     let inst = p.create_instance(&host, FILTER, Some(source([0, 0, 8, 8], Depth::Byte, Comps::Rgba))).unwrap();
     let (st, _) = p.render(&inst, &RenderRequest::full(0.0, 8, 8, Depth::Byte, Comps::Rgba));
     println!("render status {st}");
-    assert_eq!(st, FAILED);
+    assert_eq!(st, if which == "test-hooks" { FAILED } else { OK });
     // The plugin still answers afterwards.
     assert_eq!(p.region_of_definition(&inst, 0.0, [1.0, 1.0]).0, OK);
 }

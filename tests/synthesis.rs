@@ -30,7 +30,7 @@ fn grey_source() -> ofx_testhost::BackgroundSource {
 /// The scenario's handles for the built synthetic actor, scaled to a 320×240 frame.
 fn handles(graph: &std::path::Path) -> HandlesFile {
     let g = spritegraph::storage::open_graph(graph).unwrap();
-    let (start, hs) = spritegraph::scenario::hand_and_root(&g, g.meta().width, g.meta().height, 40, [100.0, 20.0], 0.5).unwrap();
+    let (start, hs) = spritegraph::tools::scenario::hand_and_root(&g, g.meta().width, g.meta().height, 40, [100.0, 20.0], 0.5).unwrap();
     let keys = |h: &spritegraph::core::traversal::Handle| [0usize, 12, 24, 39].iter().map(|&k| [k as f64, h.positions[k][0], h.positions[k][1]]).collect::<Vec<_>>();
     HandlesFile {
         start_node: start.node,
@@ -106,7 +106,7 @@ fn random_order_on_eight_threads_is_bit_identical_and_matches_the_host_free_rend
     // A fresh instance (empty path cache) renders in a scrambled order on 8 threads.
     let (_host2, p2, inst2) = setup(&hf, &graph, false);
     let mut order: Vec<i32> = (0..40).collect();
-    let mut r = spritegraph::synth::Rng::new(7);
+    let mut r = spritegraph::tools::synth::Rng::new(7);
     for i in (1..order.len()).rev() {
         order.swap(i, (r.next_u64() % (i as u64 + 1)) as usize);
     }

@@ -1,7 +1,8 @@
 //! SpriteGraph's integration tests, one binary (ripgrep's layout): a module per area.
 //!
-//! The plugin tests load the assembled bundle `target/bundle/SpriteGraph.ofx.bundle`; build it
-//! first with `bundle/build` (the README's test command does).
+//! The plugin tests load the assembled bundle `target/bundle/SpriteGraph.ofx.bundle` and the
+//! panic test its test-hooks variant in `target/bundle-test-hooks/`; build them first with
+//! `bundle/build` and `bundle/build --test-hooks` (the README's test command does).
 
 mod build;
 mod common;

@@ -237,7 +237,7 @@ pub(crate) fn check_edge(index: usize, e: &Edge, nodes: usize) -> Result<(), Gra
     if e.from as usize >= nodes || e.to as usize >= nodes {
         return Err(GraphError::EdgeEndpoint { index, from: e.from, to: e.to, nodes });
     }
-    if !e.d.iter().all(|v| v.is_finite()) || !(e.s.is_finite() && e.s > 0.0) {
+    if !(e.d.iter().all(|v| v.is_finite()) && e.s.is_finite() && e.s > 0.0) {
         return Err(GraphError::EdgeValue { index });
     }
     Ok(())

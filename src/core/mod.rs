@@ -1,33 +1,37 @@
-//! The SpriteGraph core: plain Rust, no host and no OpenCV.
+//! The render-time core: everything a render needs, from the graph file to composited pixels.
+//! May not use: `unsafe`, OpenFX (`ofx`), OpenCV, or anything of `build`/`tools`.
 //!
 //! - [`graph`]: the 2D motion graph model (video sprites as nodes; sequential and crossover edges
 //!   carrying a displacement *d* and a scale ratio *s*, Sec. III of Kobayashi et al.).
 //! - [`format`]: the `.sgraph` file format (versioned, checksummed, bounds-checked, lazily mapped).
+//! - [`mirror`]: the one left-right flip of sprites, boxes, points and displacements.
+//! - [`point_map`]: Eq. (5)'s nearest-point mapping and carrying points across an edge.
+//! - [`traversal`]: the feature-point-driven search (Eq. 6, look-ahead L, Sec. IV-B).
+//! - [`handles`]: the handles file of the host-free render.
+//! - [`performance`]: frame *t* of a solved path, placed by Sec. III-C, rendered host-free.
 //! - [`composite`]: placing a sprite by position and scale and compositing it over a background.
 //! - [`colour`]: sRGB ↔ linear transfer functions.
 //! - [`pixels`]: strided image views in 8-bit, 16-bit and float, the currency between front ends
 //!   and the core.
+//! - [`params`]: the plugin's parameters, described once as data.
+//! - [`overlay`]: what the viewer overlay shows (points, handles, transitions), as shapes.
+//! - [`burnin`]: the "Node n" / "Back f" text of Fig. 11.
 //!
 //! Reference: J. Kobayashi, C. Bi, S. Takahashi, "Sophisticated Construction and Search of 2D
 //! Motion Graphs for Synthesizing Videos" (see `shared/paper/kobayashi-2d-motion-graphs.md`).
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-pub mod align;
-pub mod assemble;
 pub mod burnin;
 pub mod colour;
 pub mod composite;
-pub mod crossover;
 pub mod format;
 pub mod graph;
 pub mod handles;
+pub mod mirror;
 pub mod overlay;
 pub mod params;
 pub mod performance;
-pub mod segment;
-pub mod shape;
 pub mod pixels;
-pub mod points;
-pub mod stats;
+pub mod point_map;
 pub mod traversal;

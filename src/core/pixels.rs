@@ -259,13 +259,13 @@ pub(crate) fn encode_row(row: &mut [u8], layout: &Layout, from: usize, px: &[[f3
         let base = (from + k) * n;
         match layout.channels {
             Channels::Rgba => {
-                for c in 0..4 {
-                    put(base + c, p[c]);
+                for (c, &v) in p.iter().enumerate() {
+                    put(base + c, v);
                 }
             }
             Channels::Rgb => {
-                for c in 0..3 {
-                    put(base + c, p[c]);
+                for (c, &v) in p.iter().take(3).enumerate() {
+                    put(base + c, v);
                 }
             }
             Channels::Alpha => put(base, p[3]),

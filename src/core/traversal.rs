@@ -141,8 +141,8 @@ fn step_state(g: &GraphFile, s: &State, edge: u32) -> State {
                 return Some(c[1]);
             }
             let p = pf.get(usize::from(k))?;
-            let q = crate::core::points::carry(*p, from.anchor, e.d, e.s, to.anchor);
-            let i = crate::core::points::nearest(pt, q, REBIND_GATE)?;
+            let q = crate::core::point_map::carry(*p, from.anchor, e.d, e.s, to.anchor);
+            let i = crate::core::point_map::nearest(pt, q, REBIND_GATE)?;
             // A re-binding is a guess: it costs, so the search does not hop between points to
             // chase a handle.
             let r = pt[i];

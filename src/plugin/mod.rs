@@ -3,6 +3,9 @@
 //! - [`describe`]: what the plugin and its parameters look like to the host.
 //! - [`instance`]: per-instance state: parameter handles and the graph cache.
 //! - [`render`]: the image edge (host memory → core views) and the render action.
+//! - [`interact`]: the viewer overlay (pen and draw actions); [`gl`] paints it with OpenGL.
+//!
+//! May not hold an algorithm (that is the core's) and never links OpenCV or the tools.
 //!
 //! Every action is answered: known ones by an `action_*` function, unknown ones with ReplyDefault.
 //! Spec: <https://openfx.readthedocs.io/en/main/Reference/ofxImageEffectActions.html>
@@ -10,7 +13,7 @@
 mod describe;
 mod gl;
 mod instance;
-mod overlay;
+mod interact;
 mod render;
 
 use ofx::names;
@@ -23,8 +26,10 @@ use std::path::PathBuf;
 pub const IDENTIFIER: &CStr = c"org.spritegraph.SpriteGraph";
 /// Name of the background clip.
 pub const SOURCE_CLIP: &CStr = c"Source";
-/// Environment variable naming an action in which the plugin panics on purpose. A test hook that
-/// proves no panic crosses into the host; unset in normal use.
+/// Environment variable naming an action in which the plugin panics on purpose: a test hook that
+/// proves no panic crosses into the host, compiled only with the `test-hooks` feature (the bundle
+/// `bundle/build --test-hooks` makes for the tests), never into the shipped plugin.
+#[cfg(feature = "test-hooks")]
 pub const INJECT_PANIC_ENV: &str = "SPRITEGRAPH_INJECT_PANIC";
 /// Environment variable overriding the log file path.
 pub const LOG_ENV: &str = "SPRITEGRAPH_LOG";
@@ -42,6 +47,8 @@ pub(crate) struct ParamStrings {
 #[derive(Debug)]
 pub(crate) struct SpriteGraphPlugin {
     pub params: Vec<ParamStrings>,
+    /// The action to panic in (`test-hooks` builds only).
+    #[cfg(feature = "test-hooks")]
     inject_panic: Option<String>,
 }
 
@@ -57,8 +64,11 @@ fn make() -> &'static dyn Plugin {
             ParamStrings { name: c(&p.name), label: c(&p.label), hint: c(&p.hint), options }
         })
         .collect();
-    let inject_panic = std::env::var(INJECT_PANIC_ENV).ok().filter(|s| !s.is_empty());
-    Box::leak(Box::new(SpriteGraphPlugin { params, inject_panic }))
+    Box::leak(Box::new(SpriteGraphPlugin {
+        params,
+        #[cfg(feature = "test-hooks")]
+        inject_panic: std::env::var(INJECT_PANIC_ENV).ok().filter(|s| !s.is_empty()),
+    }))
 }
 
 ofx::export_plugin!(make);
@@ -84,15 +94,8 @@ impl Plugin for SpriteGraphPlugin {
     }
 
     fn action(&self, action: Action, args: ActionArgs) -> Result<Status> {
-        if let Some(target) = &self.inject_panic {
-            let name = match &action {
-                Action::Other(s) => s.clone(),
-                a => format!("{a:?}"),
-            };
-            if *target == name {
-                panic!("{INJECT_PANIC_ENV} asked for a panic in {name}");
-            }
-        }
+        #[cfg(feature = "test-hooks")]
+        self.maybe_inject_panic(&action);
         match action {
             Action::Load | Action::Unload => Ok(Status::OK),
             Action::Describe => describe::action_describe(args).map(|()| Status::OK),
@@ -112,7 +115,23 @@ impl Plugin for SpriteGraphPlugin {
     }
 
     fn overlay(&self, action: &CStr, interact: ofx::interact::Interact, in_args: ofx::PropertySet, out_args: ofx::PropertySet) -> Result<Status> {
-        overlay::action(action, interact, in_args, out_args)
+        interact::action(action, interact, in_args, out_args)
+    }
+}
+
+#[cfg(feature = "test-hooks")]
+impl SpriteGraphPlugin {
+    /// Panics when [`INJECT_PANIC_ENV`] names `action` (the test hook).
+    fn maybe_inject_panic(&self, action: &Action) {
+        if let Some(target) = &self.inject_panic {
+            let name = match action {
+                Action::Other(s) => s.clone(),
+                a => format!("{a:?}"),
+            };
+            if *target == name {
+                panic!("{INJECT_PANIC_ENV} asked for a panic in {name}");
+            }
+        }
     }
 }
 

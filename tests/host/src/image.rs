@@ -160,7 +160,7 @@ impl HostImage {
     }
 
     /// Takes bytes back from plugin order.
-    pub(crate) fn from_host_order(&mut self, bytes: &[u8]) {
+    pub(crate) fn fill_from_host_order(&mut self, bytes: &[u8]) {
         if !self.negative_row_bytes || self.height() == 0 {
             self.data.copy_from_slice(bytes);
         } else {

@@ -517,7 +517,7 @@ impl Plugin {
         a.set_ints("OfxImageEffectPropRenderQualityDraft", &[0]);
         let st = self.call("OfxImageEffectActionRender", inst.handle(), Some(&a), None);
         let obj = clip.outputs.lock().remove(&r.time.to_bits()).expect("inserted above");
-        img.from_host_order(&obj.bytes.lock());
+        img.fill_from_host_order(&obj.bytes.lock());
         (st, img)
     }
 }

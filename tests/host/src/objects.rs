@@ -40,7 +40,9 @@ pub struct EffectObj {
     pub props: PropSet,
     /// Parameters.
     pub params: Box<ParamSetObj>,
-    /// Clips by name.
+    /// Clips by name. Boxed so each clip keeps its address (the plugin holds it as a handle)
+    /// while the vector grows.
+    #[allow(clippy::vec_box)]
     pub clips: Mutex<Vec<Box<ClipObj>>>,
     /// One-off messages.
     pub messages: Mutex<Vec<Message>>,
@@ -74,7 +76,9 @@ impl EffectObj {
 pub struct ParamSetObj {
     /// Its properties.
     pub props: PropSet,
-    /// Parameters in definition order.
+    /// Parameters in definition order, boxed so each keeps its address (a handle the plugin
+    /// holds) while the vector grows.
+    #[allow(clippy::vec_box)]
     pub params: Mutex<Vec<Box<ParamObj>>>,
     /// paramEditBegin/End calls, as "begin:LABEL" and "end".
     pub edit_log: Mutex<Vec<String>>,

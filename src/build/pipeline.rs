@@ -1,21 +1,17 @@
-//! `spritegraph build`: from a video to a 2D motion graph (Sec. III of Kobayashi et al.).
+//! `spritegraph build`: from a video to a 2D motion graph (Sec. III of Kobayashi et al.), the
+//! stages run in order.
 //!
-//! Stages, each with a progress bar and a timing: **decode** ([`video`], OpenCV), **segment**
-//! (clip-level median background → difference mask → main figure tracked by its box →
-//! GrabCut refinement in [`grabcut`] → soft matte), **match** (crossover edges, coarse to fine,
-//! [`crate::core::crossover`]), **attributes** and graph assembly ([`crate::core::assemble`]),
-//! **write** (atomic, [`crate::core::format::write_file`]).
-//!
-//! OpenCV types stay in `video` and `grabcut`; everything else is the plain-Rust core.
+//! Stages, each with a progress bar and a timing: **decode** ([`super::video`], OpenCV),
+//! **segment** (clip-level median background → difference mask → main figure tracked by its box →
+//! GrabCut refinement in [`super::grabcut`] → soft matte), **match** (crossover edges, coarse to
+//! fine, [`super::crossover`]), **attributes** and graph assembly ([`super::assemble`]), **points**
+//! ([`super::tracking`]), **write** (atomic, [`crate::core::format::write_file`]).
 
-pub mod grabcut;
-pub mod points;
-pub mod video;
-
-use crate::core::assemble::{assemble, AssembleReport, SpriteCut};
-use crate::core::crossover::MatchOptions;
+use super::{grabcut, tracking as points, video};
+use crate::build::assemble::{assemble, AssembleReport, SpriteCut};
+use crate::build::crossover::MatchOptions;
 use crate::core::graph::{BBox, GraphMeta, MotionGraph};
-use crate::core::segment;
+use crate::build::segment;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -138,7 +134,10 @@ fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
 }
 
 /// Cuts the figure out of each frame. Returns per-frame full-frame mattes (0..255) and boxes.
-fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<(Vec<u8>, [usize; 4])>>, BuildError> {
+/// A frame's figure mask (full frame) and its box `[x, y, w, h]`; `None` where no figure was cut.
+type FrameMask = (Vec<u8>, [usize; 4]);
+
+fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
     let (w, h) = (frames.width as usize, frames.height as usize);
     let n = frames.rgb.len();
     if let Some(dir) = &opts.mattes {
@@ -203,7 +202,7 @@ fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
         .collect()
 }
 
-fn user_mattes(dir: &Path, w: usize, h: usize, n: usize, pb: &ProgressBar) -> Result<Vec<Option<(Vec<u8>, [usize; 4])>>, BuildError> {
+fn user_mattes(dir: &Path, w: usize, h: usize, n: usize, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
     let err = |why: String| BuildError::Matte { path: dir.display().to_string(), why };
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir).map_err(|e| err(e.to_string()))?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect();
     files.sort();

@@ -9,9 +9,9 @@
 //! J.-Y. Bouguet, "Pyramidal implementation of the Lucas Kanade feature tracker", Intel 2000.
 
 use super::BuildError;
-use crate::core::assemble::SpriteCut;
+use crate::build::assemble::SpriteCut;
 use crate::core::graph::{EdgeKind, MotionGraph};
-use crate::core::points::{carry, correspondences, mirror, nearest};
+use crate::core::point_map::{carry, correspondences, mirror, nearest};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, Vector, CV_8UC1};
 use opencv::prelude::*;
 use opencv::{imgproc, video};
@@ -151,7 +151,7 @@ pub fn track_frames(frames: &[Vec<u8>], first_frame: u32, w: usize, h: usize, cu
         if starved {
             seg_start = f;
         }
-        if starved || (f - seg_start) % o.reseed_every.max(1) == 0 {
+        if starved || (f - seg_start).is_multiple_of(o.reseed_every.max(1)) {
             // Re-seed: a fresh set, joined to the tracked one both ways by Eq. (5).
             let fresh = detect(&grays[c], matte, w, h, bbox, o)?;
             seeded[c] = true;

@@ -12,8 +12,8 @@
 //!   where the true anchor is the bottom centre of the true mask's box (the builder's anchor
 //!   definition applied to the truth); also the mean |d − true root motion| for reference.
 
-use crate::core::crossover::Pair;
-use crate::synth::{mirror_pose, Truth};
+use crate::build::crossover::Pair;
+use crate::tools::synth::{mirror_pose, Truth};
 use serde::Serialize;
 
 /// Joint-angle RMSE (radians) under which a joined pair counts as correct.
@@ -47,7 +47,7 @@ pub struct Quality {
 /// Mean and worst IoU of cut masks against true masks (a frame with no cut scores 0).
 #[must_use]
 pub fn segmentation_iou(cut: &[Option<Vec<u8>>], truth: &[Vec<u8>]) -> (f64, f64) {
-    let scores: Vec<f64> = cut.iter().zip(truth).map(|(c, t)| c.as_ref().map_or(0.0, |c| crate::core::segment::iou(c, t))).collect();
+    let scores: Vec<f64> = cut.iter().zip(truth).map(|(c, t)| c.as_ref().map_or(0.0, |c| crate::build::segment::iou(c, t))).collect();
     let mean = scores.iter().sum::<f64>() / scores.len().max(1) as f64;
     (mean, scores.iter().copied().fold(1.0, f64::min))
 }
@@ -146,7 +146,7 @@ pub fn sequential_errors(graph: &crate::core::graph::MotionGraph, truth: &Truth)
     (ea / n, er / n)
 }
 
-/// The capsule of each body part as a pair of joints (same order as [`crate::synth::PARTS`]).
+/// The capsule of each body part as a pair of joints (same order as [`crate::tools::synth::PARTS`]).
 const PART_JOINTS: [(&str, &str); 10] = [
     ("shoulder_l", "elbow_l"),
     ("elbow_l", "hand_l"),

@@ -6,8 +6,8 @@
 //! Mirror symmetry halves the work: `D(a′, b′) = D(a, b)` and `D(a′, b) = D(a, b′)`, so only pairs
 //! of an original with an original or a mirror are compared.
 
-use crate::core::align::{align, crossover_attributes, MatchSprite};
-use crate::core::shape::{aspect_dissimilarity, mirror_contexts, shape_context_dissimilarity, summary, BINS};
+use crate::build::align::{align, crossover_attributes, MatchSprite};
+use crate::build::shape::{aspect_dissimilarity, mirror_contexts, shape_context_dissimilarity, summary, BINS};
 use rayon::prelude::*;
 use std::collections::HashMap;
 
@@ -107,7 +107,9 @@ pub fn find_pairs(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, St
     let aspect = |i: usize| f64::from(shapes[i].size[0]) / f64::from(shapes[i].size[1]);
 
     // Stage 1 (Eq. 1) and the shortlist, per original `a`.
-    let per_a: Vec<(Vec<(usize, bool, f64)>, usize, usize)> = (0..n)
+    // Per original: its shortlisted candidates (b, mirror, Eq. 1 value) and two stage counts.
+    type Shortlist = (Vec<(usize, bool, f64)>, usize, usize);
+    let per_a: Vec<Shortlist> = (0..n)
         .into_par_iter()
         .map(|a| {
             let mut cands: Vec<(f32, usize, bool, f64)> = Vec::new();

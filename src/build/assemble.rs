@@ -6,11 +6,11 @@
 //! Displacements are of the anchor, in source pixels with y down; sequential `s = 1`; crossover
 //! `s_{i,j} = h_i / h_j` (Sec. III-C).
 
-use crate::core::align::MatchSprite;
-use crate::core::crossover::{find_pairs, MatchOptions, Pair, SpriteShape, StageCounts};
+use crate::build::align::MatchSprite;
+use crate::build::crossover::{find_pairs, MatchOptions, Pair, SpriteShape, StageCounts};
 use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage};
-use crate::core::shape::describe;
-use crate::core::stats::scc_sizes;
+use crate::build::shape::describe;
+use crate::build::stats::scc_sizes;
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 

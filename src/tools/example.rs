@@ -29,7 +29,9 @@ fn figure(phase: f32, w: u32, h: u32) -> SpriteImage {
     let l_hand = limb(l_elbow, h as f32 * 0.16, 0.2 - swing);
     let r_hand = limb(r_elbow, h as f32 * 0.16, -0.2 + swing);
     let head = [cx, h as f32 * 0.11];
-    let parts: [([f32; 2], [f32; 2], f32, [f32; 3]); 10] = [
+    // (from, to, radius, colour) of each limb.
+    type Limb = ([f32; 2], [f32; 2], f32, [f32; 3]);
+    let parts: [Limb; 10] = [
         (neck, hip, 7.0, [0.2, 0.45, 0.85]),
         (hip, l_knee, 4.5, [0.25, 0.25, 0.3]),
         (l_knee, l_foot, 4.0, [0.25, 0.25, 0.3]),
@@ -92,6 +94,6 @@ mod tests {
         assert_ne!(g.sprites[0].rgba, g.sprites[3].rgba);
         let opaque = g.sprites[0].rgba.chunks(4).filter(|p| p[3] == 255).count();
         assert!(opaque > 500, "the figure covers pixels: {opaque}");
-        assert_eq!(crate::core::stats::stats(&g.meta, &g.nodes, &g.edges).largest_scc_fraction, 1.0);
+        assert_eq!(crate::build::stats::stats(&g.meta, &g.nodes, &g.edges).largest_scc_fraction, 1.0);
     }
 }

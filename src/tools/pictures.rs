@@ -95,8 +95,8 @@ pub fn contact_sheet_points(g: &GraphFile, every: usize, columns: u32, cell: u32
                 if sx >= 0.0 && sy >= 0.0 && (sx as u32) < s.width && (sy as u32) < s.height {
                     let i = ((sy as u32 * s.width + sx as u32) * 4) as usize;
                     let a = f64::from(s.rgba[i + 3]) / 255.0;
-                    for k in 0..3 {
-                        c[k] = f64::from(s.rgba[i + k]) * a + checker * (1.0 - a);
+                    for (k, v) in c.iter_mut().enumerate() {
+                        *v = f64::from(s.rgba[i + k]) * a + checker * (1.0 - a);
                     }
                 }
                 img.put_pixel(ox + x, oy + y, image::Rgb([c[0] as u8, c[1] as u8, c[2] as u8]));

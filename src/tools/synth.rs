@@ -510,6 +510,22 @@ pub fn write_dataset(dir: &std::path::Path, actor: &Actor, frames: u32, progress
     Ok(truth)
 }
 
+/// Renders the actor at `width` × ¾`width` with `seed` into `output` ([`write_dataset`]) and, with
+/// `video`, also `output/video.mp4` (OpenCV's writer).
+///
+/// # Errors
+/// What [`write_dataset`] reports, and video encoding failures.
+pub fn write_clip(output: &std::path::Path, frames: u32, width: u32, seed: u64, video: bool) -> anyhow::Result<Truth> {
+    let height = width * 3 / 4;
+    let actor = Actor::new(width, height, seed);
+    let truth = write_dataset(output, &actor, frames, &|| {}).map_err(anyhow::Error::msg)?;
+    if video {
+        let rgb: Vec<Vec<u8>> = (0..frames).map(|f| actor.frame(f).rgb).collect();
+        crate::build::video::write(&output.join("video.mp4"), &rgb, width, height, 25.0)?;
+    }
+    Ok(truth)
+}
+
 /// The left-right mirror of a pose (swap sides, negate angles), for scoring mirrored matches.
 #[must_use]
 pub fn mirror_pose(p: &Pose) -> Pose {

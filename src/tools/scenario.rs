@@ -47,9 +47,9 @@ fn lifted_point(g: &GraphFile, node: u32, frames: usize) -> Option<usize> {
 pub fn hand_and_root(g: &GraphFile, width: u32, height: u32, frames: usize, position: [f64; 2], scale: f64) -> Option<(Start, Vec<Handle>)> {
     let node = g.nodes().iter().position(|n| n.source_frame == START_FRAME && !n.mirrored)? as u32;
     let nd = &g.nodes()[node as usize];
-    let (pose, root) = crate::synth::script(START_FRAME, width, height);
+    let (pose, root) = crate::tools::synth::script(START_FRAME, width, height);
     // Joint positions come from the synthetic skeleton at the start frame.
-    let joints = crate::synth::joints(&pose, root, height);
+    let joints = crate::tools::synth::joints(&pose, root, height);
     let pts = g.points(node);
     if pts.is_empty() {
         return None;

@@ -1,0 +1,30 @@
+//! The construction pipeline, video → sprites → graph file (Sec. III and IV-A of the paper).
+//! May use OpenCV only in `video`, `grabcut` and `tracking`; never `ofx`, `plugin` or `tools`.
+//!
+//! Pure parts (plain Rust):
+//! - [`segment`]: background model, difference masks, the main figure.
+//! - [`shape`]: aspect ratio (Eq. 1) and shape contexts (Eq. 2–3).
+//! - [`align`]: template alignment and the aligned colour difference (Eq. 4), crossover *d* and *s*.
+//! - [`crossover`]: crossover pairs found coarse to fine.
+//! - [`assemble`]: nodes, mirrors, sequential and crossover edges, the SCC prune.
+//! - [`stats`]: the paper's Table I columns and edge counts of a graph.
+//!
+//! OpenCV edge (its types never leave these modules):
+//! - [`video`]: decoding videos and image sequences (and writing mp4).
+//! - [`grabcut`]: GrabCut refinement of a mask.
+//! - [`tracking`]: Harris corners tracked by optical flow, re-seeded every N frames (Sec. IV-A).
+//!
+//! [`pipeline`] runs the stages in order (`spritegraph build`).
+
+pub mod align;
+pub mod assemble;
+pub mod crossover;
+pub mod grabcut;
+pub mod pipeline;
+pub mod segment;
+pub mod shape;
+pub mod stats;
+pub mod tracking;
+pub mod video;
+
+pub use pipeline::{build, BuildError, BuildOptions, BuildReport, StageSeconds};

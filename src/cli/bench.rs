@@ -1,0 +1,145 @@
+//! `spritegraph bench …`: prints the figures of [`spritegraph::tools::bench`] as a table or as
+//! one JSON object (`--json`).
+
+use anyhow::Result;
+use clap::{Args, Subcommand};
+use spritegraph::tools::bench::{actor, render, search};
+use std::path::PathBuf;
+
+/// The benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum Bench {
+    /// Segmentation IoU, crossover precision/recall and sequential d error on the synthetic actor.
+    Quality(BenchArgs),
+    /// Milliseconds per frame per stage, and the shortlist's recall against exhaustive matching.
+    Build(BenchArgs),
+    /// Feature points: median tracking error, crossover correspondences on the same body part.
+    Points(BenchArgs),
+    /// Handle-driven search on the synthetic actor: handle error, solve time, reversal rate.
+    Search(SearchArgs),
+    /// Render cost of a 1920×1080 float RGBA frame (background copy + sprite) against a plain copy.
+    Render {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Repetitions of each measurement.
+        #[arg(long, default_value_t = 30)]
+        repeat: usize,
+    },
+}
+
+/// Arguments of `bench search`.
+#[derive(Debug, Args)]
+pub struct SearchArgs {
+    /// A graph built from the synthetic actor (default: synthesise and build one).
+    #[arg(long)]
+    graph: Option<PathBuf>,
+    /// Frames of the scripted handle track.
+    #[arg(long, default_value_t = 100)]
+    frames: usize,
+    /// Frames of the speed run.
+    #[arg(long, default_value_t = 1000)]
+    speed_frames: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `bench quality`, `bench build` and `bench points`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Frames of the synthetic script.
+    #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u32).range(2..=600))]
+    frames: u32,
+    /// Width of the synthetic clip.
+    #[arg(long, default_value_t = 640)]
+    width: u32,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Keep the synthetic data here instead of a temporary folder.
+    #[arg(long)]
+    keep: Option<PathBuf>,
+}
+
+/// Prints `value` as pretty JSON.
+fn json<T: serde::Serialize>(value: &T) -> Result<()> {
+    println!("{}", serde_json::to_string_pretty(value)?);
+    Ok(())
+}
+
+/// Runs a benchmark.
+pub fn run(which: Bench) -> Result<()> {
+    match which {
+        Bench::Quality(a) => quality(&a),
+        Bench::Build(a) => build(&a),
+        Bench::Points(a) => points(&a),
+        Bench::Search(a) => search(a),
+        Bench::Render { json, repeat } => render(json, repeat),
+    }
+}
+
+fn built(a: &BenchArgs) -> Result<actor::BuiltActor> {
+    actor::build_actor(a.frames, a.width, a.keep.as_deref(), super::show_progress(a.json))
+}
+
+fn quality(a: &BenchArgs) -> Result<()> {
+    let b = built(a)?;
+    let q = actor::quality(&b)?;
+    if a.json {
+        return json(&q);
+    }
+    println!("frames                    {}", b.report.frames);
+    println!("segmentation IoU          mean {:.4}  worst {:.4}", q.iou, q.iou_worst);
+    println!("crossover precision       {:.3} ({} pairs joined, pose RMSE <= {} rad)", q.crossover_precision, q.pairs_found, spritegraph::tools::quality::POSE_RMSE_OK);
+    println!("crossover recall          {:.3} ({} truly similar pairs)", q.crossover_recall, q.pairs_true);
+    println!("sequential d error (px)   {:.3} vs true anchor motion, {:.3} vs true root motion", q.sequential_d_error_px, q.sequential_root_error_px);
+    Ok(())
+}
+
+fn points(a: &BenchArgs) -> Result<()> {
+    let b = built(a)?;
+    let q = actor::points(&b)?;
+    if a.json {
+        return json(&q);
+    }
+    println!("median tracking error     {:.3} px over runs of up to {} frames ({} samples)", q.median_track_error_px, b.opts.points.reseed_every, q.track_samples);
+    println!("crossover same body part  {:.3} ({} correspondences)", q.crossover_same_part, q.crossover_samples);
+    println!("points per sprite         {:.1}", q.points_per_sprite);
+    Ok(())
+}
+
+fn build(a: &BenchArgs) -> Result<()> {
+    let b = built(a)?;
+    let s = actor::speed(&b);
+    if a.json {
+        return json(&s);
+    }
+    println!("frames {} at {}x{}, {} threads", s.frames, a.width, a.width * 3 / 4, s.threads);
+    println!("ms per frame: all {:.1} = decode {:.1} + segment {:.1} + match/attributes {:.1} + points {:.1} + write {:.1}", s.ms_per_frame, s.decode_ms_per_frame, s.segment_ms_per_frame, s.match_ms_per_frame, s.points_ms_per_frame, s.write_ms_per_frame);
+    println!("shortlist recall {:.3} of {} exhaustive pairs (exhaustive matching {:.1} ms per frame)", s.shortlist_recall, s.exhaustive_pairs, s.exhaustive_match_ms_per_frame);
+    Ok(())
+}
+
+fn search(a: SearchArgs) -> Result<()> {
+    let b = search::run(a.graph, a.frames, a.speed_frames)?;
+    if a.json {
+        return json(&b);
+    }
+    println!("graph {} nodes; scripted track {} frames (right hand up and down, torso left to right)", b.nodes, b.frames);
+    println!("mean handle error    greedy {:.2} px   global {:.2} px", b.greedy_mean_px, b.global_mean_px);
+    println!("reversal rate        greedy {:.3}      global {:.3}", b.greedy_reversal_rate, b.global_reversal_rate);
+    println!("points lost          greedy {:.3}      global {:.3}", b.greedy_lost_share, b.global_lost_share);
+    println!("solve {} frames, {} handles, L = 7: greedy {:.1} ms   global {:.1} ms", b.speed_frames, b.speed_handles, b.greedy_solve_ms, b.global_solve_ms);
+    Ok(())
+}
+
+fn render(json_out: bool, repeat: usize) -> Result<()> {
+    let b = render::run(repeat)?;
+    if json_out {
+        return json(&b);
+    }
+    println!("1920x1080 float RGBA, sprite {}x{} at scale 3 (single thread, median of {})", b.sprite_width, b.sprite_height, b.repeat);
+    println!("plain copy {:.2} ms   render (copy + sprite) {:.2} ms   ratio {:.2}", b.copy_ms, b.render_ms, b.render_to_copy_ratio);
+    Ok(())
+}

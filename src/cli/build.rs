@@ -1,0 +1,159 @@
+//! `spritegraph build`: video → sprites → motion graph file (Sec. III, IV-A).
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Arguments of `build`.
+#[derive(Debug, Args)]
+pub struct BuildArgs {
+    /// Input video file, or an image sequence pattern such as `frames/frame_%04d.png`.
+    input: PathBuf,
+    /// Output graph file (.sgraph), written atomically.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// First frame to use (0-based).
+    #[arg(long, default_value_t = 0)]
+    first: u32,
+    /// Last frame to use (inclusive); default: the end.
+    #[arg(long)]
+    last: Option<u32>,
+    /// Region of interest `x,y,w,h` in source pixels; the rest of the frame is ignored.
+    #[arg(long, value_parser = super::parse_rect)]
+    roi: Option<[u32; 4]>,
+    /// Integer downscale factor applied after the region of interest.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=16))]
+    downscale: u32,
+    /// Do not add mirrored sprites (they are on by default, doubling the nodes as in Table I).
+    #[arg(long)]
+    no_mirrors: bool,
+    /// Background difference threshold in 8-bit codes (max over R, G, B).
+    #[arg(long, default_value_t = 28)]
+    threshold: u8,
+    /// Smallest blob, in pixels, that can be the figure; smaller blobs are ignored.
+    #[arg(long, default_value_t = 400)]
+    min_area: usize,
+    /// GrabCut iterations refining each frame's mask (0: background model only).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(0..=10))]
+    grabcut_iterations: i32,
+    /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation.
+    #[arg(long)]
+    mattes: Option<PathBuf>,
+    /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too).
+    #[arg(long, value_parser = super::parse_rect)]
+    seed_box: Option<[u32; 4]>,
+    /// Eq. (1) threshold: largest aspect-ratio dissimilarity of a crossover pair.
+    #[arg(long, default_value_t = 0.12)]
+    max_aspect: f64,
+    /// Eq. (2) threshold: largest shape-context dissimilarity of a crossover pair.
+    #[arg(long, default_value_t = 0.11)]
+    max_shape: f64,
+    /// Eq. (4) threshold: largest aligned colour difference (RGB in 0..1) of a crossover pair.
+    #[arg(long, default_value_t = 0.085)]
+    max_colour: f64,
+    /// Candidates per sprite kept by the shortlist before exact matching (0: exhaustive).
+    #[arg(long, default_value_t = 24)]
+    shortlist: usize,
+    /// Frames closer than this are never joined by a crossover.
+    #[arg(long, default_value_t = 12)]
+    min_gap: u32,
+    /// Most Harris corners detected per sprite.
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(i32).range(1..=4096))]
+    max_points: i32,
+    /// Minimum distance between detected corners, pixels.
+    #[arg(long, default_value_t = 7.0)]
+    min_distance: f64,
+    /// Re-detect points every N frames and join the sets by Eq. (5) (the paper's N = 30).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    reseed_every: u32,
+    /// Drop tracked points whose forward-backward round trip misses by more than this, pixels.
+    #[arg(long, default_value_t = 1.0)]
+    max_fb_error: f32,
+    /// Reject flow vectors longer than this, pixels (the paper's rule).
+    #[arg(long, default_value_t = 30.0)]
+    max_flow: f32,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Print the statistics as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Validates the arguments into the pipeline's options.
+fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
+    use spritegraph::build::{video::ReadOptions, BuildOptions};
+    if let Some(l) = a.last {
+        if l < a.first {
+            bail!("--last {l} is before --first {}", a.first);
+        }
+    }
+    for (name, v) in [("--max-aspect", a.max_aspect), ("--max-shape", a.max_shape), ("--max-colour", a.max_colour)] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("{name} must be a non-negative number, got {v}");
+        }
+    }
+    let mut o = BuildOptions {
+        read: ReadOptions { first: a.first, last: a.last, roi: a.roi, downscale: a.downscale },
+        threshold: a.threshold,
+        min_area: a.min_area.max(1),
+        grabcut_iterations: a.grabcut_iterations,
+        seed_box: a.seed_box.map(|r| r.map(|v| v as usize)),
+        mattes: a.mattes.clone(),
+        progress: super::show_progress(a.quiet || a.json),
+        ..BuildOptions::default()
+    };
+    o.matching.max_aspect = a.max_aspect;
+    o.matching.max_shape = a.max_shape;
+    o.matching.max_colour = a.max_colour;
+    o.matching.shortlist = a.shortlist;
+    o.matching.min_gap = a.min_gap;
+    o.matching.mirrors = !a.no_mirrors;
+    for (name, v) in [("--min-distance", a.min_distance), ("--max-fb-error", f64::from(a.max_fb_error)), ("--max-flow", f64::from(a.max_flow))] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{name} must be a positive number, got {v}");
+        }
+    }
+    o.points.max_points = a.max_points;
+    o.points.min_distance = a.min_distance;
+    o.points.reseed_every = a.reseed_every;
+    o.points.max_fb_error = a.max_fb_error;
+    o.points.max_flow = a.max_flow;
+    Ok(o)
+}
+
+/// Sizes the global thread pool (`--threads`).
+fn set_threads(n: Option<usize>) -> Result<()> {
+    if let Some(n) = n {
+        if n == 0 {
+            bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("thread pool")?;
+    }
+    Ok(())
+}
+
+/// Runs `build`: the pipeline, then the statistics (table or JSON).
+pub fn run(a: BuildArgs) -> Result<()> {
+    set_threads(a.threads)?;
+    let opts = build_options(&a)?;
+    let (g, report) = spritegraph::build::build(&a.input, &a.output, &opts).with_context(|| format!("building {}", a.input.display()))?;
+    let s = spritegraph::build::stats::stats_with_points(&g.meta, &g.nodes, &g.edges, &g.points, &g.matches);
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+        return Ok(());
+    }
+    super::info::print_stats(&a.output, &s);
+    let f = report.frames.max(1) as f64;
+    println!("frames with a figure  {}/{}", report.cut_frames, report.frames);
+    let sec = report.seconds;
+    println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  points {:.2}  write {:.2}", sec.decode, sec.segment, sec.matching, sec.points, sec.write);
+    println!("ms per frame          {:.1}", (sec.decode + sec.segment + sec.matching + sec.points + sec.write) * 1000.0 / f);
+    let c = report.assemble.counts;
+    println!("pairs                 considered {}  Eq.1 {}  shortlist {}  Eq.2 {}  Eq.4 {}  local minima {}", c.considered, c.aspect, c.shortlisted, c.shape, c.colour, c.minima);
+    println!("pruned (not in SCC)   {} nodes, {} edges", report.assemble.pruned_nodes, report.assemble.pruned_edges);
+    Ok(())
+}

@@ -1,0 +1,43 @@
+//! `spritegraph info`: a graph file's statistics (Table I columns, edges, SCC share, points).
+
+use anyhow::Result;
+use clap::Args;
+use spritegraph::build::stats::GraphStats;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The .sgraph file.
+    file: PathBuf,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `info`.
+pub fn run(a: InfoArgs) -> Result<()> {
+    let g = super::open(&a.file)?;
+    let points: Vec<Vec<[f32; 2]>> = if g.has_points() { (0..g.nodes().len() as u32).map(|i| g.points(i).to_vec()).collect() } else { Vec::new() };
+    let matches: Vec<Vec<[u16; 2]>> = if g.has_points() { (0..g.edges().len()).map(|i| g.matches(i).to_vec()).collect() } else { Vec::new() };
+    let s = spritegraph::build::stats::stats_with_points(g.meta(), g.nodes(), g.edges(), &points, &matches);
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+    } else {
+        print_stats(&a.file, &s);
+    }
+    Ok(())
+}
+
+/// Prints the statistics as a table (also after `build`).
+pub fn print_stats(file: &Path, s: &GraphStats) {
+    println!("file                  {}", file.display());
+    println!("frames                {}", s.frames);
+    println!("preprocessing (s)     {:.1}", s.build_seconds);
+    println!("sprites               {} ({} mirrored)", s.sprites, s.mirrored_sprites);
+    println!("sequential edges      {}", s.sequential_edges);
+    println!("crossover edges       {}", s.crossover_edges);
+    println!("largest SCC           {:.1}%", s.largest_scc_fraction * 100.0);
+    println!("source size           {}x{}", s.width, s.height);
+    println!("points per sprite     {:.1} ({:.1}% of edges carry correspondences)", s.points_per_sprite, s.edges_with_correspondences * 100.0);
+}

@@ -1,0 +1,96 @@
+//! `spritegraph render`: a performance rendered host-free, from a graph and a handles file.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The .sgraph file.
+    graph: PathBuf,
+    /// Background: a colour `#rrggbb`, or a video / image sequence (needs the OpenCV builder).
+    #[arg(long)]
+    background: String,
+    /// Handles file (JSON; see the docs of `spritegraph::core::handles`).
+    #[arg(long)]
+    handles: PathBuf,
+    /// Output video (.mp4).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Also (or only) write PNG frames into this folder.
+    #[arg(long)]
+    frames: Option<PathBuf>,
+    /// Frame size for a colour background, `WxH`.
+    #[arg(long, default_value = "640x480")]
+    size: String,
+    /// Burn "Node n" and "Back f" into the frames (Fig. 11).
+    #[arg(long)]
+    burn_in: bool,
+}
+
+/// Parses `#rrggbb`.
+fn parse_colour(s: &str) -> Option<[u8; 3]> {
+    let h = s.strip_prefix('#')?;
+    if h.len() != 6 {
+        return None;
+    }
+    let v = u32::from_str_radix(h, 16).ok()?;
+    Some([(v >> 16) as u8, (v >> 8) as u8, v as u8])
+}
+
+/// Runs `render`.
+pub fn run(a: RenderArgs) -> Result<()> {
+    use spritegraph::core::handles::HandlesFile;
+    if a.output.is_none() && a.frames.is_none() {
+        bail!("give --output OUT.mp4 and/or --frames DIR");
+    }
+    let g = super::open(&a.graph)?;
+    let text = std::fs::read_to_string(&a.handles).with_context(|| format!("cannot read handles {}", a.handles.display()))?;
+    let hf = HandlesFile::parse(&text).with_context(|| format!("in {}", a.handles.display()))?;
+    if hf.start_node as usize >= g.nodes().len() {
+        bail!("start_node {} is out of range: the graph has nodes 0..={}", hf.start_node, g.nodes().len().saturating_sub(1));
+    }
+    for (i, h) in hf.handles.iter().enumerate() {
+        if h.point >= g.points(hf.start_node).len() {
+            bail!("handle {} binds point {}, but start node {} has {} feature points", i + 1, h.point, hf.start_node, g.points(hf.start_node).len());
+        }
+    }
+    let (backgrounds, w, h): (Vec<Vec<u8>>, usize, usize) = if let Some(c) = parse_colour(&a.background) {
+        let (w, h) = a.size.split_once('x').and_then(|(w, h)| Some((w.parse::<usize>().ok()?, h.parse::<usize>().ok()?))).filter(|(w, h)| (16..=8192).contains(w) && (16..=8192).contains(h)).context("--size must be WxH, 16..8192 each")?;
+        (vec![c.repeat(w * h)], w, h)
+    } else {
+        let f = spritegraph::build::video::read(Path::new(&a.background), &spritegraph::build::video::ReadOptions { downscale: 1, ..Default::default() }, &|_| {})?;
+        let (w, h) = (f.width as usize, f.height as usize);
+        (f.rgb, w, h)
+    };
+    let (start, handles, search, n) = hf.traversal();
+    let path = spritegraph::core::traversal::solve(&g, &start, &handles, n, &search);
+    if let Some(d) = &a.frames {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    let mut video = Vec::new();
+    for t in 0..hf.frames as i64 {
+        let (node, placement) = spritegraph::core::performance::step_at(&path, &start, i64::from(hf.start_frame), t);
+        let back = (t as usize).min(backgrounds.len() - 1);
+        let nd = &g.nodes()[node as usize];
+        // A still colour background has one frame; its frame number is the output's.
+        let back_frame = if backgrounds.len() == 1 { t } else { back as i64 };
+        let lines = spritegraph::core::burnin::lines(nd.source_frame, nd.mirrored, back_frame);
+        let frame = spritegraph::core::performance::render_rgb(&g, node, placement, &backgrounds[back], w, h, a.burn_in.then_some(&lines[..]))?;
+        if let Some(d) = &a.frames {
+            let img = image::RgbImage::from_raw(w as u32, h as u32, frame.clone()).context("frame size")?;
+            img.save(d.join(format!("frame_{t:04}.png")))?;
+        }
+        if a.output.is_some() {
+            video.push(frame);
+        }
+    }
+    if let Some(out) = &a.output {
+        let tmp = out.with_extension("partial.mp4");
+        spritegraph::build::video::write(&tmp, &video, w as u32, h as u32, if g.meta().fps > 0.0 { g.meta().fps } else { 25.0 })?;
+        std::fs::rename(&tmp, out).with_context(|| format!("renaming into {}", out.display()))?;
+    }
+    eprintln!("rendered {} frames ({} search, mean handle error {:.1} px)", hf.frames, if search.global { "global" } else { "greedy" }, spritegraph::core::traversal::mean_handle_error(&g, &start, &handles, &path));
+    Ok(())
+}

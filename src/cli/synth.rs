@@ -1,0 +1,32 @@
+//! `spritegraph synth`: the synthetic actor with its ground truth.
+
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+
+/// Arguments of `synth`.
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// Output folder.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Frames of the script to render (the full script is 600).
+    #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u32).range(1..=600))]
+    frames: u32,
+    /// Width (height is 3/4 of it).
+    #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(64..=4096))]
+    width: u32,
+    /// Seed of the background and the noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also write video.mp4 (OpenCV's video writer).
+    #[arg(long)]
+    video: bool,
+}
+
+/// Runs `synth`.
+pub fn run(a: SynthArgs) -> Result<()> {
+    let t = spritegraph::tools::synth::write_clip(&a.output, a.frames, a.width, a.seed, a.video)?;
+    eprintln!("wrote {} frames of {}x{} to {}", t.frames.len(), t.width, t.height, a.output.display());
+    Ok(())
+}

@@ -1,0 +1,12 @@
+//! The figures of `spritegraph bench …`: each benchmark measures and returns a serde struct whose
+//! field names are the JSON keys (part of the interface where an issue names them).
+//!
+//! - [`actor`]: the synthetic actor built once, then scored: [`actor::quality`] (segmentation,
+//!   crossovers, sequential d), [`actor::speed`] (stage timings, shortlist recall),
+//!   [`actor::points`] (tracking error, crossover correspondences).
+//! - [`search`]: handle-driven search on the actor's graph (handle error, reversals, solve time).
+//! - [`render`]: the cost of a composited 1920×1080 float frame against a plain copy.
+
+pub mod actor;
+pub mod render;
+pub mod search;
