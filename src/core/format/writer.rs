@@ -1,0 +1,251 @@
+//! Writing: [`to_bytes`] serialises a graph one section at a time and lays the sections out
+//! behind the header and table; [`write_file`] writes those bytes atomically.
+
+use super::sections::{align8, data_start, order, put_edge, put_match, put_node, put_point, put_u32, Header, TableEntry, EDGE_LEN, ENTRY_LEN, HEADER_LEN, NODE_LEN};
+use super::{io_err, FormatError, MAX_EDGES, MAX_META_BYTES, MAX_NODES, VERSION};
+use crate::core::graph::{MotionGraph, SpriteImage};
+use std::io::Write;
+use std::path::Path;
+
+/// Sections this writer produces (those of [`VERSION`]).
+const SECTION_COUNT: usize = 6;
+
+/// Serialises a graph to the bytes of a `.sgraph` file.
+///
+/// # Errors
+/// [`FormatError::Graph`] when the graph breaks an invariant; [`FormatError::Limit`] over the
+/// reader's limits (the writer never produces a file the reader refuses).
+pub fn to_bytes(g: &MotionGraph) -> Result<Vec<u8>, FormatError> {
+    g.validate()?;
+    check_limit("node count", g.nodes.len() as u64, MAX_NODES)?;
+    check_limit("edge count", g.edges.len() as u64, MAX_EDGES)?;
+    let meta = encode_meta(g)?;
+    let (nodes, pixels_len) = encode_nodes(g);
+    let bodies = [meta, nodes, encode_edges(g), encode_points(g), encode_matches(g)];
+    Ok(assemble(&bodies, pixels_len, &g.sprites))
+}
+
+/// [`FormatError::Limit`] when `value` is over `limit`.
+fn check_limit(what: &'static str, value: u64, limit: u64) -> Result<(), FormatError> {
+    if value > limit {
+        Err(FormatError::Limit { what, value, limit })
+    } else {
+        Ok(())
+    }
+}
+
+/// META: the metadata as JSON, within [`MAX_META_BYTES`].
+fn encode_meta(g: &MotionGraph) -> Result<Vec<u8>, FormatError> {
+    let meta = serde_json::to_vec(&g.meta).map_err(|e| FormatError::Meta(e.to_string()))?;
+    check_limit("metadata size", meta.len() as u64, MAX_META_BYTES)?;
+    Ok(meta)
+}
+
+/// NODES: one record per node, each naming its sprite's place in PIXELS. Also returns the length
+/// of PIXELS (all sprites back to back).
+fn encode_nodes(g: &MotionGraph) -> (Vec<u8>, u64) {
+    let mut nodes = Vec::with_capacity(g.nodes.len() * NODE_LEN);
+    let mut pixel_offset = 0u64;
+    for (n, s) in g.nodes.iter().zip(&g.sprites) {
+        put_node(&mut nodes, n, pixel_offset, &s.rgba);
+        pixel_offset += s.rgba.len() as u64;
+    }
+    (nodes, pixel_offset)
+}
+
+/// EDGES: one record per edge.
+fn encode_edges(g: &MotionGraph) -> Vec<u8> {
+    let mut edges = Vec::with_capacity(g.edges.len() * EDGE_LEN);
+    for e in &g.edges {
+        put_edge(&mut edges, e);
+    }
+    edges
+}
+
+/// POINTS: per node, its point count then its points (none for a node without a list).
+fn encode_points(g: &MotionGraph) -> Vec<u8> {
+    let mut points = Vec::new();
+    for i in 0..g.nodes.len() {
+        let p = g.points.get(i).map_or(&[][..], Vec::as_slice);
+        put_u32(&mut points, p.len() as u32);
+        for &xy in p {
+            put_point(&mut points, xy);
+        }
+    }
+    points
+}
+
+/// MATCHES: per edge, its correspondence count then its correspondences.
+fn encode_matches(g: &MotionGraph) -> Vec<u8> {
+    let mut matches = Vec::new();
+    for i in 0..g.edges.len() {
+        let m = g.matches.get(i).map_or(&[][..], Vec::as_slice);
+        put_u32(&mut matches, m.len() as u32);
+        for &ab in m {
+            put_match(&mut matches, ab);
+        }
+    }
+    matches
+}
+
+/// Each section's offset, in file order, each at the previous end rounded up to 8; and the file
+/// length (the end of the last).
+fn layout(sizes: [usize; SECTION_COUNT]) -> ([usize; SECTION_COUNT], usize) {
+    let mut offsets = [0usize; SECTION_COUNT];
+    let mut at = data_start(SECTION_COUNT);
+    for (o, s) in offsets.iter_mut().zip(sizes) {
+        at = align8(at);
+        *o = at;
+        at += s;
+    }
+    (offsets, at)
+}
+
+/// The section table: one entry per section of [`VERSION`].
+fn encode_table(offsets: &[usize; SECTION_COUNT], sizes: &[usize; SECTION_COUNT], crcs: &[u32; SECTION_COUNT]) -> Vec<u8> {
+    let mut table = Vec::with_capacity(ENTRY_LEN * SECTION_COUNT);
+    let kinds = order(VERSION);
+    for i in 0..SECTION_COUNT {
+        TableEntry { kind: kinds[i] as u32, flags: 0, offset: offsets[i] as u64, length: sizes[i] as u64, crc: crcs[i] }.put(&mut table);
+    }
+    table
+}
+
+/// The whole file: header, table, the sections before PIXELS (`bodies`, zero-padded to their
+/// offsets), then the sprites' pixels (`pixels_len` bytes).
+fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[SpriteImage]) -> Vec<u8> {
+    let [meta, nodes, edges, points, matches] = bodies;
+    let sizes = [meta.len(), nodes.len(), edges.len(), points.len(), matches.len(), pixels_len as usize];
+    let (offsets, file_len) = layout(sizes);
+    let crcs = [crc32fast::hash(meta), crc32fast::hash(nodes), crc32fast::hash(edges), crc32fast::hash(points), crc32fast::hash(matches), 0];
+    let table = encode_table(&offsets, &sizes, &crcs);
+    let header = Header {
+        version: VERSION,
+        header_len: HEADER_LEN as u32,
+        section_count: SECTION_COUNT as u32,
+        flags: 0,
+        file_len: file_len as u64,
+        table_crc: crc32fast::hash(&table),
+        crc: 0,
+    };
+    let mut out = Vec::with_capacity(file_len);
+    out.extend_from_slice(&header.sealed().encode());
+    out.extend_from_slice(&table);
+    for (i, body) in bodies.iter().enumerate() {
+        out.resize(offsets[i], 0);
+        out.extend_from_slice(body);
+    }
+    out.resize(offsets[SECTION_COUNT - 1], 0);
+    for s in sprites {
+        out.extend_from_slice(&s.rgba);
+    }
+    debug_assert_eq!(out.len(), file_len);
+    out
+}
+
+/// Writes a graph to `path` atomically: a temporary file in the same folder, synced, then renamed.
+///
+/// # Errors
+/// Validation errors as [`to_bytes`]; [`FormatError::Io`] when the folder is not writable or the
+/// disk is full (the target is then untouched and no temporary file is left behind).
+pub fn write_file(g: &MotionGraph, path: &Path) -> Result<(), FormatError> {
+    let bytes = to_bytes(g)?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".sgraph-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| io_err("create temporary file in", dir, e))?;
+    tmp.write_all(&bytes).map_err(|e| io_err("write", tmp.path(), e))?;
+    tmp.as_file().sync_all().map_err(|e| io_err("sync", tmp.path(), e))?;
+    tmp.persist(path).map_err(|e| io_err("rename into", path, e.error))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::format::tests::{open, sample};
+    use crate::core::format::GraphFile;
+    use crate::core::graph::GraphError;
+
+    #[test]
+    fn round_trip() {
+        let g = sample(9);
+        let f = open(to_bytes(&g).unwrap()).unwrap();
+        assert_eq!(f.to_graph().unwrap(), g);
+        assert_eq!(f.sprite(3).unwrap().rgba, &g.sprites[3].rgba[..]);
+    }
+
+    #[test]
+    fn points_and_matches_round_trip() {
+        let mut g = sample(4);
+        g.points = (0..4).map(|i| (0..i + 1).map(|k| [k as f32 + 0.5, i as f32 * 2.0]).collect()).collect();
+        g.matches = g.edges.iter().map(|e| if e.from < e.to { vec![[0, 0]] } else { vec![] }).collect();
+        let f = open(to_bytes(&g).unwrap()).unwrap();
+        assert_eq!(f.version(), 2);
+        assert!(f.has_points());
+        assert_eq!(f.points(3).len(), 4);
+        assert_eq!(f.to_graph().unwrap(), g);
+        // A correspondence naming a point the sprite lacks is refused by the writer.
+        let mut bad = g.clone();
+        bad.matches[0] = vec![[9, 0]];
+        assert!(matches!(to_bytes(&bad), Err(FormatError::Graph(GraphError::Points(_)))));
+    }
+
+    #[test]
+    fn empty_graph_round_trips() {
+        let g = MotionGraph::default();
+        assert_eq!(open(to_bytes(&g).unwrap()).unwrap().to_graph().unwrap(), g);
+    }
+
+    #[test]
+    fn atomic_write_then_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("g.sgraph");
+        write_file(&sample(4), &p).unwrap();
+        assert_eq!(GraphFile::read(&p).unwrap().nodes().len(), 4);
+        // No temporary files left behind.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn unwritable_folder_is_an_io_error_and_leaves_nothing() {
+        let p = Path::new("/nonexistent-dir-for-sgraph-test/g.sgraph");
+        assert!(matches!(write_file(&sample(2), p), Err(FormatError::Io { .. })));
+    }
+
+    #[test]
+    fn writer_refuses_invalid_graphs() {
+        let mut g = sample(3);
+        g.sprites[1].rgba.pop();
+        assert!(matches!(to_bytes(&g), Err(FormatError::Graph(GraphError::SpriteSize { index: 1, .. }))));
+        let mut g = sample(3);
+        g.edges[0].s = 0.0;
+        assert!(matches!(to_bytes(&g), Err(FormatError::Graph(GraphError::EdgeValue { index: 0 }))));
+        let mut g = sample(3);
+        g.sprites.pop();
+        assert!(matches!(to_bytes(&g), Err(FormatError::Graph(GraphError::SpriteCount { .. }))));
+    }
+}
+
+#[cfg(test)]
+mod proptests {
+    use super::*;
+    use crate::core::format::tests::graph;
+    use crate::core::format::GraphFile;
+    use proptest::prelude::*;
+    use std::sync::Arc;
+
+    proptest! {
+        #[test]
+        fn round_trip(g in graph()) {
+            let bytes = to_bytes(&g).unwrap();
+            let back = GraphFile::from_bytes(Arc::new(bytes)).unwrap().to_graph().unwrap();
+            prop_assert_eq!(back, g);
+        }
+    }
+}
