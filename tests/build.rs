@@ -73,6 +73,22 @@ fn graph_has_mirrors_crossovers_and_one_component() {
     assert_eq!(o.d[0], -m.d[0]);
     assert_eq!(o.d[1], m.d[1]);
     assert_ne!(o.d, [0.0, 0.0], "the actor moves between frames 10 and 11");
+    // A mirrored sprite's feature points are its original's, flipped with the sprite, and sit on
+    // the same sprite pixels (same colour and alpha under each point).
+    let (ko, km) = (node_of(10, false) as usize, node_of(10, true) as usize);
+    let (so, sm) = (&b.graph.sprites[ko], &b.graph.sprites[km]);
+    let flip = spritegraph::core::mirror::Mirror::new(so.width);
+    assert_eq!(b.graph.points[km], flip.points(&b.graph.points[ko]));
+    assert!(!b.graph.points[ko].is_empty());
+    let texel = |s: &spritegraph::SpriteImage, p: [f32; 2]| {
+        let i = (p[1].floor() as usize * s.width as usize + p[0].floor() as usize) * 4;
+        s.rgba[i..i + 4].to_vec()
+    };
+    for (p, q) in b.graph.points[ko].iter().zip(&b.graph.points[km]) {
+        if p[0].fract() != 0.0 {
+            assert_eq!(texel(so, *p), texel(sm, *q), "point {p:?} and its mirror {q:?}");
+        }
+    }
     // No crossover joins a pair to itself, and each carries s = h_i / h_j (Sec. III-C), where S_j
     // is the matched sprite: a sequential neighbour of the edge's destination (crossovers join
     // S_i to the sprites incident to S_j, Fig. 2).

@@ -6,6 +6,8 @@
 //! Reference: J. Kobayashi, C. Bi, S. Takahashi, "Sophisticated Construction and Search of 2D
 //! Motion Graphs for Synthesizing Videos", Eq. (4) and Sec. III-C.
 
+use crate::core::mirror::Mirror;
+
 /// A sprite resampled to a fixed matching height: colour in 0..1 and a binary mask.
 #[derive(Debug, Clone)]
 pub struct MatchSprite {
@@ -34,6 +36,7 @@ impl MatchSprite {
         let mut rgb = vec![[0.0f32; 3]; tw * th];
         let mut mask = vec![false; tw * th];
         let mut area = 0;
+        let flip = Mirror::new(w as u32);
         for ty in 0..th {
             let y0 = (ty as f32 / factor) as usize;
             let y1 = (((ty + 1) as f32 / factor) as usize).clamp(y0 + 1, h);
@@ -43,7 +46,7 @@ impl MatchSprite {
                 let (mut acc, mut a, mut n) = ([0.0f32; 3], 0.0f32, 0.0f32);
                 for y in y0..y1.min(h) {
                     for x in x0..x1.min(w) {
-                        let sx = if mirror { w - 1 - x } else { x };
+                        let sx = if mirror { flip.column(x) } else { x };
                         let p = &rgba[(y * w + sx) * 4..(y * w + sx) * 4 + 4];
                         let al = f32::from(p[3]) / 255.0;
                         for c in 0..3 {

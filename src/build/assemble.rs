@@ -11,6 +11,7 @@ use crate::build::crossover::{find_pairs, MatchOptions, Pair, SpriteShape, Stage
 use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage};
 use crate::build::shape::describe;
 use crate::build::stats::scc_sizes;
+use crate::core::mirror::{self, Mirror};
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 
@@ -73,18 +74,6 @@ pub fn shapes(cuts: &[SpriteCut]) -> Vec<SpriteShape> {
         .collect()
 }
 
-fn mirror_image(c: &SpriteCut) -> Vec<u8> {
-    let (w, h) = (c.bbox.w as usize, c.bbox.h as usize);
-    let mut out = vec![0u8; w * h * 4];
-    for y in 0..h {
-        for x in 0..w {
-            let s = (y * w + (w - 1 - x)) * 4;
-            out[(y * w + x) * 4..(y * w + x) * 4 + 4].copy_from_slice(&c.rgba[s..s + 4]);
-        }
-    }
-    out
-}
-
 /// Builds the graph. `frame_width` is the source width (mirrored boxes are mirrored about it).
 #[must_use]
 pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta: GraphMeta) -> (MotionGraph, AssembleReport) {
@@ -98,9 +87,11 @@ pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta:
     }
     if opts.mirrors {
         for (i, c) in cuts.iter().enumerate() {
-            let b = BBox { x: frame_width as i32 - c.bbox.x - c.bbox.w as i32, ..c.bbox };
-            nodes.push(Node { id: (n + i) as u32, source_frame: c.frame, mirrored: true, bbox: b, anchor: c.anchor() });
-            sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: mirror_image(c) });
+            // The sprite flips within its box, the box within the frame (one convention, core::mirror).
+            let (in_sprite, in_frame) = (Mirror::new(c.bbox.w), Mirror::new(frame_width));
+            let b = BBox { x: in_frame.box_x(c.bbox.x, c.bbox.w), ..c.bbox };
+            nodes.push(Node { id: (n + i) as u32, source_frame: c.frame, mirrored: true, bbox: b, anchor: in_sprite.point(c.anchor()) });
+            sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: in_sprite.image(&c.rgba, 4) });
         }
     }
 
@@ -125,8 +116,8 @@ pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta:
         add(k as u32 + 1, k as u32, [-d[0], -d[1]], &mut edges);
         if opts.mirrors {
             let (ma, mb) = ((n + k) as u32, (n + k + 1) as u32);
-            add(ma, mb, [-d[0], d[1]], &mut edges);
-            add(mb, ma, [d[0], -d[1]], &mut edges);
+            add(ma, mb, mirror::displacement(d), &mut edges);
+            add(mb, ma, mirror::displacement([-d[0], -d[1]]), &mut edges);
         }
     }
 
@@ -142,7 +133,7 @@ pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta:
             // The mirror-symmetric pair: a′ with b′ (or a′ with b), displacement mirrored.
             let an = n as u32 + a;
             let bm = if p.mirror { b } else { n as u32 + b };
-            joins.push((an, bm, [-p.d[0], p.d[1]], p.s));
+            joins.push((an, bm, mirror::displacement(p.d), p.s));
         }
     }
     for (i, j, d_ij, s_ij) in joins {

@@ -8,6 +8,7 @@
 
 use crate::build::align::{align, crossover_attributes, MatchSprite};
 use crate::build::shape::{aspect_dissimilarity, mirror_contexts, shape_context_dissimilarity, summary, BINS};
+use crate::core::mirror::Mirror;
 use rayon::prelude::*;
 use std::collections::HashMap;
 
@@ -164,7 +165,7 @@ pub fn find_pairs(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, St
             if al.dt > opts.max_colour {
                 return (true, None);
             }
-            let anchor_b = if mirror { [shapes[b].size[0] as f32 - shapes[b].anchor[0], shapes[b].anchor[1]] } else { shapes[b].anchor };
+            let anchor_b = if mirror { Mirror::new(shapes[b].size[0]).point(shapes[b].anchor) } else { shapes[b].anchor };
             let (d, s) = crossover_attributes(shapes[a].size[1], shapes[b].size[1], shapes[a].anchor, anchor_b, &shapes[a].sprite, &al);
             (true, Some(Pair { a, b, mirror, da, dc, dt: al.dt, d, s }))
         })

@@ -8,6 +8,9 @@ use opencv::core::{Mat, Rect, Scalar, CV_8UC1};
 use opencv::prelude::*;
 use opencv::imgproc;
 
+/// The seed of OpenCV's RNG before each GrabCut.
+const GRABCUT_SEED: i32 = 0x5EED;
+
 fn cv(e: opencv::Error) -> BuildError {
     BuildError::Segment(e.message)
 }
@@ -36,6 +39,10 @@ pub fn refine(frame: &[u8], width: usize, mask: &[u8], region: [usize; 4], itera
     let mut m = Mat::new_rows_cols_with_default(rh as i32, rw as i32, CV_8UC1, Scalar::all(0.0)).map_err(cv)?;
     m.data_bytes_mut().map_err(cv)?.copy_from_slice(&init);
     let (mut bg_model, mut fg_model) = (Mat::default(), Mat::default());
+    // GrabCut seeds its colour models with k-means on OpenCV's thread-local RNG, whose state
+    // depends on what that worker thread ran before: reset it so each frame's cut is the same
+    // whichever thread runs it, and builds are reproducible.
+    opencv::core::set_rng_seed(GRABCUT_SEED).map_err(cv)?;
     imgproc::grab_cut(&img, &mut m, Rect::new(0, 0, rw as i32, rh as i32), &mut bg_model, &mut fg_model, iterations, imgproc::GC_INIT_WITH_MASK).map_err(cv)?;
     let out = m.data_bytes().map_err(cv)?;
     Ok(out.iter().map(|v| if i32::from(*v) == imgproc::GC_FGD || i32::from(*v) == imgproc::GC_PR_FGD { 255 } else { 0 }).collect())

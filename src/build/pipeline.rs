@@ -230,6 +230,52 @@ fn user_mattes(dir: &Path, w: usize, h: usize, n: usize, pb: &ProgressBar) -> Re
         .collect()
 }
 
+/// The sprites cut from each frame's figure mask (frame colours with the matte as alpha, inside
+/// the figure's box) and the binary masks per frame (for scoring).
+fn cut_sprites(frames: &video::Frames, cuts_full: Vec<Option<FrameMask>>, first: u32) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>) {
+    let w = frames.width as usize;
+    let mut cuts = Vec::new();
+    let mut masks = Vec::with_capacity(cuts_full.len());
+    for (i, c) in cuts_full.into_iter().enumerate() {
+        match c {
+            None => masks.push(None),
+            Some((matte, b)) => {
+                let mut rgba = Vec::with_capacity(b[2] * b[3] * 4);
+                for y in b[1]..b[1] + b[3] {
+                    for x in b[0]..b[0] + b[2] {
+                        let p = (y * w + x) * 3;
+                        let f = &frames.rgb[i];
+                        rgba.extend_from_slice(&[f[p], f[p + 1], f[p + 2], matte[y * w + x]]);
+                    }
+                }
+                cuts.push(SpriteCut { frame: i as u32 + first, bbox: BBox { x: b[0] as i32, y: b[1] as i32, w: b[2] as u32, h: b[3] as u32 }, rgba });
+                masks.push(Some(matte.iter().map(|v| if *v >= 128 { 255 } else { 0 }).collect()));
+            }
+        }
+    }
+    (cuts, masks)
+}
+
+/// The META section: the source, its size and rate, and the build parameters.
+fn graph_meta(input: &Path, frames: &video::Frames, opts: &BuildOptions) -> GraphMeta {
+    let mut params = std::collections::BTreeMap::new();
+    for (k, v) in [
+        ("threshold", opts.threshold.to_string()),
+        ("min_area", opts.min_area.to_string()),
+        ("grabcut_iterations", opts.grabcut_iterations.to_string()),
+        ("max_aspect", opts.matching.max_aspect.to_string()),
+        ("max_shape", opts.matching.max_shape.to_string()),
+        ("max_colour", opts.matching.max_colour.to_string()),
+        ("shortlist", opts.matching.shortlist.to_string()),
+        ("min_gap", opts.matching.min_gap.to_string()),
+        ("mirrors", opts.matching.mirrors.to_string()),
+        ("anchor", "bottom-centre".to_string()),
+    ] {
+        params.insert(k.to_string(), v);
+    }
+    GraphMeta { writer: format!("spritegraph {}", env!("CARGO_PKG_VERSION")), width: frames.width, height: frames.height, frames: frames.rgb.len() as u32, fps: frames.fps, build_seconds: 0.0, source: input.display().to_string(), params }
+}
+
 /// Runs the whole build and writes `output` atomically.
 ///
 /// # Errors
@@ -254,25 +300,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let cuts_full = segment_frames(&frames, opts, &pb)?;
     pb.finish();
     let (w, h) = (frames.width as usize, frames.height as usize);
-    let mut cuts = Vec::new();
-    let mut masks = Vec::with_capacity(cuts_full.len());
-    for (i, c) in cuts_full.into_iter().enumerate() {
-        match c {
-            None => masks.push(None),
-            Some((matte, b)) => {
-                let mut rgba = Vec::with_capacity(b[2] * b[3] * 4);
-                for y in b[1]..b[1] + b[3] {
-                    for x in b[0]..b[0] + b[2] {
-                        let p = (y * w + x) * 3;
-                        let f = &frames.rgb[i];
-                        rgba.extend_from_slice(&[f[p], f[p + 1], f[p + 2], matte[y * w + x]]);
-                    }
-                }
-                cuts.push(SpriteCut { frame: i as u32 + opts.read.first, bbox: BBox { x: b[0] as i32, y: b[1] as i32, w: b[2] as u32, h: b[3] as u32 }, rgba });
-                masks.push(Some(matte.iter().map(|v| if *v >= 128 { 255 } else { 0 }).collect()));
-            }
-        }
-    }
+    let (cuts, masks) = cut_sprites(&frames, cuts_full, opts.read.first);
     seconds.segment = t.elapsed().as_secs_f64();
     if cuts.is_empty() {
         return Err(BuildError::NoFigure { min_area: opts.min_area });
@@ -280,22 +308,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
 
     let t = Instant::now();
     let pb = bar(opts.progress, 1, "match");
-    let mut params = std::collections::BTreeMap::new();
-    for (k, v) in [
-        ("threshold", opts.threshold.to_string()),
-        ("min_area", opts.min_area.to_string()),
-        ("grabcut_iterations", opts.grabcut_iterations.to_string()),
-        ("max_aspect", opts.matching.max_aspect.to_string()),
-        ("max_shape", opts.matching.max_shape.to_string()),
-        ("max_colour", opts.matching.max_colour.to_string()),
-        ("shortlist", opts.matching.shortlist.to_string()),
-        ("min_gap", opts.matching.min_gap.to_string()),
-        ("mirrors", opts.matching.mirrors.to_string()),
-        ("anchor", "bottom-centre".to_string()),
-    ] {
-        params.insert(k.to_string(), v);
-    }
-    let meta = GraphMeta { writer: format!("spritegraph {}", env!("CARGO_PKG_VERSION")), width: frames.width, height: frames.height, frames: frames.rgb.len() as u32, fps: frames.fps, build_seconds: 0.0, source: input.display().to_string(), params };
+    let meta = graph_meta(input, &frames, opts);
     let (mut graph, assemble_report) = assemble(&cuts, frames.width, &opts.matching, meta);
     pb.inc(1);
     pb.finish();

@@ -11,7 +11,8 @@
 use super::BuildError;
 use crate::build::assemble::SpriteCut;
 use crate::core::graph::{EdgeKind, MotionGraph};
-use crate::core::point_map::{carry, correspondences, mirror, nearest};
+use crate::core::mirror::{from_pixel_centres, to_pixel_centres, Mirror};
+use crate::core::point_map::{carry, correspondences, nearest};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, Vector, CV_8UC1};
 use opencv::prelude::*;
 use opencv::{imgproc, video};
@@ -103,10 +104,12 @@ fn detect(gray: &Mat, matte: &[u8], w: usize, h: usize, bbox: [usize; 4], o: &Po
 }
 
 /// Per-frame points in frame coordinates and the sequential correspondences `(c → c+1)` and
-/// `(c+1 → c)` between consecutive cuts.
+/// `(c+1 → c)` between consecutive cuts. These points are OpenCV's, measured at pixel centres
+/// (column `i` at `x = i`); the graph stores them in the core's continuous convention
+/// ([`crate::core::mirror`]), converted in [`attach`].
 #[derive(Debug, Clone)]
 pub struct FramePoints {
-    /// Points of each cut (frame pixels).
+    /// Points of each cut (frame pixels, pixel-centre convention).
     pub points: Vec<Vec<[f32; 2]>>,
     /// Forward correspondences of cut `c` to `c + 1` (when consecutive).
     pub forward: Vec<Vec<[u16; 2]>>,
@@ -189,12 +192,12 @@ pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: 
         .iter()
         .zip(&node_cut)
         .map(|(n, &c)| {
-            let local: Vec<[f32; 2]> = fp.points[c].iter().map(|p| [p[0] - n.bbox.x as f32, p[1] - n.bbox.y as f32]).collect();
+            // In the original sprite's continuous coordinates; a mirrored node's points flip with
+            // its sprite (its box is the original's, flipped about the frame).
+            let orig = cuts[c].bbox;
+            let local: Vec<[f32; 2]> = fp.points[c].iter().map(|&p| from_pixel_centres(p)).map(|p| [p[0] - orig.x as f32, p[1] - orig.y as f32]).collect();
             if n.mirrored {
-                // The mirrored node's box is mirrored about the frame; its points mirror within the sprite.
-                let orig = &cuts[c];
-                let local: Vec<[f32; 2]> = fp.points[c].iter().map(|p| [p[0] - orig.bbox.x as f32, p[1] - orig.bbox.y as f32]).collect();
-                mirror(&local, n.bbox.w)
+                Mirror::new(n.bbox.w).points(&local)
             } else {
                 local
             }
@@ -212,9 +215,11 @@ pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: 
                 return Ok(m);
             }
             let (na, nb) = (&graph.nodes[a], &graph.nodes[b]);
-            let carried: Vec<[f32; 2]> = graph.points[a].iter().map(|&p| carry(p, na.anchor, e.d, e.s, nb.anchor)).collect();
-            // S_a drawn in S_b's frame: p′ = p / s + t with t = A_b − (A_a + d) / s.
-            let t = [nb.anchor[0] - (na.anchor[0] + e.d[0]) / e.s, nb.anchor[1] - (na.anchor[1] + e.d[1]) / e.s];
+            // LK works at pixel centres: carry in continuous coordinates, then convert.
+            let carried: Vec<[f32; 2]> = graph.points[a].iter().map(|&p| to_pixel_centres(carry(p, na.anchor, e.d, e.s, nb.anchor))).collect();
+            // S_a drawn in S_b's frame: p′ = p / s + t with t = A_b − (A_a + d) / s (continuous
+            // coordinates); at pixel centres (p = c + ½) the offset gains ½ / s − ½.
+            let t = [nb.anchor[0] - (na.anchor[0] + e.d[0]) / e.s + 0.5 / e.s - 0.5, nb.anchor[1] - (na.anchor[1] + e.d[1]) / e.s + 0.5 / e.s - 0.5];
             let m = Mat::from_slice_2d(&[[1.0 / f64::from(e.s), 0.0, f64::from(t[0])], [0.0, 1.0 / f64::from(e.s), f64::from(t[1])]]).map_err(cv)?;
             let mut warped = Mat::default();
             imgproc::warp_affine(&grays[a], &mut warped, &m, Size::new(nb.bbox.w as i32, nb.bbox.h as i32), imgproc::INTER_LINEAR, opencv::core::BORDER_CONSTANT, opencv::core::Scalar::all(0.0)).map_err(cv)?;
@@ -223,7 +228,7 @@ pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: 
             Ok(refined
                 .iter()
                 .enumerate()
-                .filter_map(|(k, p)| p.and_then(|p| nearest(targets, p, o.map_gate)).map(|k2| [k as u16, k2 as u16]))
+                .filter_map(|(k, p)| p.and_then(|p| nearest(targets, from_pixel_centres(p), o.map_gate)).map(|k2| [k as u16, k2 as u16]))
                 .collect())
         })
         .collect::<Result<_, BuildError>>()?;

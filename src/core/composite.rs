@@ -192,101 +192,120 @@ pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut Ima
             return Err(CompositeError::ChannelMismatch { bg: bg.layout().channels, out: ol.channels });
         }
     }
+    let sprite_px = sprite_pixels(job, &ol, window);
+    let table = decode_table(job.colour);
+    let mut line = vec![[0.0f32; 4]; (window.x2 - window.x1) as usize];
+    // Same encoding in and out: rows are copied as bytes and only the sprite's span is decoded,
+    // composited and encoded again, so the cost stays close to a plain copy.
+    let same = background.filter(|bg| {
+        let bl = bg.layout();
+        bl.depth == ol.depth && bl.channels == ol.channels && job.background_premultiplied
+    });
+    for y in window.y1..window.y2 {
+        let span = sprite_px.as_ref().filter(|(_, r)| y >= r.y1 && y < r.y2 && !r.is_empty()).map(|(s, r)| (s, r.x1, r.x2));
+        let (from, to) = match span {
+            Some((_, x1, x2)) if same.is_some() => (x1, x2),
+            _ => (window.x1, window.x2),
+        };
+        if let Some(bg) = same {
+            copy_background_row(bg, out, y, window);
+            if span.is_none() {
+                continue;
+            }
+        }
+        let seg = &mut line[..(to - from) as usize];
+        seg.iter_mut().for_each(|p| *p = [0.0; 4]);
+        if let Some(bg) = background {
+            decode_background(bg, y, from, to, job.background_premultiplied, seg);
+        }
+        if let Some((s, sx1, sx2)) = span {
+            let sampler = Sampler { rgba: s.sprite.rgba, w: i64::from(s.sprite.width), h: i64::from(s.sprite.height), table };
+            blend_sprite(&sampler, s, &job.geometry, y, sx1.max(from), sx2.min(to), from, seg);
+        }
+        let row = out.row_mut(y).expect("window checked inside output");
+        encode_row(row, &ol, (from - ol.x1) as usize, seg);
+    }
+    Ok(())
+}
 
-    let sprite_px = job.sprite.filter(|s| s.placement.scale > 0.0 && ol.channels != Channels::Alpha).map(|s| {
+/// The sprite to draw, if any, and the output pixels it can touch (its canonical bounds at render
+/// scale, one pixel of margin for bilinear sampling, inside `window`).
+fn sprite_pixels<'a>(job: &Job<'a>, ol: &Layout, window: PixelRect) -> Option<(PlacedSprite<'a>, PixelRect)> {
+    job.sprite.filter(|s| s.placement.scale > 0.0 && ol.channels != Channels::Alpha).map(|s| {
         let [cx1, cy1, cx2, cy2] = sprite_canonical_bounds(s.sprite.width, s.sprite.height, s.anchor, &s.placement);
         let sx = job.geometry.render_scale[0] / job.geometry.pixel_aspect;
         let sy = job.geometry.render_scale[1];
         let clamp = |v: f64| v.clamp(i32::MIN as f64 / 2.0, i32::MAX as f64 / 2.0) as i32;
         let r = PixelRect { x1: clamp((cx1 * sx).floor()) - 1, y1: clamp((cy1 * sy).floor()) - 1, x2: clamp((cx2 * sx).ceil()) + 1, y2: clamp((cy2 * sy).ceil()) + 1 };
         (s, r.intersect(&window))
-    });
-    let table = decode_table(job.colour);
+    })
+}
 
-    let width = (window.x2 - window.x1) as usize;
-    let mut line = vec![[0.0f32; 4]; width];
-    // Same encoding in and out: rows are copied as bytes and only the sprite's span is decoded,
-    // composited and encoded again, so the cost stays close to a plain copy.
-    let same = background.is_some_and(|bg| {
-        let bl = bg.layout();
-        bl.depth == ol.depth && bl.channels == ol.channels && job.background_premultiplied
-    });
+/// Copies row `y` of the background into the output across `window` as bytes (same encoding),
+/// zero where the background has no pixels.
+fn copy_background_row(bg: &ImageRef<'_>, out: &mut ImageMut<'_>, y: i32, window: PixelRect) {
+    let ol = *out.layout();
+    let bl = *bg.layout();
     let px_bytes = ol.channels.count() * ol.depth.bytes();
-    for y in window.y1..window.y2 {
-        let span = sprite_px.as_ref().filter(|(_, r)| y >= r.y1 && y < r.y2 && !r.is_empty()).map(|(s, r)| (s, r.x1, r.x2));
-        let (from, to) = match span {
-            Some((_, x1, x2)) if same => (x1, x2),
-            _ => (window.x1, window.x2),
-        };
-        if same {
-            let bg = background.expect("same implies a background");
-            let bl = *bg.layout();
-            let out_row = out.row_mut(y).expect("window checked inside output");
-            let dst = &mut out_row[(window.x1 - ol.x1) as usize * px_bytes..(window.x2 - ol.x1) as usize * px_bytes];
-            match bg.row(y) {
-                Some(src) if bl.x1 <= window.x1 && bl.x2() >= window.x2 => {
-                    dst.copy_from_slice(&src[(window.x1 - bl.x1) as usize * px_bytes..(window.x2 - bl.x1) as usize * px_bytes]);
-                }
-                _ => {
-                    // The background does not cover this row: decode what it has, zero the rest.
-                    dst.iter_mut().for_each(|b| *b = 0);
-                    if let Some(src) = bg.row(y) {
-                        let x1 = window.x1.max(bl.x1);
-                        let x2 = window.x2.min(bl.x2());
-                        if x1 < x2 {
-                            let a = (x1 - window.x1) as usize * px_bytes;
-                            let b = (x2 - window.x1) as usize * px_bytes;
-                            dst[a..b].copy_from_slice(&src[(x1 - bl.x1) as usize * px_bytes..(x2 - bl.x1) as usize * px_bytes]);
-                        }
-                    }
-                }
-            }
-            if span.is_none() {
-                continue;
-            }
+    let out_row = out.row_mut(y).expect("window checked inside output");
+    let dst = &mut out_row[(window.x1 - ol.x1) as usize * px_bytes..(window.x2 - ol.x1) as usize * px_bytes];
+    match bg.row(y) {
+        Some(src) if bl.x1 <= window.x1 && bl.x2() >= window.x2 => {
+            dst.copy_from_slice(&src[(window.x1 - bl.x1) as usize * px_bytes..(window.x2 - bl.x1) as usize * px_bytes]);
         }
-        let n = (to - from) as usize;
-        let seg = &mut line[..n];
-        seg.iter_mut().for_each(|p| *p = [0.0; 4]);
-        if let Some(bg) = background {
-            let bl = *bg.layout();
-            if let Some(row) = bg.row(y) {
-                let x1 = from.max(bl.x1);
-                let x2 = to.min(bl.x2());
+        _ => {
+            // The background does not cover this row: copy what it has, zero the rest.
+            dst.iter_mut().for_each(|b| *b = 0);
+            if let Some(src) = bg.row(y) {
+                let x1 = window.x1.max(bl.x1);
+                let x2 = window.x2.min(bl.x2());
                 if x1 < x2 {
-                    let a = (x1 - bl.x1) as usize;
-                    let b = (x2 - bl.x1) as usize;
-                    let at = (x1 - from) as usize;
-                    decode_row(row, &bl, a, b, job.background_premultiplied, &mut seg[at..at + (b - a)]);
+                    let a = (x1 - window.x1) as usize * px_bytes;
+                    let b = (x2 - window.x1) as usize * px_bytes;
+                    dst[a..b].copy_from_slice(&src[(x1 - bl.x1) as usize * px_bytes..(x2 - bl.x1) as usize * px_bytes]);
                 }
             }
         }
-        if let Some((s, _)) = &sprite_px {
-            if let Some((_, sx1, sx2)) = span {
-                let sampler = Sampler { rgba: s.sprite.rgba, w: i64::from(s.sprite.width), h: i64::from(s.sprite.height), table };
-                let g = job.geometry;
-                let p = s.placement;
-                let cy = (f64::from(y) + 0.5) / g.render_scale[1];
-                let v = f64::from(s.anchor[1]) - (cy - p.position[1]) / p.scale;
-                for x in sx1.max(from)..sx2.min(to) {
-                    let cx = (f64::from(x) + 0.5) * g.pixel_aspect / g.render_scale[0];
-                    let u = f64::from(s.anchor[0]) + (cx - p.position[0]) / p.scale;
-                    let sp = sampler.sample(u, v);
-                    if sp[3] <= 0.0 {
-                        continue;
-                    }
-                    let px = &mut seg[(x - from) as usize];
-                    let k = 1.0 - sp[3];
-                    for c in 0..4 {
-                        px[c] = sp[c] + px[c] * k;
-                    }
-                }
-            }
-        }
-        let row = out.row_mut(y).expect("window checked inside output");
-        encode_row(row, &ol, (from - ol.x1) as usize, seg);
     }
-    Ok(())
+}
+
+/// Decodes the background's pixels of row `y` in `[from, to)` into `seg` (premultiplied linear
+/// floats); pixels the background lacks stay as they are.
+fn decode_background(bg: &ImageRef<'_>, y: i32, from: i32, to: i32, premultiplied: bool, seg: &mut [[f32; 4]]) {
+    let bl = *bg.layout();
+    if let Some(row) = bg.row(y) {
+        let x1 = from.max(bl.x1);
+        let x2 = to.min(bl.x2());
+        if x1 < x2 {
+            let a = (x1 - bl.x1) as usize;
+            let b = (x2 - bl.x1) as usize;
+            let at = (x1 - from) as usize;
+            decode_row(row, &bl, a, b, premultiplied, &mut seg[at..at + (b - a)]);
+        }
+    }
+}
+
+/// Composites the sprite over `seg` (which starts at output column `from`) for columns
+/// `[x1, x2)` of row `y`: each output pixel centre is taken back to sprite coordinates by the
+/// placement (Sec. III-C) and sampled bilinearly, then laid over with premultiplied "over".
+#[allow(clippy::too_many_arguments)] // one row of the inner loop; the arguments are its state
+fn blend_sprite(sampler: &Sampler<'_>, s: &PlacedSprite<'_>, g: &Geometry, y: i32, x1: i32, x2: i32, from: i32, seg: &mut [[f32; 4]]) {
+    let p = s.placement;
+    let cy = (f64::from(y) + 0.5) / g.render_scale[1];
+    let v = f64::from(s.anchor[1]) - (cy - p.position[1]) / p.scale;
+    for x in x1..x2 {
+        let cx = (f64::from(x) + 0.5) * g.pixel_aspect / g.render_scale[0];
+        let u = f64::from(s.anchor[0]) + (cx - p.position[0]) / p.scale;
+        let sp = sampler.sample(u, v);
+        if sp[3] <= 0.0 {
+            continue;
+        }
+        let px = &mut seg[(x - from) as usize];
+        let k = 1.0 - sp[3];
+        for c in 0..4 {
+            px[c] = sp[c] + px[c] * k;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -139,6 +139,21 @@ mod proptests {
         }
 
         #[test]
+        fn a_mirrored_sprites_points_sit_on_the_same_pixels(w in 1u32..40, h in 1usize..10, seed in any::<u64>(), fx in 0.01f32..0.99, fy in 0.0f32..0.99, col in 0u32..40, row in 0usize..10) {
+            // A sprite, a feature point inside one of its pixels; flip both: the point's pixel in
+            // the mirrored sprite holds the same colour as in the original.
+            let (col, row) = (col % w, row % h);
+            let mut state = seed;
+            let rgba: Vec<u8> = (0..w as usize * h * 4).map(|_| { state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407); (state >> 56) as u8 }).collect();
+            let m = Mirror::new(w);
+            let flipped = m.image(&rgba, 4);
+            let p = [col as f32 + fx, row as f32 + fy];
+            let q = m.point(p);
+            let at = |img: &[u8], x: f32, y: f32| { let i = (y.floor() as usize * w as usize + x.floor() as usize) * 4; img[i..i + 4].to_vec() };
+            prop_assert_eq!(at(&rgba, p[0], p[1]), at(&flipped, q[0], q[1]));
+        }
+
+        #[test]
         fn a_mirrored_point_lands_on_the_mirrored_pixel(w in 1u32..300, col in 0u32..300, fx in 0.0f32..1.0) {
             // A point inside pixel column `col` lands inside the column the image flip moves it to.
             let col = col % w;

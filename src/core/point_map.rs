@@ -1,6 +1,5 @@
 //! Feature points across edges (Sec. IV-A), the plain-Rust half: Eq. (5)'s nearest-point mapping
-//! between a tracked set and a freshly detected one (both ways), mirroring points with their
-//! sprite, and carrying points across an edge by its displacement and scale (Sec. III-C).
+//! between a tracked set and a freshly detected one (both ways), and carrying points across an edge by its displacement and scale (Sec. III-C).
 //!
 //! Reference: J. Kobayashi, C. Bi, S. Takahashi, "Sophisticated Construction and Search of 2D
 //! Motion Graphs for Synthesizing Videos", Sec. IV-A, Eq. (5).
@@ -30,12 +29,6 @@ pub fn correspondences(tracked: &[Option<[f32; 2]>], update: &[[f32; 2]], gate: 
     let positions: Vec<[f32; 2]> = alive.iter().map(|a| a.1).collect();
     let backward = update.iter().enumerate().filter_map(|(k2, &u)| nearest(&positions, u, gate).map(|i| [k2 as u16, alive[i].0 as u16])).collect();
     (forward, backward)
-}
-
-/// Points of a sprite mirrored with it: `x ↦ w − x`.
-#[must_use]
-pub fn mirror(points: &[[f32; 2]], width: u32) -> Vec<[f32; 2]> {
-    points.iter().map(|p| [width as f32 - p[0], p[1]]).collect()
 }
 
 /// Where a point `p` of `S_i` (sprite pixels) lands in `S_j`'s pixels when `S_j` is placed by an
@@ -71,6 +64,5 @@ mod tests {
         let q = carry(p, ai, d, s, aj);
         // Back: p = A_i + d + s·(q − A_j).
         assert_eq!([ai[0] + d[0] + s * (q[0] - aj[0]), ai[1] + d[1] + s * (q[1] - aj[1])], p);
-        assert_eq!(mirror(&[[2.0, 3.0]], 10), vec![[8.0, 3.0]]);
     }
 }

@@ -14,6 +14,7 @@
 
 use crate::build::crossover::Pair;
 use crate::tools::synth::{mirror_pose, Truth};
+use crate::core::mirror::{to_pixel_centres, Mirror};
 use serde::Serialize;
 
 /// Joint-angle RMSE (radians) under which a joined pair counts as correct.
@@ -246,16 +247,12 @@ pub fn point_quality(truth: &Truth, parts: &[Vec<u8>], cut_frames: &[u32], cut_p
     let median = errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN);
 
     // Crossovers: do both ends of each correspondence lie on the same body part?
+    // A graph point (continuous sprite coordinates) in its source frame, at pixel centres as the
+    // truth's maps are indexed; a mirrored node's point goes back to the original sprite first.
     let frame_pos = |node: usize, p: [f32; 2]| -> (usize, [f32; 2]) {
         let nd = &graph.nodes[node];
-        let f = nd.source_frame as usize;
-        if nd.mirrored {
-            // Back to the original sprite's pixels, then to the frame.
-            let ox = truth.width as i32 - nd.bbox.x - nd.bbox.w as i32;
-            (f, [ox as f32 + nd.bbox.w as f32 - p[0], nd.bbox.y as f32 + p[1]])
-        } else {
-            (f, [nd.bbox.x as f32 + p[0], nd.bbox.y as f32 + p[1]])
-        }
+        let (x, p) = if nd.mirrored { (Mirror::new(truth.width).box_x(nd.bbox.x, nd.bbox.w), Mirror::new(nd.bbox.w).point(p)) } else { (nd.bbox.x, p) };
+        (nd.source_frame as usize, to_pixel_centres([x as f32 + p[0], nd.bbox.y as f32 + p[1]]))
     };
     let (mut same, mut total) = (0usize, 0usize);
     for (e, m) in graph.edges.iter().zip(&graph.matches) {
