@@ -270,6 +270,7 @@ fn graph_meta(input: &Path, frames: &video::Frames, opts: &BuildOptions) -> Grap
         ("min_gap", opts.matching.min_gap.to_string()),
         ("mirrors", opts.matching.mirrors.to_string()),
         ("anchor", "bottom-centre".to_string()),
+        ("point_convention", "continuous".to_string()),
     ] {
         params.insert(k.to_string(), v);
     }

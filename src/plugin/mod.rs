@@ -1,4 +1,5 @@
 //! The SpriteGraph OpenFX plugin: translates between the host and the core, holds no algorithm.
+//! May use `ofx` and `core`; never `build`, `tools` or OpenCV (the bundle is built without them).
 //!
 //! - [`describe`]: what the plugin and its parameters look like to the host.
 //! - [`instance`]: per-instance state: parameter handles and the graph cache.

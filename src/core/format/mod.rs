@@ -1,5 +1,5 @@
 //! The `.sgraph` file format, version 2 (version 1 still read): one file holding a whole 2D motion
-//! graph.
+//! graph. Plain Rust over byte slices: no I/O but the atomic `write_file`, no `unsafe`.
 //!
 //! # Layout
 //!

@@ -1,5 +1,6 @@
 //! The figures of `spritegraph bench …`: each benchmark measures and returns a serde struct whose
-//! field names are the JSON keys (part of the interface where an issue names them).
+//! field names are the JSON keys (part of the interface where an issue names them). Printing is
+//! the CLI's (`src/cli/bench.rs`); nothing here is timed by unit tests.
 //!
 //! - [`actor`]: the synthetic actor built once, then scored: [`actor::quality`] (segmentation,
 //!   crossovers, sequential d), [`actor::speed`] (stage timings, shortlist recall),
