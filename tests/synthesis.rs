@@ -1,6 +1,7 @@
 //! Synthesis through the plugin: handles keyed on the timeline drive the search; frames rendered in
 //! random order on 8 threads match a sequential render bit for bit; the plugin's frames match the
-//! host-free `spritegraph render` core; burn-in and frame-varying output.
+//! host-free `spritegraph render` core; burn-in and frame-varying output; and, host-free, the global
+//! search against the greedy walk on the scripted track.
 
 use crate::common::*;
 use ofx_testhost::{Comps, Depth, HostConfig, PValue, RenderRequest, OK};
@@ -130,7 +131,7 @@ fn random_order_on_eight_threads_is_bit_identical_and_matches_the_host_free_rend
     // The host-free renderer (same core) gives the same pixels.
     let g = spritegraph::storage::open_graph(&graph).unwrap();
     let (start, hs, search, n) = hf.traversal();
-    let path = spritegraph::core::traversal::solve(&g, &start, &hs, n, &search);
+    let path = spritegraph::core::traversal::solve(&g, &spritegraph::core::traversal::Adjacency::new(&g), &start, &hs, n, &search);
     let bg: Vec<u8> = [GREY[0], GREY[1], GREY[2]].map(|v| (v * 255.0).round() as u8).repeat((W * H) as usize);
     for t in [0i64, 7, 19, 33] {
         let (node, placement) = spritegraph::core::performance::step_at(&path, &start, 0, t);
@@ -221,4 +222,26 @@ fn pen_events_bind_a_point_and_key_the_handle() {
     assert_eq!(green, pts.len());
     assert_eq!(blue, 1);
     assert!(yellow >= 3, "transition arrows: {yellow}");
+}
+
+/// The global search has a clearly lower mean handle error than the greedy Eq. (6) walk on the
+/// scripted track (the synthetic actor's hand up and down, then the walk; 100 frames from
+/// [320, 40] at scale 1, as `spritegraph bench search` runs it, whose figures the README quotes:
+/// greedy 41.0 px, global 30.4 px), and neither walk undoes its steps.
+#[test]
+fn global_search_beats_the_greedy_walk_on_the_scripted_track() {
+    use spritegraph::core::traversal::{reversal_rate, solve, Adjacency, Search};
+    let g = spritegraph::storage::open_graph(&built_graph()).unwrap();
+    let adjacency = Adjacency::new(&g);
+    let frames = 100;
+    let (start, hs) = spritegraph::tools::scenario::hand_and_root(&g, g.meta().width, g.meta().height, frames, [320.0, 40.0], 1.0).unwrap();
+    let run = |global: bool| solve(&g, &adjacency, &start, &hs, frames, &Search { global, ..Search::default() });
+    let (greedy, global) = (run(false), run(true));
+    let (a, b) = (greedy.mean_handle_error(), global.mean_handle_error());
+    assert!(a.is_finite() && b > 0.0, "greedy {a} px, global {b} px");
+    assert!(b < 0.9 * a, "global {b:.2} px is not clearly below greedy {a:.2} px");
+    for (name, p) in [("greedy", &greedy), ("global", &global)] {
+        assert_eq!(p.len(), frames);
+        assert!(reversal_rate(p) <= 0.05, "{name} reversal rate {}", reversal_rate(p));
+    }
 }

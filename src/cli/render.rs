@@ -65,7 +65,8 @@ pub fn run(a: RenderArgs) -> Result<()> {
         (f.rgb, w, h)
     };
     let (start, handles, search, n) = hf.traversal();
-    let path = spritegraph::core::traversal::solve(&g, &start, &handles, n, &search);
+    let adjacency = spritegraph::core::traversal::Adjacency::new(&g);
+    let path = spritegraph::core::traversal::solve(&g, &adjacency, &start, &handles, n, &search);
     if let Some(d) = &a.frames {
         std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
     }
@@ -91,6 +92,6 @@ pub fn run(a: RenderArgs) -> Result<()> {
         spritegraph::build::video::write(&tmp, &video, w as u32, h as u32, if g.meta().fps > 0.0 { g.meta().fps } else { 25.0 })?;
         std::fs::rename(&tmp, out).with_context(|| format!("renaming into {}", out.display()))?;
     }
-    eprintln!("rendered {} frames ({} search, mean handle error {:.1} px)", hf.frames, if search.global { "global" } else { "greedy" }, spritegraph::core::traversal::mean_handle_error(&g, &start, &handles, &path));
+    eprintln!("rendered {} frames ({} search, mean handle error {:.1} px)", hf.frames, if search.global { "global" } else { "greedy" }, path.mean_handle_error());
     Ok(())
 }

@@ -3,8 +3,9 @@
 //! arrows to where each bound point goes in the sprites reachable within the look-ahead. Plain
 //! shapes in canonical coordinates; the plugin paints them with whatever the host offers.
 
+use crate::core::composite::Placement;
 use crate::core::format::GraphFile;
-use crate::core::traversal::{reachable, screen, HandleMode};
+use crate::core::traversal::{reachable, screen, Adjacency, HandleMode};
 
 /// Green: feature points.
 pub const POINT: [f32; 4] = [0.1, 0.95, 0.2, 1.0];
@@ -78,9 +79,10 @@ fn arrow(out: &mut Vec<Shape>, from: [f64; 2], to: [f64; 2], colour: [f32; 4], h
     }
 }
 
-/// The shapes for `node` placed at `pos`, `scale`, with `handles`.
+/// The shapes for `node` placed at `pos`, `scale`, with `handles`; the transitions come from
+/// `adj`, `g`'s [`Adjacency`] (built once per loaded graph, not per redraw).
 #[must_use]
-pub fn shapes(g: &GraphFile, node: u32, pos: [f64; 2], scale: f64, handles: &[BoundHandle], o: &OverlayOptions) -> Vec<Shape> {
+pub fn shapes(g: &GraphFile, adj: &Adjacency, node: u32, pos: [f64; 2], scale: f64, handles: &[BoundHandle], o: &OverlayOptions) -> Vec<Shape> {
     let nd = &g.nodes()[node as usize];
     let pts = g.points(node);
     let mut out = Vec::new();
@@ -95,7 +97,7 @@ pub fn shapes(g: &GraphFile, node: u32, pos: [f64; 2], scale: f64, handles: &[Bo
             let at = screen(nd, *p, pos, scale);
             out.push(Shape::Dot { at, radius: 4.0 * o.pixel, colour });
             if o.show_transitions {
-                for to in reachable(g, node, pos, scale, h.point.unwrap_or(0), o.look_ahead, 24) {
+                for to in reachable(g, adj, node, Placement { position: pos, scale }, h.point.unwrap_or(0), o.look_ahead, 24) {
                     arrow(&mut out, at, to, TRANSITION, 5.0 * o.pixel);
                 }
             }

@@ -13,12 +13,17 @@
 //! Both penalise a step that undoes the previous one (`i → j → i`) or stalls, which looks wrong on
 //! screen even when it keeps the handle error low.
 //!
+//! [`solve`] returns a [`Path`]: the steps, and what was carried along them once (the handle
+//! error, lost points, and where each start sprite point has gone on every frame), so callers read
+//! it instead of replaying the edges. The [`Adjacency`] is built once per loaded graph.
+//!
 //! Screen coordinates are canonical (y up); sprite and edge coordinates are source pixels (y down).
 //! Before the start frame the start sprite is held; with no active handle the source sequence plays
 //! on (forward sequential edges, else the cheapest edge).
 
+use crate::core::composite::Placement;
 use crate::core::format::GraphFile;
-use crate::core::graph::{EdgeKind, Node};
+use crate::core::graph::{Edge, EdgeKind, Node};
 
 /// What a handle does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -53,15 +58,22 @@ pub struct Search {
     pub beam: usize,
     /// Cost of taking a crossover edge, in pixels of handle error.
     pub crossover_cost: f64,
-    /// Cost of a step that undoes the previous one or stalls, in pixels.
+    /// Cost of a step that stalls, or that undoes the previous one (`i → j → i`) right after the
+    /// last such turn — dithering back and forth —, in pixels. A turn `k` steps after the last
+    /// costs `turn_cost + (reversal_cost − turn_cost)·(1 − k / turn_window)`, and `turn_cost` once
+    /// `k ≥ turn_window`: the sprite follows a handle that turns back, but does not zigzag.
     pub reversal_cost: f64,
+    /// Cost of a turn long after the last one (or the first), in pixels.
+    pub turn_cost: f64,
+    /// Steps over which the cost of turning again falls from `reversal_cost` to `turn_cost`.
+    pub turn_window: u32,
     /// Cost per handle whose feature point was lost, in pixels.
     pub lost_cost: f64,
 }
 
 impl Default for Search {
     fn default() -> Self {
-        Search { global: false, look_ahead: 7, beam: 8, crossover_cost: 2.0, reversal_cost: 80.0, lost_cost: 60.0 }
+        Search { global: false, look_ahead: 7, beam: 8, crossover_cost: 2.0, reversal_cost: 80.0, turn_cost: 2.0, turn_window: 24, lost_cost: 60.0 }
     }
 }
 
@@ -99,18 +111,61 @@ struct State {
     cost: f64,
     /// Cost of the re-binding the last step needed (canonical pixels).
     jump: f64,
+    /// Steps since the last turn (`i → j → i`), saturating.
+    since_turn: u32,
 }
 
 /// Fixed cost of re-binding a point that an edge does not carry, plus its distance.
 const REBIND_COST: f64 = 10.0;
 
-/// The graph's adjacency: outgoing edge indices per node, sorted (deterministic).
-fn adjacency(g: &GraphFile) -> Vec<Vec<u32>> {
-    let mut out = vec![Vec::new(); g.nodes().len()];
-    for (i, e) in g.edges().iter().enumerate() {
-        out[e.from as usize].push(i as u32);
+/// The graph's adjacency (Sec. IV-B): the outgoing edges of each node, in edge order, so every
+/// walk is deterministic. Build it once per loaded graph and pass it to [`solve`] and
+/// [`reachable`]; it does not change while the graph does not.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Adjacency {
+    /// Node `n`'s outgoing edges are `edges[offsets[n]..offsets[n + 1]]`.
+    offsets: Vec<u32>,
+    /// Edge indices, grouped by source node, ascending within a node.
+    edges: Vec<u32>,
+}
+
+impl Adjacency {
+    /// The adjacency of `g`.
+    #[must_use]
+    pub fn new(g: &GraphFile) -> Adjacency {
+        let mut offsets = vec![0u32; g.nodes().len() + 1];
+        for e in g.edges() {
+            offsets[e.from as usize + 1] += 1;
+        }
+        for n in 1..offsets.len() {
+            offsets[n] += offsets[n - 1];
+        }
+        let mut fill: Vec<u32> = offsets[..offsets.len() - 1].to_vec();
+        let mut edges = vec![0u32; g.edges().len()];
+        for (i, e) in g.edges().iter().enumerate() {
+            let at = &mut fill[e.from as usize];
+            edges[*at as usize] = i as u32;
+            *at += 1;
+        }
+        Adjacency { offsets, edges }
     }
-    out
+
+    /// The outgoing edge indices of `node`, ascending.
+    ///
+    /// # Panics
+    /// 1. If `node` is not a node of the graph this was built from.
+    #[must_use]
+    pub fn out(&self, node: u32) -> &[u32] {
+        let n = node as usize;
+        &self.edges[self.offsets[n] as usize..self.offsets[n + 1] as usize]
+    }
+
+    /// Whether this could be `g`'s adjacency: the same numbers of nodes and edges (a cheap guard
+    /// against pairing it with another graph).
+    #[must_use]
+    pub fn fits(&self, g: &GraphFile) -> bool {
+        self.offsets.len() == g.nodes().len() + 1 && self.edges.len() == g.edges().len()
+    }
 }
 
 /// Canonical position of feature point `p` (sprite pixels) of `node` placed at `pos`, `scale`.
@@ -123,11 +178,40 @@ pub fn screen(node: &Node, p: [f32; 2], pos: [f64; 2], scale: f64) -> [f64; 2] {
 /// as Eq. (5) has none; a point always has a nearest successor on a sprite with points.
 const REBIND_GATE: f32 = f32::INFINITY;
 
+/// One edge as the carrying of feature points sees it (Sec. IV-A).
+struct Hop<'g> {
+    e: Edge,
+    m: &'g [[u16; 2]],
+    from: &'g Node,
+    to: &'g Node,
+    pf: &'g [[f32; 2]],
+    pt: &'g [[f32; 2]],
+}
+
+impl<'g> Hop<'g> {
+    fn new(g: &'g GraphFile, edge: u32) -> Hop<'g> {
+        let e = g.edges()[edge as usize];
+        Hop { e, m: g.matches(edge as usize), from: &g.nodes()[e.from as usize], to: &g.nodes()[e.to as usize], pf: g.points(e.from), pt: g.points(e.to) }
+    }
+
+    /// Point `k` of the source sprite in the destination sprite: by the edge's correspondence,
+    /// else re-bound by Eq. (5) to the destination point nearest to where the edge carries its
+    /// position, with the distance of that re-binding (destination sprite pixels).
+    fn carry(&self, k: u16) -> (Option<u16>, Option<f32>) {
+        if let Some(c) = self.m.iter().find(|c| c[0] == k) {
+            return (Some(c[1]), None);
+        }
+        let Some(p) = self.pf.get(usize::from(k)) else { return (None, None) };
+        let q = crate::core::point_map::carry(*p, self.from.anchor, self.e.d, self.e.s, self.to.anchor);
+        let Some(i) = crate::core::point_map::nearest(self.pt, q, REBIND_GATE) else { return (None, None) };
+        let r = self.pt[i];
+        (u16::try_from(i).ok(), Some(((r[0] - q[0]).powi(2) + (r[1] - q[1]).powi(2)).sqrt()))
+    }
+}
+
 fn step_state(g: &GraphFile, s: &State, edge: u32) -> State {
-    let e = g.edges()[edge as usize];
-    let m = g.matches(edge as usize);
-    let (from, to) = (&g.nodes()[e.from as usize], &g.nodes()[e.to as usize]);
-    let (pf, pt) = (g.points(e.from), g.points(e.to));
+    let hop = Hop::new(g, edge);
+    let e = hop.e;
     // Identity follows the edge's correspondence; a point the edge does not carry is re-bound by
     // Eq. (5) to the destination point nearest to where the edge carries its position.
     let scale = s.scale * f64::from(e.s);
@@ -136,21 +220,17 @@ fn step_state(g: &GraphFile, s: &State, edge: u32) -> State {
         .ids
         .iter()
         .map(|k| {
-            let k = (*k)?;
-            if let Some(c) = m.iter().find(|c| c[0] == k) {
-                return Some(c[1]);
-            }
-            let p = pf.get(usize::from(k))?;
-            let q = crate::core::point_map::carry(*p, from.anchor, e.d, e.s, to.anchor);
-            let i = crate::core::point_map::nearest(pt, q, REBIND_GATE)?;
+            let (id, rebound) = hop.carry((*k)?);
             // A re-binding is a guess: it costs, so the search does not hop between points to
             // chase a handle.
-            let r = pt[i];
-            jump += REBIND_COST + scale * f64::from(((r[0] - q[0]).powi(2) + (r[1] - q[1]).powi(2)).sqrt());
-            u16::try_from(i).ok()
+            if let Some(d) = rebound {
+                jump += REBIND_COST + scale * f64::from(d);
+            }
+            id
         })
         .collect();
-    State { node: e.to, prev: Some(s.node), pos: [s.pos[0] + s.scale * f64::from(e.d[0]), s.pos[1] - s.scale * f64::from(e.d[1])], scale, ids, cost: s.cost, jump }
+    let since_turn = if s.prev == Some(e.to) { 0 } else { s.since_turn.saturating_add(1) };
+    State { node: e.to, prev: Some(s.node), pos: [s.pos[0] + s.scale * f64::from(e.d[0]), s.pos[1] - s.scale * f64::from(e.d[1])], scale, ids, cost: s.cost, jump, since_turn }
 }
 
 /// Handle error of a state at frame offset `f`: distance of each bound point to its handle.
@@ -179,16 +259,20 @@ fn transition_cost(g: &GraphFile, s: &State, next: &State, edge: u32, opt: &Sear
     let e = g.edges()[edge as usize];
     let mut c = if e.kind == EdgeKind::Crossover { opt.crossover_cost } else { 0.0 };
     c += next.jump;
-    if s.prev == Some(e.to) || e.to == s.node {
+    if e.to == s.node {
         c += opt.reversal_cost;
+    } else if s.prev == Some(e.to) {
+        // A turn after a run one way follows the handle; one soon after the last turn dithers.
+        let recent = 1.0 - f64::from(s.since_turn.min(opt.turn_window)) / f64::from(opt.turn_window.max(1));
+        c += opt.turn_cost + (opt.reversal_cost - opt.turn_cost).max(0.0) * recent;
     }
     c
 }
 
 /// The edge that plays the source on from `node`: the forward sequential edge, if any.
-fn play_on(g: &GraphFile, adj: &[Vec<u32>], node: u32) -> Option<u32> {
+fn play_on(g: &GraphFile, adj: &Adjacency, node: u32) -> Option<u32> {
     let n = &g.nodes()[node as usize];
-    adj[node as usize].iter().copied().find(|&e| {
+    adj.out(node).iter().copied().find(|&e| {
         let ed = g.edges()[e as usize];
         let to = &g.nodes()[ed.to as usize];
         ed.kind == EdgeKind::Sequential && to.source_frame == n.source_frame + 1 && to.mirrored == n.mirrored
@@ -196,48 +280,176 @@ fn play_on(g: &GraphFile, adj: &[Vec<u32>], node: u32) -> Option<u32> {
 }
 
 fn initial(start: &Start, handles: &[Handle]) -> State {
-    State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: handles.iter().map(|h| u16::try_from(h.point).ok()).collect(), cost: 0.0, jump: 0.0 }
+    State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: handles.iter().map(|h| u16::try_from(h.point).ok()).collect(), cost: 0.0, jump: 0.0, since_turn: u32::MAX }
 }
 
 fn to_step(s: &State, edge: Option<u32>) -> Step {
     Step { node: s.node, position: s.pos, scale: s.scale, edge }
 }
 
-/// Solves `frames` frames from the start (frame 0 shows the start sprite).
+/// A solved path: one [`Step`] per frame (it dereferences to `[Step]`), and what the search
+/// carried along it, computed once by [`solve`] so nothing replays the edges afterwards: the
+/// handle error and lost points of the solved handles, and where every feature point of the start
+/// sprite has gone on each frame (its identity carried along each edge as Sec. IV-A carries it:
+/// the edge's correspondence, else Eq. 5's nearest point).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Path {
+    steps: Vec<Step>,
+    /// Row `t` (`width` entries): the point of frame `t`'s sprite that each start sprite point has
+    /// become. At least one row (frame 0, the start sprite itself).
+    carried: Vec<Option<u16>>,
+    /// Feature points of the start sprite.
+    width: usize,
+    /// Summed distance of each active handle to its point over the frames (lost points add 0).
+    error_sum: f64,
+    /// (frame, active handle) samples.
+    samples: usize,
+    /// Samples whose point was lost.
+    lost: usize,
+}
+
+impl std::ops::Deref for Path {
+    type Target = [Step];
+    fn deref(&self) -> &[Step] {
+        &self.steps
+    }
+}
+
+impl Path {
+    /// Builds the path from the state and edge of each frame: tallies the handle error and lost
+    /// points, and carries every start sprite point along the edges (one walk).
+    fn new(g: &GraphFile, start: &Start, handles: &[Handle], frames: Vec<(State, Option<u32>)>) -> Path {
+        let width = g.points(start.node).len();
+        let active = handles.iter().filter(|h| h.mode != HandleMode::Off).count();
+        let (mut error_sum, mut lost) = (0.0, 0usize);
+        let mut carried: Vec<Option<u16>> = (0..width).map(|k| u16::try_from(k).ok()).collect();
+        carried.reserve(width * frames.len().saturating_sub(1));
+        let mut memo: Vec<Option<Option<u16>>> = Vec::new();
+        for (t, (s, edge)) in frames.iter().enumerate() {
+            if active > 0 {
+                error_sum += handle_error(g, s, handles, t, 0.0);
+            }
+            for (h, id) in handles.iter().zip(&s.ids) {
+                if h.mode != HandleMode::Off {
+                    lost += usize::from(id.and_then(|k| g.points(s.node).get(usize::from(k))).is_none());
+                }
+            }
+            if t > 0 {
+                let row = (t - 1) * width;
+                match edge {
+                    Some(e) => {
+                        // Start points merge (Eq. 5 is many-to-one): carry each identity once.
+                        let hop = Hop::new(g, *e);
+                        memo.clear();
+                        memo.resize(hop.pf.len(), None);
+                        for i in row..row + width {
+                            let next = carried[i].and_then(|k| match memo.get_mut(usize::from(k)) {
+                                Some(m) => *m.get_or_insert_with(|| hop.carry(k).0),
+                                None => hop.carry(k).0,
+                            });
+                            carried.push(next);
+                        }
+                    }
+                    None => carried.extend_from_within(row..row + width),
+                }
+            }
+        }
+        let steps = frames.iter().map(|(s, e)| to_step(s, *e)).collect();
+        Path { steps, carried, width, error_sum, samples: active * frames.len(), lost }
+    }
+
+    /// The steps, one per frame.
+    #[must_use]
+    pub fn steps(&self) -> &[Step] {
+        &self.steps
+    }
+
+    /// Mean distance (canonical pixels) between each active handle and its feature point along
+    /// the path: the error Eq. (6) minimises, averaged over frames and active handles (a lost
+    /// point counts 0); 0 with no active handle.
+    #[must_use]
+    pub fn mean_handle_error(&self) -> f64 {
+        if self.samples == 0 {
+            0.0
+        } else {
+            self.error_sum / self.samples as f64
+        }
+    }
+
+    /// The share of (frame, active handle) samples whose feature point was lost along the path.
+    #[must_use]
+    pub fn lost_share(&self) -> f64 {
+        if self.samples == 0 {
+            0.0
+        } else {
+            self.lost as f64 / self.samples as f64
+        }
+    }
+
+    /// Row `k` of the carried identities (the last row after the path's end).
+    fn carried_at(&self, k: usize) -> &[Option<u16>] {
+        let rows = self.carried.len() / self.width.max(1);
+        let k = k.min(rows.saturating_sub(1));
+        &self.carried[k * self.width..(k + 1) * self.width]
+    }
+
+    /// The identities (feature point indices in the sprite shown) of `ids0` — points of the start
+    /// sprite — after the first `k` steps, carried as the search carries them; a point the start
+    /// sprite lacks has none.
+    #[must_use]
+    pub fn carry_ids(&self, ids0: &[Option<u16>], k: usize) -> Vec<Option<u16>> {
+        let now = self.carried_at(k);
+        ids0.iter().map(|id| id.and_then(|p| now.get(usize::from(p)).copied().flatten())).collect()
+    }
+
+    /// The start sprite's point that becomes point `point` of the sprite shown after `k` steps,
+    /// if any.
+    #[must_use]
+    pub fn start_point_of(&self, k: usize, point: u16) -> Option<usize> {
+        // Several start points may have merged into one (Eq. 5 is many-to-one): take the first.
+        self.carried_at(k).iter().position(|id| *id == Some(point))
+    }
+}
+
+/// Solves `frames` frames from the start (frame 0 shows the start sprite), with the greedy Eq. (6)
+/// walk judged [`Search::look_ahead`] edges ahead or the global search, placing each sprite by
+/// Sec. III-C. `adj` is `g`'s [`Adjacency`], built once per loaded graph.
 ///
 /// # Panics
 /// 1. If `start.node` is not a node of `g` (callers validate it).
+/// 2. If `adj` was not built from a graph of `g`'s size.
 #[must_use]
-pub fn solve(g: &GraphFile, start: &Start, handles: &[Handle], frames: usize, opt: &Search) -> Vec<Step> {
+pub fn solve(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle], frames: usize, opt: &Search) -> Path {
     assert!((start.node as usize) < g.nodes().len(), "start node out of range");
-    if frames == 0 {
-        return Vec::new();
-    }
-    let adj = adjacency(g);
-    if opt.global {
-        solve_global(g, &adj, start, handles, frames, opt)
+    assert!(adj.fits(g), "the adjacency is not this graph's");
+    let states = if frames == 0 {
+        Vec::new()
+    } else if opt.global {
+        solve_global(g, adj, start, handles, frames, opt)
     } else {
-        solve_greedy(g, &adj, start, handles, frames, opt)
-    }
+        solve_greedy(g, adj, start, handles, frames, opt)
+    };
+    Path::new(g, start, handles, states)
 }
 
 fn active(handles: &[Handle]) -> bool {
     handles.iter().any(|h| h.mode != HandleMode::Off)
 }
 
-fn solve_greedy(g: &GraphFile, adj: &[Vec<u32>], start: &Start, handles: &[Handle], frames: usize, opt: &Search) -> Vec<Step> {
+/// The greedy walk: the state shown on each frame and the edge taken to it.
+fn solve_greedy(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle], frames: usize, opt: &Search) -> Vec<(State, Option<u32>)> {
     let mut s = initial(start, handles);
-    let mut path = vec![to_step(&s, None)];
+    let mut path = vec![(s.clone(), None)];
     for t in 1..frames {
-        let choice = if active(handles) { greedy_choice(g, adj, &s, handles, t, opt) } else { play_on(g, adj, s.node).or_else(|| adj[s.node as usize].first().copied()) };
+        let choice = if active(handles) { greedy_choice(g, adj, &s, handles, t, opt) } else { play_on(g, adj, s.node).or_else(|| adj.out(s.node).first().copied()) };
         let Some(edge) = choice else {
             // A dead end (none after the SCC prune, but be safe): hold.
-            path.push(to_step(&s, None));
+            path.push((s.clone(), None));
             continue;
         };
         s = step_state(g, &s, edge);
         s.cost = 0.0;
-        path.push(to_step(&s, Some(edge)));
+        path.push((s.clone(), Some(edge)));
     }
     path
 }
@@ -246,8 +458,8 @@ fn solve_greedy(g: &GraphFile, adj: &[Vec<u32>], start: &Start, handles: &[Handl
 /// remembering the edge it started with; a first edge scores the best (lowest) handle error plus
 /// transition costs reached through it, averaged with its own immediate error so nearer frames
 /// weigh more.
-fn greedy_choice(g: &GraphFile, adj: &[Vec<u32>], s: &State, handles: &[Handle], t: usize, opt: &Search) -> Option<u32> {
-    let firsts = &adj[s.node as usize];
+fn greedy_choice(g: &GraphFile, adj: &Adjacency, s: &State, handles: &[Handle], t: usize, opt: &Search) -> Option<u32> {
+    let firsts = adj.out(s.node);
     if firsts.is_empty() {
         return None;
     }
@@ -266,7 +478,7 @@ fn greedy_choice(g: &GraphFile, adj: &[Vec<u32>], s: &State, handles: &[Handle],
         beam.truncate(opt.beam.max(1));
         let mut next = Vec::with_capacity(beam.len() * 8);
         for (_, fi, b) in &beam {
-            for &e in &adj[b.node as usize] {
+            for &e in adj.out(b.node) {
                 let mut n = step_state(g, b, e);
                 n.cost = b.cost + transition_cost(g, b, &n, e, opt);
                 let err = handle_error(g, &n, handles, t + depth, opt.lost_cost) + n.cost;
@@ -287,7 +499,8 @@ fn greedy_choice(g: &GraphFile, adj: &[Vec<u32>], s: &State, handles: &[Handle],
         .map(|(_, fi)| firsts[fi])
 }
 
-fn solve_global(g: &GraphFile, adj: &[Vec<u32>], start: &Start, handles: &[Handle], frames: usize, opt: &Search) -> Vec<Step> {
+/// The global search: a beam over node × frame; the state shown on each frame and the edge taken.
+fn solve_global(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle], frames: usize, opt: &Search) -> Vec<(State, Option<u32>)> {
     if !active(handles) {
         return solve_greedy(g, adj, start, handles, frames, opt);
     }
@@ -298,7 +511,7 @@ fn solve_global(g: &GraphFile, adj: &[Vec<u32>], start: &Start, handles: &[Handl
         let prev = &layers[t - 1];
         let mut cand: Vec<(State, usize, Option<u32>)> = Vec::new();
         for (pi, (s, _, _)) in prev.iter().enumerate() {
-            for &e in &adj[s.node as usize] {
+            for &e in adj.out(s.node) {
                 let mut n = step_state(g, s, e);
                 n.cost = s.cost + transition_cost(g, s, &n, e, opt) + handle_error(g, &n, handles, t, opt.lost_cost);
                 cand.push((n, pi, Some(e)));
@@ -322,36 +535,16 @@ fn solve_global(g: &GraphFile, adj: &[Vec<u32>], start: &Start, handles: &[Handl
         }
         layers.push(layer);
     }
+    // Back-track from the best final state; each layer's states are owned, so move them out.
     let mut idx = 0;
-    let mut out = vec![Step { node: 0, position: [0.0; 2], scale: 1.0, edge: None }; frames];
-    for t in (0..frames).rev() {
-        let (s, parent, edge) = &layers[t][idx];
-        out[t] = to_step(s, *edge);
-        idx = *parent;
+    let mut out = Vec::with_capacity(frames);
+    for mut layer in layers.into_iter().rev() {
+        let (s, parent, edge) = layer.swap_remove(idx);
+        out.push((s, edge));
+        idx = parent;
     }
+    out.reverse();
     out
-}
-
-/// Mean distance (canonical pixels) between each active handle and its feature point along a path.
-#[must_use]
-pub fn mean_handle_error(g: &GraphFile, start: &Start, handles: &[Handle], path: &[Step]) -> f64 {
-    let mut s = initial(start, handles);
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (t, st) in path.iter().enumerate() {
-        if let Some(e) = st.edge {
-            s = step_state(g, &s, e);
-        }
-        let k = handles.iter().filter(|h| h.mode != HandleMode::Off).count();
-        if k > 0 {
-            sum += handle_error(g, &s, handles, t, 0.0);
-            n += k;
-        }
-    }
-    if n == 0 {
-        0.0
-    } else {
-        sum / n as f64
-    }
 }
 
 /// The share of steps that undo the previous one (`i → j → i`) or stall on the same node.
@@ -362,6 +555,44 @@ pub fn reversal_rate(path: &[Step]) -> f64 {
     }
     let bad = path.windows(3).filter(|w| w[2].node == w[0].node || w[2].node == w[1].node).count();
     bad as f64 / (path.len() - 2) as f64
+}
+
+/// Where point `id` of `node` (placed `at`) goes in the sprites reachable within `depth` edges
+/// (the paper's L, Sec. IV-B: the overlay's yellow arrows), each placed by Sec. III-C: one
+/// canonical position per newly reached node, breadth first, at most `limit`. `adj` is `g`'s
+/// [`Adjacency`].
+///
+/// # Panics
+/// 1. If `node` is not a node of `g`, or `adj` was not built from a graph of `g`'s size.
+#[must_use]
+pub fn reachable(g: &GraphFile, adj: &Adjacency, node: u32, at: Placement, id: u16, depth: usize, limit: usize) -> Vec<[f64; 2]> {
+    assert!(adj.fits(g), "the adjacency is not this graph's");
+    let mut out = Vec::new();
+    let mut frontier = vec![State { node, prev: None, pos: at.position, scale: at.scale, ids: vec![Some(id)], cost: 0.0, jump: 0.0, since_turn: u32::MAX }];
+    let mut seen = std::collections::HashSet::new();
+    seen.insert(node);
+    for _ in 0..depth {
+        let mut next = Vec::new();
+        for s in &frontier {
+            for &e in adj.out(s.node) {
+                let n = step_state(g, s, e);
+                if !seen.insert(n.node) {
+                    continue;
+                }
+                if let Some(k) = n.ids[0] {
+                    if let Some(p) = g.points(n.node).get(usize::from(k)) {
+                        out.push(screen(&g.nodes()[n.node as usize], *p, n.pos, n.scale));
+                        if out.len() >= limit {
+                            return out;
+                        }
+                    }
+                }
+                next.push(n);
+            }
+        }
+        frontier = next;
+    }
+    out
 }
 
 #[cfg(test)]
@@ -403,11 +634,11 @@ mod tests {
         let handles = [Handle { mode: HandleMode::Move, point: 0, positions }];
         for global in [false, true] {
             let opt = Search { global, reversal_cost: 0.0, ..Search::default() };
-            let path = solve(&g, &start, &handles, 13, &opt);
+            let path = solve(&g, &Adjacency::new(&g), &start, &handles, 13, &opt);
             let nodes: Vec<u32> = path.iter().map(|s| s.node).collect();
             assert_eq!(nodes[6], 16, "global={global}: {nodes:?}");
             assert_eq!(nodes[12], 10, "global={global}: {nodes:?}");
-            assert!(mean_handle_error(&g, &start, &handles, &path) < 0.5);
+            assert!(path.mean_handle_error() < 0.5);
         }
     }
 
@@ -418,9 +649,9 @@ mod tests {
         let handles = [Handle { mode: HandleMode::Fix, point: 0, positions: vec![[0.0, point_y(5)]; 10] }];
         // Holding still is impossible (every step moves); with reversals free the walk dithers
         // around node 5, with them costly it must not undo its previous step.
-        let free = solve(&g, &start, &handles, 10, &Search { reversal_cost: 0.0, ..Search::default() });
+        let free = solve(&g, &Adjacency::new(&g), &start, &handles, 10, &Search { reversal_cost: 0.0, turn_cost: 0.0, ..Search::default() });
         assert!(free.iter().all(|s| s.node.abs_diff(5) <= 1), "{free:?}");
-        let costly = solve(&g, &start, &handles, 10, &Search::default());
+        let costly = solve(&g, &Adjacency::new(&g), &start, &handles, 10, &Search::default());
         assert!(reversal_rate(&costly) < reversal_rate(&free));
     }
 
@@ -428,10 +659,10 @@ mod tests {
     fn no_handle_plays_the_source_on_and_is_deterministic() {
         let g = chain(8);
         let start = Start { node: 2, position: [5.0, 7.0], scale: 2.0 };
-        let path = solve(&g, &start, &[], 5, &Search::default());
+        let path = solve(&g, &Adjacency::new(&g), &start, &[], 5, &Search::default());
         assert_eq!(path.iter().map(|s| s.node).collect::<Vec<_>>(), vec![2, 3, 4, 5, 6]);
         assert_eq!(path[0].position, [5.0, 7.0]);
-        assert_eq!(solve(&g, &start, &[], 5, &Search::default()), path);
+        assert_eq!(solve(&g, &Adjacency::new(&g), &start, &[], 5, &Search::default()), path);
     }
 
     #[test]
@@ -444,89 +675,165 @@ mod tests {
         g.edges.push(Edge { from: 0, to: 1, kind: EdgeKind::Crossover, d: [3.0, 2.0], s: 0.5 });
         g.edges.push(Edge { from: 1, to: 0, kind: EdgeKind::Crossover, d: [-6.0, -4.0], s: 2.0 });
         let f = GraphFile::from_bytes(Arc::new(crate::core::format::to_bytes(&g).unwrap())).unwrap();
-        let path = solve(&f, &Start { node: 0, position: [10.0, 10.0], scale: 2.0 }, &[], 3, &Search::default());
+        let path = solve(&f, &Adjacency::new(&f), &Start { node: 0, position: [10.0, 10.0], scale: 2.0 }, &[], 3, &Search::default());
         // s_j = s_ij·s_i; P_j = P_i + s_i·d_ij (d's y is down, screen y is up).
         assert_eq!(path[1].scale, 1.0);
         assert_eq!(path[1].position, [16.0, 6.0]);
         assert_eq!(path[2].scale, 2.0);
         assert_eq!(path[2].position, [10.0, 10.0]);
     }
-}
 
-/// The share of (frame, active handle) samples whose feature point was lost along a path.
-#[must_use]
-pub fn lost_share(g: &GraphFile, start: &Start, handles: &[Handle], path: &[Step]) -> f64 {
-    let mut s = initial(start, handles);
-    let (mut lost, mut n) = (0usize, 0usize);
-    for st in path {
-        if let Some(e) = st.edge {
-            s = step_state(g, &s, e);
+    /// A chain of `n` sprites with three feature points each: point 0 sits `k` pixels lower in
+    /// sprite `k`, points 1 and 2 elsewhere. Forward edges carry points 0 and 1, backward edges
+    /// only point 0, the crossover from the end to the start none, so the others are re-bound by
+    /// Eq. (5).
+    fn braid(n: u32) -> GraphFile {
+        let mut g = MotionGraph::default();
+        for i in 0..n {
+            g.nodes.push(Node { id: i, source_frame: i, mirrored: false, bbox: BBox { x: 0, y: 0, w: 4, h: 40 }, anchor: [2.0, 40.0] });
+            g.sprites.push(SpriteImage { width: 4, height: 40, rgba: vec![255; 4 * 40 * 4] });
+            g.points.push(vec![[2.0, i as f32], [1.0, 30.0 - 0.5 * i as f32], [3.0, ((i * 7) % 11) as f32 + 5.0]]);
         }
-        for (h, id) in handles.iter().zip(&s.ids) {
-            if h.mode != HandleMode::Off {
-                n += 1;
-                lost += usize::from(id.and_then(|k| g.points(s.node).get(usize::from(k))).is_none());
+        for i in 0..n - 1 {
+            g.edges.push(Edge { from: i, to: i + 1, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+            g.matches.push(vec![[0, 0], [1, 1]]);
+            g.edges.push(Edge { from: i + 1, to: i, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+            g.matches.push(vec![[0, 0]]);
+        }
+        g.edges.push(Edge { from: n - 1, to: 0, kind: EdgeKind::Crossover, d: [0.5, -1.0], s: 1.0 });
+        g.matches.push(Vec::new());
+        GraphFile::from_bytes(Arc::new(crate::core::format::to_bytes(&g).unwrap())).unwrap()
+    }
+
+    /// The identities of `ids0` on every frame, by replaying the search's state along the path's
+    /// edges (what `carry_ids` did before the path kept them).
+    fn replayed(g: &GraphFile, start: &Start, ids0: &[Option<u16>], path: &Path) -> Vec<Vec<Option<u16>>> {
+        let mut s = State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: ids0.to_vec(), cost: 0.0, jump: 0.0, since_turn: u32::MAX };
+        let mut out = vec![s.ids.clone()];
+        for st in path.iter().skip(1) {
+            if let Some(e) = st.edge {
+                s = step_state(g, &s, e);
+            }
+            out.push(s.ids.clone());
+        }
+        out
+    }
+
+    /// Mean handle error and lost share by replaying the path (the computation `solve` replaced).
+    fn replayed_scores(g: &GraphFile, start: &Start, handles: &[Handle], path: &Path) -> (f64, f64) {
+        let mut s = initial(start, handles);
+        let (mut sum, mut n, mut lost) = (0.0, 0usize, 0usize);
+        for (t, st) in path.iter().enumerate() {
+            if let Some(e) = st.edge {
+                s = step_state(g, &s, e);
+            }
+            let k = handles.iter().filter(|h| h.mode != HandleMode::Off).count();
+            if k > 0 {
+                sum += handle_error(g, &s, handles, t, 0.0);
+                n += k;
+            }
+            for (h, id) in handles.iter().zip(&s.ids) {
+                if h.mode != HandleMode::Off {
+                    lost += usize::from(id.and_then(|k| g.points(s.node).get(usize::from(k))).is_none());
+                }
             }
         }
-    }
-    if n == 0 {
-        0.0
-    } else {
-        lost as f64 / n as f64
-    }
-}
-
-/// The identities (feature point indices in the sprite shown) of `ids0` — points of the start
-/// sprite — after the first `k` steps of `path`, carried as the search carries them.
-#[must_use]
-pub fn carry_ids(g: &GraphFile, start: &Start, ids0: &[Option<u16>], path: &[Step], k: usize) -> Vec<Option<u16>> {
-    let mut s = State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: ids0.to_vec(), cost: 0.0, jump: 0.0 };
-    for st in path.iter().take(k + 1).skip(1) {
-        if let Some(e) = st.edge {
-            s = step_state(g, &s, e);
+        if n == 0 {
+            (0.0, 0.0)
+        } else {
+            (sum / n as f64, lost as f64 / n as f64)
         }
     }
-    s.ids
-}
 
-/// The start sprite's point that becomes point `point` of the sprite shown after `k` steps, if any.
-#[must_use]
-pub fn start_point_of(g: &GraphFile, start: &Start, path: &[Step], k: usize, point: u16) -> Option<usize> {
-    let all: Vec<Option<u16>> = (0..g.points(start.node).len()).map(|i| u16::try_from(i).ok()).collect();
-    let now = carry_ids(g, start, &all, path, k);
-    // Several start points may have merged into one (Eq. 5 is many-to-one): take the first.
-    now.iter().position(|id| *id == Some(point))
-}
-
-/// Where point `id` of `node` (placed at `pos`, `scale`) goes in the sprites reachable within
-/// `depth` edges: one canonical position per reachable (edge path, node), at most `limit`.
-#[must_use]
-pub fn reachable(g: &GraphFile, node: u32, pos: [f64; 2], scale: f64, id: u16, depth: usize, limit: usize) -> Vec<[f64; 2]> {
-    let adj = adjacency(g);
-    let mut out = Vec::new();
-    let mut frontier = vec![State { node, prev: None, pos, scale, ids: vec![Some(id)], cost: 0.0, jump: 0.0 }];
-    let mut seen = std::collections::HashSet::new();
-    seen.insert(node);
-    for _ in 0..depth {
-        let mut next = Vec::new();
-        for s in &frontier {
-            for &e in &adj[s.node as usize] {
-                let n = step_state(g, s, e);
-                if !seen.insert(n.node) {
-                    continue;
+    #[test]
+    fn path_keeps_what_a_replay_of_its_edges_gives() {
+        let g = braid(14);
+        let adj = Adjacency::new(&g);
+        let start = Start { node: 6, position: [3.0, -2.0], scale: 1.5 };
+        let frames = 30;
+        // Point 0 dragged down and back up past the start (the crossover becomes useful), point 2
+        // fixed, point 1 off, and a handle on a point the start sprite lacks (always lost).
+        let y0 = point_y(6) * 1.5 - 2.0;
+        let drag: Vec<[f64; 2]> = (0..frames).map(|t| [3.0, y0 - 1.5 * f64::from(if t <= 10 { t } else { 20 - t })]).collect();
+        let handles = [
+            Handle { mode: HandleMode::Move, point: 0, positions: drag },
+            Handle { mode: HandleMode::Fix, point: 2, positions: vec![[3.0, y0 + 10.0]; frames as usize] },
+            Handle { mode: HandleMode::Off, point: 1, positions: vec![[0.0, 0.0]] },
+            Handle { mode: HandleMode::Move, point: 7, positions: vec![[0.0, 0.0]] },
+        ];
+        let all: Vec<Option<u16>> = (0..3).map(Some).collect();
+        let bound: Vec<Option<u16>> = vec![Some(0), Some(2), Some(1), None];
+        for global in [false, true] {
+            let path = solve(&g, &adj, &start, &handles, frames as usize, &Search { global, ..Search::default() });
+            assert_eq!(path.len(), frames as usize);
+            assert_eq!(path.steps(), &path[..]);
+            let (all_r, bound_r) = (replayed(&g, &start, &all, &path), replayed(&g, &start, &bound, &path));
+            for k in 0..path.len() {
+                assert_eq!(path.carry_ids(&all, k), all_r[k], "global={global} frame {k}");
+                assert_eq!(path.carry_ids(&bound, k), bound_r[k], "global={global} frame {k}");
+                for p in 0..3u16 {
+                    assert_eq!(path.start_point_of(k, p), all_r[k].iter().position(|id| *id == Some(p)), "global={global} frame {k} point {p}");
                 }
-                if let Some(k) = n.ids[0] {
-                    if let Some(p) = g.points(n.node).get(usize::from(k)) {
-                        out.push(screen(&g.nodes()[n.node as usize], *p, n.pos, n.scale));
-                        if out.len() >= limit {
-                            return out;
-                        }
-                    }
-                }
-                next.push(n);
             }
+            // Past the end, the last frame holds.
+            assert_eq!(path.carry_ids(&all, 999), all_r[path.len() - 1]);
+            // Bit for bit the numbers the replay gave.
+            let (mean, lost) = replayed_scores(&g, &start, &handles, &path);
+            assert_eq!(path.mean_handle_error().to_bits(), mean.to_bits(), "global={global}");
+            assert_eq!(path.lost_share().to_bits(), lost.to_bits(), "global={global}");
+            // Not a trivial walk: points were re-bound (the start's point 2 merged or moved) and
+            // one handle in three was lost throughout.
+            assert!((1..path.len()).any(|k| all_r[k][2] != Some(2)), "global={global}: no re-binding");
+            assert!((lost - 1.0 / 3.0).abs() < 1e-12, "global={global}: lost share {lost}");
         }
-        frontier = next;
+        let empty = solve(&g, &adj, &start, &handles, 0, &Search::default());
+        assert!(empty.is_empty());
+        assert_eq!((empty.mean_handle_error(), empty.lost_share()), (0.0, 0.0));
+        assert_eq!(empty.carry_ids(&all, 0), all);
     }
-    out
+
+    #[test]
+    fn adjacency_lists_each_nodes_out_edges_in_edge_order() {
+        let g = braid(6);
+        let adj = Adjacency::new(&g);
+        assert!(adj.fits(&g));
+        assert!(!adj.fits(&chain(7)));
+        for n in 0..6u32 {
+            let naive: Vec<u32> = (0..g.edges().len() as u32).filter(|&e| g.edges()[e as usize].from == n).collect();
+            assert_eq!(adj.out(n), &naive[..], "node {n}");
+        }
+    }
+
+    /// A handle dragged slowly (1 px a frame, the chain's step) down for 12 frames and back up for
+    /// 12, under the shipped search settings: the sprite must turn within 3 frames of the handle,
+    /// and move one way on each leg.
+    fn assert_follows_a_slow_turn(global: bool) {
+        let g = chain(60);
+        let start = Start { node: 20, position: [0.0, 0.0], scale: 1.0 };
+        let (leg, slack) = (12usize, 3usize);
+        let positions: Vec<[f64; 2]> = (0..=2 * leg).map(|t| [0.0, point_y(20) - (if t <= leg { t } else { 2 * leg - t }) as f64]).collect();
+        let handles = [Handle { mode: HandleMode::Move, point: 0, positions }];
+        let opt = Search { global, ..Search::default() };
+        assert_eq!(opt.reversal_cost, Search::default().reversal_cost);
+        let path = solve(&g, &Adjacency::new(&g), &start, &handles, 2 * leg + 1, &opt);
+        let nodes: Vec<u32> = path.iter().map(|s| s.node).collect();
+        let turn = (0..nodes.len()).max_by_key(|&t| (nodes[t], std::cmp::Reverse(t))).unwrap_or(0);
+        assert!(turn.abs_diff(leg) <= slack, "global={global}: the sprite turns on frame {turn}, the handle on {leg}: {nodes:?}");
+        assert!(nodes[..=leg - slack].windows(2).all(|w| w[1] >= w[0]), "global={global}: not monotone going out: {nodes:?}");
+        assert!(nodes[leg + slack..].windows(2).all(|w| w[1] <= w[0]), "global={global}: not monotone coming back: {nodes:?}");
+        assert!(nodes[2 * leg].abs_diff(20) <= slack as u32, "global={global}: ends on node {}, not back near 20: {nodes:?}", nodes[2 * leg]);
+        assert!(reversal_rate(&path) <= 2.0 / (nodes.len() - 2) as f64, "global={global}: reversal rate {}: {nodes:?}", reversal_rate(&path));
+    }
+
+    #[test]
+    fn default_reversal_penalty_global_follows_a_slow_turn() {
+        assert_follows_a_slow_turn(true);
+    }
+
+    /// The greedy walk too: a turn after a run one way costs [`Search::turn_cost`], not the
+    /// dithering penalty (with 80 px for every turn it never turned on the chain).
+    #[test]
+    fn default_reversal_penalty_greedy_follows_a_slow_turn() {
+        assert_follows_a_slow_turn(false);
+    }
 }

@@ -4,13 +4,15 @@
 //! the graph it uses, and a small plugin-wide LRU shares a graph between instances that name the
 //! same file. The key holds the path and the file's identity (device, inode, size, modification
 //! time), so a rebuilt file is picked up; `reload` forces a fresh read. A miss is opened outside
-//! every lock and inserted afterwards: a rare double open beats holding a lock during I/O.
+//! every lock and inserted afterwards: a rare double open beats holding a lock during I/O. A cached
+//! graph carries its adjacency, built once when the file is read, for every solve and redraw.
 
 use super::{clear_error, show_error};
 use crate::core::colour::ColourMode;
 use crate::core::composite::Placement;
 use crate::core::format::GraphFile;
 use crate::core::params as p;
+use crate::core::traversal::{Adjacency, Path, Start};
 use lru::LruCache;
 use ofx::plugin::ActionArgs;
 use ofx::{names, Param, Result, Status};
@@ -45,8 +47,23 @@ impl GraphKey {
 }
 
 const SHARED_CAPACITY: usize = 4;
-static SHARED: LazyLock<Mutex<LruCache<GraphKey, Arc<GraphFile>>>> =
+static SHARED: LazyLock<Mutex<LruCache<GraphKey, Arc<LoadedGraph>>>> =
     LazyLock::new(|| Mutex::new(LruCache::new(NonZeroUsize::new(SHARED_CAPACITY).expect("capacity is not zero"))));
+
+/// A graph as the caches hold it: the file, and its adjacency, built once when the file is read
+/// and shared by every solve and overlay redraw.
+#[derive(Debug)]
+pub(crate) struct LoadedGraph {
+    pub file: GraphFile,
+    pub adjacency: Adjacency,
+}
+
+impl LoadedGraph {
+    fn new(file: GraphFile) -> LoadedGraph {
+        let adjacency = Adjacency::new(&file);
+        LoadedGraph { file, adjacency }
+    }
+}
 
 /// What the instance can render from.
 #[derive(Debug, Clone)]
@@ -54,7 +71,7 @@ pub(crate) enum GraphState {
     /// No graph file set.
     Unset,
     /// A valid graph.
-    Ready(Arc<GraphFile>),
+    Ready(Arc<LoadedGraph>),
     /// The file could not be used; the text names it and the problem.
     Failed(String),
 }
@@ -116,9 +133,9 @@ const PATH_CACHE: usize = 4;
 #[derive(Debug)]
 pub(crate) struct Instance {
     params: Params,
-    graph: Mutex<Option<(GraphKey, Arc<GraphFile>)>>,
+    graph: Mutex<Option<(GraphKey, Arc<LoadedGraph>)>>,
     shown_message: Mutex<Option<String>>,
-    paths: Mutex<LruCache<PathKey, Arc<Vec<crate::core::traversal::Step>>>>,
+    paths: Mutex<LruCache<PathKey, Arc<Path>>>,
 }
 
 // SAFETY: the parameter handles are host handles valid for the instance's life; the OpenFX spec
@@ -262,8 +279,9 @@ impl Instance {
     /// # Errors
     /// A parameter that cannot be read, or a handle bound to a point the start sprite lacks
     /// (the text says which).
-    pub(crate) fn path(&self, graph: &GraphFile, values: &Values, frames: usize) -> std::result::Result<(Arc<Vec<crate::core::traversal::Step>>, crate::core::traversal::Start), String> {
-        use crate::core::traversal::{solve, Handle, HandleMode, Search, Start};
+    pub(crate) fn path(&self, loaded: &LoadedGraph, values: &Values, frames: usize) -> std::result::Result<(Arc<Path>, Start), String> {
+        use crate::core::traversal::{solve, Handle, HandleMode, Search};
+        let graph = &loaded.file;
         let read = |e: Status| format!("SpriteGraph: cannot read a parameter ({e:?})");
         let t0 = f64::from(values.start_frame);
         let node = values.start_node as u32;
@@ -305,7 +323,7 @@ impl Instance {
         }
         // Solved outside the lock: a rare double solve beats stalling other render threads.
         let search = Search { global: values.global, look_ahead: values.look_ahead.clamp(1, 64) as usize, ..Search::default() };
-        let path = Arc::new(solve(graph, &start, &handles, frames, &search));
+        let path = Arc::new(solve(graph, &loaded.adjacency, &start, &handles, frames, &search));
         self.paths.lock().put(key, Arc::clone(&path));
         Ok((path, start))
     }
@@ -338,7 +356,7 @@ impl Instance {
             Some(g) => g,
             None => match crate::storage::open_graph(std::path::Path::new(path)) {
                 Ok(g) => {
-                    let g = Arc::new(g);
+                    let g = Arc::new(LoadedGraph::new(g));
                     SHARED.lock().put(key.clone(), Arc::clone(&g));
                     g
                 }

@@ -9,14 +9,14 @@
 //! the current time inside an edit block), penUp releases, loseFocus resets.
 //! Spec: <https://openfx.readthedocs.io/en/main/Reference/ofxInteractActions.html>
 
-use super::instance::instance;
-use super::render::scene;
+use super::instance::{instance, HandleParams};
+use super::render::{scene, Scene};
 use crate::core::overlay::{shapes, BoundHandle, OverlayOptions, Shape};
-use crate::core::traversal::{carry_ids, screen, start_point_of, HandleMode};
+use crate::core::traversal::{screen, HandleMode};
 use ofx::interact::{DrawContext, Interact};
 use ofx::names::interact as ni;
 use ofx::plugin::ActionArgs;
-use ofx::{names, ImageEffect, PropertySet, Result, Status};
+use ofx::{names, ImageEffect, ParamSet, PropertySet, Result, Status};
 use parking_lot::Mutex;
 use std::collections::HashMap;
 use std::ffi::CStr;
@@ -36,13 +36,51 @@ fn mode_of(v: i32) -> HandleMode {
     }
 }
 
+/// What an interact action sees on the current frame: the scene, and each handle with its point
+/// in the start sprite and in the sprite shown (read from the solved path, not replayed).
+struct View<'a> {
+    interact: Interact,
+    /// The interact handle, keying [`PICKED`].
+    key: usize,
+    time: f64,
+    /// Canonical units per screen pixel.
+    pixel: f64,
+    sc: Scene,
+    hp: &'a [HandleParams],
+    /// Each handle's point parameter: a point of the start sprite.
+    ids0: Vec<Option<u16>>,
+    /// Each handle as the overlay shows it now.
+    bound: Vec<BoundHandle>,
+}
+
+impl<'a> View<'a> {
+    fn new(interact: Interact, hp: &'a [HandleParams], sc: Scene, time: f64, pixel: f64) -> View<'a> {
+        let ids0: Vec<Option<u16>> = hp.iter().map(|h| h.point.int_at(time).ok().and_then(|k| u16::try_from(k).ok())).collect();
+        // Each handle's point in the sprite shown now.
+        let ids = match &sc.path {
+            Some((path, k)) => path.carry_ids(&ids0, *k),
+            None => ids0.clone(),
+        };
+        let bound = hp
+            .iter()
+            .zip(&ids)
+            .map(|(h, id)| BoundHandle { mode: mode_of(h.mode.int_at(time).unwrap_or(0)), point: *id, position: h.position.double2_at(time).unwrap_or([0.0; 2]) })
+            .collect();
+        View { interact, key: interact.raw() as usize, time, pixel, sc, hp, ids0, bound }
+    }
+
+    /// Whether `a` and `b` are within the pen's tolerance.
+    fn near(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() <= TOLERANCE_PX * self.pixel
+    }
+}
+
 pub(crate) fn action(name: &CStr, interact: Interact, in_args: PropertySet, out_args: PropertySet) -> Result<Status> {
-    let key = interact.raw() as usize;
     if name == names::ACTION_DESCRIBE || name == names::ACTION_CREATE_INSTANCE {
         return Ok(Status::OK);
     }
     if name == names::ACTION_DESTROY_INSTANCE || name == ni::ACTION_LOSE_FOCUS {
-        PICKED.lock().remove(&key);
+        PICKED.lock().remove(&(interact.raw() as usize));
         return Ok(Status::OK);
     }
     let effect = interact.properties()?.get_pointer(ni::PROP_EFFECT_INSTANCE, 0)?;
@@ -51,84 +89,83 @@ pub(crate) fn action(name: &CStr, interact: Interact, in_args: PropertySet, out_
     let time = in_args.get_double(names::PROP_TIME, 0).unwrap_or(0.0);
     let pixel = in_args.get_doubles::<2>(ni::PROP_PIXEL_SCALE).map(|p| p[0].abs().max(1e-6)).unwrap_or(1.0);
     let Some(sc) = scene(&args, inst, time)? else { return Ok(Status::REPLY_DEFAULT) };
-    let hp = inst.handles();
-    // Each handle's point in the sprite shown now.
-    let ids0: Vec<Option<u16>> = hp.iter().map(|h| h.point.int_at(time).ok().and_then(|k| u16::try_from(k).ok())).collect();
-    let ids = match &sc.path {
-        Some((path, start, k)) => carry_ids(&sc.graph, start, &ids0, path, *k),
-        None => ids0.clone(),
-    };
-    let bound: Vec<BoundHandle> = hp
-        .iter()
-        .zip(&ids)
-        .map(|(h, id)| BoundHandle { mode: mode_of(h.mode.int_at(time).unwrap_or(0)), point: *id, position: h.position.double2_at(time).unwrap_or([0.0; 2]) })
-        .collect();
-    let pen = in_args.get_doubles::<2>(ni::PROP_PEN_POSITION).ok();
-    let tol = TOLERANCE_PX * pixel;
-    let near = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() <= tol;
-
+    let v = View::new(interact, inst.handles(), sc, time, pixel);
     if name == ni::ACTION_DRAW {
-        let o = OverlayOptions { show_points: sc.values.show_points, show_transitions: sc.values.show_transitions, look_ahead: sc.values.look_ahead.clamp(1, 64) as usize, pixel };
-        let list = shapes(&sc.graph, sc.node, sc.placement.position, sc.placement.scale, &bound, &o);
-        match DrawContext::from_args(interact.suites(), &in_args) {
-            Some(dc) => paint_draw_suite(&dc, &list)?,
-            None => super::gl::paint(&list),
-        }
-        return Ok(Status::OK);
+        return draw(&v, in_args);
     }
-    let Some(pen) = pen else { return Ok(Status::REPLY_DEFAULT) };
+    let Some(pen) = in_args.get_doubles::<2>(ni::PROP_PEN_POSITION).ok() else { return Ok(Status::REPLY_DEFAULT) };
     let params = args.effect.params()?;
-    let set_key = |h: usize, at: [f64; 2]| -> Result<()> {
-        params.edit_begin("Move SpriteGraph handle")?;
-        let r = hp[h].position.set_double2_at(time, at);
-        params.edit_end()?;
-        r
-    };
     if name == ni::ACTION_PEN_DOWN {
-        // A handle under the pen is picked as it is.
-        if let Some(h) = bound.iter().position(|b| b.mode != HandleMode::Off && near(b.position, pen)) {
-            PICKED.lock().insert(key, h);
-            return Ok(Status::OK);
-        }
-        // Else the nearest feature point of the sprite shown binds to the next free handle.
-        let nd = &sc.graph.nodes()[sc.node as usize];
-        let pts = sc.graph.points(sc.node);
-        let best = (0..pts.len()).map(|i| (i, screen(nd, pts[i], sc.placement.position, sc.placement.scale))).filter(|(_, q)| near(*q, pen)).min_by(|a, b| {
-            let d = |q: [f64; 2]| (q[0] - pen[0]).powi(2) + (q[1] - pen[1]).powi(2);
-            d(a.1).total_cmp(&d(b.1))
-        });
-        let Some((k, at)) = best else { return Ok(Status::REPLY_DEFAULT) };
-        let start_k = match &sc.path {
-            Some((path, start, step)) => start_point_of(&sc.graph, start, path, *step, k as u16),
-            None => Some(k),
-        };
-        let Some(start_k) = start_k else { return Ok(Status::REPLY_DEFAULT) };
-        // The next free handle: switched off, or bound to no point.
-        let Some(free) = (0..bound.len()).find(|&h| bound[h].mode == HandleMode::Off || ids0[h].is_none()) else {
-            return Ok(Status::REPLY_DEFAULT);
-        };
-        params.edit_begin("Bind SpriteGraph handle")?;
-        let r = hp[free].mode.set_int(1).and(hp[free].point.set_int(start_k as i32)).and(hp[free].position.set_double2_at(time, at));
-        params.edit_end()?;
-        r?;
-        PICKED.lock().insert(key, free);
-        let _ = interact.redraw();
-        return Ok(Status::OK);
+        return pen_down(&v, params, pen);
     }
-    let picked = PICKED.lock().get(&key).copied();
-    if name == ni::ACTION_PEN_MOTION {
-        let Some(h) = picked else { return Ok(Status::REPLY_DEFAULT) };
-        set_key(h, pen)?;
-        let _ = interact.redraw();
-        return Ok(Status::OK);
-    }
-    if name == ni::ACTION_PEN_UP {
-        let Some(h) = picked else { return Ok(Status::REPLY_DEFAULT) };
-        set_key(h, pen)?;
-        PICKED.lock().remove(&key);
-        return Ok(Status::OK);
+    if name == ni::ACTION_PEN_MOTION || name == ni::ACTION_PEN_UP {
+        return pen_drag(&v, params, pen, name == ni::ACTION_PEN_UP);
     }
     Ok(Status::REPLY_DEFAULT)
+}
+
+/// Draw: the overlay's shapes, through the DrawSuite when the host offers one, else OpenGL.
+fn draw(v: &View<'_>, in_args: PropertySet) -> Result<Status> {
+    let sc = &v.sc;
+    let o = OverlayOptions { show_points: sc.values.show_points, show_transitions: sc.values.show_transitions, look_ahead: sc.values.look_ahead.clamp(1, 64) as usize, pixel: v.pixel };
+    let list = shapes(&sc.graph.file, &sc.graph.adjacency, sc.node, sc.placement.position, sc.placement.scale, &v.bound, &o);
+    match DrawContext::from_args(v.interact.suites(), &in_args) {
+        Some(dc) => paint_draw_suite(&dc, &list)?,
+        None => super::gl::paint(&list),
+    }
+    Ok(Status::OK)
+}
+
+/// Pen down: picks the handle under the pen, else binds the nearest feature point of the sprite
+/// shown (as the start sprite's point it was carried from) to the next free handle, keyed here.
+fn pen_down(v: &View<'_>, params: ParamSet, pen: [f64; 2]) -> Result<Status> {
+    // A handle under the pen is picked as it is.
+    if let Some(h) = v.bound.iter().position(|b| b.mode != HandleMode::Off && v.near(b.position, pen)) {
+        PICKED.lock().insert(v.key, h);
+        return Ok(Status::OK);
+    }
+    // Else the nearest feature point of the sprite shown binds to the next free handle.
+    let sc = &v.sc;
+    let nd = &sc.graph.file.nodes()[sc.node as usize];
+    let pts = sc.graph.file.points(sc.node);
+    let best = (0..pts.len()).map(|i| (i, screen(nd, pts[i], sc.placement.position, sc.placement.scale))).filter(|(_, q)| v.near(*q, pen)).min_by(|a, b| {
+        let d = |q: [f64; 2]| (q[0] - pen[0]).powi(2) + (q[1] - pen[1]).powi(2);
+        d(a.1).total_cmp(&d(b.1))
+    });
+    let Some((k, at)) = best else { return Ok(Status::REPLY_DEFAULT) };
+    let start_k = match &sc.path {
+        Some((path, step)) => path.start_point_of(*step, k as u16),
+        None => Some(k),
+    };
+    let Some(start_k) = start_k else { return Ok(Status::REPLY_DEFAULT) };
+    // The next free handle: switched off, or bound to no point.
+    let Some(free) = (0..v.bound.len()).find(|&h| v.bound[h].mode == HandleMode::Off || v.ids0[h].is_none()) else {
+        return Ok(Status::REPLY_DEFAULT);
+    };
+    let hp = &v.hp[free];
+    params.edit_begin("Bind SpriteGraph handle")?;
+    let r = hp.mode.set_int(1).and(hp.point.set_int(start_k as i32)).and(hp.position.set_double2_at(v.time, at));
+    params.edit_end()?;
+    r?;
+    PICKED.lock().insert(v.key, free);
+    let _ = v.interact.redraw();
+    Ok(Status::OK)
+}
+
+/// Pen motion and pen up: keys the picked handle at the pen (inside an edit block); pen up also
+/// releases it.
+fn pen_drag(v: &View<'_>, params: ParamSet, pen: [f64; 2], release: bool) -> Result<Status> {
+    let Some(h) = PICKED.lock().get(&v.key).copied() else { return Ok(Status::REPLY_DEFAULT) };
+    params.edit_begin("Move SpriteGraph handle")?;
+    let r = v.hp[h].position.set_double2_at(v.time, pen);
+    params.edit_end()?;
+    r?;
+    if release {
+        PICKED.lock().remove(&v.key);
+    } else {
+        let _ = v.interact.redraw();
+    }
+    Ok(Status::OK)
 }
 
 fn paint_draw_suite(dc: &DrawContext, list: &[Shape]) -> Result<()> {

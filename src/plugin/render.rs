@@ -5,11 +5,10 @@
 //! Spec: <https://openfx.readthedocs.io/en/main/Reference/ofxImageEffectActions.html>,
 //! <https://openfx.readthedocs.io/en/main/Reference/ofxCoordSystems.html>
 
-use super::instance::{instance, GraphState, Instance, Values};
+use super::instance::{instance, GraphState, Instance, LoadedGraph, Values};
 use super::SOURCE_CLIP;
 use crate::core::composite::{composite, Geometry, Job, PixelRect, PlacedSprite, Placement};
 use crate::core::performance::step_at;
-use crate::core::format::GraphFile;
 use crate::core::pixels::{Channels, Depth, ImageMut, ImageRef, Layout};
 use ofx::effect::ImageLayout;
 use ofx::plugin::ActionArgs;
@@ -18,12 +17,13 @@ use std::sync::Arc;
 
 /// Everything a frame needs once the parameters are read and the graph is loaded.
 pub(crate) struct Scene {
-    pub graph: Arc<GraphFile>,
+    /// The graph file and its adjacency.
+    pub graph: Arc<LoadedGraph>,
     pub node: u32,
     pub placement: Placement,
     pub values: Values,
-    /// The solved path, its start, and this frame's step index (`None` before the start frame).
-    pub path: Option<(Arc<Vec<crate::core::traversal::Step>>, crate::core::traversal::Start, usize)>,
+    /// The solved path and this frame's step index (`None` before the start frame).
+    pub path: Option<(Arc<crate::core::traversal::Path>, usize)>,
 }
 
 /// Frames a path spans from `startFrame`: the effect's duration, so a global solve does not
@@ -48,7 +48,7 @@ pub(crate) fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Opt
             return Ok(None);
         }
     };
-    let count = graph.nodes().len();
+    let count = graph.file.nodes().len();
     let node = values.start_node;
     if node < 0 || node as usize >= count {
         let text = if count == 0 {
@@ -70,7 +70,7 @@ pub(crate) fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Opt
                 let t = time.floor() as i64;
                 let k = ((t - i64::from(values.start_frame)).max(0) as usize).min(path.len().saturating_sub(1));
                 let at = step_at(&path, &start, i64::from(values.start_frame), t);
-                solved = Some((path, start, k));
+                solved = Some((path, k));
                 at
             }
             Err(text) => {
@@ -79,7 +79,7 @@ pub(crate) fn scene(args: &ActionArgs, inst: &Instance, time: f64) -> Result<Opt
             }
         }
     };
-    if let Err(e) = graph.sprite(node) {
+    if let Err(e) = graph.file.sprite(node) {
         inst.report_text(args, Some(format!("SpriteGraph: cannot use graph file '{}': {e}", values.graph_file)));
         return Ok(None);
     }
@@ -265,8 +265,8 @@ pub(crate) fn action_render(args: ActionArgs) -> Result<()> {
 
     let placed = match &scene {
         Some(s) => {
-            let node = s.graph.nodes()[s.node as usize];
-            let sprite = s.graph.sprite(s.node).map_err(|_| Status::FAILED)?;
+            let node = s.graph.file.nodes()[s.node as usize];
+            let sprite = s.graph.file.sprite(s.node).map_err(|_| Status::FAILED)?;
             Some(PlacedSprite { sprite, anchor: node.anchor, placement: s.placement })
         }
         None => None,
@@ -302,7 +302,7 @@ fn burn_in(ol: &ImageLayout, window: PixelRect, s: &Scene, time: f64, scale: [f6
     // SAFETY: the span covers the window's rows of the output image, which this render owns.
     let bytes = unsafe { std::slice::from_raw_parts_mut(r.start, r.len) };
     let mut img = ImageMut::new(layout, bytes).map_err(|_| Status::ERR_VALUE)?;
-    let node = &s.graph.nodes()[s.node as usize];
+    let node = &s.graph.file.nodes()[s.node as usize];
     let lines = crate::core::burnin::lines(node.source_frame, node.mirrored, time.floor() as i64);
     let k = ((2.0 * scale[1]).round() as i32).max(1);
     crate::core::burnin::draw(&mut img, &lines, (16.0 * scale[0]) as i32, (16.0 * scale[1]) as i32, k);

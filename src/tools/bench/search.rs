@@ -3,7 +3,7 @@
 //! long four-handle track.
 
 use crate::core::format::GraphFile;
-use crate::core::traversal::{lost_share, mean_handle_error, reversal_rate, solve, Handle, HandleMode, Search, Start};
+use crate::core::traversal::{reversal_rate, solve, Adjacency, Handle, HandleMode, Search, Start};
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -77,10 +77,11 @@ pub fn run(graph: Option<PathBuf>, frames: usize, speed_frames: usize) -> Result
     };
     let g = crate::storage::open_graph(&path)?;
     let (start, handles) = crate::tools::scenario::hand_and_root(&g, g.meta().width, g.meta().height, frames, [320.0, 40.0], 1.0).context("the graph lacks the scenario's start frame or feature points")?;
+    let adjacency = Adjacency::new(&g);
     let run = |global: bool, handles: &[Handle], frames: usize| {
         let opt = Search { global, ..Search::default() };
         let t = std::time::Instant::now();
-        let p = solve(&g, &start, handles, frames, &opt);
+        let p = solve(&g, &adjacency, &start, handles, frames, &opt);
         (p, t.elapsed().as_secs_f64() * 1000.0)
     };
     let (gp, _) = run(false, &handles, frames);
@@ -91,15 +92,15 @@ pub fn run(graph: Option<PathBuf>, frames: usize, speed_frames: usize) -> Result
     Ok(SearchBench {
         nodes: g.nodes().len(),
         frames,
-        greedy_mean_px: mean_handle_error(&g, &start, &handles, &gp),
-        global_mean_px: mean_handle_error(&g, &start, &handles, &bp),
+        greedy_mean_px: gp.mean_handle_error(),
+        global_mean_px: bp.mean_handle_error(),
         greedy_solve_ms,
         global_solve_ms,
         speed_frames,
         speed_handles: long.len(),
         greedy_reversal_rate: reversal_rate(&gp),
         global_reversal_rate: reversal_rate(&bp),
-        greedy_lost_share: lost_share(&g, &start, &handles, &gp),
-        global_lost_share: lost_share(&g, &start, &handles, &bp),
+        greedy_lost_share: gp.lost_share(),
+        global_lost_share: bp.lost_share(),
     })
 }
