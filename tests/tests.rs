@@ -7,5 +7,6 @@
 mod build;
 mod common;
 mod hostsupport;
+mod learned;
 mod plugin;
 mod synthesis;

@@ -14,12 +14,16 @@
 //! - [`grabcut`]: GrabCut refinement of a mask.
 //! - [`tracking`]: Harris corners tracked by optical flow, re-seeded every N frames (Sec. IV-A).
 //!
+//! Learned matte (pure Rust inference with tract, issue 9):
+//! - [`learned`]: MediaPipe's TFLite person models, prepared for tract and run.
+//!
 //! [`pipeline`] runs the stages in order (`spritegraph build`).
 
 pub mod align;
 pub mod assemble;
 pub mod crossover;
 pub mod grabcut;
+pub mod learned;
 pub mod pipeline;
 pub mod segment;
 pub mod shape;
