@@ -88,7 +88,7 @@ fn selfie_segmenter_matches_the_reference() {
         / mask.len() as f64;
     let person = reference.iter().filter(|&&p| p > 0.5).count();
     let ms = ms_per_call(5, || drop(seg.mask(&input, w, h).unwrap()));
-    eprintln!("selfie: load {load_ms:.0} ms, {ms:.1} ms per call, IoU {agree:.4}, mean |Δp| {mad:.4}, {person} person pixels");
+    eprintln!("selfie: load {load_ms:.0} ms, {ms:.1} ms per call, IoU {agree:.4}, mean |Δp| {mad:.1e}, {person} person pixels");
     assert!(person > 500, "the reference must hold a figure");
     assert!(agree >= 0.9, "mask IoU {agree} against the reference");
     assert!(mad <= 0.02, "mean probability difference {mad}");
@@ -172,4 +172,64 @@ fn garbage_model_file_is_a_clear_error() {
     let err = PoseLandmarker::load(&p).err().expect("must fail");
     assert!(matches!(err, LearnedError::Prepare { .. }), "{err}");
     assert!(err.to_string().contains("broken.tflite"), "{err}");
+}
+
+/// The landscape selfie model has ten `MEAN`s (rewritten as whole-plane average pools) besides
+/// the custom transposed convolution.
+#[test]
+fn landscape_segmenter_matches_the_reference() {
+    let Some(path) = model("selfie_segmentation_landscape.tflite") else {
+        return;
+    };
+    let seg = SelfieSegmenter::load(&path).expect("load");
+    assert_eq!(seg.input_size(), (144, 256));
+    let stats = seg.prepare_stats();
+    assert_eq!(
+        (stats.means_rewritten, stats.transpose_convs_rewritten),
+        (10, 1),
+        "{stats:?}"
+    );
+    let (input, w, h) = rgb("landscape_input.png");
+    let mask = seg.mask(&input, w, h).expect("mask");
+    let reference: Vec<f32> = gray("landscape_reference.png")
+        .iter()
+        .map(|&v| v as f32 / 255.0)
+        .collect();
+    let agree = iou(mask.iter().map(|&p| p > 0.5), reference.iter().map(|&p| p > 0.5));
+    let mad = mask
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (a - b).abs() as f64)
+        .sum::<f64>()
+        / mask.len() as f64;
+    let ms = ms_per_call(5, || drop(seg.mask(&input, w, h).unwrap()));
+    eprintln!("selfie landscape: {ms:.1} ms per call, IoU {agree:.4}, mean |Δp| {mad:.1e}");
+    assert!(
+        reference.iter().filter(|&&p| p > 0.5).count() > 300,
+        "the reference must hold a figure"
+    );
+    assert!(agree >= 0.9, "mask IoU {agree} against the reference");
+    assert!(mad <= 0.02, "mean probability difference {mad}");
+}
+
+/// The lite and heavy pose models prepare and run too; no reference of their own, so only sanity
+/// (a figure is found where the full model finds one) and their speed.
+#[test]
+fn pose_lite_and_heavy_prepare_and_run() {
+    let (input, _, _) = rgb("pose_input.png");
+    for name in ["pose_landmark_lite.tflite", "pose_landmark_heavy.tflite"] {
+        let Some(path) = model(name) else { return };
+        let t = Instant::now();
+        let pose = PoseLandmarker::load(&path).expect("load");
+        let load_ms = t.elapsed().as_secs_f64() * 1e3;
+        let out = pose.run(&input).expect("run");
+        let ms = ms_per_call(3, || drop(pose.run(&input).unwrap()));
+        let fg = out.segmentation.iter().filter(|&&l| l > 0.0).count();
+        eprintln!(
+            "{name}: load {load_ms:.0} ms, {ms:.1} ms per call, presence {:.3}, {fg} mask pixels",
+            out.presence
+        );
+        assert!(out.landmarks.iter().flatten().all(|v| v.is_finite()));
+        assert!(fg > 1000, "{name}: no figure in the segmentation");
+    }
 }

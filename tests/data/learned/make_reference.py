@@ -35,6 +35,12 @@ selfie_in.save(here / "selfie_input.png")
 prob = run("selfie_segmentation.tflite", selfie_in)[0][0, :, :, 0]
 Image.fromarray(np.round(prob * 255).astype(np.uint8)).save(here / "selfie_reference.png")
 
+# Selfie landscape: the whole frame resized to the model's 256x144 (width x height).
+land_in = frame.resize((256, 144), Image.BILINEAR)
+land_in.save(here / "landscape_input.png")
+prob_l = run("selfie_segmentation_landscape.tflite", land_in)[0][0, :, :, 0]
+Image.fromarray(np.round(prob_l * 255).astype(np.uint8)).save(here / "landscape_reference.png")
+
 # Pose: a square crop 1.5x the true mask's box, centred on it, resized to 256x256.
 ys, xs = np.nonzero(truth)
 cx, cy = (xs.min() + xs.max()) / 2, (ys.min() + ys.max()) / 2
@@ -56,4 +62,5 @@ json.dump(
     indent=1,
 )
 print("selfie: mean prob %.3f, pixels > 0.5: %d" % (prob.mean(), (prob > 0.5).sum()))
+print("landscape: pixels > 0.5: %d" % (prob_l > 0.5).sum())
 print("pose: presence %.3f, seg pixels > 0: %d" % (presence, (seg > 0).sum()))
