@@ -12,12 +12,14 @@ fn data(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// The model's path, or `None` (after printing why the test is skipped) when it is absent.
+/// The model's path, or `None` (after printing why the test is skipped) when it is absent. Under
+/// CI (`CI` set, as `.ci/run` is run) the models must be there: `.ci/setup` fetched them.
 fn model(name: &str) -> Option<PathBuf> {
     let p = default_model_dir().join(name);
     if p.is_file() {
         Some(p)
     } else {
+        assert!(std::env::var_os("CI").is_none(), "{} is absent under CI: .ci/setup should have fetched it", p.display());
         eprintln!(
             "SKIPPED: {} is absent (run `.ci/fetch-models` or set SPRITEGRAPH_MODELS)",
             p.display()
@@ -150,9 +152,7 @@ fn pose_landmarker_matches_the_reference() {
 
 #[test]
 fn missing_model_says_how_to_get_it() {
-    let err = SelfieSegmenter::load("/nonexistent/selfie_segmentation.tflite")
-        .err()
-        .expect("must fail");
+    let Err(err) = SelfieSegmenter::load("/nonexistent/selfie_segmentation.tflite") else { panic!("a missing model must fail") };
     assert!(matches!(err, LearnedError::MissingModel { .. }));
     let msg = err.to_string();
     for needle in [
@@ -169,7 +169,7 @@ fn garbage_model_file_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("broken.tflite");
     std::fs::write(&p, b"not a flatbuffer at all").unwrap();
-    let err = PoseLandmarker::load(&p).err().expect("must fail");
+    let Err(err) = PoseLandmarker::load(&p) else { panic!("a broken model must fail") };
     assert!(matches!(err, LearnedError::Prepare { .. }), "{err}");
     assert!(err.to_string().contains("broken.tflite"), "{err}");
 }

@@ -31,20 +31,13 @@ pub enum LearnedError {
     #[error("cannot read model file {}: {source}", path.display())]
     Read { path: PathBuf, source: std::io::Error },
     #[error("cannot prepare model {} for tract: {source}", path.display())]
-    Prepare {
-        path: PathBuf,
-        source: prepare::PrepareError,
-    },
+    Prepare { path: PathBuf, source: prepare::PrepareError },
     #[error("tract cannot load the prepared model {}: {message}", path.display())]
     Load { path: PathBuf, message: String },
     #[error("inference with {} failed: {message}", path.display())]
     Run { path: PathBuf, message: String },
     #[error("{}: expected {expected} bytes of RGB input, got {got}", path.display())]
-    InputSize {
-        path: PathBuf,
-        expected: usize,
-        got: usize,
-    },
+    InputSize { path: PathBuf, expected: usize, got: usize },
 }
 
 /// Where `.ci/fetch-models` puts the models: `$SPRITEGRAPH_MODELS`, else
@@ -73,27 +66,11 @@ impl Net {
         if !path.is_file() {
             return Err(LearnedError::MissingModel { path });
         }
-        let bytes = std::fs::read(&path).map_err(|source| LearnedError::Read {
-            path: path.clone(),
-            source,
-        })?;
-        let (prepared, stats) = prepare::prepare(&bytes).map_err(|source| LearnedError::Prepare {
-            path: path.clone(),
-            source,
-        })?;
-        let load = |e: TractError| LearnedError::Load {
-            path: path.clone(),
-            message: format!("{e:#}"),
-        };
-        let model = tract_tflite::tflite()
-            .model_for_read(&mut &prepared[..])
-            .map_err(load)?;
-        let shape = model
-            .input_fact(0)
-            .map_err(load)?
-            .shape
-            .as_concrete()
-            .map(|s| s.to_vec());
+        let bytes = std::fs::read(&path).map_err(|source| LearnedError::Read { path: path.clone(), source })?;
+        let (prepared, stats) = prepare::prepare(&bytes).map_err(|source| LearnedError::Prepare { path: path.clone(), source })?;
+        let load = |e: TractError| LearnedError::Load { path: path.clone(), message: format!("{e:#}") };
+        let model = tract_tflite::tflite().model_for_read(&mut &prepared[..]).map_err(load)?;
+        let shape = model.input_fact(0).map_err(load)?.shape.as_concrete().map(|s| s.to_vec());
         let size = match shape.as_deref() {
             Some([1, h, w, 3]) => (*h, *w),
             other => {
@@ -101,56 +78,27 @@ impl Net {
                 return Err(LearnedError::Load { path, message });
             }
         };
-        let plan = model
-            .into_optimized()
-            .map_err(load)?
-            .into_runnable()
-            .map_err(load)?;
-        Ok(Net {
-            path,
-            plan,
-            size,
-            stats,
-        })
+        let plan = model.into_optimized().map_err(load)?.into_runnable().map_err(load)?;
+        Ok(Net { path, plan, size, stats })
     }
 
     /// Runs on an RGB image already at the model's input size; returns every output as f32.
     fn run(&self, rgb: &[u8]) -> Result<Vec<Vec<f32>>, LearnedError> {
         let (h, w) = self.size;
         if rgb.len() != h * w * 3 {
-            return Err(LearnedError::InputSize {
-                path: self.path.clone(),
-                expected: h * w * 3,
-                got: rgb.len(),
-            });
+            return Err(LearnedError::InputSize { path: self.path.clone(), expected: h * w * 3, got: rgb.len() });
         }
-        let run = |e: TractError| LearnedError::Run {
-            path: self.path.clone(),
-            message: format!("{e:#}"),
-        };
+        let run = |e: TractError| LearnedError::Run { path: self.path.clone(), message: format!("{e:#}") };
         let data: Vec<f32> = rgb.iter().map(|&v| v as f32 / 255.0).collect();
         let input = Tensor::from_shape(&[1, h, w, 3], &data).map_err(run)?;
         let outputs = self.plan.run(tvec!(input.into())).map_err(run)?;
-        outputs
-            .iter()
-            .map(|t| {
-                Ok(t.cast_to::<f32>()?
-                    .try_as_plain_ram()?
-                    .as_slice::<f32>()?
-                    .to_vec())
-            })
-            .collect::<TractResult<Vec<_>>>()
-            .map_err(run)
+        outputs.iter().map(|t| Ok(t.cast_to::<f32>()?.try_as_plain_ram()?.as_slice::<f32>()?.to_vec())).collect::<TractResult<Vec<_>>>().map_err(run)
     }
 }
 
 impl std::fmt::Debug for Net {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Net")
-            .field("path", &self.path)
-            .field("size", &self.size)
-            .field("stats", &self.stats)
-            .finish()
+        f.debug_struct("Net").field("path", &self.path).field("size", &self.size).field("stats", &self.stats).finish()
     }
 }
 
@@ -162,9 +110,7 @@ pub struct SelfieSegmenter {
 
 impl SelfieSegmenter {
     pub fn load(path: impl AsRef<Path>) -> Result<SelfieSegmenter, LearnedError> {
-        Ok(SelfieSegmenter {
-            net: Net::load(path.as_ref())?,
-        })
+        Ok(SelfieSegmenter { net: Net::load(path.as_ref())? })
     }
 
     /// The model's input size (height, width).
@@ -180,11 +126,7 @@ impl SelfieSegmenter {
     /// Person probabilities in [0, 1] at the input size, row-major, for an RGB image `w`×`h`.
     pub fn mask(&self, rgb: &[u8], w: usize, h: usize) -> Result<Vec<f32>, LearnedError> {
         if rgb.len() != w * h * 3 {
-            return Err(LearnedError::InputSize {
-                path: self.net.path.clone(),
-                expected: w * h * 3,
-                got: rgb.len(),
-            });
+            return Err(LearnedError::InputSize { path: self.net.path.clone(), expected: w * h * 3, got: rgb.len() });
         }
         let (mh, mw) = self.net.size;
         let small = resize_bilinear_u8(rgb, w, h, 3, mw, mh);
@@ -214,9 +156,7 @@ pub struct PoseLandmarker {
 
 impl PoseLandmarker {
     pub fn load(path: impl AsRef<Path>) -> Result<PoseLandmarker, LearnedError> {
-        Ok(PoseLandmarker {
-            net: Net::load(path.as_ref())?,
-        })
+        Ok(PoseLandmarker { net: Net::load(path.as_ref())? })
     }
 
     /// The crop size the model takes (height, width): 256×256.
@@ -232,19 +172,10 @@ impl PoseLandmarker {
     /// Runs on an RGB crop at [`Self::input_size`].
     pub fn run(&self, crop_rgb: &[u8]) -> Result<PoseOutput, LearnedError> {
         let out = self.net.run(crop_rgb)?;
-        let bad = |what: &str| LearnedError::Run {
-            path: self.net.path.clone(),
-            message: format!("unexpected outputs: {what}"),
-        };
+        let bad = |what: &str| LearnedError::Run { path: self.net.path.clone(), message: format!("unexpected outputs: {what}") };
         let (lm, presence, seg) = match &out[..] {
             [lm, p, seg, ..] if lm.len() == 39 * 5 && p.len() == 1 => (lm, p[0], seg),
-            _ => {
-                return Err(bad(&format!(
-                    "{} outputs of sizes {:?}",
-                    out.len(),
-                    out.iter().map(Vec::len).collect::<Vec<_>>()
-                )))
-            }
+            _ => return Err(bad(&format!("{} outputs of sizes {:?}", out.len(), out.iter().map(Vec::len).collect::<Vec<_>>()))),
         };
         let (h, w) = self.net.size;
         if seg.len() != h * w {
@@ -254,25 +185,14 @@ impl PoseLandmarker {
         for (i, l) in landmarks.iter_mut().enumerate() {
             l.copy_from_slice(&lm[i * 5..i * 5 + 5]);
         }
-        Ok(PoseOutput {
-            landmarks,
-            presence,
-            segmentation: seg.clone(),
-        })
+        Ok(PoseOutput { landmarks, presence, segmentation: seg.clone() })
     }
 }
 
-/// Bilinear resize with pixel-centre alignment (half-pixel), clamped at the borders.
-fn resample<T: Copy>(
-    src: &[T],
-    sw: usize,
-    sh: usize,
-    ch: usize,
-    dw: usize,
-    dh: usize,
-    get: impl Fn(T) -> f32,
-    mut put: impl FnMut(f32),
-) {
+/// Bilinear resize with pixel-centre alignment (half-pixel), clamped at the borders. (Plain
+/// arguments: source and destination sizes, channel count, and how to read and write a value.)
+#[allow(clippy::too_many_arguments)]
+fn resample<T: Copy>(src: &[T], sw: usize, sh: usize, ch: usize, dw: usize, dh: usize, get: impl Fn(T) -> f32, mut put: impl FnMut(f32)) {
     let axis = |d: usize, s: usize, n: usize| {
         let x = ((d as f32 + 0.5) * s as f32 / n as f32 - 0.5).clamp(0.0, (s - 1) as f32);
         let x0 = x.floor() as usize;
@@ -298,16 +218,7 @@ pub fn resize_bilinear_u8(src: &[u8], sw: usize, sh: usize, ch: usize, dw: usize
         return src.to_vec();
     }
     let mut out = Vec::with_capacity(dw * dh * ch);
-    resample(
-        src,
-        sw,
-        sh,
-        ch,
-        dw,
-        dh,
-        |v| v as f32,
-        |v| out.push(v.round().clamp(0.0, 255.0) as u8),
-    );
+    resample(src, sw, sh, ch, dw, dh, |v| v as f32, |v| out.push(v.round().clamp(0.0, 255.0) as u8));
     out
 }
 

@@ -13,9 +13,7 @@
 //! Every other operator is copied with its options; an options table this pass does not know is
 //! an error naming the operator, never a silent drop.
 
-use tract_tflite::tflite::{
-    self, ActivationFunctionType, BuiltinOperator, BuiltinOptions, Padding, TensorType,
-};
+use tract_tflite::tflite::{self, ActivationFunctionType, BuiltinOperator, BuiltinOptions, Padding, TensorType};
 
 /// Why a model could not be prepared (the caller adds the file name).
 #[derive(Debug, thiserror::Error)]
@@ -138,17 +136,10 @@ fn opts_of(op: &tflite::Operator) -> Result<Opts, PrepareError> {
         BuiltinOptions::NONE => Opts::None,
         BuiltinOptions::Conv2DOptions => {
             let o = op.builtin_options_as_conv_2_doptions().ok_or_else(missing)?;
-            Opts::Conv {
-                padding: o.padding(),
-                stride: (o.stride_w(), o.stride_h()),
-                act: o.fused_activation_function(),
-                dilation: (o.dilation_w_factor(), o.dilation_h_factor()),
-            }
+            Opts::Conv { padding: o.padding(), stride: (o.stride_w(), o.stride_h()), act: o.fused_activation_function(), dilation: (o.dilation_w_factor(), o.dilation_h_factor()) }
         }
         BuiltinOptions::DepthwiseConv2DOptions => {
-            let o = op
-                .builtin_options_as_depthwise_conv_2_doptions()
-                .ok_or_else(missing)?;
+            let o = op.builtin_options_as_depthwise_conv_2_doptions().ok_or_else(missing)?;
             Opts::Depthwise {
                 padding: o.padding(),
                 stride: (o.stride_w(), o.stride_h()),
@@ -159,66 +150,37 @@ fn opts_of(op: &tflite::Operator) -> Result<Opts, PrepareError> {
         }
         BuiltinOptions::Pool2DOptions => {
             let o = op.builtin_options_as_pool_2_doptions().ok_or_else(missing)?;
-            Opts::Pool {
-                padding: o.padding(),
-                stride: (o.stride_w(), o.stride_h()),
-                filter: (o.filter_width(), o.filter_height()),
-                act: o.fused_activation_function(),
-            }
+            Opts::Pool { padding: o.padding(), stride: (o.stride_w(), o.stride_h()), filter: (o.filter_width(), o.filter_height()), act: o.fused_activation_function() }
         }
         BuiltinOptions::AddOptions => {
             let o = op.builtin_options_as_add_options().ok_or_else(missing)?;
-            Opts::Add {
-                act: o.fused_activation_function(),
-            }
+            Opts::Add { act: o.fused_activation_function() }
         }
         BuiltinOptions::MulOptions => {
             let o = op.builtin_options_as_mul_options().ok_or_else(missing)?;
-            Opts::Mul {
-                act: o.fused_activation_function(),
-            }
+            Opts::Mul { act: o.fused_activation_function() }
         }
         BuiltinOptions::SubOptions => {
             let o = op.builtin_options_as_sub_options().ok_or_else(missing)?;
-            Opts::Sub {
-                act: o.fused_activation_function(),
-            }
+            Opts::Sub { act: o.fused_activation_function() }
         }
         BuiltinOptions::ConcatenationOptions => {
-            let o = op
-                .builtin_options_as_concatenation_options()
-                .ok_or_else(missing)?;
-            Opts::Concat {
-                axis: o.axis(),
-                act: o.fused_activation_function(),
-            }
+            let o = op.builtin_options_as_concatenation_options().ok_or_else(missing)?;
+            Opts::Concat { axis: o.axis(), act: o.fused_activation_function() }
         }
         BuiltinOptions::ResizeBilinearOptions => {
-            let o = op
-                .builtin_options_as_resize_bilinear_options()
-                .ok_or_else(missing)?;
-            Opts::Resize {
-                align_corners: o.align_corners(),
-                half_pixel: o.half_pixel_centers(),
-            }
+            let o = op.builtin_options_as_resize_bilinear_options().ok_or_else(missing)?;
+            Opts::Resize { align_corners: o.align_corners(), half_pixel: o.half_pixel_centers() }
         }
         BuiltinOptions::ReshapeOptions => {
             let o = op.builtin_options_as_reshape_options().ok_or_else(missing)?;
-            Opts::Reshape {
-                new_shape: o.new_shape().map(|v| v.iter().collect()),
-            }
+            Opts::Reshape { new_shape: o.new_shape().map(|v| v.iter().collect()) }
         }
         BuiltinOptions::ReducerOptions => {
             let o = op.builtin_options_as_reducer_options().ok_or_else(missing)?;
-            Opts::Reducer {
-                keep_dims: o.keep_dims(),
-            }
+            Opts::Reducer { keep_dims: o.keep_dims() }
         }
-        BuiltinOptions::PadOptions
-        | BuiltinOptions::PadV2Options
-        | BuiltinOptions::TransposeOptions
-        | BuiltinOptions::HardSwishOptions
-        | BuiltinOptions::DequantizeOptions => Opts::Empty(t),
+        BuiltinOptions::PadOptions | BuiltinOptions::PadV2Options | BuiltinOptions::TransposeOptions | BuiltinOptions::HardSwishOptions | BuiltinOptions::DequantizeOptions => Opts::Empty(t),
         other => return Err(unsupported(format!("operator options {other:?} are not handled"))),
     })
 }
@@ -232,19 +194,12 @@ impl Graph {
             .operator_codes()
             .ok_or_else(|| fb("operator codes"))?
             .iter()
-            .map(|c| OpCode {
-                code: (c.deprecated_builtin_code() as i32).max(c.builtin_code().0),
-                custom: c.custom_code().map(str::to_owned),
-                version: c.version(),
-            })
+            .map(|c| OpCode { code: (c.deprecated_builtin_code() as i32).max(c.builtin_code().0), custom: c.custom_code().map(str::to_owned), version: c.version() })
             .collect();
         let buffers = model.buffers().ok_or_else(|| fb("buffers"))?;
         let subgraphs = model.subgraphs().ok_or_else(|| fb("subgraphs"))?;
         if subgraphs.len() != 1 {
-            return Err(unsupported(format!(
-                "{} subgraphs (one expected)",
-                subgraphs.len()
-            )));
+            return Err(unsupported(format!("{} subgraphs (one expected)", subgraphs.len())));
         }
         let sg = subgraphs.get(0);
         let mut tensors = vec![];
@@ -259,17 +214,10 @@ impl Graph {
             }
             let data = match t.buffer() {
                 0 => None,
-                b => buffers
-                    .get(b as usize)
-                    .data()
-                    .map(|d| d.bytes().to_vec())
-                    .filter(|d| !d.is_empty()),
+                b => buffers.get(b as usize).data().map(|d| d.bytes().to_vec()).filter(|d| !d.is_empty()),
             };
             tensors.push(TensorDef {
-                name: t
-                    .name()
-                    .map(str::to_owned)
-                    .unwrap_or_else(|| format!("tensor_{i}")),
+                name: t.name().map(str::to_owned).unwrap_or_else(|| format!("tensor_{i}")),
                 shape: t.shape().map(|s| s.iter().collect()).unwrap_or_default(),
                 dtype: t.type_(),
                 data,
@@ -309,42 +257,23 @@ impl Graph {
     }
 
     fn opcode(&mut self, code: BuiltinOperator) -> usize {
-        if let Some(i) = self
-            .opcodes
-            .iter()
-            .position(|c| c.code == code.0 && c.custom.is_none())
-        {
+        if let Some(i) = self.opcodes.iter().position(|c| c.code == code.0 && c.custom.is_none()) {
             return i;
         }
-        self.opcodes.push(OpCode {
-            code: code.0,
-            custom: None,
-            version: 1,
-        });
+        self.opcodes.push(OpCode { code: code.0, custom: None, version: 1 });
         self.opcodes.len() - 1
     }
 
     fn add_tensor(&mut self, name: String, shape: Vec<i32>, dtype: TensorType, data: Option<Vec<u8>>) -> i32 {
-        self.tensors.push(TensorDef {
-            name,
-            shape,
-            dtype,
-            data,
-        });
+        self.tensors.push(TensorDef { name, shape, dtype, data });
         self.tensors.len() as i32 - 1
     }
 
     fn const_f32(&self, t: i32) -> Result<Vec<f32>, PrepareError> {
         let def = &self.tensors[t as usize];
         match (&def.data, def.dtype) {
-            (Some(d), TensorType::FLOAT32) => Ok(d
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect()),
-            _ => Err(unsupported(format!(
-                "tensor {} ({}) is not a constant f32",
-                t, def.name
-            ))),
+            (Some(d), TensorType::FLOAT32) => Ok(d.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()),
+            _ => Err(unsupported(format!("tensor {} ({}) is not a constant f32", t, def.name))),
         }
     }
 
@@ -403,16 +332,8 @@ impl Graph {
         }
         let s = &self.tensors[src as usize];
         let data = match (&s.data, s.dtype) {
-            (Some(d), TensorType::FLOAT16) => d
-                .chunks_exact(2)
-                .flat_map(|b| f16_to_f32(u16::from_le_bytes([b[0], b[1]])).to_le_bytes())
-                .collect::<Vec<u8>>(),
-            _ => {
-                return Err(unsupported(format!(
-                    "DEQUANTIZE of {} (only constant f16 is handled)",
-                    s.name
-                )))
-            }
+            (Some(d), TensorType::FLOAT16) => d.chunks_exact(2).flat_map(|b| f16_to_f32(u16::from_le_bytes([b[0], b[1]])).to_le_bytes()).collect::<Vec<u8>>(),
+            _ => return Err(unsupported(format!("DEQUANTIZE of {} (only constant f16 is handled)", s.name))),
         };
         let d = &mut self.tensors[dst as usize];
         d.dtype = TensorType::FLOAT32;
@@ -430,21 +351,13 @@ impl Graph {
         let ws = self.shape(w).to_vec();
         let xs = self.shape(x).to_vec();
         if ws.len() != 4 || ws[1] != 2 || ws[2] != 2 || xs.len() != 4 || xs[0] != 1 {
-            return Err(unsupported(format!(
-                "Convolution2DTransposeBias weights {ws:?} input {xs:?} (2×2 kernel expected)"
-            )));
+            return Err(unsupported(format!("Convolution2DTransposeBias weights {ws:?} input {xs:?} (2×2 kernel expected)")));
         }
         if let Some(o) = &n.custom_options {
             // TfLiteTransposeConvParams { padding, stride_width, stride_height } as raw i32s.
-            let p: Vec<i32> = o
-                .chunks_exact(4)
-                .map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect();
+            let p: Vec<i32> = o.chunks_exact(4).map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
             if p.len() >= 3 && (p[1] != 2 || p[2] != 2) {
-                return Err(unsupported(format!(
-                    "Convolution2DTransposeBias strides {:?} (2 expected)",
-                    &p[1..3]
-                )));
+                return Err(unsupported(format!("Convolution2DTransposeBias strides {:?} (2 expected)", &p[1..3])));
             }
         }
         let (co, ci, h, wd) = (ws[0] as usize, ws[3] as usize, xs[1], xs[2]);
@@ -461,87 +374,29 @@ impl Graph {
                 w2.extend(wv[base..base + ci].iter().flat_map(|v| v.to_le_bytes()));
             }
         }
-        let b2: Vec<u8> = (0..4)
-            .flat_map(|_| bv.iter().flat_map(|v| v.to_le_bytes()))
-            .collect();
+        let b2: Vec<u8> = (0..4).flat_map(|_| bv.iter().flat_map(|v| v.to_le_bytes())).collect();
         let base = self.tensors[y as usize].name.clone();
         let co4 = 4 * co as i32;
-        let ct = self.add_tensor(
-            format!("{base}/prep_w"),
-            vec![co4, 1, 1, ci as i32],
-            TensorType::FLOAT32,
-            Some(w2),
-        );
+        let ct = self.add_tensor(format!("{base}/prep_w"), vec![co4, 1, 1, ci as i32], TensorType::FLOAT32, Some(w2));
         let cb = self.add_tensor(format!("{base}/prep_b"), vec![co4], TensorType::FLOAT32, Some(b2));
-        let t1 = self.add_tensor(
-            format!("{base}/prep_conv"),
-            vec![1, h, wd, co4],
-            TensorType::FLOAT32,
-            None,
-        );
+        let t1 = self.add_tensor(format!("{base}/prep_conv"), vec![1, h, wd, co4], TensorType::FLOAT32, None);
         let s6 = [1, h, wd, 2, 2, co as i32];
         let i32s = |v: &[i32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-        let sh6 = self.add_tensor(
-            format!("{base}/prep_shape6"),
-            vec![6],
-            TensorType::INT32,
-            Some(i32s(&s6)),
-        );
-        let t2 = self.add_tensor(
-            format!("{base}/prep_split"),
-            s6.to_vec(),
-            TensorType::FLOAT32,
-            None,
-        );
-        let perm = self.add_tensor(
-            format!("{base}/prep_perm"),
-            vec![6],
-            TensorType::INT32,
-            Some(i32s(&[0, 1, 3, 2, 4, 5])),
-        );
+        let sh6 = self.add_tensor(format!("{base}/prep_shape6"), vec![6], TensorType::INT32, Some(i32s(&s6)));
+        let t2 = self.add_tensor(format!("{base}/prep_split"), s6.to_vec(), TensorType::FLOAT32, None);
+        let perm = self.add_tensor(format!("{base}/prep_perm"), vec![6], TensorType::INT32, Some(i32s(&[0, 1, 3, 2, 4, 5])));
         let s6t = vec![1, h, 2, wd, 2, co as i32];
         let t3 = self.add_tensor(format!("{base}/prep_interleave"), s6t, TensorType::FLOAT32, None);
         let s4 = [1, 2 * h, 2 * wd, co as i32];
-        let sh4 = self.add_tensor(
-            format!("{base}/prep_shape4"),
-            vec![4],
-            TensorType::INT32,
-            Some(i32s(&s4)),
-        );
+        let sh4 = self.add_tensor(format!("{base}/prep_shape4"), vec![4], TensorType::INT32, Some(i32s(&s4)));
         let conv = self.opcode(BuiltinOperator::CONV_2D);
         let reshape = self.opcode(BuiltinOperator::RESHAPE);
         let transpose = self.opcode(BuiltinOperator::TRANSPOSE);
-        let node = |opcode, inputs: Vec<i32>, outputs: Vec<i32>, opts| Node {
-            opcode,
-            inputs,
-            outputs,
-            opts,
-            custom_options: None,
-        };
+        let node = |opcode, inputs: Vec<i32>, outputs: Vec<i32>, opts| Node { opcode, inputs, outputs, opts, custom_options: None };
         Ok(vec![
-            node(
-                conv,
-                vec![x, ct, cb],
-                vec![t1],
-                Opts::Conv {
-                    padding: Padding::VALID,
-                    stride: (1, 1),
-                    act: ActivationFunctionType::NONE,
-                    dilation: (1, 1),
-                },
-            ),
-            node(
-                reshape,
-                vec![t1, sh6],
-                vec![t2],
-                Opts::Reshape { new_shape: None },
-            ),
-            node(
-                transpose,
-                vec![t2, perm],
-                vec![t3],
-                Opts::Empty(BuiltinOptions::TransposeOptions),
-            ),
+            node(conv, vec![x, ct, cb], vec![t1], Opts::Conv { padding: Padding::VALID, stride: (1, 1), act: ActivationFunctionType::NONE, dilation: (1, 1) }),
+            node(reshape, vec![t1, sh6], vec![t2], Opts::Reshape { new_shape: None }),
+            node(transpose, vec![t2, perm], vec![t3], Opts::Empty(BuiltinOptions::TransposeOptions)),
             node(reshape, vec![t3, sh4], vec![y], Opts::Reshape { new_shape: None }),
         ])
     }
@@ -551,27 +406,17 @@ impl Graph {
         let (x, axes) = (n.inputs[0], n.inputs[1]);
         let xs = self.shape(x).to_vec();
         let ax = self.tensors[axes as usize].data.clone().unwrap_or_default();
-        let mut ax: Vec<i32> = ax
-            .chunks_exact(4)
-            .map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect();
+        let mut ax: Vec<i32> = ax.chunks_exact(4).map(|c| i32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
         ax.sort_unstable();
         let keep = matches!(n.opts, Opts::Reducer { keep_dims: true });
         if xs.len() != 4 || ax != [1, 2] || !keep {
-            return Err(unsupported(format!(
-                "MEAN over axes {ax:?} of {xs:?} keep_dims {keep} (only [1, 2] kept is handled)"
-            )));
+            return Err(unsupported(format!("MEAN over axes {ax:?} of {xs:?} keep_dims {keep} (only [1, 2] kept is handled)")));
         }
         Ok(Node {
             opcode: self.opcode(BuiltinOperator::AVERAGE_POOL_2D),
             inputs: vec![x],
             outputs: n.outputs.clone(),
-            opts: Opts::Pool {
-                padding: Padding::VALID,
-                stride: (1, 1),
-                filter: (xs[2], xs[1]),
-                act: ActivationFunctionType::NONE,
-            },
+            opts: Opts::Pool { padding: Padding::VALID, stride: (1, 1), filter: (xs[2], xs[1]), act: ActivationFunctionType::NONE },
             custom_options: None,
         })
     }
@@ -580,30 +425,18 @@ impl Graph {
     pub fn write(&self) -> Vec<u8> {
         use flatbuffers::{FlatBufferBuilder, WIPOffset};
         let mut fb = FlatBufferBuilder::with_capacity(1 << 20);
-        let mut buffers = vec![tflite::Buffer::create(
-            &mut fb,
-            &tflite::BufferArgs { data: None },
-        )];
+        let mut buffers = vec![tflite::Buffer::create(&mut fb, &tflite::BufferArgs { data: None })];
         let mut tensors = vec![];
         for t in &self.tensors {
             let buffer = match &t.data {
                 Some(d) => {
                     let data = fb.create_vector(d);
-                    buffers.push(tflite::Buffer::create(
-                        &mut fb,
-                        &tflite::BufferArgs { data: Some(data) },
-                    ));
+                    buffers.push(tflite::Buffer::create(&mut fb, &tflite::BufferArgs { data: Some(data) }));
                     buffers.len() as u32 - 1
                 }
                 None => 0,
             };
-            let args = tflite::TensorArgs {
-                shape: Some(fb.create_vector(&t.shape)),
-                type_: t.dtype,
-                buffer,
-                name: Some(fb.create_string(&t.name)),
-                ..Default::default()
-            };
+            let args = tflite::TensorArgs { shape: Some(fb.create_vector(&t.shape)), type_: t.dtype, buffer, name: Some(fb.create_string(&t.name)), ..Default::default() };
             tensors.push(tflite::Tensor::create(&mut fb, &args));
         }
         let mut ops = vec![];
@@ -626,8 +459,7 @@ impl Graph {
             .map(|c| {
                 let custom_code = c.custom.as_ref().map(|s| fb.create_string(s));
                 let args = tflite::OperatorCodeArgs {
-                    deprecated_builtin_code: c.code.min(BuiltinOperator::PLACEHOLDER_FOR_GREATER_OP_CODES.0)
-                        as i8,
+                    deprecated_builtin_code: c.code.min(BuiltinOperator::PLACEHOLDER_FOR_GREATER_OP_CODES.0) as i8,
                     custom_code,
                     version: c.version,
                     builtin_code: BuiltinOperator(c.code),
@@ -657,42 +489,15 @@ impl Graph {
     }
 }
 
-fn write_opts<'a>(
-    fb: &mut flatbuffers::FlatBufferBuilder<'a>,
-    o: &Opts,
-) -> (
-    BuiltinOptions,
-    Option<flatbuffers::WIPOffset<flatbuffers::UnionWIPOffset>>,
-) {
+fn write_opts<'a>(fb: &mut flatbuffers::FlatBufferBuilder<'a>, o: &Opts) -> (BuiltinOptions, Option<flatbuffers::WIPOffset<flatbuffers::UnionWIPOffset>>) {
     use tflite::*;
     match *o {
         Opts::None => (BuiltinOptions::NONE, None),
-        Opts::Conv {
-            padding,
-            stride,
-            act,
-            dilation,
-        } => {
-            let a = Conv2DOptionsArgs {
-                padding,
-                stride_w: stride.0,
-                stride_h: stride.1,
-                fused_activation_function: act,
-                dilation_w_factor: dilation.0,
-                dilation_h_factor: dilation.1,
-            };
-            (
-                BuiltinOptions::Conv2DOptions,
-                Some(Conv2DOptions::create(fb, &a).as_union_value()),
-            )
+        Opts::Conv { padding, stride, act, dilation } => {
+            let a = Conv2DOptionsArgs { padding, stride_w: stride.0, stride_h: stride.1, fused_activation_function: act, dilation_w_factor: dilation.0, dilation_h_factor: dilation.1 };
+            (BuiltinOptions::Conv2DOptions, Some(Conv2DOptions::create(fb, &a).as_union_value()))
         }
-        Opts::Depthwise {
-            padding,
-            stride,
-            multiplier,
-            act,
-            dilation,
-        } => {
+        Opts::Depthwise { padding, stride, multiplier, act, dilation } => {
             let a = DepthwiseConv2DOptionsArgs {
                 padding,
                 stride_w: stride.0,
@@ -702,96 +507,40 @@ fn write_opts<'a>(
                 dilation_w_factor: dilation.0,
                 dilation_h_factor: dilation.1,
             };
-            (
-                BuiltinOptions::DepthwiseConv2DOptions,
-                Some(DepthwiseConv2DOptions::create(fb, &a).as_union_value()),
-            )
+            (BuiltinOptions::DepthwiseConv2DOptions, Some(DepthwiseConv2DOptions::create(fb, &a).as_union_value()))
         }
-        Opts::Pool {
-            padding,
-            stride,
-            filter,
-            act,
-        } => {
-            let a = Pool2DOptionsArgs {
-                padding,
-                stride_w: stride.0,
-                stride_h: stride.1,
-                filter_width: filter.0,
-                filter_height: filter.1,
-                fused_activation_function: act,
-            };
-            (
-                BuiltinOptions::Pool2DOptions,
-                Some(Pool2DOptions::create(fb, &a).as_union_value()),
-            )
+        Opts::Pool { padding, stride, filter, act } => {
+            let a = Pool2DOptionsArgs { padding, stride_w: stride.0, stride_h: stride.1, filter_width: filter.0, filter_height: filter.1, fused_activation_function: act };
+            (BuiltinOptions::Pool2DOptions, Some(Pool2DOptions::create(fb, &a).as_union_value()))
         }
         Opts::Add { act } => {
-            let a = AddOptionsArgs {
-                fused_activation_function: act,
-                pot_scale_int16: true,
-            };
-            (
-                BuiltinOptions::AddOptions,
-                Some(AddOptions::create(fb, &a).as_union_value()),
-            )
+            let a = AddOptionsArgs { fused_activation_function: act, pot_scale_int16: true };
+            (BuiltinOptions::AddOptions, Some(AddOptions::create(fb, &a).as_union_value()))
         }
         Opts::Mul { act } => {
-            let a = MulOptionsArgs {
-                fused_activation_function: act,
-            };
-            (
-                BuiltinOptions::MulOptions,
-                Some(MulOptions::create(fb, &a).as_union_value()),
-            )
+            let a = MulOptionsArgs { fused_activation_function: act };
+            (BuiltinOptions::MulOptions, Some(MulOptions::create(fb, &a).as_union_value()))
         }
         Opts::Sub { act } => {
-            let a = SubOptionsArgs {
-                fused_activation_function: act,
-                pot_scale_int16: true,
-            };
-            (
-                BuiltinOptions::SubOptions,
-                Some(SubOptions::create(fb, &a).as_union_value()),
-            )
+            let a = SubOptionsArgs { fused_activation_function: act, pot_scale_int16: true };
+            (BuiltinOptions::SubOptions, Some(SubOptions::create(fb, &a).as_union_value()))
         }
         Opts::Concat { axis, act } => {
-            let a = ConcatenationOptionsArgs {
-                axis,
-                fused_activation_function: act,
-            };
-            (
-                BuiltinOptions::ConcatenationOptions,
-                Some(ConcatenationOptions::create(fb, &a).as_union_value()),
-            )
+            let a = ConcatenationOptionsArgs { axis, fused_activation_function: act };
+            (BuiltinOptions::ConcatenationOptions, Some(ConcatenationOptions::create(fb, &a).as_union_value()))
         }
-        Opts::Resize {
-            align_corners,
-            half_pixel,
-        } => {
-            let a = ResizeBilinearOptionsArgs {
-                align_corners,
-                half_pixel_centers: half_pixel,
-            };
-            (
-                BuiltinOptions::ResizeBilinearOptions,
-                Some(ResizeBilinearOptions::create(fb, &a).as_union_value()),
-            )
+        Opts::Resize { align_corners, half_pixel } => {
+            let a = ResizeBilinearOptionsArgs { align_corners, half_pixel_centers: half_pixel };
+            (BuiltinOptions::ResizeBilinearOptions, Some(ResizeBilinearOptions::create(fb, &a).as_union_value()))
         }
         Opts::Reshape { ref new_shape } => {
             let new_shape = new_shape.as_ref().map(|s| fb.create_vector(s));
             let a = ReshapeOptionsArgs { new_shape };
-            (
-                BuiltinOptions::ReshapeOptions,
-                Some(ReshapeOptions::create(fb, &a).as_union_value()),
-            )
+            (BuiltinOptions::ReshapeOptions, Some(ReshapeOptions::create(fb, &a).as_union_value()))
         }
         Opts::Reducer { keep_dims } => {
             let a = ReducerOptionsArgs { keep_dims };
-            (
-                BuiltinOptions::ReducerOptions,
-                Some(ReducerOptions::create(fb, &a).as_union_value()),
-            )
+            (BuiltinOptions::ReducerOptions, Some(ReducerOptions::create(fb, &a).as_union_value()))
         }
         Opts::Empty(t) => {
             let start = fb.start_table();
