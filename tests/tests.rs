@@ -8,5 +8,6 @@ mod build;
 mod common;
 mod hostsupport;
 mod learned;
+mod learned_build;
 mod plugin;
 mod synthesis;

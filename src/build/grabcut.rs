@@ -15,6 +15,30 @@ fn cv(e: opencv::Error) -> BuildError {
     BuildError::Segment(e.message)
 }
 
+/// A pixel's prior for [`refine_with_prior`], GrabCut's four labels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Prior {
+    /// Sure background: never foreground.
+    Background,
+    /// Probably background.
+    ProbableBackground,
+    /// Probably foreground.
+    ProbableForeground,
+    /// Sure foreground: always foreground.
+    Foreground,
+}
+
+impl Prior {
+    fn label(self) -> u8 {
+        (match self {
+            Prior::Background => imgproc::GC_BGD,
+            Prior::ProbableBackground => imgproc::GC_PR_BGD,
+            Prior::ProbableForeground => imgproc::GC_PR_FGD,
+            Prior::Foreground => imgproc::GC_FGD,
+        }) as u8
+    }
+}
+
 /// Refines `mask` (full frame, 0/255) inside `region` (x, y, w, h) of the RGB8 `frame` with
 /// `iterations` of GrabCut: mask pixels start as probable foreground, the rest of the region as
 /// probable background, the region's one-pixel border as sure background. Returns the refined
@@ -24,16 +48,32 @@ fn cv(e: opencv::Error) -> BuildError {
 /// [`BuildError::Segment`] if OpenCV fails.
 pub fn refine(frame: &[u8], width: usize, mask: &[u8], region: [usize; 4], iterations: i32) -> Result<Vec<u8>, BuildError> {
     let [rx, ry, rw, rh] = region;
-    let mut bgr = Vec::with_capacity(rw * rh * 3);
     let mut init = Vec::with_capacity(rw * rh);
+    for y in ry..ry + rh {
+        for x in rx..rx + rw {
+            let border = x == rx || y == ry || x == rx + rw - 1 || y == ry + rh - 1;
+            init.push(if border { Prior::Background } else if mask[y * width + x] != 0 { Prior::ProbableForeground } else { Prior::ProbableBackground });
+        }
+    }
+    refine_with_prior(frame, width, &init, region, iterations)
+}
+
+/// Runs `iterations` of GrabCut inside `region` (x, y, w, h) of the RGB8 `frame` (`width` pixels
+/// a row) from the per-pixel `prior` of the region (`w × h`, row-major). Returns the region's
+/// mask (0/255). The prior needs both a foreground and a background label somewhere.
+///
+/// # Errors
+/// [`BuildError::Segment`] if OpenCV fails.
+pub fn refine_with_prior(frame: &[u8], width: usize, prior: &[Prior], region: [usize; 4], iterations: i32) -> Result<Vec<u8>, BuildError> {
+    let [rx, ry, rw, rh] = region;
+    let mut bgr = Vec::with_capacity(rw * rh * 3);
     for y in ry..ry + rh {
         for x in rx..rx + rw {
             let i = (y * width + x) * 3;
             bgr.extend_from_slice(&[frame[i + 2], frame[i + 1], frame[i]]);
-            let border = x == rx || y == ry || x == rx + rw - 1 || y == ry + rh - 1;
-            init.push(if border { imgproc::GC_BGD as u8 } else if mask[y * width + x] != 0 { imgproc::GC_PR_FGD as u8 } else { imgproc::GC_PR_BGD as u8 });
         }
     }
+    let init: Vec<u8> = prior.iter().map(|p| p.label()).collect();
     let img = Mat::new_rows_cols_with_data(rh as i32, (rw * 3) as i32, &bgr).map_err(cv)?;
     let img = img.reshape(3, rh as i32).map_err(cv)?.try_clone().map_err(cv)?;
     let mut m = Mat::new_rows_cols_with_default(rh as i32, rw as i32, CV_8UC1, Scalar::all(0.0)).map_err(cv)?;

@@ -16,6 +16,8 @@
 //!
 //! Learned matte (pure Rust inference with tract, issue 9):
 //! - [`learned`]: MediaPipe's TFLite person models, prepared for tract and run.
+//! - [`person`]: the learned segmenter: the person found, tracked and cut with those models,
+//!   refined by GrabCut.
 //!
 //! [`pipeline`] runs the stages in order (`spritegraph build`).
 
@@ -24,6 +26,7 @@ pub mod assemble;
 pub mod crossover;
 pub mod grabcut;
 pub mod learned;
+pub mod person;
 pub mod pipeline;
 pub mod segment;
 pub mod shape;
@@ -31,4 +34,5 @@ pub mod stats;
 pub mod tracking;
 pub mod video;
 
-pub use pipeline::{build, BuildError, BuildOptions, BuildReport, StageSeconds};
+pub use person::PoseModel;
+pub use pipeline::{build, BuildError, BuildOptions, BuildReport, Segmenter, StageSeconds};

@@ -11,6 +11,7 @@ use super::{grabcut, tracking as points, video};
 use crate::build::assemble::{assemble, AssembleReport, SpriteCut};
 use crate::build::crossover::MatchOptions;
 use crate::core::graph::{BBox, GraphMeta, MotionGraph};
+use crate::build::person::{self, PoseModel};
 use crate::build::segment;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -40,6 +41,15 @@ pub enum BuildError {
         /// The minimum blob area used.
         min_area: usize,
     },
+    /// The learned segmenter found no person in any frame.
+    #[error("no person found in any of the {frames} frames by the learned segmenter (selfie and pose models); try `--seed-box` or `--segmenter classic`")]
+    NoPerson {
+        /// Frames read.
+        frames: usize,
+    },
+    /// A learned model could not be loaded or run.
+    #[error(transparent)]
+    Learned(#[from] super::learned::LearnedError),
     /// A user matte could not be used.
     #[error("matte {path}: {why}")]
     Matte {
@@ -59,6 +69,18 @@ pub enum BuildError {
     Write(#[from] crate::core::format::FormatError),
 }
 
+/// How the figure is cut out of each frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Segmenter {
+    /// MediaPipe's person models, refined by GrabCut ([`super::person`]).
+    Learned,
+    /// Clip-median background, difference mask, GrabCut ([`super::segment`]).
+    #[default]
+    Classic,
+    /// The user's own mattes ([`BuildOptions::mattes`]).
+    Mattes,
+}
+
 /// Build options (validated from the command line).
 #[derive(Debug, Clone)]
 pub struct BuildOptions {
@@ -74,8 +96,16 @@ pub struct BuildOptions {
     pub background_samples: usize,
     /// Seed rectangle x, y, w, h: the figure's box in the first frame.
     pub seed_box: Option<[usize; 4]>,
-    /// Folder of user mattes (one grey image per frame, `NNNN.png` or sorted names).
+    /// Folder of user mattes (one grey image per frame, `NNNN.png` or sorted names); when set,
+    /// the mattes are used whatever `segmenter` says.
     pub mattes: Option<PathBuf>,
+    /// The segmenter (the library default is the classic one; the CLI picks the learned one when
+    /// its models are present).
+    pub segmenter: Segmenter,
+    /// The pose landmark model of the learned segmenter.
+    pub model: PoseModel,
+    /// Where the learned segmenter's models are.
+    pub models: PathBuf,
     /// Crossover matching.
     pub matching: MatchOptions,
     /// Feature points (Sec. IV-A).
@@ -86,7 +116,7 @@ pub struct BuildOptions {
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, matching: MatchOptions::default(), points: points::PointOptions::default(), progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), progress: true }
     }
 }
 
@@ -133,22 +163,76 @@ fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
     pb
 }
 
-/// Cuts the figure out of each frame. Returns per-frame full-frame mattes (0..255) and boxes.
-/// A frame's figure mask (full frame) and its box `[x, y, w, h]`; `None` where no figure was cut.
+/// A frame's figure matte (full frame, 0..255) and its box `[x, y, w, h]`.
 type FrameMask = (Vec<u8>, [usize; 4]);
 
+/// Cuts the figure out of each frame: per-frame full-frame mattes and boxes, `None` where no
+/// figure was cut.
 fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
     let (w, h) = (frames.width as usize, frames.height as usize);
-    let n = frames.rgb.len();
-    if let Some(dir) = &opts.mattes {
-        return user_mattes(dir, w, h, n, pb);
+    match (&opts.mattes, opts.segmenter) {
+        (Some(dir), _) => user_mattes(dir, w, h, frames.rgb.len(), pb),
+        (None, Segmenter::Mattes) => Err(BuildError::BadOption("the mattes segmenter needs a folder of mattes (--mattes DIR)".into())),
+        (None, Segmenter::Classic) => classic_frames(frames, opts, pb),
+        (None, Segmenter::Learned) => learned_frames(frames, opts, pb),
     }
-    let step = (n / opts.background_samples.max(1)).max(1);
+}
+
+/// The learned segmenter: the person tracked through the clip in order (sequential), then each
+/// frame's probability refined by GrabCut (parallel).
+fn learned_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
+    let (w, h) = (frames.width as usize, frames.height as usize);
+    let mut tracker = person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?;
+    let probs = frames
+        .rgb
+        .iter()
+        .map(|f| {
+            let p = tracker.next(f, w, h);
+            pb.inc(1);
+            p
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    probs
+        .into_par_iter()
+        .zip(frames.rgb.par_iter())
+        .map(|(p, f)| match p {
+            None => Ok(None),
+            Some(p) => {
+                let mask = person::refine(f, w, &p, opts.grabcut_iterations)?;
+                Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
+            }
+        })
+        .collect()
+}
+
+/// The main figure of a region's mask (0/255, region-sized), holes filled, with a soft edge,
+/// pasted into a full `w`×`h` matte, and its box (one pixel wider than the hard mask).
+fn matte_in_region(mask: &[u8], region: [usize; 4], w: usize, h: usize, min_area: usize) -> Option<FrameMask> {
+    let [rx, ry, rw, rh] = region;
+    let (m, kb) = segment::main_figure(mask, rw, rh, min_area, None)?;
+    let m = segment::fill_holes(&m, rw, rh);
+    let matte = segment::feather(&m, rw, rh);
+    let mut full = vec![0u8; w * h];
+    for y in 0..rh {
+        full[(ry + y) * w + rx..(ry + y) * w + rx + rw].copy_from_slice(&matte[y * rw..(y + 1) * rw]);
+    }
+    let bx = (rx + kb[0]).saturating_sub(1);
+    let by = (ry + kb[1]).saturating_sub(1);
+    let bx1 = (rx + kb[0] + kb[2] + 1).min(w);
+    let by1 = (ry + kb[1] + kb[3] + 1).min(h);
+    Some((full, [bx, by, bx1 - bx, by1 - by]))
+}
+
+/// The classic segmenter: clip-median background, difference mask, the figure tracked by its
+/// box, GrabCut, soft edge.
+fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
+    let (w, h) = (frames.width as usize, frames.height as usize);
+    let step = (frames.rgb.len() / opts.background_samples.max(1)).max(1);
     let sampled: Vec<&[u8]> = frames.rgb.iter().step_by(step).map(|f| &f[..]).collect();
     let bg = segment::median_background(&sampled, w, h);
     // Tracking is sequential (each frame starts from the last box); it is cheap.
     let mut prev = opts.seed_box;
-    let mut coarse = Vec::with_capacity(n);
+    let mut coarse = Vec::with_capacity(frames.rgb.len());
     for f in &frames.rgb {
         let diff = segment::difference_mask(f, &bg, opts.threshold);
         let fig = segment::main_figure(&diff, w, h, opts.min_area, prev);
@@ -179,21 +263,7 @@ fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
                         }
                         crop = grabcut::refine(f, w, &full, [rx, ry, rw, rh], opts.grabcut_iterations)?;
                     }
-                    let kept = segment::main_figure(&crop, rw, rh, opts.min_area / 4, None);
-                    kept.map(|(m, kb)| {
-                        let m = segment::fill_holes(&m, rw, rh);
-                        let matte = segment::feather(&m, rw, rh);
-                        let mut full = vec![0u8; w * h];
-                        for y in 0..rh {
-                            full[(ry + y) * w + rx..(ry + y) * w + rx + rw].copy_from_slice(&matte[y * rw..(y + 1) * rw]);
-                        }
-                        // Box of the feathered matte (one pixel wider than the hard mask).
-                        let bx = (rx + kb[0]).saturating_sub(1);
-                        let by = (ry + kb[1]).saturating_sub(1);
-                        let bx1 = (rx + kb[0] + kb[2] + 1).min(w);
-                        let by1 = (ry + kb[1] + kb[3] + 1).min(h);
-                        (full, [bx, by, bx1 - bx, by1 - by])
-                    })
+                    matte_in_region(&crop, [rx, ry, rw, rh], w, h, opts.min_area / 4)
                 }
             };
             pb.inc(1);
@@ -263,6 +333,8 @@ fn graph_meta(input: &Path, frames: &video::Frames, opts: &BuildOptions) -> Grap
         ("threshold", opts.threshold.to_string()),
         ("min_area", opts.min_area.to_string()),
         ("grabcut_iterations", opts.grabcut_iterations.to_string()),
+        ("segmenter", if opts.mattes.is_some() { "mattes".to_string() } else { format!("{:?}", opts.segmenter).to_lowercase() }),
+        ("pose_model", format!("{:?}", opts.model).to_lowercase()),
         ("max_aspect", opts.matching.max_aspect.to_string()),
         ("max_shape", opts.matching.max_shape.to_string()),
         ("max_colour", opts.matching.max_colour.to_string()),
@@ -304,6 +376,9 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let (cuts, masks) = cut_sprites(&frames, cuts_full, opts.read.first);
     seconds.segment = t.elapsed().as_secs_f64();
     if cuts.is_empty() {
+        if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
+            return Err(BuildError::NoPerson { frames: frames.rgb.len() });
+        }
         return Err(BuildError::NoFigure { min_area: opts.min_area });
     }
 

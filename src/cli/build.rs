@@ -36,9 +36,22 @@ pub struct BuildArgs {
     /// GrabCut iterations refining each frame's mask (0: background model only).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(0..=10))]
     grabcut_iterations: i32,
-    /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation.
+    /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation
+    /// (the same as `--segmenter mattes`).
     #[arg(long)]
     mattes: Option<PathBuf>,
+    /// How the figure is cut out: `learned` (MediaPipe's person models refined by GrabCut),
+    /// `classic` (clip-median background, GrabCut) or `mattes` (`--mattes DIR`). Default: learned
+    /// when its models are in the model folder, else classic.
+    #[arg(long, value_enum)]
+    segmenter: Option<SegmenterArg>,
+    /// The learned segmenter's pose landmark model.
+    #[arg(long, value_enum, default_value_t = ModelArg::Full)]
+    model: ModelArg,
+    /// Folder of the learned segmenter's models (default: $SPRITEGRAPH_MODELS, else
+    /// ~/.cache/spritegraph/models, where `.ci/fetch-models` puts them).
+    #[arg(long)]
+    models: Option<PathBuf>,
     /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too).
     #[arg(long, value_parser = super::parse_rect)]
     seed_box: Option<[u32; 4]>,
@@ -83,6 +96,45 @@ pub struct BuildArgs {
     json: bool,
 }
 
+/// `--segmenter`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum SegmenterArg {
+    Learned,
+    Classic,
+    Mattes,
+}
+
+/// `--model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ModelArg {
+    Lite,
+    Full,
+    Heavy,
+}
+
+/// The segmenter from `--segmenter`, `--mattes` and which models are present (a one-line note on
+/// stderr when the default falls back to classic).
+fn choose_segmenter(a: &BuildArgs, models: &std::path::Path, model: spritegraph::build::PoseModel) -> Result<spritegraph::build::Segmenter> {
+    use spritegraph::build::Segmenter;
+    Ok(match (a.segmenter, &a.mattes) {
+        (None | Some(SegmenterArg::Mattes), Some(_)) => Segmenter::Mattes,
+        (Some(SegmenterArg::Mattes), None) => bail!("--segmenter mattes needs --mattes DIR"),
+        (Some(s), Some(_)) => bail!("--mattes is the mattes segmenter; it cannot go with --segmenter {s:?}"),
+        (Some(SegmenterArg::Learned), None) => Segmenter::Learned,
+        (Some(SegmenterArg::Classic), None) => Segmenter::Classic,
+        (None, None) => {
+            let files = spritegraph::build::person::model_files(models, model);
+            match files.iter().find(|(_, ok)| !ok) {
+                None => Segmenter::Learned,
+                Some((p, _)) => {
+                    eprintln!("note: {} is absent, so using the classic segmenter; run `.ci/fetch-models` (or pass --models DIR) for the learned one, or pass --segmenter classic to silence this", p.display());
+                    Segmenter::Classic
+                }
+            }
+        }
+    })
+}
+
 /// Validates the arguments into the pipeline's options.
 fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
     use spritegraph::build::{video::ReadOptions, BuildOptions};
@@ -106,6 +158,15 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         progress: super::show_progress(a.quiet || a.json),
         ..BuildOptions::default()
     };
+    o.model = match a.model {
+        ModelArg::Lite => spritegraph::build::PoseModel::Lite,
+        ModelArg::Full => spritegraph::build::PoseModel::Full,
+        ModelArg::Heavy => spritegraph::build::PoseModel::Heavy,
+    };
+    if let Some(m) = &a.models {
+        o.models = m.clone();
+    }
+    o.segmenter = choose_segmenter(a, &o.models, o.model)?;
     o.matching.max_aspect = a.max_aspect;
     o.matching.max_shape = a.max_shape;
     o.matching.max_colour = a.max_colour;

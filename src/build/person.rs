@@ -1,0 +1,363 @@
+//! The learned segmenter of `spritegraph build --segmenter learned` (issue 9): the person found
+//! and tracked with MediaPipe's models ([`super::learned`]), refined at full resolution by graph
+//! cut ([`super::grabcut`], GrabCut with the learned probability as its prior).
+//!
+//! Per frame, in order:
+//! 1. with no track (the first frame, or after the person was lost) the selfie model runs on the
+//!    whole frame; its largest blob above 0.5 (or the one overlapping the seed box, then the last
+//!    box seen) is the person's box;
+//! 2. a square crop around the box (side 1.25 × its larger side, padded with black past the
+//!    frame) goes through the pose landmark model at 256×256; the sigmoid of its segmentation
+//!    logits is the person probability in the crop; a presence below 0.5 means lost: the selfie
+//!    model looks again in the same frame, and if the pose model still finds nobody the selfie
+//!    model's figure is taken for that frame (the frame has no figure if the selfie model finds
+//!    none either);
+//! 3. the box of the visible landmarks, grown by 25 %, is the next frame's box (the crop tracks
+//!    the person);
+//! 4. the probability, mapped back to the frame and blended 0.7/0.3 with the previous frame's
+//!    (damping flicker), is GrabCut's prior ([`refine`]): sure foreground above 0.9, probable
+//!    foreground above 0.5, probable background above 0.1, else background; the largest
+//!    component is kept and gets the classic path's soft edge.
+//!
+//! Plain Rust apart from the models (tract) and GrabCut (OpenCV, in `grabcut`).
+
+use super::grabcut::{self, Prior};
+use super::learned::{LearnedError, PoseLandmarker, PoseOutput, SelfieSegmenter};
+use super::{segment, BuildError};
+use std::path::{Path, PathBuf};
+
+/// The selfie segmentation model's file name.
+pub const SELFIE_MODEL: &str = "selfie_segmentation.tflite";
+
+/// Which pose landmark model runs on the crop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PoseModel {
+    /// `pose_landmark_lite.tflite`: fastest.
+    Lite,
+    /// `pose_landmark_full.tflite`.
+    #[default]
+    Full,
+    /// `pose_landmark_heavy.tflite`: slowest.
+    Heavy,
+}
+
+impl PoseModel {
+    /// The model's file name.
+    #[must_use]
+    pub fn file_name(self) -> &'static str {
+        match self {
+            PoseModel::Lite => "pose_landmark_lite.tflite",
+            PoseModel::Full => "pose_landmark_full.tflite",
+            PoseModel::Heavy => "pose_landmark_heavy.tflite",
+        }
+    }
+}
+
+/// The model files the learned segmenter needs in `dir`, and whether each is there.
+#[must_use]
+pub fn model_files(dir: &Path, model: PoseModel) -> Vec<(PathBuf, bool)> {
+    [SELFIE_MODEL, model.file_name()].iter().map(|f| dir.join(f)).map(|p| { let ok = p.is_file(); (p, ok) }).collect()
+}
+
+/// The person probability of one frame inside its crop region (the crop square clipped to the
+/// frame): `region` x, y, w, h in frame pixels, `prob` 0..=255 per region pixel, row-major.
+#[derive(Debug, Clone)]
+pub struct PersonProb {
+    /// Region x, y, w, h.
+    pub region: [usize; 4],
+    /// Probability × 255 per region pixel.
+    pub prob: Vec<u8>,
+}
+
+impl PersonProb {
+    /// The probability (0..=255) at frame pixel `(x, y)`, 0 outside the region.
+    fn at(&self, x: usize, y: usize) -> u8 {
+        let [rx, ry, rw, rh] = self.region;
+        if x < rx || y < ry || x >= rx + rw || y >= ry + rh {
+            0
+        } else {
+            self.prob[(y - ry) * rw + x - rx]
+        }
+    }
+}
+
+/// A square in frame pixels (may reach past the frame): top-left corner and side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Square {
+    x: f32,
+    y: f32,
+    side: f32,
+}
+
+impl Square {
+    /// The crop around a box `[x0, y0, x1, y1]`: same centre, side 1.25 × the larger side.
+    fn around(b: [f32; 4]) -> Square {
+        let side = (1.25 * (b[2] - b[0]).max(b[3] - b[1])).max(16.0);
+        Square { x: (b[0] + b[2] - side) / 2.0, y: (b[1] + b[3] - side) / 2.0, side }
+    }
+
+    /// The square clipped to a `w`×`h` frame, x, y, w, h; `None` if nothing is left.
+    fn region(&self, w: usize, h: usize) -> Option<[usize; 4]> {
+        let x0 = self.x.max(0.0).floor() as usize;
+        let y0 = self.y.max(0.0).floor() as usize;
+        let x1 = ((self.x + self.side).ceil().max(0.0) as usize).min(w);
+        let y1 = ((self.y + self.side).ceil().max(0.0) as usize).min(h);
+        (x1 > x0 + 2 && y1 > y0 + 2).then(|| [x0, y0, x1 - x0, y1 - y0])
+    }
+}
+
+fn sigmoid(v: f32) -> f32 {
+    1.0 / (1.0 + (-v).exp())
+}
+
+/// Bilinear sample of a one-channel `n`×`n` map at continuous pixel coordinates (centres at
+/// +0.5), clamped at the borders.
+fn sample(map: &[f32], n: usize, u: f32, v: f32) -> f32 {
+    let u = (u - 0.5).clamp(0.0, (n - 1) as f32);
+    let v = (v - 0.5).clamp(0.0, (n - 1) as f32);
+    let (u0, v0) = (u.floor() as usize, v.floor() as usize);
+    let (u1, v1) = ((u0 + 1).min(n - 1), (v0 + 1).min(n - 1));
+    let (fu, fv) = (u - u0 as f32, v - v0 as f32);
+    let top = map[v0 * n + u0] * (1.0 - fu) + map[v0 * n + u1] * fu;
+    let bottom = map[v1 * n + u0] * (1.0 - fu) + map[v1 * n + u1] * fu;
+    top * (1.0 - fv) + bottom * fv
+}
+
+/// The `n`×`n` RGB crop of `sq` from an RGB8 frame, bilinear, black past the frame.
+fn crop_rgb(frame: &[u8], w: usize, h: usize, sq: Square, n: usize) -> Vec<u8> {
+    let scale = sq.side / n as f32;
+    let mut out = vec![0u8; n * n * 3];
+    let px = |x: i64, y: i64, c: usize| -> f32 {
+        if x < 0 || y < 0 || x as usize >= w || y as usize >= h {
+            0.0
+        } else {
+            f32::from(frame[(y as usize * w + x as usize) * 3 + c])
+        }
+    };
+    for v in 0..n {
+        let fy = sq.y + (v as f32 + 0.5) * scale - 0.5;
+        let (y0, ty) = (fy.floor() as i64, fy - fy.floor());
+        for u in 0..n {
+            let fx = sq.x + (u as f32 + 0.5) * scale - 0.5;
+            let (x0, tx) = (fx.floor() as i64, fx - fx.floor());
+            for c in 0..3 {
+                let top = px(x0, y0, c) * (1.0 - tx) + px(x0 + 1, y0, c) * tx;
+                let bottom = px(x0, y0 + 1, c) * (1.0 - tx) + px(x0 + 1, y0 + 1, c) * tx;
+                out[(v * n + u) * 3 + c] = (top * (1.0 - ty) + bottom * ty).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+    out
+}
+
+/// The pose model's person probability mapped from the crop `sq` back to the frame (inside the
+/// crop's region), or `None` if the crop is off the frame.
+fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Option<PersonProb> {
+    let region = sq.region(w, h)?;
+    let [rx, ry, rw, rh] = region;
+    let k = n as f32 / sq.side;
+    let mut prob = Vec::with_capacity(rw * rh);
+    for y in ry..ry + rh {
+        let v = (y as f32 + 0.5 - sq.y) * k;
+        for x in rx..rx + rw {
+            let u = (x as f32 + 0.5 - sq.x) * k;
+            let inside = u >= 0.0 && v >= 0.0 && u < n as f32 && v < n as f32;
+            let p = if inside { sigmoid(sample(logits, n, u, v)) } else { 0.0 };
+            prob.push((p * 255.0).round() as u8);
+        }
+    }
+    Some(PersonProb { region, prob })
+}
+
+/// The box `[x0, y0, x1, y1]` (frame pixels) of the visible body landmarks (visibility above
+/// 0.5), grown by 25 % about its centre; `None` with fewer than four visible.
+fn landmark_box(out: &PoseOutput, sq: Square, n: usize) -> Option<[f32; 4]> {
+    let k = sq.side / n as f32;
+    let pts: Vec<(f32, f32)> = out.landmarks[..33].iter().filter(|l| sigmoid(l[3]) > 0.5).map(|l| (sq.x + l[0] * k, sq.y + l[1] * k)).collect();
+    if pts.len() < 4 {
+        return None;
+    }
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for (x, y) in pts {
+        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+    }
+    let (gx, gy) = ((x1 - x0) * 0.125, (y1 - y0) * 0.125);
+    Some([x0 - gx, y0 - gy, x1 + gx, y1 + gy])
+}
+
+/// The box `[x0, y0, x1, y1]` of a probability map's pixels above one half.
+fn prob_box(p: &PersonProb) -> Option<[f32; 4]> {
+    let [rx, ry, rw, _] = p.region;
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (i, _) in p.prob.iter().enumerate().filter(|(_, v)| **v > 127) {
+        let (x, y) = (rx + i % rw, ry + i / rw);
+        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+    }
+    (x0 != usize::MAX).then(|| [x0 as f32, y0 as f32, (x1 + 1) as f32, (y1 + 1) as f32])
+}
+
+/// Follows one person through a clip, frame by frame (see the module documentation).
+#[derive(Debug)]
+pub struct PersonTracker {
+    selfie: SelfieSegmenter,
+    pose: PoseLandmarker,
+    /// Smallest selfie blob taken for a person, pixels.
+    min_area: usize,
+    /// The box the person should be in when detecting: the seed box, then the last box seen.
+    hint: Option<[usize; 4]>,
+    /// The crop for the next frame, from this frame's landmarks.
+    track: Option<Square>,
+    /// The previous frame's (damped) probability, if it had a person.
+    prev: Option<PersonProb>,
+    /// Frames where the pose model lost the person and the selfie model looked again.
+    pub redetections: usize,
+    /// Frames cut by the selfie model's probability alone (the pose model saw nobody there).
+    pub selfie_frames: usize,
+}
+
+impl PersonTracker {
+    /// Loads the selfie model and the pose `model` from `dir`.
+    ///
+    /// # Errors
+    /// [`LearnedError`] if a model is missing or cannot be loaded.
+    pub fn load(dir: &Path, model: PoseModel, seed_box: Option<[usize; 4]>, min_area: usize) -> Result<PersonTracker, LearnedError> {
+        let selfie = SelfieSegmenter::load(dir.join(SELFIE_MODEL))?;
+        let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
+        Ok(PersonTracker { selfie, pose, min_area, hint: seed_box, track: None, prev: None, redetections: 0, selfie_frames: 0 })
+    }
+
+    /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
+    /// selfie probability inside the crop around it.
+    fn detect(&self, frame: &[u8], w: usize, h: usize) -> Result<Option<([f32; 4], Option<PersonProb>)>, LearnedError> {
+        let p = self.selfie.mask(frame, w, h)?;
+        let mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
+        let Some((keep, b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint) else { return Ok(None) };
+        let bx = [b[0] as f32, b[1] as f32, (b[0] + b[2]) as f32, (b[1] + b[3]) as f32];
+        let prob = Square::around(bx).region(w, h).map(|region| {
+            let [rx, ry, rw, rh] = region;
+            let prob = (0..rw * rh).map(|i| (rx + i % rw) + (ry + i / rw) * w).map(|j| if keep[j] != 0 { (p[j] * 255.0).round() as u8 } else { (p[j].min(0.5) * 255.0) as u8 }).collect();
+            PersonProb { region, prob }
+        });
+        Ok(Some((bx, prob)))
+    }
+
+    /// The next frame's person probability (damped), or `None` when it has no person.
+    ///
+    /// # Errors
+    /// [`LearnedError`] if a model fails to run.
+    pub fn next(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<PersonProb>, LearnedError> {
+        let n = self.pose.input_size().0;
+        let found = loop {
+            let tracked = self.track.is_some();
+            let (sq, selfie) = match self.track.take() {
+                Some(sq) => (sq, None),
+                None => match self.detect(frame, w, h)? {
+                    Some((b, selfie)) => (Square::around(b), selfie),
+                    None => break None,
+                },
+            };
+            let out = self.pose.run(&crop_rgb(frame, w, h, sq, n))?;
+            let prob = if out.presence >= 0.5 { prob_in_frame(&out.segmentation, n, sq, w, h) } else { None };
+            if let Some(prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) {
+                self.track = landmark_box(&out, sq, n).or_else(|| prob_box(&prob)).map(Square::around);
+                break Some(prob);
+            }
+            if !tracked {
+                // The pose model does not see the person the selfie model found: take the
+                // selfie model's figure for this frame, and look again next frame.
+                self.selfie_frames += 1;
+                break selfie;
+            }
+            self.redetections += 1;
+        };
+        let Some(mut prob) = found else {
+            self.prev = None;
+            return Ok(None);
+        };
+        if let Some(prev) = &self.prev {
+            let [rx, ry, rw, _] = prob.region;
+            for (i, v) in prob.prob.iter_mut().enumerate() {
+                let old = prev.at(rx + i % rw, ry + i / rw);
+                *v = (0.7 * f32::from(*v) + 0.3 * f32::from(old)).round() as u8;
+            }
+        }
+        if let Some(b) = prob_box(&prob) {
+            self.hint = Some([b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize]);
+        }
+        self.prev = Some(prob.clone());
+        Ok(Some(prob))
+    }
+}
+
+/// GrabCut's prior from a probability (0..=255): sure foreground above 0.9, probable foreground
+/// above 0.5, probable background above 0.1, else background.
+fn prior_of(p: u8) -> Prior {
+    match p {
+        230..=255 => Prior::Foreground,
+        128..=229 => Prior::ProbableForeground,
+        26..=127 => Prior::ProbableBackground,
+        _ => Prior::Background,
+    }
+}
+
+/// Refines a frame's person probability into the figure's mask inside its region (0/255,
+/// region-sized): GrabCut with the probability as its prior (`iterations` of it; 0 = the
+/// probability above one half).
+///
+/// # Errors
+/// [`BuildError::Segment`] if OpenCV fails.
+pub fn refine(frame: &[u8], w: usize, p: &PersonProb, iterations: i32) -> Result<Vec<u8>, BuildError> {
+    let prior: Vec<Prior> = p.prob.iter().map(|v| prior_of(*v)).collect();
+    let fg = prior.iter().any(|q| matches!(q, Prior::Foreground | Prior::ProbableForeground));
+    let bg = prior.iter().any(|q| matches!(q, Prior::Background | Prior::ProbableBackground));
+    if iterations > 0 && fg && bg {
+        grabcut::refine_with_prior(frame, w, &prior, p.region, iterations)
+    } else {
+        Ok(p.prob.iter().map(|v| if *v > 127 { 255 } else { 0 }).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn square_around_a_box_and_its_region() {
+        let sq = Square::around([100.0, 50.0, 140.0, 250.0]);
+        assert_eq!(sq.side, 250.0);
+        assert_eq!((sq.x + sq.side / 2.0, sq.y + sq.side / 2.0), (120.0, 150.0));
+        assert_eq!(sq.region(640, 480), Some([0, 25, 245, 250]));
+        assert_eq!(Square { x: 700.0, y: 0.0, side: 20.0 }.region(640, 480), None);
+    }
+
+    #[test]
+    fn crop_and_back_round_trip() {
+        // A frame with a bright square; the crop sees it where the square maps, and a logit map
+        // that is positive exactly there maps back onto it.
+        let (w, h) = (64, 48);
+        let mut frame = vec![0u8; w * h * 3];
+        for y in 10..30 {
+            for x in 20..40 {
+                frame[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[255, 255, 255]);
+            }
+        }
+        let sq = Square { x: 10.0, y: 0.0, side: 40.0 };
+        let n = 40;
+        let crop = crop_rgb(&frame, w, h, sq, n);
+        assert_eq!(crop[(15 * n + 15) * 3], 255);
+        assert_eq!(crop[(5 * n + 5) * 3], 0);
+        let logits: Vec<f32> = (0..n * n).map(|i| if crop[i * 3] > 127 { 8.0 } else { -8.0 }).collect();
+        let p = prob_in_frame(&logits, n, sq, w, h).unwrap();
+        assert_eq!(p.region, [10, 0, 40, 40]);
+        assert!(p.at(25, 15) > 250 && p.at(12, 5) < 5 && p.at(5, 5) == 0);
+        assert_eq!(prob_box(&p), Some([20.0, 10.0, 40.0, 30.0]));
+    }
+
+    #[test]
+    fn priors_follow_the_thresholds() {
+        assert_eq!(prior_of(240), Prior::Foreground);
+        assert_eq!(prior_of(200), Prior::ProbableForeground);
+        assert_eq!(prior_of(60), Prior::ProbableBackground);
+        assert_eq!(prior_of(10), Prior::Background);
+    }
+}
