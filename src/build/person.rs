@@ -196,6 +196,10 @@ fn prob_box(p: &PersonProb) -> Option<[f32; 4]> {
     (x0 != usize::MAX).then(|| [x0 as f32, y0 as f32, (x1 + 1) as f32, (y1 + 1) as f32])
 }
 
+/// A selfie detection: the person's box `[x0, y0, x1, y1]` and the selfie probability in the
+/// crop around it.
+type Detection = ([f32; 4], Option<PersonProb>);
+
 /// Follows one person through a clip, frame by frame (see the module documentation).
 #[derive(Debug)]
 pub struct PersonTracker {
@@ -228,7 +232,7 @@ impl PersonTracker {
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
     /// selfie probability inside the crop around it.
-    fn detect(&self, frame: &[u8], w: usize, h: usize) -> Result<Option<([f32; 4], Option<PersonProb>)>, LearnedError> {
+    fn detect(&self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
         let p = self.selfie.mask(frame, w, h)?;
         let mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
         let Some((keep, b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint) else { return Ok(None) };
