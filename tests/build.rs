@@ -177,7 +177,14 @@ fn bad_input_gives_clear_errors_and_no_output_file() {
     for f in 0..6 {
         img.save(still.join(format!("f_{f:04}.png"))).unwrap();
     }
-    fails_with(&["build".as_ref(), still.join("f_%04d.png").as_os_str(), "-o".as_ref(), o, "-q".as_ref()], "no moving figure");
+    fails_with(&["build".as_ref(), still.join("f_%04d.png").as_os_str(), "-o".as_ref(), o, "-q".as_ref(), "--segmenter".as_ref(), "classic".as_ref()], "no moving figure");
+    // The learned segmenter says so in its own words (where its models are).
+    let models = spritegraph::build::learned::default_model_dir();
+    if spritegraph::build::person::model_files(&models, spritegraph::build::PoseModel::Full).iter().all(|(_, ok)| *ok) {
+        fails_with(&["build".as_ref(), still.join("f_%04d.png").as_os_str(), "-o".as_ref(), o, "-q".as_ref(), "--segmenter".as_ref(), "learned".as_ref()], "no person found");
+    }
+    // Contradictory segmenter options are clear errors.
+    fails_with(&["build".as_ref(), still.join("f_%04d.png").as_os_str(), "-o".as_ref(), o, "--segmenter".as_ref(), "mattes".as_ref()], "needs --mattes");
     // An unwritable destination.
     let b = built();
     fails_with(&["build".as_ref(), b.root.join("frames/frame_%04d.png").as_os_str(), "-o".as_ref(), "/nonexistent-dir/x.sgraph".as_ref(), "--last".as_ref(), "30".as_ref(), "-q".as_ref()], "no such folder");
