@@ -200,6 +200,15 @@ fn prob_box(p: &PersonProb) -> Option<[f32; 4]> {
 /// crop around it.
 type Detection = ([f32; 4], Option<PersonProb>);
 
+/// How often the tracker had to fall back, over a clip.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TrackCounts {
+    /// Frames where the pose model lost the person and the selfie model looked again.
+    pub redetections: usize,
+    /// Frames cut by the selfie model's probability alone (the pose model saw nobody there).
+    pub selfie_frames: usize,
+}
+
 /// Follows one person through a clip, frame by frame (see the module documentation).
 #[derive(Debug)]
 pub struct PersonTracker {
@@ -243,6 +252,12 @@ impl PersonTracker {
             PersonProb { region, prob }
         });
         Ok(Some((bx, prob)))
+    }
+
+    /// The fall-backs so far.
+    #[must_use]
+    pub fn counts(&self) -> TrackCounts {
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames }
     }
 
     /// The next frame's person probability (damped), or `None` when it has no person.

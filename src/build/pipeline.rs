@@ -154,6 +154,8 @@ pub struct BuildReport {
     pub width: u32,
     /// The tracked points per cut (frame pixels) and sequential correspondences.
     pub frame_points: points::FramePoints,
+    /// The learned segmenter's fall-backs (`None` with another segmenter).
+    pub learned: Option<person::TrackCounts>,
 }
 
 fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
@@ -168,19 +170,19 @@ type FrameMask = (Vec<u8>, [usize; 4]);
 
 /// Cuts the figure out of each frame: per-frame full-frame mattes and boxes, `None` where no
 /// figure was cut.
-fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
+fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar, counts: &mut Option<person::TrackCounts>) -> Result<Vec<Option<FrameMask>>, BuildError> {
     let (w, h) = (frames.width as usize, frames.height as usize);
     match (&opts.mattes, opts.segmenter) {
         (Some(dir), _) => user_mattes(dir, w, h, frames.rgb.len(), pb),
         (None, Segmenter::Mattes) => Err(BuildError::BadOption("the mattes segmenter needs a folder of mattes (--mattes DIR)".into())),
         (None, Segmenter::Classic) => classic_frames(frames, opts, pb),
-        (None, Segmenter::Learned) => learned_frames(frames, opts, pb),
+        (None, Segmenter::Learned) => learned_frames(frames, opts, pb, counts),
     }
 }
 
 /// The learned segmenter: the person tracked through the clip in order (sequential), then each
 /// frame's probability refined by GrabCut (parallel).
-fn learned_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
+fn learned_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar, counts: &mut Option<person::TrackCounts>) -> Result<Vec<Option<FrameMask>>, BuildError> {
     let (w, h) = (frames.width as usize, frames.height as usize);
     let mut tracker = person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?;
     let probs = frames
@@ -192,6 +194,7 @@ fn learned_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
             p
         })
         .collect::<Result<Vec<_>, _>>()?;
+    *counts = Some(tracker.counts());
     probs
         .into_par_iter()
         .zip(frames.rgb.par_iter())
@@ -370,7 +373,8 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
 
     let t = Instant::now();
     let pb = bar(opts.progress, frames.rgb.len() as u64, "segment");
-    let cuts_full = segment_frames(&frames, opts, &pb)?;
+    let mut learned = None;
+    let cuts_full = segment_frames(&frames, opts, &pb, &mut learned)?;
     pb.finish();
     let (w, h) = (frames.width as usize, frames.height as usize);
     let (cuts, masks) = cut_sprites(&frames, cuts_full, opts.read.first);
@@ -405,6 +409,6 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     crate::core::format::write_file(&graph, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), seconds, assemble: assemble_report, masks, cuts, width: frames.width, frame_points: fp };
+    let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), seconds, assemble: assemble_report, masks, cuts, width: frames.width, frame_points: fp, learned };
     Ok((graph, report))
 }

@@ -210,6 +210,9 @@ pub fn run(a: BuildArgs) -> Result<()> {
     super::info::print_stats(&a.output, &s);
     let f = report.frames.max(1) as f64;
     println!("frames with a figure  {}/{}", report.cut_frames, report.frames);
+    if let Some(c) = report.learned {
+        println!("learned segmenter     {} re-detections, {} frames cut by the selfie model alone", c.redetections, c.selfie_frames);
+    }
     let sec = report.seconds;
     println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  points {:.2}  write {:.2}", sec.decode, sec.segment, sec.matching, sec.points, sec.write);
     println!("ms per frame          {:.1}", (sec.decode + sec.segment + sec.matching + sec.points + sec.write) * 1000.0 / f);
