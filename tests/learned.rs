@@ -12,6 +12,15 @@ fn data(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// A mask against a stored 8-bit reference: IoU of the two thresholded at ½, mean absolute
+/// difference, and the reference's person pixels.
+fn against_reference(mask: &[f32], reference_png: &str) -> (f64, f64, usize) {
+    let reference: Vec<f32> = gray(reference_png).iter().map(|&v| v as f32 / 255.0).collect();
+    let agree = iou(mask.iter().map(|&p| p > 0.5), reference.iter().map(|&p| p > 0.5));
+    let mad = mask.iter().zip(&reference).map(|(a, b)| (a - b).abs() as f64).sum::<f64>() / mask.len() as f64;
+    (agree, mad, reference.iter().filter(|&&p| p > 0.5).count())
+}
+
 /// The model's path, or `None` (after printing why the test is skipped) when it is absent. Under
 /// CI (`CI` set, as `.ci/run` is run) the models must be there: `.ci/setup` fetched them.
 fn model(name: &str) -> Option<PathBuf> {
@@ -77,18 +86,7 @@ fn selfie_segmenter_matches_the_reference() {
     let (input, w, h) = rgb("selfie_input.png");
     let mask = seg.mask(&input, w, h).expect("mask");
     assert_eq!(mask.len(), w * h);
-    let reference: Vec<f32> = gray("selfie_reference.png")
-        .iter()
-        .map(|&v| v as f32 / 255.0)
-        .collect();
-    let agree = iou(mask.iter().map(|&p| p > 0.5), reference.iter().map(|&p| p > 0.5));
-    let mad = mask
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| (a - b).abs() as f64)
-        .sum::<f64>()
-        / mask.len() as f64;
-    let person = reference.iter().filter(|&&p| p > 0.5).count();
+    let (agree, mad, person) = against_reference(&mask, "selfie_reference.png");
     let ms = ms_per_call(5, || drop(seg.mask(&input, w, h).unwrap()));
     eprintln!("selfie: load {load_ms:.0} ms, {ms:.1} ms per call, IoU {agree:.4}, mean |Δp| {mad:.1e}, {person} person pixels");
     assert!(person > 500, "the reference must hold a figure");
@@ -191,23 +189,10 @@ fn landscape_segmenter_matches_the_reference() {
     );
     let (input, w, h) = rgb("landscape_input.png");
     let mask = seg.mask(&input, w, h).expect("mask");
-    let reference: Vec<f32> = gray("landscape_reference.png")
-        .iter()
-        .map(|&v| v as f32 / 255.0)
-        .collect();
-    let agree = iou(mask.iter().map(|&p| p > 0.5), reference.iter().map(|&p| p > 0.5));
-    let mad = mask
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| (a - b).abs() as f64)
-        .sum::<f64>()
-        / mask.len() as f64;
+    let (agree, mad, person) = against_reference(&mask, "landscape_reference.png");
     let ms = ms_per_call(5, || drop(seg.mask(&input, w, h).unwrap()));
     eprintln!("selfie landscape: {ms:.1} ms per call, IoU {agree:.4}, mean |Δp| {mad:.1e}");
-    assert!(
-        reference.iter().filter(|&&p| p > 0.5).count() > 300,
-        "the reference must hold a figure"
-    );
+    assert!(person > 300, "the reference must hold a figure");
     assert!(agree >= 0.9, "mask IoU {agree} against the reference");
     assert!(mad <= 0.02, "mean probability difference {mad}");
 }
