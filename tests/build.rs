@@ -267,3 +267,22 @@ fn builds_from_an_mp4_video() {
     assert_eq!(v["frames"].as_u64(), Some(40));
     assert!(v["sprites"].as_u64().unwrap() >= 40);
 }
+
+#[test]
+fn bench_segment_prints_the_documented_keys() {
+    let out = cli().args(["bench", "segment", "--synthetic-frames", "20", "--segmenter", "classic", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let clip = &v["clips"][0];
+    for k in ["clip", "segmenter", "frames", "frames_with_figure", "ms_per_frame", "box_height_stability", "mean_iou", "worst_iou"] {
+        assert!(clip.get(k).is_some(), "bench segment --json lacks {k}: {v}");
+    }
+    assert_eq!(clip["frames"].as_u64(), Some(20));
+    assert_eq!(clip["frames_with_figure"].as_u64(), Some(20));
+    assert!(clip["mean_iou"].as_f64().unwrap() > 0.9, "{v}");
+    assert!(clip["box_height_stability"].as_f64().unwrap() > 0.5, "{v}");
+    // A clip that is not there is named.
+    let out = cli().args(["bench", "segment", "--synthetic-frames", "0", "--segmenter", "classic", "/nonexistent/clip.mp4"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/clip.mp4"));
+}

@@ -17,6 +17,9 @@ pub enum Bench {
     Points(BenchArgs),
     /// Handle-driven search on the synthetic actor: handle error, solve time, reversal rate.
     Search(SearchArgs),
+    /// Segmentation per clip: ms per frame, frames with a figure, box height stability, IoU on the
+    /// synthetic actor.
+    Segment(SegmentArgs),
     /// Render cost of a 1920×1080 float RGBA frame (background copy + sprite) against a plain copy.
     Render {
         /// Print one JSON object.
@@ -26,6 +29,22 @@ pub enum Bench {
         #[arg(long, default_value_t = 30)]
         repeat: usize,
     },
+}
+
+/// Arguments of `bench segment`.
+#[derive(Debug, Args)]
+pub struct SegmentArgs {
+    /// Clips to measure (videos or image sequence patterns), after the synthetic actor.
+    clips: Vec<PathBuf>,
+    /// Frames of the synthetic actor to measure first (0: none).
+    #[arg(long, default_value_t = 150, value_parser = clap::value_parser!(u32).range(0..=600))]
+    synthetic_frames: u32,
+    /// `learned` (default) or `classic`.
+    #[arg(long, default_value = "learned")]
+    segmenter: String,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Arguments of `bench search`.
@@ -75,6 +94,7 @@ pub fn run(which: Bench) -> Result<()> {
         Bench::Build(a) => build(&a),
         Bench::Points(a) => points(&a),
         Bench::Search(a) => search(a),
+        Bench::Segment(a) => segment(&a),
         Bench::Render { json, repeat } => render(json, repeat),
     }
 }
@@ -131,6 +151,24 @@ fn search(a: SearchArgs) -> Result<()> {
     println!("reversal rate        greedy {:.3}      global {:.3}", b.greedy_reversal_rate, b.global_reversal_rate);
     println!("points lost          greedy {:.3}      global {:.3}", b.greedy_lost_share, b.global_lost_share);
     println!("solve {} frames, {} handles, L = 7: greedy {:.1} ms   global {:.1} ms", b.speed_frames, b.speed_handles, b.greedy_solve_ms, b.global_solve_ms);
+    Ok(())
+}
+
+fn segment(a: &SegmentArgs) -> Result<()> {
+    let segmenter = match a.segmenter.as_str() {
+        "learned" => spritegraph::build::Segmenter::Learned,
+        "classic" => spritegraph::build::Segmenter::Classic,
+        other => anyhow::bail!("--segmenter must be learned or classic, not {other}"),
+    };
+    let b = spritegraph::tools::bench::segment::run(&a.clips, a.synthetic_frames, segmenter, &spritegraph::build::BuildOptions::default())?;
+    if a.json {
+        return json(&b);
+    }
+    println!("{:<40} {:>9} {:>8} {:>10} {:>10} {:>9} {:>8} {:>8}", "clip", "segmenter", "frames", "figure", "ms/frame", "stability", "IoU", "worst");
+    for c in &b.clips {
+        let f = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
+        println!("{:<40} {:>9} {:>8} {:>10} {:>10.1} {:>9.3} {:>8} {:>8}", c.clip, c.segmenter, c.frames, c.frames_with_figure, c.ms_per_frame, c.box_height_stability, f(c.mean_iou), f(c.worst_iou));
+    }
     Ok(())
 }
 

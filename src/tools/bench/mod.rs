@@ -7,7 +7,9 @@
 //!   [`actor::points`] (tracking error, crossover correspondences).
 //! - [`search`]: handle-driven search on the actor's graph (handle error, reversals, solve time).
 //! - [`render`]: the cost of a composited 1920×1080 float frame against a plain copy.
+//! - [`segment`]: the segmentation stage per clip (time, frames with a figure, box stability, IoU).
 
 pub mod actor;
 pub mod render;
 pub mod search;
+pub mod segment;

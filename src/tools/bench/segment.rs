@@ -1,0 +1,109 @@
+//! `bench segment`: the segmentation stage on clips, per clip — time per frame, frames with a
+//! figure, how steady the figure's box height is, and IoU against the truth where there is one
+//! (the synthetic actor).
+
+use crate::build::{BuildOptions, Segmenter};
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One clip's figures (`bench segment --json`, array `clips`).
+#[derive(Debug, Clone, Serialize)]
+pub struct ClipSegment {
+    /// The clip (file name, or `synthetic actor`).
+    pub clip: String,
+    /// `learned` or `classic`.
+    pub segmenter: String,
+    /// Frames read.
+    pub frames: usize,
+    /// Frames where a figure was cut.
+    pub frames_with_figure: usize,
+    /// Segmentation stage alone, per frame read.
+    pub ms_per_frame: f64,
+    /// The whole build (decode to write), per frame read.
+    pub build_ms_per_frame: f64,
+    /// Share of frames with a figure whose box height is within 25 % of the clip's median height.
+    pub box_height_stability: f64,
+    /// Mean IoU against the true masks (synthetic actor only).
+    pub mean_iou: Option<f64>,
+    /// Worst frame's IoU against the true masks (synthetic actor only).
+    pub worst_iou: Option<f64>,
+}
+
+/// `bench segment --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SegmentBench {
+    /// One entry per clip, in the order given (the synthetic actor first when asked for).
+    pub clips: Vec<ClipSegment>,
+}
+
+/// Share of `heights` within 25 % of their median (1 when empty).
+#[must_use]
+pub fn box_height_stability(heights: &[u32]) -> f64 {
+    if heights.is_empty() {
+        return 1.0;
+    }
+    let mut sorted = heights.to_vec();
+    sorted.sort_unstable();
+    let median = f64::from(sorted[sorted.len() / 2]);
+    heights.iter().filter(|&&h| (f64::from(h) - median).abs() <= 0.25 * median).count() as f64 / heights.len() as f64
+}
+
+/// Builds `input` with `segmenter` into a temporary file and reports the segmentation figures.
+fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegment, crate::build::BuildReport)> {
+    let tmp = tempfile::tempdir()?;
+    let t = std::time::Instant::now();
+    let (_, report) = crate::build::build(input, &tmp.path().join("clip.sgraph"), opts).with_context(|| format!("building {}", input.display()))?;
+    let wall = t.elapsed().as_secs_f64();
+    let n = report.frames.max(1) as f64;
+    let heights: Vec<u32> = report.cuts.iter().map(|c| c.bbox.h).collect();
+    let clip = ClipSegment {
+        clip: name,
+        segmenter: format!("{:?}", opts.segmenter).to_lowercase(),
+        frames: report.frames,
+        frames_with_figure: report.cut_frames,
+        ms_per_frame: report.seconds.segment * 1000.0 / n,
+        build_ms_per_frame: wall * 1000.0 / n,
+        box_height_stability: box_height_stability(&heights),
+        mean_iou: None,
+        worst_iou: None,
+    };
+    Ok((clip, report))
+}
+
+/// Runs the benchmark: the synthetic actor (`synthetic_frames` frames, 0 for none, scored against
+/// its true masks) and then each clip, all with `segmenter`.
+///
+/// # Errors
+/// A clip that cannot be read or built, or missing models for the learned segmenter.
+pub fn run(clips: &[PathBuf], synthetic_frames: u32, segmenter: Segmenter, base: &BuildOptions) -> Result<SegmentBench> {
+    let opts = BuildOptions { segmenter, progress: false, ..base.clone() };
+    let mut out = Vec::new();
+    if synthetic_frames > 0 {
+        let tmp = tempfile::tempdir()?;
+        let truth = crate::tools::synth::write_clip(tmp.path(), synthetic_frames, 640, 1, false)?;
+        let (mut clip, report) = measure(&tmp.path().join("frames/frame_%04d.png"), "synthetic actor".into(), &opts)?;
+        let masks: Vec<Vec<u8>> = (0..truth.frames.len()).map(|f| Ok(image::open(tmp.path().join(format!("masks/mask_{f:04}.png")))?.to_luma8().into_raw())).collect::<Result<_>>()?;
+        let (mean, worst) = crate::tools::quality::segmentation_iou(&report.masks, &masks);
+        (clip.mean_iou, clip.worst_iou) = (Some(mean), Some(worst));
+        out.push(clip);
+    }
+    for c in clips {
+        let name = c.file_name().map_or_else(|| c.display().to_string(), |n| n.to_string_lossy().into_owned());
+        out.push(measure(c, name, &opts)?.0);
+    }
+    Ok(SegmentBench { clips: out })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::box_height_stability;
+
+    #[test]
+    fn stability_counts_boxes_near_the_median_height() {
+        assert_eq!(box_height_stability(&[]), 1.0);
+        assert_eq!(box_height_stability(&[100, 100, 110, 90]), 1.0);
+        // 30 and 200 are more than 25 % off the median 100.
+        assert_eq!(box_height_stability(&[100, 100, 30, 200]), 0.5);
+    }
+}
