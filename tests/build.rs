@@ -137,6 +137,17 @@ fn info_and_export_print_the_documented_keys() {
     }
     assert_eq!(v["sprites"].as_u64(), Some(b.graph.nodes.len() as u64));
     assert!(v["build_seconds"].as_f64().unwrap() > 0.0);
+    // The thresholds the build used: calibrated by default, from ~600 pairs 3 frames apart, and the
+    // same numbers the matcher applied.
+    let t = &v["thresholds"];
+    let cal = b.report.assemble.calibration;
+    assert_eq!(t["max_shape_from"], "calibrated", "{t}");
+    assert_eq!(t["calibration_gap"].as_u64(), Some(3));
+    assert!(t["calibration_pairs"].as_u64().unwrap() > 500, "{t}");
+    for (k, want) in [("max_aspect", cal.thresholds.aspect), ("max_shape", cal.thresholds.shape), ("max_colour", cal.thresholds.colour)] {
+        assert!((t[k].as_f64().unwrap() - want).abs() < 1e-4, "{k}: {t}");
+    }
+    assert!(b.report.assemble.pairs.iter().all(|p| p.dc <= cal.thresholds.shape && p.dt <= cal.thresholds.colour));
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("graph.json");
     assert!(cli().arg("export").arg(&g).arg("-o").arg(&json).status().unwrap().success());
@@ -249,6 +260,12 @@ fn feature_points_meet_the_thresholds() {
     assert!(cli().args(["sheet", "--points"]).arg(b.root.join("actor.sgraph")).arg("-o").arg(&png).status().unwrap().success());
     let img = image::open(&png).unwrap().to_rgb8();
     assert!(img.pixels().filter(|p| p[0] == 40 && p[1] == 230 && p[2] == 60).count() > 500, "green feature points drawn");
+    // The crossover sheet: transitions overlaid in red and cyan.
+    let png = dir.path().join("crossovers.png");
+    assert!(cli().args(["sheet", "--crossovers"]).arg(b.root.join("actor.sgraph")).arg("-o").arg(&png).status().unwrap().success());
+    let img = image::open(&png).unwrap().to_rgb8();
+    let reddish = img.pixels().filter(|p| p[0] > 60 && p[1] < 20 && p[2] < 20).count();
+    assert!(img.width() > 500 && reddish > 100, "{}x{} with {reddish} red pixels", img.width(), img.height());
     // A version-1 file has no points to draw: a clear error.
     let v1 = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/v1-example.sgraph");
     let out = cli().args(["sheet", "--points"]).arg(&v1).arg("-o").arg(dir.path().join("x.png")).output().unwrap();
@@ -285,4 +302,40 @@ fn bench_segment_prints_the_documented_keys() {
     let out = cli().args(["bench", "segment", "--synthetic-frames", "0", "--segmenter", "classic", "/nonexistent/clip.mp4"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/clip.mp4"));
+}
+
+#[test]
+fn a_figure_cut_off_by_the_frame_is_skipped_and_reported() {
+    // The actor walks right from x ≈ 70; a region of interest starting at x = 160 cuts him off
+    // while he crosses its left edge, then holds all of him.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(cli().args(["synth", "--frames", "80", "-o"]).arg(d).status().unwrap().success());
+    let frames = d.join("frames/frame_%04d.png");
+    let build = |extra: &[&str]| cli().arg("build").arg(&frames).arg("-o").arg(d.join("g.sgraph")).args(["-q", "--json", "--segmenter", "classic", "--roi", "160,0,480,480", "--no-mirrors"]).args(extra).output().unwrap();
+    let out = build(&[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cut_off: Vec<u64> = v["build"]["frames_cut_off"].as_array().unwrap().iter().map(|f| f.as_u64().unwrap()).collect();
+    assert!(cut_off.len() >= 3, "{v}");
+    let g = spritegraph::storage::open_graph(&d.join("g.sgraph")).unwrap();
+    // No kept sprite touches the region's edge, none comes from a skipped frame, and the ones
+    // after the crossing are whole (the actor is 230–280 px tall).
+    for n in g.nodes() {
+        assert!(n.bbox.x >= 9 && n.bbox.y >= 9 && n.bbox.x + n.bbox.w as i32 <= 471, "{n:?}");
+        assert!(!cut_off.contains(&u64::from(n.source_frame)), "{n:?}");
+        assert!(n.bbox.h > 200, "a fragment kept: {n:?}");
+    }
+    assert!(v["build"]["frames_with_figure"].as_u64().unwrap() + cut_off.len() as u64 <= 80);
+    // The table names them; --keep-cut-off keeps them.
+    let text = cli().arg("build").arg(&frames).arg("-o").arg(d.join("t.sgraph")).args(["-q", "--segmenter", "classic", "--roi", "160,0,480,480", "--no-mirrors"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&text.stdout).contains("skipped (cut off)"));
+    let kept: serde_json::Value = serde_json::from_slice(&build(&["--keep-cut-off"]).stdout).unwrap();
+    assert_eq!(kept["build"]["frames_cut_off"].as_array().map(Vec::len), Some(0));
+    assert!(kept["build"]["frames_with_figure"].as_u64() > v["build"]["frames_with_figure"].as_u64());
+    // A region that cuts every frame's figure (his head and chest, from y ≈ 176, lie above it): a clear error, no file.
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("none.sgraph")).args(["-q", "--segmenter", "classic", "--roi", "0,230,640,250"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("touches the frame's edge"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!d.join("none.sgraph").exists());
 }

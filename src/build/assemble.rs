@@ -7,7 +7,7 @@
 //! `s_{i,j} = h_i / h_j` (Sec. III-C).
 
 use crate::build::align::MatchSprite;
-use crate::build::crossover::{find_pairs, MatchOptions, Pair, SpriteShape, StageCounts};
+use crate::build::crossover::{find_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
 use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage};
 use crate::build::shape::describe;
 use crate::build::stats::scc_sizes;
@@ -40,10 +40,12 @@ impl SpriteCut {
 }
 
 /// What assembling found.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct AssembleReport {
     /// Per-stage pair counts.
     pub counts: StageCounts,
+    /// The thresholds used and how many sprite pairs calibrated them.
+    pub calibration: Calibration,
     /// The similar pairs kept (original indices).
     pub pairs: Vec<Pair>,
     /// Nodes before pruning.
@@ -76,7 +78,7 @@ pub fn shapes(cuts: &[SpriteCut]) -> Vec<SpriteShape> {
 
 /// Builds the graph. `frame_width` is the source width (mirrored boxes are mirrored about it).
 #[must_use]
-pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta: GraphMeta) -> (MotionGraph, AssembleReport) {
+pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, mut meta: GraphMeta) -> (MotionGraph, AssembleReport) {
     let n = cuts.len();
     let total = if opts.mirrors { 2 * n } else { n };
     let mut nodes = Vec::with_capacity(total);
@@ -123,7 +125,8 @@ pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta:
 
     // Crossover edges.
     let shp = shapes(cuts);
-    let (pairs, counts) = find_pairs(&shp, opts);
+    let (pairs, counts, calibration) = find_pairs(&shp, opts);
+    record_thresholds(&mut meta, opts, &calibration);
     let mut joins: Vec<(u32, u32, [f32; 2], f32)> = Vec::new();
     for p in &pairs {
         let (a, b) = (p.a as u32, p.b as u32);
@@ -149,10 +152,28 @@ pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta:
         }
     }
 
-    let mut report = AssembleReport { counts, pairs, nodes_before_prune: nodes.len(), ..AssembleReport::default() };
+    let mut report = AssembleReport { counts, calibration, pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0 };
     let graph = MotionGraph { meta, nodes, edges, sprites, ..MotionGraph::default() };
     let graph = prune_to_largest_scc(graph, &mut report);
     (graph, report)
+}
+
+/// Writes the thresholds used into the META parameters: `max_aspect`, `max_shape`, `max_colour`
+/// (the values), and per threshold whether it was `fixed` or `calibrated` (`*_from`), with the
+/// calibration's gap and pair count.
+fn record_thresholds(meta: &mut GraphMeta, opts: &MatchOptions, c: &Calibration) {
+    let t = c.thresholds;
+    for (name, value, how) in [("max_aspect", t.aspect, opts.max_aspect), ("max_shape", t.shape, opts.max_shape), ("max_colour", t.colour, opts.max_colour)] {
+        let from = match how {
+            Threshold::Fixed(_) => "fixed",
+            Threshold::Calibrated if c.pairs == 0 => "tuned (too few frames to calibrate)",
+            Threshold::Calibrated => "calibrated",
+        };
+        meta.params.insert(name.to_string(), format!("{value:.4}"));
+        meta.params.insert(format!("{name}_from"), from.to_string());
+    }
+    meta.params.insert("calibration_gap".to_string(), opts.calibration_gap.to_string());
+    meta.params.insert("calibration_pairs".to_string(), c.pairs.to_string());
 }
 
 /// Keeps only the nodes of the largest strongly connected component, renumbering them in order.

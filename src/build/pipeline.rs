@@ -41,6 +41,12 @@ pub enum BuildError {
         /// The minimum blob area used.
         min_area: usize,
     },
+    /// Every frame's figure touched the frame's edge.
+    #[error("the figure touches the frame's edge in all {frames} frames where one was found (cut off by the frame, so only fragments); pass --keep-cut-off to use them anyway, or --roi to leave out what crowds the edge")]
+    AllCutOff {
+        /// Frames with a figure.
+        frames: usize,
+    },
     /// The learned segmenter found no person in any frame.
     #[error("no person found in any of the {frames} frames by the learned segmenter (selfie and pose models); try `--seed-box` or `--segmenter classic`")]
     NoPerson {
@@ -110,13 +116,16 @@ pub struct BuildOptions {
     pub matching: MatchOptions,
     /// Feature points (Sec. IV-A).
     pub points: points::PointOptions,
+    /// Keep figures that touch the frame's edge (by default such a frame is skipped: the figure
+    /// is cut off by the frame, and a fragment must not pass for the figure).
+    pub keep_cut_off: bool,
     /// Show progress bars.
     pub progress: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, progress: true }
     }
 }
 
@@ -142,6 +151,8 @@ pub struct BuildReport {
     pub frames: usize,
     /// Frames where a figure was cut.
     pub cut_frames: usize,
+    /// Source frames skipped because their figure touched the frame's edge (cut off).
+    pub cut_off_frames: Vec<u32>,
     /// Per-stage seconds.
     pub seconds: StageSeconds,
     /// Matching report.
@@ -305,13 +316,18 @@ fn user_mattes(dir: &Path, w: usize, h: usize, n: usize, pb: &ProgressBar) -> Re
 
 /// The sprites cut from each frame's figure mask (frame colours with the matte as alpha, inside
 /// the figure's box) and the binary masks per frame (for scoring).
-fn cut_sprites(frames: &video::Frames, cuts_full: Vec<Option<FrameMask>>, first: u32) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>) {
-    let w = frames.width as usize;
+fn cut_sprites(frames: &video::Frames, cuts_full: Vec<Option<FrameMask>>, first: u32, keep_cut_off: bool) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>, Vec<u32>) {
+    let (w, h) = (frames.width as usize, frames.height as usize);
     let mut cuts = Vec::new();
     let mut masks = Vec::with_capacity(cuts_full.len());
+    let mut cut_off = Vec::new();
     for (i, c) in cuts_full.into_iter().enumerate() {
         match c {
             None => masks.push(None),
+            Some((_, b)) if !keep_cut_off && touches_edge(b, w, h) => {
+                cut_off.push(i as u32 + first);
+                masks.push(None);
+            }
             Some((matte, b)) => {
                 let mut rgba = Vec::with_capacity(b[2] * b[3] * 4);
                 for y in b[1]..b[1] + b[3] {
@@ -326,7 +342,21 @@ fn cut_sprites(frames: &video::Frames, cuts_full: Vec<Option<FrameMask>>, first:
             }
         }
     }
-    (cuts, masks)
+    (cuts, masks, cut_off)
+}
+
+/// How near the frame's edge a figure's box counts as cut off: 2 % of the frame's smaller side,
+/// at least 3 pixels (a mask that meets the edge often ends a few pixels short of it after
+/// GrabCut and the soft edge).
+fn edge_margin(w: usize, h: usize) -> usize {
+    (w.min(h) / 50).max(3)
+}
+
+/// Whether a figure's box (one pixel wider than its hard mask) comes within [`edge_margin`] of
+/// the frame's edge, so the frame cuts the figure off.
+fn touches_edge(b: [usize; 4], w: usize, h: usize) -> bool {
+    let m = edge_margin(w, h);
+    b[0] < m || b[1] < m || b[0] + b[2] + m > w || b[1] + b[3] + m > h
 }
 
 /// The META section: the source, its size and rate, and the build parameters.
@@ -338,9 +368,6 @@ fn graph_meta(input: &Path, frames: &video::Frames, opts: &BuildOptions) -> Grap
         ("grabcut_iterations", opts.grabcut_iterations.to_string()),
         ("segmenter", if opts.mattes.is_some() { "mattes".to_string() } else { format!("{:?}", opts.segmenter).to_lowercase() }),
         ("pose_model", format!("{:?}", opts.model).to_lowercase()),
-        ("max_aspect", opts.matching.max_aspect.to_string()),
-        ("max_shape", opts.matching.max_shape.to_string()),
-        ("max_colour", opts.matching.max_colour.to_string()),
         ("shortlist", opts.matching.shortlist.to_string()),
         ("min_gap", opts.matching.min_gap.to_string()),
         ("mirrors", opts.matching.mirrors.to_string()),
@@ -377,8 +404,12 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let cuts_full = segment_frames(&frames, opts, &pb, &mut learned)?;
     pb.finish();
     let (w, h) = (frames.width as usize, frames.height as usize);
-    let (cuts, masks) = cut_sprites(&frames, cuts_full, opts.read.first);
+    let found = cuts_full.iter().filter(|c| c.is_some()).count();
+    let (cuts, masks, cut_off_frames) = cut_sprites(&frames, cuts_full, opts.read.first, opts.keep_cut_off);
     seconds.segment = t.elapsed().as_secs_f64();
+    if cuts.is_empty() && found > 0 {
+        return Err(BuildError::AllCutOff { frames: found });
+    }
     if cuts.is_empty() {
         if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
             return Err(BuildError::NoPerson { frames: frames.rgb.len() });
@@ -409,6 +440,6 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     crate::core::format::write_file(&graph, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), seconds, assemble: assemble_report, masks, cuts, width: frames.width, frame_points: fp, learned };
+    let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: frames.width, frame_points: fp, learned };
     Ok((graph, report))
 }

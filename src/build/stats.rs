@@ -30,6 +30,52 @@ pub struct GraphStats {
     pub points_per_sprite: f64,
     /// Share of edges carrying at least one correspondence (0 without points).
     pub edges_with_correspondences: f64,
+    /// The crossover thresholds the build used (from the META section; absent in files written
+    /// before thresholds were calibrated).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub thresholds: Option<ThresholdStats>,
+}
+
+/// `thresholds` in [`GraphStats`]: the value of each threshold and where it came from
+/// (`calibrated`, `fixed`, or `tuned` when the clip was too short to calibrate).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ThresholdStats {
+    /// Eq. (1).
+    pub max_aspect: f64,
+    /// Eq. (2).
+    pub max_shape: f64,
+    /// Eq. (4).
+    pub max_colour: f64,
+    /// Where `max_aspect` came from.
+    pub max_aspect_from: String,
+    /// Where `max_shape` came from.
+    pub max_shape_from: String,
+    /// Where `max_colour` came from.
+    pub max_colour_from: String,
+    /// Source frames between the sprite pairs a calibration measured.
+    pub calibration_gap: u32,
+    /// Sprite pairs measured (0: none calibrated).
+    pub calibration_pairs: usize,
+}
+
+impl ThresholdStats {
+    /// Reads them from the META parameters, `None` when any is missing or malformed.
+    #[must_use]
+    pub fn from_meta(meta: &GraphMeta) -> Option<ThresholdStats> {
+        let p = |k: &str| meta.params.get(k);
+        let num = |k: &str| p(k).and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite());
+        let from = |k: &str| p(k).map(|v| v.split(' ').next().unwrap_or("").to_string());
+        Some(ThresholdStats {
+            max_aspect: num("max_aspect")?,
+            max_shape: num("max_shape")?,
+            max_colour: num("max_colour")?,
+            max_aspect_from: from("max_aspect_from")?,
+            max_shape_from: from("max_shape_from")?,
+            max_colour_from: from("max_colour_from")?,
+            calibration_gap: p("calibration_gap")?.parse().ok()?,
+            calibration_pairs: p("calibration_pairs")?.parse().ok()?,
+        })
+    }
 }
 
 /// Sizes of the strongly connected components, largest first (Tarjan's algorithm).
@@ -63,6 +109,7 @@ pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
         height: meta.height,
         points_per_sprite: 0.0,
         edges_with_correspondences: 0.0,
+        thresholds: ThresholdStats::from_meta(meta),
     }
 }
 

@@ -55,15 +55,26 @@ pub struct BuildArgs {
     /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too).
     #[arg(long, value_parser = super::parse_rect)]
     seed_box: Option<[u32; 4]>,
-    /// Eq. (1) threshold: largest aspect-ratio dissimilarity of a crossover pair.
-    #[arg(long, default_value_t = 0.12)]
-    max_aspect: f64,
-    /// Eq. (2) threshold: largest shape-context dissimilarity of a crossover pair.
-    #[arg(long, default_value_t = 0.11)]
-    max_shape: f64,
-    /// Eq. (4) threshold: largest aligned colour difference (RGB in 0..1) of a crossover pair.
-    #[arg(long, default_value_t = 0.085)]
-    max_colour: f64,
+    /// Eq. (1) threshold: largest aspect-ratio dissimilarity of a crossover pair (default:
+    /// calibrated from the clip, see --calibration-gap).
+    #[arg(long)]
+    max_aspect: Option<f64>,
+    /// Eq. (2) threshold: largest shape-context dissimilarity of a crossover pair (default:
+    /// calibrated).
+    #[arg(long)]
+    max_shape: Option<f64>,
+    /// Eq. (4) threshold: largest aligned colour difference (RGB in 0..1) of a crossover pair
+    /// (default: calibrated).
+    #[arg(long)]
+    max_colour: Option<f64>,
+    /// A calibrated threshold is the median of its dissimilarity between sprites this many
+    /// source frames apart: a crossover may cost what the clip's own motion costs over that time.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    calibration_gap: u32,
+    /// Use the fixed thresholds tuned on the synthetic actor (0.12, 0.11, 0.085) instead of
+    /// calibrating; --max-* still override each.
+    #[arg(long)]
+    fixed_thresholds: bool,
     /// Candidates per sprite kept by the shortlist before exact matching (0: exhaustive).
     #[arg(long, default_value_t = 24)]
     shortlist: usize,
@@ -85,6 +96,10 @@ pub struct BuildArgs {
     /// Reject flow vectors longer than this, pixels (the paper's rule).
     #[arg(long, default_value_t = 30.0)]
     max_flow: f32,
+    /// Keep figures that touch the frame's edge; by default such frames are skipped (and listed),
+    /// since the frame cuts the figure off and a fragment must not pass for the figure.
+    #[arg(long)]
+    keep_cut_off: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -144,6 +159,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         }
     }
     for (name, v) in [("--max-aspect", a.max_aspect), ("--max-shape", a.max_shape), ("--max-colour", a.max_colour)] {
+        let Some(v) = v else { continue };
         if !(v.is_finite() && v >= 0.0) {
             bail!("{name} must be a non-negative number, got {v}");
         }
@@ -156,6 +172,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         seed_box: a.seed_box.map(|r| r.map(|v| v as usize)),
         mattes: a.mattes.clone(),
         progress: super::show_progress(a.quiet || a.json),
+        keep_cut_off: a.keep_cut_off,
         ..BuildOptions::default()
     };
     o.model = match a.model {
@@ -167,9 +184,14 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         o.models = m.clone();
     }
     o.segmenter = choose_segmenter(a, &o.models, o.model)?;
-    o.matching.max_aspect = a.max_aspect;
-    o.matching.max_shape = a.max_shape;
-    o.matching.max_colour = a.max_colour;
+    use spritegraph::build::crossover::{MatchOptions, Threshold};
+    o.matching = if a.fixed_thresholds { MatchOptions::fixed() } else { MatchOptions::default() };
+    o.matching.calibration_gap = a.calibration_gap;
+    for (slot, v) in [(&mut o.matching.max_aspect, a.max_aspect), (&mut o.matching.max_shape, a.max_shape), (&mut o.matching.max_colour, a.max_colour)] {
+        if let Some(v) = v {
+            *slot = Threshold::Fixed(v);
+        }
+    }
     o.matching.shortlist = a.shortlist;
     o.matching.min_gap = a.min_gap;
     o.matching.mirrors = !a.no_mirrors;
@@ -197,6 +219,21 @@ fn set_threads(n: Option<usize>) -> Result<()> {
     Ok(())
 }
 
+/// Frame numbers as ranges: `3–7, 12, 20–21`.
+fn ranges(frames: &[u32]) -> String {
+    let mut out: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < frames.len() {
+        let mut j = i;
+        while j + 1 < frames.len() && frames[j + 1] == frames[j] + 1 {
+            j += 1;
+        }
+        out.push(if j == i { frames[i].to_string() } else { format!("{}–{}", frames[i], frames[j]) });
+        i = j + 1;
+    }
+    out.join(", ")
+}
+
 /// Runs `build`: the pipeline, then the statistics (table or JSON).
 pub fn run(a: BuildArgs) -> Result<()> {
     set_threads(a.threads)?;
@@ -204,12 +241,24 @@ pub fn run(a: BuildArgs) -> Result<()> {
     let (g, report) = spritegraph::build::build(&a.input, &a.output, &opts).with_context(|| format!("building {}", a.input.display()))?;
     let s = spritegraph::build::stats::stats_with_points(&g.meta, &g.nodes, &g.edges, &g.points, &g.matches);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        let mut v = serde_json::to_value(&s)?;
+        let c = report.assemble.counts;
+        v["build"] = serde_json::json!({
+            "frames_with_figure": report.cut_frames,
+            "frames_cut_off": report.cut_off_frames,
+            "stage_seconds": report.seconds,
+            "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima },
+            "pruned_nodes": report.assemble.pruned_nodes,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     super::info::print_stats(&a.output, &s);
     let f = report.frames.max(1) as f64;
     println!("frames with a figure  {}/{}", report.cut_frames, report.frames);
+    if !report.cut_off_frames.is_empty() {
+        println!("skipped (cut off)     {} frames where the figure touches the frame's edge: {} (--keep-cut-off keeps them)", report.cut_off_frames.len(), ranges(&report.cut_off_frames));
+    }
     if let Some(c) = report.learned {
         println!("learned segmenter     {} re-detections, {} frames cut by the selfie model alone", c.redetections, c.selfie_frames);
     }

@@ -40,4 +40,7 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
     println!("largest SCC           {:.1}%", s.largest_scc_fraction * 100.0);
     println!("source size           {}x{}", s.width, s.height);
     println!("points per sprite     {:.1} ({:.1}% of edges carry correspondences)", s.points_per_sprite, s.edges_with_correspondences * 100.0);
+    if let Some(t) = &s.thresholds {
+        println!("thresholds            Eq.1 {:.4} ({})  Eq.2 {:.4} ({})  Eq.4 {:.4} ({}); calibrated on {} sprite pairs {} frames apart", t.max_aspect, t.max_aspect_from, t.max_shape, t.max_shape_from, t.max_colour, t.max_colour_from, t.calibration_pairs, t.calibration_gap);
+    }
 }

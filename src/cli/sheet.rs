@@ -18,6 +18,10 @@ pub struct SheetArgs {
     /// Overlay feature points (green) and their flow to the next frame (yellow), as Fig. 9.
     #[arg(long)]
     points: bool,
+    /// Show crossover transitions instead: the sprite an edge leaves, the one it enters, and the
+    /// two overlaid as placed by d and s (red and cyan; grey where they agree).
+    #[arg(long, conflicts_with = "points")]
+    crossovers: bool,
 }
 
 /// Runs `sheet`.
@@ -25,6 +29,15 @@ pub fn run(a: SheetArgs) -> Result<()> {
     let g = super::open(&a.file)?;
     if a.points && !g.has_points() {
         bail!("{} has no feature points (built before format version 2?)", a.file.display());
+    }
+    if a.crossovers {
+        if !g.edges().iter().any(|e| e.kind == spritegraph::core::graph::EdgeKind::Crossover) {
+            bail!("{} has no crossover edges to show", a.file.display());
+        }
+        let img = spritegraph::tools::pictures::crossover_sheet(&g, a.every.map_or(60, |e| g.edges().len().div_ceil(e.max(1))), 4, 72)?;
+        let mut png = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+        return super::write_atomic(&a.output, &png);
     }
     let (every, columns, cell) = if a.points { (a.every.unwrap_or_else(|| g.nodes().len().div_ceil(40).max(1)), 10, 128) } else { (a.every.unwrap_or_else(|| g.nodes().len().div_ceil(240).max(1)), 20, 64) };
     let img = spritegraph::tools::pictures::contact_sheet_points(&g, every, columns, cell, a.points)?;

@@ -136,6 +136,89 @@ pub fn contact_sheet_points(g: &GraphFile, every: usize, columns: u32, cell: u32
     Ok(img)
 }
 
+/// Draws sprite `id` into `img` with its anchor at `at` (image pixels) and `scale` image pixels
+/// per sprite pixel, inside the clip rectangle `clip = [x, y, w, h]`; `tint` multiplies its colour
+/// (1 = as is), and `over` = false paints over the checkerboard, true alpha-blends on what is
+/// there.
+fn blit(img: &mut image::RgbImage, g: &GraphFile, id: u32, at: [f64; 2], scale: f64, clip: [u32; 4], tint: [f64; 3]) -> Result<(), crate::core::format::FormatError> {
+    let s = g.sprite(id)?;
+    let a = g.nodes()[id as usize].anchor;
+    let [cx, cy, cw, ch] = clip;
+    for y in cy..cy + ch {
+        for x in cx..cx + cw {
+            let sx = (f64::from(x) + 0.5 - at[0]) / scale + f64::from(a[0]);
+            let sy = (f64::from(y) + 0.5 - at[1]) / scale + f64::from(a[1]);
+            if sx < 0.0 || sy < 0.0 || sx as u32 >= s.width || sy as u32 >= s.height {
+                continue;
+            }
+            let i = ((sy as u32 * s.width + sx as u32) * 4) as usize;
+            let al = f64::from(s.rgba[i + 3]) / 255.0;
+            let px = img.get_pixel_mut(x, y);
+            for k in 0..3 {
+                let v = f64::from(s.rgba[i + k]) * tint[k];
+                px.0[k] = (v * al + f64::from(px.0[k]) * (1.0 - al)).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A sheet of crossover transitions, one per row-cell: the sprite the edge leaves (`from`), the
+/// sprite it enters (`to`), and the two overlaid as the synthesis places them (`to` at `from`'s
+/// anchor plus `d`, scaled by `s`, Sec. III-C) with `from` in red and `to` in cyan, so a good
+/// transition looks grey and a pop shows as colour fringes. Each unordered pair of sprites is
+/// shown once; at most `limit` transitions, evenly spread over the graph's crossover edges.
+///
+/// # Errors
+/// A damaged sprite.
+pub fn crossover_sheet(g: &GraphFile, limit: usize, columns: u32, cell: u32) -> Result<image::RgbImage, crate::core::format::FormatError> {
+    let mut seen = std::collections::HashSet::new();
+    let edges: Vec<crate::core::graph::Edge> = g.edges().iter().filter(|e| e.kind == EdgeKind::Crossover && seen.insert((e.from.min(e.to), e.from.max(e.to)))).copied().collect();
+    let step = edges.len().div_ceil(limit.max(1)).max(1);
+    let shown: Vec<_> = edges.iter().step_by(step).collect();
+    let ch = cell * 4 / 3;
+    let per_row = columns.max(1);
+    let rows = (shown.len() as u32).div_ceil(per_row).max(1);
+    let (tw, th) = (3 * cell + 8, ch + 12);
+    let mut img = image::RgbImage::new(per_row * tw, rows * th);
+    let nodes = g.nodes();
+    for (k, e) in shown.iter().enumerate() {
+        let (ox, oy) = ((k as u32 % per_row) * tw, (k as u32 / per_row) * th);
+        for y in 0..ch {
+            for x in 0..3 * cell {
+                let c = if x >= 2 * cell { 40 } else if ((x / 8) + (y / 8)) % 2 == 0 { 70 } else { 95 };
+                img.put_pixel(ox + x, oy + y, image::Rgb([c, c, c]));
+            }
+        }
+        let (a, b) = (&nodes[e.from as usize], &nodes[e.to as usize]);
+        let (fs, ts) = (g.sprite(e.from)?, g.sprite(e.to)?);
+        // One scale for the cell: `from` at k, `to` at k·s, both fitting.
+        let s = f64::from(e.s);
+        let fit = |w: u32, h: u32, m: f64| (f64::from(cell - 6) / (f64::from(w) * m)).min(f64::from(ch - 6) / (f64::from(h) * m));
+        let k0 = fit(fs.width, fs.height, 1.0).min(fit(ts.width, ts.height, s));
+        let foot = |col: u32| [f64::from(ox + col * cell) + f64::from(cell) / 2.0, f64::from(oy + ch) - 3.0];
+        blit(&mut img, g, e.from, foot(0), k0, [ox, oy, cell, ch], [1.0; 3])?;
+        blit(&mut img, g, e.to, foot(1), k0 * s, [ox + cell, oy, cell, ch], [1.0; 3])?;
+        // Overlay: `from`'s anchor at the foot, `to`'s at the foot plus d (from's pixels).
+        let at = foot(2);
+        let at_to = [at[0] + f64::from(e.d[0]) * k0, at[1] + f64::from(e.d[1]) * k0];
+        let clip = [ox + 2 * cell, oy, cell, ch];
+        blit(&mut img, g, e.from, at, k0, clip, [1.0, 0.0, 0.0])?;
+        // Cyan on top at half strength so both show.
+        let before = img.clone();
+        blit(&mut img, g, e.to, at_to, k0 * s, clip, [0.0, 1.0, 1.0])?;
+        for y in oy..oy + ch {
+            for x in ox + 2 * cell..ox + 3 * cell {
+                let (p, q) = (before.get_pixel(x, y).0, img.get_pixel(x, y).0);
+                img.put_pixel(x, y, image::Rgb([p[0].max(q[0]), q[1].max(p[1]), q[2].max(p[2])]));
+            }
+        }
+        let label = format!("{}{} {}{}", e.from, if a.mirrored { "m" } else { "" }, e.to, if b.mirrored { "m" } else { "" });
+        draw_text(&mut img, ox + 2, oy + ch + 3, &label, 1, [235, 235, 235]);
+    }
+    Ok(img)
+}
+
 /// An SVG of the graph: originals on one row, mirrors on another, x by source frame; sequential
 /// edges blue, crossover edges red arcs (Fig. 2).
 #[must_use]

@@ -111,7 +111,7 @@ pub fn speed(b: &BuiltActor) -> BuildSpeed {
     matching.shortlist = 0;
     let shapes = crate::build::assemble::shapes(&b.report.cuts);
     let t = std::time::Instant::now();
-    let (exhaustive, _) = crate::build::crossover::find_pairs(&shapes, &matching);
+    let (exhaustive, _, _) = crate::build::crossover::find_pairs(&shapes, &matching);
     let exhaustive_s = t.elapsed().as_secs_f64();
     let found = |p: &crate::build::crossover::Pair| b.report.assemble.pairs.iter().any(|q| q.a == p.a && q.b == p.b && q.mirror == p.mirror);
     let kept = exhaustive.iter().filter(|p| found(p)).count();
