@@ -53,10 +53,11 @@ pub struct MatchOptions {
 pub const TUNED: Thresholds = Thresholds { aspect: 0.12, shape: 0.11, colour: 0.085 };
 
 impl Default for MatchOptions {
-    /// Defaults: all three thresholds calibrated on pairs 3 frames apart, shortlist 24, gap 12
+    /// Defaults: all three thresholds calibrated on pairs 3 frames apart, shortlist 64 (its recall
+    /// against exhaustive matching falls below 0.95 at 48 with calibrated thresholds), gap 12
     /// frames, radius 6.
     fn default() -> Self {
-        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 24, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP }
+        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP }
     }
 }
 

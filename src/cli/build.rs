@@ -76,7 +76,7 @@ pub struct BuildArgs {
     #[arg(long)]
     fixed_thresholds: bool,
     /// Candidates per sprite kept by the shortlist before exact matching (0: exhaustive).
-    #[arg(long, default_value_t = 24)]
+    #[arg(long, default_value_t = 64)]
     shortlist: usize,
     /// Frames closer than this are never joined by a crossover.
     #[arg(long, default_value_t = 12)]

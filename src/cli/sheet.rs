@@ -31,10 +31,12 @@ pub fn run(a: SheetArgs) -> Result<()> {
         bail!("{} has no feature points (built before format version 2?)", a.file.display());
     }
     if a.crossovers {
-        if !g.edges().iter().any(|e| e.kind == spritegraph::core::graph::EdgeKind::Crossover) {
+        let crossovers = g.edges().iter().filter(|e| e.kind == spritegraph::core::graph::EdgeKind::Crossover).count();
+        if crossovers == 0 {
             bail!("{} has no crossover edges to show", a.file.display());
         }
-        let img = spritegraph::tools::pictures::crossover_sheet(&g, a.every.map_or(60, |e| g.edges().len().div_ceil(e.max(1))), 4, 72)?;
+        // `--every n`: every n-th crossover edge; by default at most 60 transitions.
+        let img = spritegraph::tools::pictures::crossover_sheet(&g, a.every.map_or(60, |e| crossovers.div_ceil(e.max(1))), 4, 72)?;
         let mut png = Vec::new();
         img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
         return super::write_atomic(&a.output, &png);
