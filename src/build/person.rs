@@ -12,8 +12,9 @@
 //!    model looks again in the same frame, and if the pose model still finds nobody the selfie
 //!    model's figure is taken for that frame (the frame has no figure if the selfie model finds
 //!    none either);
-//! 3. the box of the visible landmarks, grown by 25 %, is the next frame's box (the crop tracks
-//!    the person);
+//! 3. the next frame's crop comes from this frame's landmarks as in MediaPipe's own tracking
+//!    (centred on the hip-centre alignment point, 2.5 × its distance to the scale point;
+//!    [`landmark_box`]), so the crop tracks the person;
 //! 4. the probability, mapped back to the frame and blended 0.7/0.3 with the previous frame's
 //!    (damping flicker), is GrabCut's prior ([`refine`]): sure foreground above 0.9, probable
 //!    foreground above 0.5, probable background above 0.1, else background; the largest
@@ -169,10 +170,20 @@ fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Op
     Some(PersonProb { region, prob })
 }
 
-/// The box `[x0, y0, x1, y1]` (frame pixels) of the visible body landmarks (visibility above
-/// 0.5), grown by 25 % about its centre; `None` with fewer than four visible.
+/// The next frame's person box `[x0, y0, x1, y1]` (frame pixels) from this frame's landmarks, as
+/// MediaPipe's own pose tracking sets it: centred on the first auxiliary landmark (the hip-centre
+/// alignment point, index 33), half-side the distance to the second (the scale point, 34), so that
+/// [`Square::around`] makes the crop 2.5 times that distance (the upright, unrotated form of
+/// MediaPipe's ROI). When the two points nearly coincide, the box of the visible body landmarks
+/// (visibility above 0.5) grown by 25 %; `None` with fewer than four visible.
 fn landmark_box(out: &PoseOutput, sq: Square, n: usize) -> Option<[f32; 4]> {
     let k = sq.side / n as f32;
+    let (c, e) = (out.landmarks[33], out.landmarks[34]);
+    let r = ((e[0] - c[0]).powi(2) + (e[1] - c[1]).powi(2)).sqrt() * k;
+    if r.is_finite() && r > 4.0 {
+        let (cx, cy) = (sq.x + c[0] * k, sq.y + c[1] * k);
+        return Some([cx - r, cy - r, cx + r, cy + r]);
+    }
     let pts: Vec<(f32, f32)> = out.landmarks[..33].iter().filter(|l| sigmoid(l[3]) > 0.5).map(|l| (sq.x + l[0] * k, sq.y + l[1] * k)).collect();
     if pts.len() < 4 {
         return None;

@@ -164,10 +164,10 @@ fn segment(a: &SegmentArgs) -> Result<()> {
     if a.json {
         return json(&b);
     }
-    println!("{:<40} {:>9} {:>8} {:>10} {:>10} {:>9} {:>8} {:>8}", "clip", "segmenter", "frames", "figure", "ms/frame", "stability", "IoU", "worst");
+    println!("{:<40} {:>9} {:>8} {:>10} {:>8} {:>10} {:>9} {:>8} {:>8}", "clip", "segmenter", "frames", "figure", "cut off", "ms/frame", "stability", "IoU", "worst");
     for c in &b.clips {
         let f = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
-        println!("{:<40} {:>9} {:>8} {:>10} {:>10.1} {:>9.3} {:>8} {:>8}", c.clip, c.segmenter, c.frames, c.frames_with_figure, c.ms_per_frame, c.box_height_stability, f(c.mean_iou), f(c.worst_iou));
+        println!("{:<40} {:>9} {:>8} {:>10} {:>8} {:>10.1} {:>9.3} {:>8} {:>8}", c.clip, c.segmenter, c.frames, c.frames_with_figure, c.frames_cut_off, c.ms_per_frame, c.box_height_stability, f(c.mean_iou), f(c.worst_iou));
     }
     Ok(())
 }

@@ -16,8 +16,10 @@ pub struct ClipSegment {
     pub segmenter: String,
     /// Frames read.
     pub frames: usize,
-    /// Frames where a figure was cut.
+    /// Frames where a figure was cut (and kept).
     pub frames_with_figure: usize,
+    /// Frames skipped because the figure touched the frame's edge.
+    pub frames_cut_off: usize,
     /// Segmentation stage alone, per frame read.
     pub ms_per_frame: f64,
     /// The whole build (decode to write), per frame read.
@@ -62,6 +64,7 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
         segmenter: format!("{:?}", opts.segmenter).to_lowercase(),
         frames: report.frames,
         frames_with_figure: report.cut_frames,
+        frames_cut_off: report.cut_off_frames.len(),
         ms_per_frame: report.seconds.segment * 1000.0 / n,
         build_ms_per_frame: wall * 1000.0 / n,
         box_height_stability: box_height_stability(&heights),
