@@ -157,13 +157,16 @@ fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Op
     let region = sq.region(w, h)?;
     let [rx, ry, rw, rh] = region;
     let k = n as f32 / sq.side;
+    // The sigmoid on the model's own grid, then bilinear: one exp per model pixel, not per frame
+    // pixel (a 1080p crop has 15 times more).
+    let probs: Vec<f32> = logits.iter().map(|&l| sigmoid(l)).collect();
     let mut prob = Vec::with_capacity(rw * rh);
     for y in ry..ry + rh {
         let v = (y as f32 + 0.5 - sq.y) * k;
         for x in rx..rx + rw {
             let u = (x as f32 + 0.5 - sq.x) * k;
             let inside = u >= 0.0 && v >= 0.0 && u < n as f32 && v < n as f32;
-            let p = if inside { sigmoid(sample(logits, n, u, v)) } else { 0.0 };
+            let p = if inside { sample(&probs, n, u, v) } else { 0.0 };
             prob.push((p * 255.0).round() as u8);
         }
     }
@@ -319,6 +322,54 @@ impl PersonTracker {
     }
 }
 
+/// Largest region GrabCut runs on at full resolution, in pixels; bigger regions are cut at a
+/// reduced resolution (issue 9: a 1080×1920 clip at ≤ 400 ms per frame).
+pub const GRABCUT_PIXELS: usize = 512 * 512;
+
+/// The RGB8 `region` (x, y, w, h) of `frame` reduced `f` times by box averaging.
+fn shrink_region(frame: &[u8], width: usize, region: [usize; 4], f: usize) -> Vec<u8> {
+    let [rx, ry, rw, rh] = region;
+    let (sw, sh) = (rw.div_ceil(f), rh.div_ceil(f));
+    let mut out = vec![0u8; sw * sh * 3];
+    for sy in 0..sh {
+        for sx in 0..sw {
+            let (mut acc, mut n) = ([0u32; 3], 0u32);
+            for y in ry + sy * f..(ry + (sy + 1) * f).min(ry + rh) {
+                for x in rx + sx * f..(rx + (sx + 1) * f).min(rx + rw) {
+                    let i = (y * width + x) * 3;
+                    for c in 0..3 {
+                        acc[c] += u32::from(frame[i + c]);
+                    }
+                    n += 1;
+                }
+            }
+            for c in 0..3 {
+                out[(sy * sw + sx) * 3 + c] = (acc[c] / n.max(1)) as u8;
+            }
+        }
+    }
+    out
+}
+
+/// A 0/255 mask `sw`×`sh` scaled up `f` times to `rw`×`rh`: bilinear between block centres, cut
+/// at one half.
+fn grow_mask(m: &[u8], sw: usize, sh: usize, rw: usize, rh: usize, f: usize) -> Vec<u8> {
+    let at = |x: isize, y: isize| f32::from(m[(y.clamp(0, sh as isize - 1) as usize) * sw + x.clamp(0, sw as isize - 1) as usize]);
+    let mut out = Vec::with_capacity(rw * rh);
+    for y in 0..rh {
+        let v = (y as f32 + 0.5) / f as f32 - 0.5;
+        let (y0, fy) = (v.floor() as isize, v - v.floor());
+        for x in 0..rw {
+            let u = (x as f32 + 0.5) / f as f32 - 0.5;
+            let (x0, fx) = (u.floor() as isize, u - u.floor());
+            let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1, y0) * fx;
+            let bottom = at(x0, y0 + 1) * (1.0 - fx) + at(x0 + 1, y0 + 1) * fx;
+            out.push(if top * (1.0 - fy) + bottom * fy >= 127.5 { 255 } else { 0 });
+        }
+    }
+    out
+}
+
 /// GrabCut's prior from a probability (0..=255): sure foreground above 0.9, probable foreground
 /// above 0.5, probable background above 0.1, else background.
 fn prior_of(p: u8) -> Prior {
@@ -341,7 +392,18 @@ pub fn refine(frame: &[u8], w: usize, p: &PersonProb, iterations: i32) -> Result
     let fg = prior.iter().any(|q| matches!(q, Prior::Foreground | Prior::ProbableForeground));
     let bg = prior.iter().any(|q| matches!(q, Prior::Background | Prior::ProbableBackground));
     if iterations > 0 && fg && bg {
-        grabcut::refine_with_prior(frame, w, &prior, p.region, iterations)
+        let [_, _, rw, rh] = p.region;
+        let f = (((rw * rh) as f64 / GRABCUT_PIXELS as f64).sqrt().ceil() as usize).max(1);
+        if f == 1 {
+            return grabcut::refine_with_prior(frame, w, &prior, p.region, iterations);
+        }
+        // A large region: GrabCut on a box-filtered copy `f` times smaller (the prior sampled at
+        // each block's centre), its mask scaled back up bilinearly.
+        let (sw, sh) = (rw.div_ceil(f), rh.div_ceil(f));
+        let small = shrink_region(frame, w, p.region, f);
+        let small_prior: Vec<Prior> = (0..sw * sh).map(|i| prior[((i / sw) * f + f / 2).min(rh - 1) * rw + ((i % sw) * f + f / 2).min(rw - 1)]).collect();
+        let m = grabcut::refine_with_prior(&small, sw, &small_prior, [0, 0, sw, sh], iterations)?;
+        Ok(grow_mask(&m, sw, sh, rw, rh, f))
     } else {
         Ok(p.prob.iter().map(|v| if *v > 127 { 255 } else { 0 }).collect())
     }
@@ -381,6 +443,22 @@ mod tests {
         assert_eq!(p.region, [10, 0, 40, 40]);
         assert!(p.at(25, 15) > 250 && p.at(12, 5) < 5 && p.at(5, 5) == 0);
         assert_eq!(prob_box(&p), Some([20.0, 10.0, 40.0, 30.0]));
+    }
+
+    #[test]
+    fn shrinking_and_growing_a_region_keep_its_shape() {
+        // A 40×30 region with a filled disc; shrunk 4 times and grown back, the mask is the disc
+        // to within a block.
+        let (w, h) = (50, 40);
+        let inside = |x: usize, y: usize| ((x as f32 - 25.0).powi(2) + (y as f32 - 20.0).powi(2)).sqrt() < 12.0;
+        let frame: Vec<u8> = (0..w * h).flat_map(|i| if inside(i % w, i / w) { [250u8; 3] } else { [10u8; 3] }).collect();
+        let small = shrink_region(&frame, w, [5, 5, 40, 30], 4);
+        assert_eq!(small.len(), 10 * 8 * 3);
+        let m: Vec<u8> = small.chunks(3).map(|p| if p[0] > 127 { 255 } else { 0 }).collect();
+        let big = grow_mask(&m, 10, 8, 40, 30, 4);
+        assert_eq!(big.len(), 40 * 30);
+        let wrong = (0..40 * 30).filter(|&i| (big[i] == 255) != inside(5 + i % 40, 5 + i / 40)).count();
+        assert!(wrong < 60, "{wrong} pixels differ");
     }
 
     #[test]

@@ -119,13 +119,17 @@ pub struct BuildOptions {
     /// Keep figures that touch the frame's edge (by default such a frame is skipped: the figure
     /// is cut off by the frame, and a fragment must not pass for the figure).
     pub keep_cut_off: bool,
+    /// Keep every frame's full-frame figure mask in [`BuildReport::masks`] (for scoring against
+    /// a truth); off, the report holds `None` per frame and the build's memory no longer grows
+    /// with frames × frame size.
+    pub keep_masks: bool,
     /// Show progress bars.
     pub progress: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, progress: true }
     }
 }
 
@@ -176,39 +180,33 @@ fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
     pb
 }
 
+/// What the chunks gave: the sprites, the per-frame masks (see [`BuildOptions::keep_masks`]),
+/// the frames skipped as cut off, and how many frames had a figure before that skip.
+#[derive(Default)]
+struct CutFrames {
+    cuts: Vec<SpriteCut>,
+    masks: Vec<Option<Vec<u8>>>,
+    cut_off: Vec<u32>,
+    found: usize,
+}
+
 /// A frame's figure matte (full frame, 0..255) and its box `[x, y, w, h]`.
 type FrameMask = (Vec<u8>, [usize; 4]);
 
 /// Cuts the figure out of each frame: per-frame full-frame mattes and boxes, `None` where no
 /// figure was cut.
-fn segment_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar, counts: &mut Option<person::TrackCounts>) -> Result<Vec<Option<FrameMask>>, BuildError> {
-    let (w, h) = (frames.width as usize, frames.height as usize);
-    match (&opts.mattes, opts.segmenter) {
-        (Some(dir), _) => user_mattes(dir, w, h, frames.rgb.len(), pb),
-        (None, Segmenter::Mattes) => Err(BuildError::BadOption("the mattes segmenter needs a folder of mattes (--mattes DIR)".into())),
-        (None, Segmenter::Classic) => classic_frames(frames, opts, pb),
-        (None, Segmenter::Learned) => learned_frames(frames, opts, pb, counts),
-    }
-}
+/// Frames decoded and segmented together by the learned and mattes segmenters: enough to keep
+/// both cores busy, few enough that a 1080×1920 clip's working set stays small.
+pub const CHUNK_FRAMES: usize = 16;
 
-/// The learned segmenter: the person tracked through the clip in order (sequential), then each
-/// frame's probability refined by GrabCut (parallel).
-fn learned_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar, counts: &mut Option<person::TrackCounts>) -> Result<Vec<Option<FrameMask>>, BuildError> {
-    let (w, h) = (frames.width as usize, frames.height as usize);
-    let mut tracker = person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?;
-    let probs = frames
-        .rgb
-        .iter()
-        .map(|f| {
-            let p = tracker.next(f, w, h);
-            pb.inc(1);
-            p
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    *counts = Some(tracker.counts());
-    probs
+/// The learned segmenter on one chunk: the person tracked through it in order (sequential, the
+/// tracker carries over between chunks), then each frame's probability refined by GrabCut
+/// (parallel).
+fn learned_chunk(tracker: &mut person::PersonTracker, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
+    let probs = frames.iter().map(|f| tracker.next(f, w, h)).collect::<Result<Vec<_>, _>>()?;
+    let out = probs
         .into_par_iter()
-        .zip(frames.rgb.par_iter())
+        .zip(frames.par_iter())
         .map(|(p, f)| match p {
             None => Ok(None),
             Some(p) => {
@@ -216,7 +214,9 @@ fn learned_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar,
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })
-        .collect()
+        .collect();
+    pb.inc(frames.len() as u64);
+    out
 }
 
 /// The main figure of a region's mask (0/255, region-sized), holes filled, with a soft edge,
@@ -286,16 +286,21 @@ fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
         .collect()
 }
 
-fn user_mattes(dir: &Path, w: usize, h: usize, n: usize, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
+/// The user's matte files in `dir`, sorted by name (one per frame).
+fn matte_files(dir: &Path) -> Result<Vec<PathBuf>, BuildError> {
     let err = |why: String| BuildError::Matte { path: dir.display().to_string(), why };
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir).map_err(|e| err(e.to_string()))?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect();
     files.sort();
-    if files.len() < n {
-        return Err(err(format!("{} mattes for {n} frames", files.len())));
+    Ok(files)
+}
+
+/// The user's mattes for frames `offset..offset + n` (counted from the first frame read).
+fn user_mattes(dir: &Path, files: &[PathBuf], offset: usize, n: usize, w: usize, h: usize, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
+    if files.len() < offset + n {
+        return Err(BuildError::Matte { path: dir.display().to_string(), why: format!("{} mattes for at least {} frames", files.len(), offset + n) });
     }
-    files
-        .iter()
-        .take(n)
+    files[offset..offset + n]
+        .par_iter()
         .map(|p| {
             let img = image::open(p).map_err(|e| BuildError::Matte { path: p.display().to_string(), why: e.to_string() })?.to_luma8();
             if img.width() as usize != w || img.height() as usize != h {
@@ -316,8 +321,7 @@ fn user_mattes(dir: &Path, w: usize, h: usize, n: usize, pb: &ProgressBar) -> Re
 
 /// The sprites cut from each frame's figure mask (frame colours with the matte as alpha, inside
 /// the figure's box) and the binary masks per frame (for scoring).
-fn cut_sprites(frames: &video::Frames, cuts_full: Vec<Option<FrameMask>>, first: u32, keep_cut_off: bool) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>, Vec<u32>) {
-    let (w, h) = (frames.width as usize, frames.height as usize);
+fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<FrameMask>>, first: u32, keep_cut_off: bool) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>, Vec<u32>) {
     let mut cuts = Vec::new();
     let mut masks = Vec::with_capacity(cuts_full.len());
     let mut cut_off = Vec::new();
@@ -333,7 +337,7 @@ fn cut_sprites(frames: &video::Frames, cuts_full: Vec<Option<FrameMask>>, first:
                 for y in b[1]..b[1] + b[3] {
                     for x in b[0]..b[0] + b[2] {
                         let p = (y * w + x) * 3;
-                        let f = &frames.rgb[i];
+                        let f = &frames[i];
                         rgba.extend_from_slice(&[f[p], f[p + 1], f[p + 2], matte[y * w + x]]);
                     }
                 }
@@ -360,7 +364,7 @@ fn touches_edge(b: [usize; 4], w: usize, h: usize) -> bool {
 }
 
 /// The META section: the source, its size and rate, and the build parameters.
-fn graph_meta(input: &Path, frames: &video::Frames, opts: &BuildOptions) -> GraphMeta {
+fn graph_meta(input: &Path, size: (u32, u32), frames: usize, fps: f64, opts: &BuildOptions) -> GraphMeta {
     let mut params = std::collections::BTreeMap::new();
     for (k, v) in [
         ("threshold", opts.threshold.to_string()),
@@ -376,7 +380,7 @@ fn graph_meta(input: &Path, frames: &video::Frames, opts: &BuildOptions) -> Grap
     ] {
         params.insert(k.to_string(), v);
     }
-    GraphMeta { writer: format!("spritegraph {}", env!("CARGO_PKG_VERSION")), width: frames.width, height: frames.height, frames: frames.rgb.len() as u32, fps: frames.fps, build_seconds: 0.0, source: input.display().to_string(), params }
+    GraphMeta { writer: format!("spritegraph {}", env!("CARGO_PKG_VERSION")), width: size.0, height: size.1, frames: frames as u32, fps, build_seconds: 0.0, source: input.display().to_string(), params }
 }
 
 /// Runs the whole build and writes `output` atomically.
@@ -392,47 +396,114 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         return Err(BuildError::Write(crate::core::format::FormatError::Io { op: "write into", path: dir.display().to_string(), cause: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder") }));
     }
 
-    let pb = bar(opts.progress, 0, "decode");
-    pb.set_length(opts.read.last.map_or(0, |l| u64::from(l + 1 - opts.read.first)));
-    let frames = video::read(input, &opts.read, &|n| pb.set_position(n))?;
+    // Decode, segment, cut and track points a chunk at a time (the classic segmenter needs the
+    // whole clip for its background model, so it takes it as one chunk): only a chunk's frames
+    // and mattes are held, the sprites and points are kept.
+    let expected = opts.read.last.map_or(0, |l| u64::from(l + 1 - opts.read.first));
+    let pb = bar(opts.progress, expected, "segment");
+    let mut reader = video::Reader::open(input, &opts.read)?;
+    let mut cut = CutFrames::default();
+    let mut tracker: Option<points::PointTracker> = None;
+    let mut person_tracker = None;
+    let matte_files = opts.mattes.as_deref().map(matte_files).transpose()?;
+    if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
+        person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
+    }
+    if opts.mattes.is_none() && opts.segmenter == Segmenter::Mattes {
+        return Err(BuildError::BadOption("the mattes segmenter needs a folder of mattes (--mattes DIR)".into()));
+    }
+    let classic = opts.mattes.is_none() && opts.segmenter == Segmenter::Classic;
+    loop {
+        let t = Instant::now();
+        let chunk = if classic {
+            let mut all = Vec::new();
+            loop {
+                let c = reader.next_chunk(CHUNK_FRAMES)?;
+                if c.is_empty() {
+                    break;
+                }
+                all.extend(c);
+                pb.set_length(expected.max(all.len() as u64));
+            }
+            all
+        } else {
+            reader.next_chunk(CHUNK_FRAMES)?
+        };
+        seconds.decode += t.elapsed().as_secs_f64();
+        if chunk.is_empty() {
+            break;
+        }
+        let Some((fw, fh)) = reader.size() else { break };
+        let (w, h) = (fw as usize, fh as usize);
+        if expected == 0 {
+            pb.set_length(reader.frames_read() as u64);
+        }
+        let offset = reader.frames_read() - chunk.len();
+        let t = Instant::now();
+        let (chunk, masks) = match (&matte_files, person_tracker.as_mut()) {
+            (Some(files), _) => {
+                let m = user_mattes(opts.mattes.as_deref().unwrap_or(Path::new(".")), files, offset, chunk.len(), w, h, &pb)?;
+                (chunk, m)
+            }
+            (None, Some(pt)) => {
+                let m = learned_chunk(pt, &chunk, w, h, opts, &pb)?;
+                (chunk, m)
+            }
+            (None, None) => {
+                let all = video::Frames { rgb: chunk, width: fw, height: fh, fps: reader.fps };
+                let m = classic_frames(&all, opts, &pb)?;
+                (all.rgb, m)
+            }
+        };
+        let (cuts, masks, cut_off) = cut_sprites(&chunk, w, h, masks, opts.read.first + offset as u32, opts.keep_cut_off);
+        seconds.segment += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let pt = tracker.get_or_insert_with(|| points::PointTracker::new(w, h, &opts.points));
+        let inputs: Vec<(&SpriteCut, &[u8], &[u8])> = cuts.iter().map(|c| {
+            let k = (c.frame - opts.read.first) as usize - offset;
+            (c, &chunk[k][..], masks[k].as_deref().unwrap_or(&[]))
+        }).collect();
+        pt.push(&inputs)?;
+        seconds.points += t.elapsed().as_secs_f64();
+        cut.found += masks.iter().filter(|m| m.is_some()).count() + cut_off.len();
+        cut.cuts.extend(cuts);
+        cut.cut_off.extend(cut_off);
+        if opts.keep_masks {
+            cut.masks.extend(masks);
+        } else {
+            cut.masks.extend(std::iter::repeat_n(None, chunk.len()));
+        }
+    }
     pb.finish();
-    seconds.decode = t0.elapsed().as_secs_f64();
-
-    let t = Instant::now();
-    let pb = bar(opts.progress, frames.rgb.len() as u64, "segment");
-    let mut learned = None;
-    let cuts_full = segment_frames(&frames, opts, &pb, &mut learned)?;
-    pb.finish();
-    let (w, h) = (frames.width as usize, frames.height as usize);
-    let found = cuts_full.iter().filter(|c| c.is_some()).count();
-    let (cuts, masks, cut_off_frames) = cut_sprites(&frames, cuts_full, opts.read.first, opts.keep_cut_off);
-    seconds.segment = t.elapsed().as_secs_f64();
+    let learned = person_tracker.as_ref().map(person::PersonTracker::counts);
+    let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
+    let frames_read = reader.frames_read();
+    let CutFrames { cuts, masks, cut_off: cut_off_frames, found } = cut;
     if cuts.is_empty() && found > 0 {
         return Err(BuildError::AllCutOff { frames: found });
     }
     if cuts.is_empty() {
         if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
-            return Err(BuildError::NoPerson { frames: frames.rgb.len() });
+            return Err(BuildError::NoPerson { frames: frames_read });
         }
         return Err(BuildError::NoFigure { min_area: opts.min_area });
     }
+    let fp = tracker.map(points::PointTracker::finish).unwrap_or_else(|| points::PointTracker::new(0, 0, &opts.points).finish());
 
     let t = Instant::now();
     let pb = bar(opts.progress, 1, "match");
-    let meta = graph_meta(input, &frames, opts);
-    let (mut graph, assemble_report) = assemble(&cuts, frames.width, &opts.matching, meta);
+    let meta = graph_meta(input, size, frames_read, reader.fps, opts);
+    let (mut graph, assemble_report) = assemble(&cuts, size.0, &opts.matching, meta);
     pb.inc(1);
     pb.finish();
     seconds.matching = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
-    let pb = bar(opts.progress, 2, "points");
-    let full_mattes: Vec<Option<Vec<u8>>> = masks.clone();
-    let fp = points::track_frames(&frames.rgb, opts.read.first, w, h, &cuts, &full_mattes, &opts.points)?;
-    pb.inc(1);
+    let pb = bar(opts.progress, 1, "points");
     points::attach(&mut graph, &cuts, &fp, &opts.points)?;
+    pb.inc(1);
     pb.finish();
-    seconds.points = t.elapsed().as_secs_f64();
+    seconds.points += t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let pb = bar(opts.progress, 1, "write");
@@ -440,6 +511,6 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     crate::core::format::write_file(&graph, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames.rgb.len(), cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: frames.width, frame_points: fp, learned };
+    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned };
     Ok((graph, report))
 }

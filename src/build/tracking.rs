@@ -119,62 +119,113 @@ pub struct FramePoints {
     pub seeded: Vec<bool>,
 }
 
-/// Tracks points through the cut frames.
+/// Tracks points through the cut frames (all in memory; [`PointTracker`] is the same a chunk at a
+/// time). `mattes` is per frame from `first_frame` (full frame, ≥ 128 inside).
 ///
 /// # Errors
 /// OpenCV failures.
 pub fn track_frames(frames: &[Vec<u8>], first_frame: u32, w: usize, h: usize, cuts: &[SpriteCut], mattes: &[Option<Vec<u8>>], o: &PointOptions) -> Result<FramePoints, BuildError> {
-    let grays: Vec<Mat> = cuts.par_iter().map(|c| gray_mat(&frames[(c.frame - first_frame) as usize], w, h)).collect::<Result<_, _>>()?;
-    let n = cuts.len();
-    let mut points: Vec<Vec<[f32; 2]>> = Vec::with_capacity(n);
-    let mut forward = vec![Vec::new(); n];
-    let mut backward = vec![Vec::new(); n];
-    let mut seeded = vec![false; n];
-    let mut seg_start = 0u32;
-    for c in 0..n {
-        let f = cuts[c].frame;
-        let b = cuts[c].bbox;
+    let mut t = PointTracker::new(w, h, o);
+    let inputs: Vec<(&SpriteCut, &[u8], &[u8])> = cuts.iter().map(|c| {
+        let k = (c.frame - first_frame) as usize;
+        (c, &frames[k][..], mattes[k].as_deref().unwrap_or(&[]))
+    }).collect();
+    t.push(&inputs)?;
+    Ok(t.finish())
+}
+
+/// The point stage fed in frame order, a chunk of cuts at a time (Harris detection, LK tracking,
+/// re-seeding with Eq. 5), holding only the last frame's grey image between chunks.
+#[derive(Debug)]
+pub struct PointTracker {
+    w: usize,
+    h: usize,
+    o: PointOptions,
+    /// The last cut's source frame and grey image.
+    last: Option<(u32, Mat)>,
+    /// Source frame where the current run of tracked points began.
+    seg_start: u32,
+    out: FramePoints,
+}
+
+impl PointTracker {
+    /// A tracker for `w`×`h` frames.
+    #[must_use]
+    pub fn new(w: usize, h: usize, o: &PointOptions) -> PointTracker {
+        PointTracker { w, h, o: o.clone(), last: None, seg_start: 0, out: FramePoints { points: Vec::new(), forward: Vec::new(), backward: Vec::new(), seeded: Vec::new() } }
+    }
+
+    /// Adds cuts in frame order, each with its frame (RGB8) and the frame's figure matte (full
+    /// frame, ≥ 128 inside); their grey images are made in parallel.
+    ///
+    /// # Errors
+    /// OpenCV failures.
+    pub fn push(&mut self, cuts: &[(&SpriteCut, &[u8], &[u8])]) -> Result<(), BuildError> {
+        let (w, h) = (self.w, self.h);
+        let grays: Vec<Mat> = cuts.par_iter().map(|(_, f, _)| gray_mat(f, w, h)).collect::<Result<_, _>>()?;
+        for ((cut, _, matte), gray) in cuts.iter().zip(grays) {
+            self.push_one(cut, matte, gray)?;
+        }
+        Ok(())
+    }
+
+    fn push_one(&mut self, cut: &SpriteCut, matte: &[u8], gray: Mat) -> Result<(), BuildError> {
+        let (w, h, o) = (self.w, self.h, &self.o);
+        let f = cut.frame;
+        let b = cut.bbox;
         let bbox = [b.x as usize, b.y as usize, b.w as usize, b.h as usize];
-        let matte = mattes[(f - first_frame) as usize].as_deref().unwrap_or(&[]);
-        let consecutive = c > 0 && cuts[c - 1].frame + 1 == f;
         let inside = |p: [f32; 2]| {
             let (x, y) = (p[0].round() as i64, p[1].round() as i64);
             x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h && matte.get(y as usize * w + x as usize).is_some_and(|v| *v >= 128)
         };
-        if !consecutive {
-            seg_start = f;
-            seeded[c] = true;
-            points.push(detect(&grays[c], matte, w, h, bbox, o)?);
-            continue;
-        }
-        let tracked: Vec<Option<[f32; 2]>> = track(&grays[c - 1], &grays[c], &points[c - 1], o)?.into_iter().map(|p| p.filter(|&p| inside(p))).collect();
+        let out = &mut self.out;
+        let c = out.points.len();
+        out.forward.push(Vec::new());
+        out.backward.push(Vec::new());
+        let prev = self.last.take().filter(|(pf, _)| pf + 1 == f);
+        let Some((_, prev_gray)) = prev else {
+            self.seg_start = f;
+            out.seeded.push(true);
+            out.points.push(detect(&gray, matte, w, h, bbox, o)?);
+            self.last = Some((f, gray));
+            return Ok(());
+        };
+        let tracked: Vec<Option<[f32; 2]>> = track(&prev_gray, &gray, &out.points[c - 1], o)?.into_iter().map(|p| p.filter(|&p| inside(p))).collect();
         // Re-seed every N frames, and early when occlusion has eaten most of the set.
         let survivors = tracked.iter().flatten().count();
-        let starved = survivors < 8.max(points[c - 1].len() / 3);
+        let starved = survivors < 8.max(out.points[c - 1].len() / 3);
         if starved {
-            seg_start = f;
+            self.seg_start = f;
         }
-        if starved || (f - seg_start).is_multiple_of(o.reseed_every.max(1)) {
+        if starved || (f - self.seg_start).is_multiple_of(o.reseed_every.max(1)) {
             // Re-seed: a fresh set, joined to the tracked one both ways by Eq. (5).
-            let fresh = detect(&grays[c], matte, w, h, bbox, o)?;
-            seeded[c] = true;
+            let fresh = detect(&gray, matte, w, h, bbox, o)?;
+            out.seeded.push(true);
             let (fw, bw) = correspondences(&tracked, &fresh, o.map_gate);
-            forward[c - 1] = fw;
-            backward[c - 1] = bw;
-            points.push(fresh);
+            out.forward[c - 1] = fw;
+            out.backward[c - 1] = bw;
+            out.points.push(fresh);
         } else {
+            out.seeded.push(false);
             let mut kept = Vec::new();
             for (k, p) in tracked.iter().enumerate() {
                 if let Some(p) = p {
-                    forward[c - 1].push([k as u16, kept.len() as u16]);
-                    backward[c - 1].push([kept.len() as u16, k as u16]);
+                    out.forward[c - 1].push([k as u16, kept.len() as u16]);
+                    out.backward[c - 1].push([kept.len() as u16, k as u16]);
                     kept.push(*p);
                 }
             }
-            points.push(kept);
+            out.points.push(kept);
         }
+        self.last = Some((f, gray));
+        Ok(())
     }
-    Ok(FramePoints { points, forward, backward, seeded })
+
+    /// The points of every cut pushed.
+    #[must_use]
+    pub fn finish(self) -> FramePoints {
+        self.out
+    }
 }
 
 /// Fills `graph.points` and `graph.matches` from the tracked frame points: sequential edges take

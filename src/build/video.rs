@@ -49,12 +49,38 @@ fn pattern_path(pattern: &str, i: u32) -> Option<String> {
     Some(format!("{}{number}{}", &pattern[..at], &rest[end + 1..]))
 }
 
-/// An image sequence without a region of interest or downscale, decoded in parallel (PNG decoding
-/// is the slow part of reading a sequence, and OpenCV's reader is sequential). `None` when the
-/// pattern is not one this fast path understands, so the caller falls back to OpenCV.
-fn read_sequence_parallel(pattern: &str, opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Option<Result<Frames, BuildError>> {
-    use rayon::prelude::*;
-    // Only PNG (the image crate here decodes PNG only); other formats go through OpenCV.
+/// Frames read a chunk at a time, so a long or large clip need not be held in memory: an image
+/// sequence of PNG files without a region of interest or downscale is decoded in parallel by the
+/// image crate (PNG decoding is the slow part, and OpenCV's reader is sequential); anything else
+/// goes through OpenCV's `VideoCapture`.
+pub struct Reader {
+    name: String,
+    source: Source,
+    opts: ReadOptions,
+    /// Frames returned so far.
+    read: usize,
+    /// Width and height, once the first frame is read.
+    size: Option<(u32, u32)>,
+    /// Frames per second reported by the container (0 when unknown).
+    pub fps: f64,
+}
+
+impl std::fmt::Debug for Reader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reader").field("name", &self.name).field("read", &self.read).field("size", &self.size).field("fps", &self.fps).finish_non_exhaustive()
+    }
+}
+
+enum Source {
+    /// The PNG files still to decode, in order.
+    Sequence(std::vec::IntoIter<String>),
+    /// OpenCV's reader and the index of the next frame it returns.
+    Capture(videoio::VideoCapture, u32),
+}
+
+/// The files of a printf-style PNG sequence in the range, when the fast path applies (`None`
+/// sends the caller to OpenCV).
+fn sequence_paths(pattern: &str, opts: &ReadOptions) -> Option<Vec<String>> {
     let png = Path::new(pattern).extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if !png || opts.roi.is_some() || opts.downscale > 1 || pattern.matches('%').count() != 1 {
         return None;
@@ -70,101 +96,159 @@ fn read_sequence_parallel(pattern: &str, opts: &ReadOptions, progress: &(dyn Fn(
         paths.push(p);
         i += 1;
     }
-    let first = opts.first as usize;
-    let last = opts.last.map_or(paths.len(), |l| (l as usize + 1).min(paths.len()));
-    if first >= last {
-        return Some(Err(BuildError::EmptyVideo { path: pattern.into() }));
-    }
-    let done = std::sync::atomic::AtomicU64::new(0);
-    let decoded: Result<Vec<(u32, u32, Vec<u8>)>, BuildError> = paths[first..last]
-        .par_iter()
-        .map(|p| {
-            let img = image::open(p).map_err(|e| BuildError::Video { path: p.clone(), why: e.to_string() })?.to_rgb8();
-            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
-            Ok((img.width(), img.height(), img.into_raw()))
-        })
-        .collect();
-    let decoded = match decoded {
-        Ok(d) => d,
-        Err(e) => return Some(Err(e)),
-    };
-    let (width, height) = (decoded[0].0, decoded[0].1);
-    if let Some((k, (w, h, _))) = decoded.iter().enumerate().find(|(_, (w, h, _))| (*w, *h) != (width, height)) {
-        return Some(Err(BuildError::Video { path: pattern.into(), why: format!("frame {} is {w}x{h}, the first is {width}x{height}", first + k) }));
-    }
-    Some(Ok(Frames { rgb: decoded.into_iter().map(|d| d.2).collect(), width, height, fps: 0.0 }))
+    let first = (opts.first as usize).min(paths.len());
+    let last = opts.last.map_or(paths.len(), |l| (l as usize + 1).min(paths.len())).max(first);
+    Some(paths[first..last].to_vec())
 }
 
-/// Reads frames from `input`, calling `progress(frames_read)` as it goes.
+impl Reader {
+    /// Opens `input` (a video file or an image sequence pattern).
+    ///
+    /// # Errors
+    /// [`BuildError::Video`] when it cannot be opened.
+    pub fn open(input: &Path, opts: &ReadOptions) -> Result<Reader, BuildError> {
+        let name = input.to_str().ok_or_else(|| BuildError::Video { path: input.display().to_string(), why: "path is not UTF-8".into() })?.to_string();
+        let is_sequence = name.contains('%');
+        if is_sequence {
+            if let Some(paths) = sequence_paths(&name, opts) {
+                return Ok(Reader { name, source: Source::Sequence(paths.into_iter()), opts: opts.clone(), read: 0, size: None, fps: 0.0 });
+            }
+        }
+        if !is_sequence && !input.is_file() {
+            return Err(BuildError::Video { path: name, why: "no such file".into() });
+        }
+        let api = if is_sequence { videoio::CAP_IMAGES } else { videoio::CAP_ANY };
+        let cap = videoio::VideoCapture::from_file(&name, api).map_err(|e| cv(input, e))?;
+        if !cap.is_opened().map_err(|e| cv(input, e))? {
+            return Err(BuildError::Video { path: name, why: "OpenCV cannot open it as a video or image sequence".into() });
+        }
+        let fps = cap.get(videoio::CAP_PROP_FPS).unwrap_or(0.0);
+        Ok(Reader { name, source: Source::Capture(cap, 0), opts: opts.clone(), read: 0, size: None, fps })
+    }
+
+    /// Width and height after crop and downscale, once a frame has been read.
+    #[must_use]
+    pub fn size(&self) -> Option<(u32, u32)> {
+        self.size
+    }
+
+    /// Frames returned so far.
+    #[must_use]
+    pub fn frames_read(&self) -> usize {
+        self.read
+    }
+
+    /// Checks a frame's size against the first one's.
+    fn check(&mut self, w: u32, h: u32, index: usize) -> Result<(), BuildError> {
+        match self.size {
+            None => self.size = Some((w, h)),
+            Some((width, height)) if (w, h) != (width, height) => return Err(BuildError::Video { path: self.name.clone(), why: format!("frame {index} is {w}x{h}, the first is {width}x{height}") }),
+            Some(_) => {}
+        }
+        Ok(())
+    }
+
+    /// Up to `n` more frames, RGB8 (empty at the end of the range).
+    ///
+    /// # Errors
+    /// [`BuildError::Video`] when a frame cannot be decoded or differs in size,
+    /// [`BuildError::BadOption`] for a region of interest outside the frame.
+    pub fn next_chunk(&mut self, n: usize) -> Result<Vec<Vec<u8>>, BuildError> {
+        use rayon::prelude::*;
+        let path = Path::new(&self.name).to_path_buf();
+        let out = match &mut self.source {
+            Source::Sequence(paths) => {
+                let batch: Vec<String> = paths.by_ref().take(n).collect();
+                let decoded: Vec<(u32, u32, Vec<u8>)> = batch
+                    .par_iter()
+                    .map(|p| {
+                        let img = image::open(p).map_err(|e| BuildError::Video { path: p.clone(), why: e.to_string() })?.to_rgb8();
+                        Ok((img.width(), img.height(), img.into_raw()))
+                    })
+                    .collect::<Result<_, BuildError>>()?;
+                let mut frames = Vec::with_capacity(decoded.len());
+                for (k, (w, h, f)) in decoded.into_iter().enumerate() {
+                    let index = self.opts.first as usize + self.read + k;
+                    self.check(w, h, index)?;
+                    frames.push(f);
+                }
+                frames
+            }
+            Source::Capture(cap, index) => {
+                let mut frames = Vec::new();
+                let mut bgr = Mat::default();
+                while frames.len() < n {
+                    if self.opts.last.is_some_and(|l| *index > l) {
+                        break;
+                    }
+                    let ok = cap.read(&mut bgr).map_err(|e| cv(&path, e))?;
+                    if !ok || bgr.empty() {
+                        break;
+                    }
+                    if *index < self.opts.first {
+                        *index += 1;
+                        continue;
+                    }
+                    let (rgb, w, h) = shape(&bgr, &self.opts, &path)?;
+                    let i = *index as usize;
+                    *index += 1;
+                    frames.push((rgb, w, h, i));
+                }
+                let mut out = Vec::with_capacity(frames.len());
+                for (rgb, w, h, i) in frames {
+                    self.check(w, h, i)?;
+                    out.push(rgb);
+                }
+                out
+            }
+        };
+        self.read += out.len();
+        Ok(out)
+    }
+}
+
+/// One decoded BGR frame cropped to the region of interest, downscaled and turned RGB8.
+fn shape(bgr: &Mat, opts: &ReadOptions, path: &Path) -> Result<(Vec<u8>, u32, u32), BuildError> {
+    let mut img = bgr.clone();
+    if let Some([x, y, w, h]) = opts.roi {
+        let r = Rect::new(x as i32, y as i32, w as i32, h as i32);
+        let full = Rect::new(0, 0, img.cols(), img.rows());
+        if r.x < 0 || r.y < 0 || r.x + r.width > full.width || r.y + r.height > full.height || r.width <= 0 || r.height <= 0 {
+            return Err(BuildError::BadOption(format!("region of interest {x},{y},{w},{h} is outside the {}x{} frame", full.width, full.height)));
+        }
+        img = Mat::roi(&img, r).map_err(|e| cv(path, e))?.try_clone().map_err(|e| cv(path, e))?;
+    }
+    if opts.downscale > 1 {
+        let mut small = Mat::default();
+        let size = Size::new(img.cols() / opts.downscale as i32, img.rows() / opts.downscale as i32);
+        imgproc::resize(&img, &mut small, size, 0.0, 0.0, imgproc::INTER_AREA).map_err(|e| cv(path, e))?;
+        img = small;
+    }
+    let mut rgb = Mat::default();
+    imgproc::cvt_color_def(&img, &mut rgb, imgproc::COLOR_BGR2RGB).map_err(|e| cv(path, e))?;
+    let (w, h) = (rgb.cols() as u32, rgb.rows() as u32);
+    Ok((rgb.data_bytes().map_err(|e| cv(path, e))?.to_vec(), w, h))
+}
+
+/// Reads all frames from `input` (a [`Reader`] to the end), calling `progress(frames_read)` as it
+/// goes.
 ///
 /// # Errors
 /// [`BuildError::Video`] when the input cannot be opened or decoded, [`BuildError::EmptyVideo`]
 /// when no frame is left after the range.
 pub fn read(input: &Path, opts: &ReadOptions, progress: &(dyn Fn(u64) + Sync)) -> Result<Frames, BuildError> {
-    let name = input.to_str().ok_or_else(|| BuildError::Video { path: input.display().to_string(), why: "path is not UTF-8".into() })?;
-    let is_sequence = name.contains('%');
-    if is_sequence {
-        if let Some(r) = read_sequence_parallel(name, opts, progress) {
-            return r;
-        }
-    }
-    if !is_sequence && !input.is_file() {
-        return Err(BuildError::Video { path: name.into(), why: "no such file".into() });
-    }
-    let api = if is_sequence { videoio::CAP_IMAGES } else { videoio::CAP_ANY };
-    let mut cap = videoio::VideoCapture::from_file(name, api).map_err(|e| cv(input, e))?;
-    if !cap.is_opened().map_err(|e| cv(input, e))? {
-        return Err(BuildError::Video { path: name.into(), why: "OpenCV cannot open it as a video or image sequence".into() });
-    }
-    let fps = cap.get(videoio::CAP_PROP_FPS).unwrap_or(0.0);
+    let mut r = Reader::open(input, opts)?;
     let mut frames = Vec::new();
-    let (mut width, mut height) = (0u32, 0u32);
-    let mut index = 0u32;
-    let mut bgr = Mat::default();
     loop {
-        if opts.last.is_some_and(|l| index > l) {
+        let chunk = r.next_chunk(16)?;
+        if chunk.is_empty() {
             break;
         }
-        let ok = cap.read(&mut bgr).map_err(|e| cv(input, e))?;
-        if !ok || bgr.empty() {
-            break;
-        }
-        if index < opts.first {
-            index += 1;
-            continue;
-        }
-        let mut img = bgr.clone();
-        if let Some([x, y, w, h]) = opts.roi {
-            let r = Rect::new(x as i32, y as i32, w as i32, h as i32);
-            let full = Rect::new(0, 0, img.cols(), img.rows());
-            if r.x < 0 || r.y < 0 || r.x + r.width > full.width || r.y + r.height > full.height || r.width <= 0 || r.height <= 0 {
-                return Err(BuildError::BadOption(format!("region of interest {x},{y},{w},{h} is outside the {}x{} frame", full.width, full.height)));
-            }
-            img = Mat::roi(&img, r).map_err(|e| cv(input, e))?.try_clone().map_err(|e| cv(input, e))?;
-        }
-        if opts.downscale > 1 {
-            let mut small = Mat::default();
-            let size = Size::new(img.cols() / opts.downscale as i32, img.rows() / opts.downscale as i32);
-            imgproc::resize(&img, &mut small, size, 0.0, 0.0, imgproc::INTER_AREA).map_err(|e| cv(input, e))?;
-            img = small;
-        }
-        let mut rgb = Mat::default();
-        imgproc::cvt_color_def(&img, &mut rgb, imgproc::COLOR_BGR2RGB).map_err(|e| cv(input, e))?;
-        let (w, h) = (rgb.cols() as u32, rgb.rows() as u32);
-        if frames.is_empty() {
-            (width, height) = (w, h);
-        } else if (w, h) != (width, height) {
-            return Err(BuildError::Video { path: name.into(), why: format!("frame {index} is {w}x{h}, earlier frames {width}x{height}") });
-        }
-        let bytes = rgb.data_bytes().map_err(|e| cv(input, e))?;
-        frames.push(bytes.to_vec());
-        index += 1;
+        frames.extend(chunk);
         progress(frames.len() as u64);
     }
-    if frames.is_empty() {
-        return Err(BuildError::EmptyVideo { path: name.into() });
-    }
-    Ok(Frames { rgb: frames, width, height, fps })
+    let Some((width, height)) = r.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
+    Ok(Frames { rgb: frames, width, height, fps: r.fps })
 }
 
 /// Writes RGB8 frames as a video (mp4v in .mp4, or whatever OpenCV picks for the extension).

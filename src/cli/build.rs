@@ -173,6 +173,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         mattes: a.mattes.clone(),
         progress: super::show_progress(a.quiet || a.json),
         keep_cut_off: a.keep_cut_off,
+        keep_masks: false,
         ..BuildOptions::default()
     };
     o.model = match a.model {
