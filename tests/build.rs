@@ -339,3 +339,32 @@ fn a_figure_cut_off_by_the_frame_is_skipped_and_reported() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("touches the frame's edge"), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(!d.join("none.sgraph").exists());
 }
+
+#[test]
+fn your_own_mattes_build_in_chunks_with_points_across_them() {
+    // 40 frames with their true masks as the user's mattes: read 16 frames at a time, so the
+    // point tracks must cross two chunk boundaries (frames 15→16 and 31→32).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(cli().args(["synth", "--frames", "40", "-o"]).arg(d).status().unwrap().success());
+    let out = cli().arg("build").arg(d.join("frames/frame_%04d.png")).arg("-o").arg(d.join("m.sgraph")).arg("--mattes").arg(d.join("masks")).args(["-q", "--json", "--no-mirrors"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["build"]["frames_with_figure"].as_u64(), Some(40), "{v}");
+    let g = spritegraph::storage::open_graph(&d.join("m.sgraph")).unwrap();
+    for boundary in [15u32, 31] {
+        let e = g.edges().iter().position(|e| e.kind == spritegraph::core::graph::EdgeKind::Sequential && g.nodes()[e.from as usize].source_frame == boundary && g.nodes()[e.to as usize].source_frame == boundary + 1).expect("sequential edge across the chunk boundary");
+        assert!(g.matches(e).len() >= 8, "{} correspondences across frames {boundary}→{}", g.matches(e).len(), boundary + 1);
+    }
+    // Fewer mattes than frames: a clear error naming the folder.
+    let few = d.join("few");
+    std::fs::create_dir(&few).unwrap();
+    for f in 0..20 {
+        std::fs::copy(d.join(format!("masks/mask_{f:04}.png")), few.join(format!("mask_{f:04}.png"))).unwrap();
+    }
+    let out = cli().arg("build").arg(d.join("frames/frame_%04d.png")).arg("-o").arg(d.join("f.sgraph")).arg("--mattes").arg(&few).arg("-q").output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("20 mattes") && err.contains("few"), "{err}");
+    assert!(!d.join("f.sgraph").exists());
+}
