@@ -59,33 +59,46 @@ pub struct AssembleReport {
 /// The matcher's description of each cut.
 #[must_use]
 pub fn shapes(cuts: &[SpriteCut]) -> Vec<SpriteShape> {
-    cuts.par_iter()
-        .map(|c| {
-            let (w, h) = (c.bbox.w as usize, c.bbox.h as usize);
-            let mask: Vec<u8> = c.rgba.chunks_exact(4).map(|p| if p[3] >= 128 { 255 } else { 0 }).collect();
-            let (_, contexts) = describe(&mask, w, h, CONTOUR_POINTS);
-            SpriteShape {
-                frame: c.frame,
-                size: [c.bbox.w, c.bbox.h],
-                anchor: c.anchor(),
-                contexts,
-                sprite: MatchSprite::new(&c.rgba, w, h, MATCH_HEIGHT, false),
-                mirrored: MatchSprite::new(&c.rgba, w, h, MATCH_HEIGHT, true),
-            }
-        })
-        .collect()
+    cuts.par_iter().map(|c| shape_of(c, &c.rgba)).collect()
+}
+
+/// The matcher's description of one cut whose pixels are `rgba`.
+fn shape_of(c: &SpriteCut, rgba: &[u8]) -> SpriteShape {
+    let (w, h) = (c.bbox.w as usize, c.bbox.h as usize);
+    let mask: Vec<u8> = rgba.chunks_exact(4).map(|p| if p[3] >= 128 { 255 } else { 0 }).collect();
+    let (_, contexts) = describe(&mask, w, h, CONTOUR_POINTS);
+    SpriteShape {
+        frame: c.frame,
+        size: [c.bbox.w, c.bbox.h],
+        anchor: c.anchor(),
+        contexts,
+        sprite: MatchSprite::new(rgba, w, h, MATCH_HEIGHT, false),
+        mirrored: MatchSprite::new(rgba, w, h, MATCH_HEIGHT, true),
+    }
 }
 
 /// Builds the graph. `frame_width` is the source width (mirrored boxes are mirrored about it).
 #[must_use]
-pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, mut meta: GraphMeta) -> (MotionGraph, AssembleReport) {
+pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta: GraphMeta) -> (MotionGraph, AssembleReport) {
+    assemble_pixels(cuts, cuts.iter().map(|c| c.rgba.clone()).collect(), frame_width, opts, meta)
+}
+
+/// [`assemble`], moving each cut's pixels into the graph instead of copying them (the cuts keep
+/// their boxes, their pixels are left empty): one copy of the sprites in memory, not two.
+#[must_use]
+pub fn assemble_moving_pixels(cuts: &mut [SpriteCut], frame_width: u32, opts: &MatchOptions, meta: GraphMeta) -> (MotionGraph, AssembleReport) {
+    let pixels = cuts.iter_mut().map(|c| std::mem::take(&mut c.rgba)).collect();
+    assemble_pixels(cuts, pixels, frame_width, opts, meta)
+}
+
+fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, opts: &MatchOptions, mut meta: GraphMeta) -> (MotionGraph, AssembleReport) {
     let n = cuts.len();
     let total = if opts.mirrors { 2 * n } else { n };
     let mut nodes = Vec::with_capacity(total);
     let mut sprites = Vec::with_capacity(total);
-    for (i, c) in cuts.iter().enumerate() {
+    for (i, (c, rgba)) in cuts.iter().zip(pixels).enumerate() {
         nodes.push(Node { id: i as u32, source_frame: c.frame, mirrored: false, bbox: c.bbox, anchor: c.anchor() });
-        sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: c.rgba.clone() });
+        sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba });
     }
     if opts.mirrors {
         for (i, c) in cuts.iter().enumerate() {
@@ -93,7 +106,8 @@ pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, mut m
             let (in_sprite, in_frame) = (Mirror::new(c.bbox.w), Mirror::new(frame_width));
             let b = BBox { x: in_frame.box_x(c.bbox.x, c.bbox.w), ..c.bbox };
             nodes.push(Node { id: (n + i) as u32, source_frame: c.frame, mirrored: true, bbox: b, anchor: in_sprite.point(c.anchor()) });
-            sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: in_sprite.image(&c.rgba, 4) });
+            let flipped = in_sprite.image(&sprites[i].rgba, 4);
+            sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: flipped });
         }
     }
 
@@ -124,7 +138,7 @@ pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, mut m
     }
 
     // Crossover edges.
-    let shp = shapes(cuts);
+    let shp: Vec<SpriteShape> = cuts.par_iter().zip(&sprites[..n]).map(|(c, s)| shape_of(c, &s.rgba)).collect();
     let (pairs, counts, calibration) = find_pairs(&shp, opts);
     record_thresholds(&mut meta, opts, &calibration);
     let mut joins: Vec<(u32, u32, [f32; 2], f32)> = Vec::new();

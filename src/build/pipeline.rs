@@ -8,7 +8,7 @@
 //! ([`super::tracking`]), **write** (atomic, [`crate::core::format::write_file`]).
 
 use super::{grabcut, tracking as points, video};
-use crate::build::assemble::{assemble, AssembleReport, SpriteCut};
+use crate::build::assemble::{assemble, assemble_moving_pixels, AssembleReport, SpriteCut};
 use crate::build::crossover::MatchOptions;
 use crate::core::graph::{BBox, GraphMeta, MotionGraph};
 use crate::build::person::{self, PoseModel};
@@ -119,9 +119,10 @@ pub struct BuildOptions {
     /// Keep figures that touch the frame's edge (by default such a frame is skipped: the figure
     /// is cut off by the frame, and a fragment must not pass for the figure).
     pub keep_cut_off: bool,
-    /// Keep every frame's full-frame figure mask in [`BuildReport::masks`] (for scoring against
-    /// a truth); off, the report holds `None` per frame and the build's memory no longer grows
-    /// with frames × frame size.
+    /// Keep every frame's full-frame figure mask in [`BuildReport::masks`] and every cut's pixels
+    /// in [`BuildReport::cuts`] (for scoring against a truth); off, the report holds `None` per
+    /// frame and cuts without pixels, so the build holds one copy of the sprites and no
+    /// full-frame buffer per frame.
     pub keep_masks: bool,
     /// Show progress bars.
     pub progress: bool,
@@ -478,7 +479,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let learned = person_tracker.as_ref().map(person::PersonTracker::counts);
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
     let frames_read = reader.frames_read();
-    let CutFrames { cuts, masks, cut_off: cut_off_frames, found } = cut;
+    let CutFrames { mut cuts, masks, cut_off: cut_off_frames, found } = cut;
     if cuts.is_empty() && found > 0 {
         return Err(BuildError::AllCutOff { frames: found });
     }
@@ -493,7 +494,9 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let t = Instant::now();
     let pb = bar(opts.progress, 1, "match");
     let meta = graph_meta(input, size, frames_read, reader.fps, opts);
-    let (mut graph, assemble_report) = assemble(&cuts, size.0, &opts.matching, meta);
+    // Without the masks kept for scoring, the report's cuts need not keep their pixels either:
+    // move them into the graph rather than hold two copies of every sprite.
+    let (mut graph, assemble_report) = if opts.keep_masks { assemble(&cuts, size.0, &opts.matching, meta) } else { assemble_moving_pixels(&mut cuts, size.0, &opts.matching, meta) };
     pb.inc(1);
     pb.finish();
     seconds.matching = t.elapsed().as_secs_f64();

@@ -16,13 +16,33 @@ const SECTION_COUNT: usize = 6;
 /// [`FormatError::Graph`] when the graph breaks an invariant; [`FormatError::Limit`] over the
 /// reader's limits (the writer never produces a file the reader refuses).
 pub fn to_bytes(g: &MotionGraph) -> Result<Vec<u8>, FormatError> {
-    g.validate()?;
-    check_limit("node count", g.nodes.len() as u64, MAX_NODES)?;
-    check_limit("edge count", g.edges.len() as u64, MAX_EDGES)?;
-    let meta = encode_meta(g)?;
+    let mut out = Vec::new();
+    write_to(g, &mut out).map_err(|e| match e {
+        WriteError::Format(f) => f,
+        // Writing into a Vec cannot fail.
+        WriteError::Io(e) => FormatError::Meta(e.to_string()),
+    })?;
+    Ok(out)
+}
+
+/// What [`write_to`] can meet: a graph that cannot be written, or the writer failing.
+#[derive(Debug)]
+enum WriteError {
+    Format(FormatError),
+    Io(std::io::Error),
+}
+
+/// Serialises a graph into `out` (the bytes of [`to_bytes`]), the sprites' pixels straight from
+/// the graph: no second copy of them is made.
+fn write_to(g: &MotionGraph, out: &mut impl Write) -> Result<(), WriteError> {
+    let f = WriteError::Format;
+    g.validate().map_err(|e| f(e.into()))?;
+    check_limit("node count", g.nodes.len() as u64, MAX_NODES).map_err(f)?;
+    check_limit("edge count", g.edges.len() as u64, MAX_EDGES).map_err(f)?;
+    let meta = encode_meta(g).map_err(f)?;
     let (nodes, pixels_len) = encode_nodes(g);
     let bodies = [meta, nodes, encode_edges(g), encode_points(g), encode_matches(g)];
-    Ok(assemble(&bodies, pixels_len, &g.sprites))
+    assemble(&bodies, pixels_len, &g.sprites, out).map_err(WriteError::Io)
 }
 
 /// [`FormatError::Limit`] when `value` is over `limit`.
@@ -113,7 +133,7 @@ fn encode_table(offsets: &[usize; SECTION_COUNT], sizes: &[usize; SECTION_COUNT]
 
 /// The whole file: header, table, the sections before PIXELS (`bodies`, zero-padded to their
 /// offsets), then the sprites' pixels (`pixels_len` bytes).
-fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[SpriteImage]) -> Vec<u8> {
+fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[SpriteImage], out: &mut impl Write) -> std::io::Result<()> {
     let [meta, nodes, edges, points, matches] = bodies;
     let sizes = [meta.len(), nodes.len(), edges.len(), points.len(), matches.len(), pixels_len as usize];
     let (offsets, file_len) = layout(sizes);
@@ -128,19 +148,27 @@ fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[S
         table_crc: crc32fast::hash(&table),
         crc: 0,
     };
-    let mut out = Vec::with_capacity(file_len);
-    out.extend_from_slice(&header.sealed().encode());
-    out.extend_from_slice(&table);
+    let head = header.sealed().encode();
+    out.write_all(&head)?;
+    out.write_all(&table)?;
+    let mut at = head.len() + table.len();
+    let pad_to = |out: &mut dyn Write, at: &mut usize, to: usize| -> std::io::Result<()> {
+        out.write_all(&vec![0u8; to.saturating_sub(*at)])?;
+        *at = (*at).max(to);
+        Ok(())
+    };
     for (i, body) in bodies.iter().enumerate() {
-        out.resize(offsets[i], 0);
-        out.extend_from_slice(body);
+        pad_to(out, &mut at, offsets[i])?;
+        out.write_all(body)?;
+        at += body.len();
     }
-    out.resize(offsets[SECTION_COUNT - 1], 0);
+    pad_to(out, &mut at, offsets[SECTION_COUNT - 1])?;
     for s in sprites {
-        out.extend_from_slice(&s.rgba);
+        out.write_all(&s.rgba)?;
+        at += s.rgba.len();
     }
-    debug_assert_eq!(out.len(), file_len);
-    out
+    debug_assert_eq!(at, file_len);
+    Ok(())
 }
 
 /// Writes a graph to `path` atomically: a temporary file in the same folder, synced, then renamed.
@@ -149,7 +177,6 @@ fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[S
 /// Validation errors as [`to_bytes`]; [`FormatError::Io`] when the folder is not writable or the
 /// disk is full (the target is then untouched and no temporary file is left behind).
 pub fn write_file(g: &MotionGraph, path: &Path) -> Result<(), FormatError> {
-    let bytes = to_bytes(g)?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -159,7 +186,15 @@ pub fn write_file(g: &MotionGraph, path: &Path) -> Result<(), FormatError> {
         .suffix(".tmp")
         .tempfile_in(dir)
         .map_err(|e| io_err("create temporary file in", dir, e))?;
-    tmp.write_all(&bytes).map_err(|e| io_err("write", tmp.path(), e))?;
+    // Straight into the temporary file: the file's bytes are never all in memory at once.
+    let mut w = std::io::BufWriter::new(tmp.as_file_mut());
+    let written = write_to(g, &mut w).and_then(|()| w.flush().map_err(WriteError::Io));
+    drop(w);
+    match written {
+        Ok(()) => {}
+        Err(WriteError::Format(e)) => return Err(e),
+        Err(WriteError::Io(e)) => return Err(io_err("write", tmp.path(), e)),
+    }
     tmp.as_file().sync_all().map_err(|e| io_err("sync", tmp.path(), e))?;
     tmp.persist(path).map_err(|e| io_err("rename into", path, e.error))?;
     Ok(())
@@ -171,6 +206,24 @@ mod tests {
     use crate::core::format::tests::{open, sample};
     use crate::core::format::GraphFile;
     use crate::core::graph::GraphError;
+
+    #[test]
+    fn the_file_written_is_the_bytes_serialised() {
+        // write_file streams the sections and pixels into the file; they are to_bytes's bytes.
+        let mut g = sample(7);
+        g.points = (0..7).map(|i| vec![[i as f32 + 0.5, 1.0]]).collect();
+        g.matches = g.edges.iter().map(|_| vec![[0, 0]]).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("g.sgraph");
+        write_file(&g, &path).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), to_bytes(&g).unwrap());
+        // A graph that breaks an invariant leaves neither the file nor a temporary one.
+        let mut bad = g.clone();
+        bad.sprites.pop();
+        let other = dir.path().join("bad.sgraph");
+        assert!(write_file(&bad, &other).is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
 
     #[test]
     fn round_trip() {
