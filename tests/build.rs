@@ -291,7 +291,7 @@ fn bench_segment_prints_the_documented_keys() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let clip = &v["clips"][0];
-    for k in ["clip", "segmenter", "frames", "frames_with_figure", "frames_cut_off", "ms_per_frame", "box_height_stability", "mean_iou", "worst_iou"] {
+    for k in ["clip", "segmenter", "frames", "frames_with_figure", "frames_cut_off", "peak_memory_mib", "ms_per_frame", "box_height_stability", "mean_iou", "worst_iou"] {
         assert!(clip.get(k).is_some(), "bench segment --json lacks {k}: {v}");
     }
     assert_eq!(clip["frames"].as_u64(), Some(20));

@@ -39,6 +39,10 @@ pub struct SegmentArgs {
     /// Frames of the synthetic actor to measure first (0: none).
     #[arg(long, default_value_t = 150, value_parser = clap::value_parser!(u32).range(0..=600))]
     synthetic_frames: u32,
+    /// Width of the synthetic actor's frames (height 3/4 of it); 1920 gives 1920×1440, more
+    /// pixels than a 1080×1920 phone clip.
+    #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(64..=4096))]
+    synthetic_width: u32,
     /// `learned` (default) or `classic`.
     #[arg(long, default_value = "learned")]
     segmenter: String,
@@ -160,14 +164,16 @@ fn segment(a: &SegmentArgs) -> Result<()> {
         "classic" => spritegraph::build::Segmenter::Classic,
         other => anyhow::bail!("--segmenter must be learned or classic, not {other}"),
     };
-    let b = spritegraph::tools::bench::segment::run(&a.clips, a.synthetic_frames, segmenter, &spritegraph::build::BuildOptions::default())?;
+    let b = spritegraph::tools::bench::segment::run(&a.clips, a.synthetic_frames, a.synthetic_width, segmenter, &spritegraph::build::BuildOptions::default())?;
     if a.json {
         return json(&b);
     }
-    println!("{:<40} {:>9} {:>8} {:>10} {:>8} {:>10} {:>9} {:>8} {:>8}", "clip", "segmenter", "frames", "figure", "cut off", "ms/frame", "stability", "IoU", "worst");
+    println!("ms per frame read: segment = the segmentation stage alone, build = the whole build (decode to write)");
+    println!("{:<40} {:>9} {:>7} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7}", "clip", "segmenter", "frames", "figure", "cut off", "segment", "build", "peak MiB", "stability", "IoU", "worst");
     for c in &b.clips {
         let f = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
-        println!("{:<40} {:>9} {:>8} {:>10} {:>8} {:>10.1} {:>9.3} {:>8} {:>8}", c.clip, c.segmenter, c.frames, c.frames_with_figure, c.frames_cut_off, c.ms_per_frame, c.box_height_stability, f(c.mean_iou), f(c.worst_iou));
+        let mem = c.peak_memory_mib.map_or_else(|| "-".to_string(), |m| format!("{m:.0}"));
+        println!("{:<40} {:>9} {:>7} {:>7} {:>8} {:>9.1} {:>9.1} {:>9} {:>9.3} {:>7} {:>7}", c.clip, c.segmenter, c.frames, c.frames_with_figure, c.frames_cut_off, c.ms_per_frame, c.build_ms_per_frame, mem, c.box_height_stability, f(c.mean_iou), f(c.worst_iou));
     }
     Ok(())
 }

@@ -24,6 +24,9 @@ pub struct ClipSegment {
     pub ms_per_frame: f64,
     /// The whole build (decode to write), per frame read.
     pub build_ms_per_frame: f64,
+    /// Peak resident memory of the process during this clip's build, MiB (Linux: `VmHWM` after
+    /// resetting it; `None` where that is not available).
+    pub peak_memory_mib: Option<f64>,
     /// Share of frames with a figure whose box height is within 25 % of the clip's median height.
     pub box_height_stability: f64,
     /// Mean IoU against the true masks (synthetic actor only).
@@ -52,8 +55,22 @@ pub fn box_height_stability(heights: &[u32]) -> f64 {
 }
 
 /// Builds `input` with `segmenter` into a temporary file and reports the segmentation figures.
+/// Resets the process's peak resident memory (Linux `clear_refs` 5); false where unsupported.
+fn reset_peak_memory() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// The process's peak resident memory since the last reset, MiB (Linux `VmHWM`).
+fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
 fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegment, crate::build::BuildReport)> {
     let tmp = tempfile::tempdir()?;
+    let reset = reset_peak_memory();
     let t = std::time::Instant::now();
     let (_, report) = crate::build::build(input, &tmp.path().join("clip.sgraph"), opts).with_context(|| format!("building {}", input.display()))?;
     let wall = t.elapsed().as_secs_f64();
@@ -67,6 +84,7 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
         frames_cut_off: report.cut_off_frames.len(),
         ms_per_frame: report.seconds.segment * 1000.0 / n,
         build_ms_per_frame: wall * 1000.0 / n,
+        peak_memory_mib: if reset { peak_memory_mib() } else { None },
         box_height_stability: box_height_stability(&heights),
         mean_iou: None,
         worst_iou: None,
@@ -79,13 +97,16 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
 ///
 /// # Errors
 /// A clip that cannot be read or built, or missing models for the learned segmenter.
-pub fn run(clips: &[PathBuf], synthetic_frames: u32, segmenter: Segmenter, base: &BuildOptions) -> Result<SegmentBench> {
-    let opts = BuildOptions { segmenter, progress: false, ..base.clone() };
+pub fn run(clips: &[PathBuf], synthetic_frames: u32, synthetic_width: u32, segmenter: Segmenter, base: &BuildOptions) -> Result<SegmentBench> {
+    // The clips are built as the command line builds them (no masks kept); the synthetic actor
+    // keeps its masks to be scored.
+    let opts = BuildOptions { segmenter, progress: false, keep_masks: false, ..base.clone() };
     let mut out = Vec::new();
     if synthetic_frames > 0 {
         let tmp = tempfile::tempdir()?;
-        let truth = crate::tools::synth::write_clip(tmp.path(), synthetic_frames, 640, 1, false)?;
-        let (mut clip, report) = measure(&tmp.path().join("frames/frame_%04d.png"), "synthetic actor".into(), &opts)?;
+        let truth = crate::tools::synth::write_clip(tmp.path(), synthetic_frames, synthetic_width, 1, false)?;
+        let name = format!("synthetic actor {synthetic_width}x{}", synthetic_width * 3 / 4);
+        let (mut clip, report) = measure(&tmp.path().join("frames/frame_%04d.png"), name, &BuildOptions { keep_masks: true, ..opts.clone() })?;
         let masks: Vec<Vec<u8>> = (0..truth.frames.len()).map(|f| Ok(image::open(tmp.path().join(format!("masks/mask_{f:04}.png")))?.to_luma8().into_raw())).collect::<Result<_>>()?;
         let (mean, worst) = crate::tools::quality::segmentation_iou(&report.masks, &masks);
         (clip.mean_iou, clip.worst_iou) = (Some(mean), Some(worst));
