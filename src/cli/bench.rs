@@ -155,6 +155,7 @@ fn search(a: SearchArgs) -> Result<()> {
     println!("reversal rate        greedy {:.3}      global {:.3}", b.greedy_reversal_rate, b.global_reversal_rate);
     println!("points lost          greedy {:.3}      global {:.3}", b.greedy_lost_share, b.global_lost_share);
     println!("solve {} frames, {} handles, L = 7: greedy {:.1} ms   global {:.1} ms", b.speed_frames, b.speed_handles, b.greedy_solve_ms, b.global_solve_ms);
+    println!("adjacency and carry table, built once per graph: {:.1} ms", b.adjacency_ms);
     Ok(())
 }
 

@@ -127,7 +127,29 @@ pub struct Adjacency {
     offsets: Vec<u32>,
     /// Edge indices, grouped by source node, ascending within a node.
     edges: Vec<u32>,
+    /// Where each point of an edge's source sprite goes over that edge ([`Hop::carry`], computed
+    /// once: the search asks the same question millions of times): edge `e`'s entries are
+    /// `carried[carry_offsets[e]..carry_offsets[e + 1]]`, one per source point.
+    carried: Vec<Carried>,
+    carry_offsets: Vec<u32>,
 }
+
+/// One point carried over one edge: its point in the destination sprite (`u16::MAX` for none)
+/// and the distance of the Eq. (5) re-binding (NaN when the edge's correspondence carries it).
+#[derive(Debug, Clone, Copy)]
+struct Carried {
+    id: u16,
+    rebind: f32,
+}
+
+impl PartialEq for Carried {
+    fn eq(&self, o: &Carried) -> bool {
+        // Bitwise, so that NaN ("no re-binding") equals itself.
+        self.id == o.id && self.rebind.to_bits() == o.rebind.to_bits()
+    }
+}
+
+impl Eq for Carried {}
 
 impl Adjacency {
     /// The adjacency of `g`.
@@ -147,7 +169,28 @@ impl Adjacency {
             edges[*at as usize] = i as u32;
             *at += 1;
         }
-        Adjacency { offsets, edges }
+        let mut carry_offsets = Vec::with_capacity(g.edges().len() + 1);
+        let mut carried = Vec::new();
+        carry_offsets.push(0);
+        for e in 0..g.edges().len() {
+            let hop = Hop::new(g, e as u32);
+            for k in 0..hop.pf.len() {
+                let (id, rebind) = u16::try_from(k).map_or((None, None), |k| hop.carry(k));
+                carried.push(Carried { id: id.unwrap_or(u16::MAX), rebind: rebind.unwrap_or(f32::NAN) });
+            }
+            carry_offsets.push(carried.len() as u32);
+        }
+        Adjacency { offsets, edges, carried, carry_offsets }
+    }
+
+    /// [`Hop::carry`] of point `k` over `edge`, from the table.
+    fn carry(&self, edge: u32, k: u16) -> (Option<u16>, Option<f32>) {
+        let e = edge as usize;
+        let (a, b) = (self.carry_offsets[e] as usize, self.carry_offsets[e + 1] as usize);
+        match self.carried[a..b].get(usize::from(k)) {
+            None => (None, None),
+            Some(c) => ((c.id != u16::MAX).then_some(c.id), (!c.rebind.is_nan()).then_some(c.rebind)),
+        }
     }
 
     /// The outgoing edge indices of `node`, ascending.
@@ -209,9 +252,8 @@ impl<'g> Hop<'g> {
     }
 }
 
-fn step_state(g: &GraphFile, s: &State, edge: u32) -> State {
-    let hop = Hop::new(g, edge);
-    let e = hop.e;
+fn step_state(g: &GraphFile, adj: &Adjacency, s: &State, edge: u32) -> State {
+    let e = g.edges()[edge as usize];
     // Identity follows the edge's correspondence; a point the edge does not carry is re-bound by
     // Eq. (5) to the destination point nearest to where the edge carries its position.
     let scale = s.scale * f64::from(e.s);
@@ -220,7 +262,7 @@ fn step_state(g: &GraphFile, s: &State, edge: u32) -> State {
         .ids
         .iter()
         .map(|k| {
-            let (id, rebound) = hop.carry((*k)?);
+            let (id, rebound) = adj.carry(edge, (*k)?);
             // A re-binding is a guess: it costs, so the search does not hop between points to
             // chase a handle.
             if let Some(d) = rebound {
@@ -447,7 +489,7 @@ fn solve_greedy(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle
             path.push((s.clone(), None));
             continue;
         };
-        s = step_state(g, &s, edge);
+        s = step_state(g, adj, &s, edge);
         s.cost = 0.0;
         path.push((s.clone(), Some(edge)));
     }
@@ -466,7 +508,7 @@ fn greedy_choice(g: &GraphFile, adj: &Adjacency, s: &State, handles: &[Handle], 
     let mut now = Vec::with_capacity(firsts.len());
     let mut beam: Vec<(f64, usize, State)> = Vec::new();
     for (fi, &first) in firsts.iter().enumerate() {
-        let mut st = step_state(g, s, first);
+        let mut st = step_state(g, adj, s, first);
         st.cost = transition_cost(g, s, &st, first, opt);
         let e = handle_error(g, &st, handles, t, opt.lost_cost) + st.cost;
         now.push(e);
@@ -474,12 +516,11 @@ fn greedy_choice(g: &GraphFile, adj: &Adjacency, s: &State, handles: &[Handle], 
     }
     let mut best_reach = now.clone();
     for depth in 1..opt.look_ahead.max(1) {
-        beam.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        beam.truncate(opt.beam.max(1));
+        beam = best_of(beam, opt.beam.max(1));
         let mut next = Vec::with_capacity(beam.len() * 8);
         for (_, fi, b) in &beam {
             for &e in adj.out(b.node) {
-                let mut n = step_state(g, b, e);
+                let mut n = step_state(g, adj, b, e);
                 n.cost = b.cost + transition_cost(g, b, &n, e, opt);
                 let err = handle_error(g, &n, handles, t + depth, opt.lost_cost) + n.cost;
                 if err < best_reach[*fi] {
@@ -499,6 +540,21 @@ fn greedy_choice(g: &GraphFile, adj: &Adjacency, s: &State, handles: &[Handle], 
         .map(|(_, fi)| firsts[fi])
 }
 
+/// The `k` best entries of a look-ahead beam by (score, first edge), in that order; equal ones
+/// keep their order in `beam` (the result a stable sort and truncation would give, without
+/// sorting the whole beam).
+fn best_of(beam: Vec<(f64, usize, State)>, k: usize) -> Vec<(f64, usize, State)> {
+    let key = |i: &usize, j: &usize| beam[*i].0.total_cmp(&beam[*j].0).then(beam[*i].1.cmp(&beam[*j].1)).then(i.cmp(j));
+    let mut idx: Vec<usize> = (0..beam.len()).collect();
+    if idx.len() > k {
+        idx.select_nth_unstable_by(k - 1, key);
+        idx.truncate(k);
+    }
+    idx.sort_unstable_by(key);
+    let mut slots: Vec<Option<(f64, usize, State)>> = beam.into_iter().map(Some).collect();
+    idx.iter().filter_map(|&i| slots[i].take()).collect()
+}
+
 /// The global search: a beam over node × frame; the state shown on each frame and the edge taken.
 fn solve_global(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle], frames: usize, opt: &Search) -> Vec<(State, Option<u32>)> {
     if !active(handles) {
@@ -512,23 +568,26 @@ fn solve_global(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle
         let mut cand: Vec<(State, usize, Option<u32>)> = Vec::new();
         for (pi, (s, _, _)) in prev.iter().enumerate() {
             for &e in adj.out(s.node) {
-                let mut n = step_state(g, s, e);
+                let mut n = step_state(g, adj, s, e);
                 n.cost = s.cost + transition_cost(g, s, &n, e, opt) + handle_error(g, &n, handles, t, opt.lost_cost);
                 cand.push((n, pi, Some(e)));
             }
         }
-        cand.sort_by(|a, b| a.0.cost.total_cmp(&b.0.cost).then(a.0.node.cmp(&b.0.node)));
-        // Keep the best state per node (diversity), then the best overall.
-        let mut seen = std::collections::HashSet::new();
-        let mut layer = Vec::with_capacity(width);
-        for c in cand {
-            if layer.len() >= width {
-                break;
-            }
-            if seen.insert(c.0.node) {
-                layer.push(c);
-            }
+        // Keep the best state per node (diversity; the first of equal ones), then the best
+        // `width` of those by cost, then node.
+        let mut best: std::collections::HashMap<u32, usize> = std::collections::HashMap::with_capacity(cand.len());
+        for (i, c) in cand.iter().enumerate() {
+            best.entry(c.0.node).and_modify(|b| if c.0.cost < cand[*b].0.cost { *b = i }).or_insert(i);
         }
+        let mut keep: Vec<usize> = best.into_values().collect();
+        let order = |a: &usize, b: &usize| cand[*a].0.cost.total_cmp(&cand[*b].0.cost).then(cand[*a].0.node.cmp(&cand[*b].0.node));
+        if keep.len() > width {
+            keep.select_nth_unstable_by(width - 1, order);
+            keep.truncate(width);
+        }
+        keep.sort_unstable_by(order);
+        let mut slots: Vec<Option<(State, usize, Option<u32>)>> = cand.into_iter().map(Some).collect();
+        let mut layer: Vec<(State, usize, Option<u32>)> = keep.iter().filter_map(|&i| slots[i].take()).collect();
         if layer.is_empty() {
             let (s, _, _) = prev[0].clone();
             layer.push((s, 0, None));
@@ -575,7 +634,7 @@ pub fn reachable(g: &GraphFile, adj: &Adjacency, node: u32, at: Placement, id: u
         let mut next = Vec::new();
         for s in &frontier {
             for &e in adj.out(s.node) {
-                let n = step_state(g, s, e);
+                let n = step_state(g, adj, s, e);
                 if !seen.insert(n.node) {
                     continue;
                 }
@@ -708,11 +767,12 @@ mod tests {
     /// The identities of `ids0` on every frame, by replaying the search's state along the path's
     /// edges (what `carry_ids` did before the path kept them).
     fn replayed(g: &GraphFile, start: &Start, ids0: &[Option<u16>], path: &Path) -> Vec<Vec<Option<u16>>> {
+        let adj = &Adjacency::new(g);
         let mut s = State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: ids0.to_vec(), cost: 0.0, jump: 0.0, since_turn: u32::MAX };
         let mut out = vec![s.ids.clone()];
         for st in path.iter().skip(1) {
             if let Some(e) = st.edge {
-                s = step_state(g, &s, e);
+                s = step_state(g, adj, &s, e);
             }
             out.push(s.ids.clone());
         }
@@ -721,11 +781,12 @@ mod tests {
 
     /// Mean handle error and lost share by replaying the path (the computation `solve` replaced).
     fn replayed_scores(g: &GraphFile, start: &Start, handles: &[Handle], path: &Path) -> (f64, f64) {
+        let adj = &Adjacency::new(g);
         let mut s = initial(start, handles);
         let (mut sum, mut n, mut lost) = (0.0, 0usize, 0usize);
         for (t, st) in path.iter().enumerate() {
             if let Some(e) = st.edge {
-                s = step_state(g, &s, e);
+                s = step_state(g, adj, &s, e);
             }
             let k = handles.iter().filter(|h| h.mode != HandleMode::Off).count();
             if k > 0 {
@@ -790,6 +851,24 @@ mod tests {
         assert!(empty.is_empty());
         assert_eq!((empty.mean_handle_error(), empty.lost_share()), (0.0, 0.0));
         assert_eq!(empty.carry_ids(&all, 0), all);
+    }
+
+    #[test]
+    fn the_carry_table_answers_as_the_edge_does() {
+        // Every point over every edge: by correspondence, by Eq. (5) re-binding, or lost.
+        let mut kinds = [0usize; 3];
+        for g in [braid(6), chain(5)] {
+            let adj = Adjacency::new(&g);
+            for e in 0..g.edges().len() as u32 {
+                let hop = Hop::new(&g, e);
+                for k in 0..hop.pf.len() as u16 + 2 {
+                    let want = hop.carry(k);
+                    assert_eq!(adj.carry(e, k), want, "edge {e} point {k}");
+                    kinds[match want { (Some(_), None) => 0, (Some(_), Some(_)) => 1, _ => 2 }] += 1;
+                }
+            }
+        }
+        assert!(kinds.iter().all(|&n| n > 0), "every kind of answer is exercised: {kinds:?}");
     }
 
     #[test]

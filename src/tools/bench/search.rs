@@ -21,6 +21,9 @@ pub struct SearchBench {
     pub global_mean_px: f64,
     /// Solve time of the greedy walk on the long track, ms.
     pub greedy_solve_ms: f64,
+    /// Building the graph's adjacency and carry table once (what loading a graph in the plugin
+    /// adds), milliseconds.
+    pub adjacency_ms: f64,
     /// Solve time of the global search on the long track, ms.
     pub global_solve_ms: f64,
     /// Frames of the long track.
@@ -77,7 +80,9 @@ pub fn run(graph: Option<PathBuf>, frames: usize, speed_frames: usize) -> Result
     };
     let g = crate::storage::open_graph(&path)?;
     let (start, handles) = crate::tools::scenario::hand_and_root(&g, g.meta().width, g.meta().height, frames, [320.0, 40.0], 1.0).context("the graph lacks the scenario's start frame or feature points")?;
+    let t = std::time::Instant::now();
     let adjacency = Adjacency::new(&g);
+    let adjacency_ms = t.elapsed().as_secs_f64() * 1000.0;
     let run = |global: bool, handles: &[Handle], frames: usize| {
         let opt = Search { global, ..Search::default() };
         let t = std::time::Instant::now();
@@ -95,6 +100,7 @@ pub fn run(graph: Option<PathBuf>, frames: usize, speed_frames: usize) -> Result
         greedy_mean_px: gp.mean_handle_error(),
         global_mean_px: bp.mean_handle_error(),
         greedy_solve_ms,
+        adjacency_ms,
         global_solve_ms,
         speed_frames,
         speed_handles: long.len(),
