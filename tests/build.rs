@@ -248,7 +248,7 @@ fn feature_points_meet_the_thresholds() {
     assert!(o.iter().zip(m).all(|(p, q)| (p[0] - (w - q[0])).abs() < 1e-4 && p[1] == q[1]));
     // The file holds them, and info reports them.
     let file = spritegraph::storage::open_graph(&b.root.join("actor.sgraph")).unwrap();
-    assert_eq!(file.version(), 2);
+    assert_eq!(file.version(), 3);
     assert_eq!(file.points(7), &g.points[7][..]);
     let out = cli().args(["info", "--json"]).arg(b.root.join("actor.sgraph")).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

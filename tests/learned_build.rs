@@ -52,6 +52,33 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
     );
     assert_eq!(report.cut_frames, frames as usize, "every frame has a figure");
     assert!(mean >= 0.85, "learned mean IoU {mean}");
+
+    // The pose model's 33 landmarks are stored with each sprite it saw (format version 3): the
+    // upright actor's nose above his ankles, his hips inside the sprite, and a mirror's landmark j
+    // its original's left-right partner, flipped.
+    use spritegraph::core::graph::{LANDMARKS, LANDMARK_MIRROR};
+    let g = spritegraph::storage::open_graph(&root.join("learned.sgraph")).unwrap();
+    assert_eq!(g.version(), 3);
+    assert!(g.has_landmarks());
+    let with: Vec<&spritegraph::Node> = g.nodes().iter().filter(|n| !n.mirrored && g.landmarks(n.id).len() == LANDMARKS).collect();
+    assert!(with.len() * 2 >= g.nodes().iter().filter(|n| !n.mirrored).count(), "{} of the sprites have landmarks", with.len());
+    let mut mirrors_checked = 0;
+    for n in &with {
+        let l = g.landmarks(n.id);
+        assert!(l[0][1] < l[27][1] && l[0][1] < l[28][1], "nose below the ankles on node {}: {l:?}", n.id);
+        for hip in [23, 24] {
+            assert!(l[hip][0] >= -2.0 && l[hip][0] <= n.bbox.w as f32 + 2.0 && l[hip][1] >= 0.0 && l[hip][1] <= n.bbox.h as f32, "hip outside node {}: {:?}", n.id, l[hip]);
+        }
+        if let Some(m) = g.nodes().iter().find(|m| m.mirrored && m.source_frame == n.source_frame) {
+            let lm = g.landmarks(m.id);
+            for j in 0..LANDMARKS {
+                let o = l[LANDMARK_MIRROR[j]];
+                assert!((lm[j][0] - (n.bbox.w as f32 - o[0])).abs() < 1e-3 && lm[j][1] == o[1] && lm[j][2] == o[2], "mirror {} landmark {j}", m.id);
+            }
+            mirrors_checked += 1;
+        }
+    }
+    eprintln!("{} sprites with landmarks, {mirrors_checked} mirrors checked", with.len());
 }
 
 /// Frames with nobody in them: a clear error and no file.

@@ -8,7 +8,7 @@
 
 use crate::build::align::MatchSprite;
 use crate::build::crossover::{find_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
-use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage};
+use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage, LANDMARKS, LANDMARK_MIRROR};
 use crate::build::shape::describe;
 use crate::build::stats::scc_sizes;
 use crate::core::mirror::{self, Mirror};
@@ -29,6 +29,9 @@ pub struct SpriteCut {
     pub bbox: BBox,
     /// `bbox.w × bbox.h × 4` bytes.
     pub rgba: Vec<u8>,
+    /// The 33 body landmarks `[x, y, presence]` in sprite pixels, when the learned segmenter's
+    /// pose model saw the person; else empty.
+    pub landmarks: Vec<[f32; 3]>,
 }
 
 impl SpriteCut {
@@ -167,9 +170,31 @@ fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, o
     }
 
     let mut report = AssembleReport { counts, calibration, pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0 };
-    let graph = MotionGraph { meta, nodes, edges, sprites, ..MotionGraph::default() };
+    let landmarks = node_landmarks(cuts, opts.mirrors);
+    let graph = MotionGraph { meta, nodes, edges, sprites, landmarks, ..MotionGraph::default() };
     let graph = prune_to_largest_scc(graph, &mut report);
     (graph, report)
+}
+
+/// The nodes' body landmarks: each original's, then (with mirrors) each mirror's — the original's
+/// flipped within its box with left and right swapped ([`LANDMARK_MIRROR`]). Empty when no cut
+/// has landmarks.
+fn node_landmarks(cuts: &[SpriteCut], mirrors: bool) -> Vec<Vec<[f32; 3]>> {
+    if cuts.iter().all(|c| c.landmarks.is_empty()) {
+        return Vec::new();
+    }
+    let mut out: Vec<Vec<[f32; 3]>> = cuts.iter().map(|c| c.landmarks.clone()).collect();
+    if mirrors {
+        for c in cuts {
+            let flip = Mirror::new(c.bbox.w);
+            out.push(if c.landmarks.len() == LANDMARKS {
+                LANDMARK_MIRROR.iter().map(|&j| { let l = c.landmarks[j]; let p = flip.point([l[0], l[1]]); [p[0], p[1], l[2]] }).collect()
+            } else {
+                Vec::new()
+            });
+        }
+    }
+    out
 }
 
 /// Writes the thresholds used into the META parameters: `max_aspect`, `max_shape`, `max_colour`
@@ -219,7 +244,35 @@ fn prune_to_largest_scc(g: MotionGraph, report: &mut AssembleReport) -> MotionGr
     }
     let before = g.edges.len();
     let edges: Vec<Edge> = g.edges.into_iter().filter(|e| remap[e.from as usize] != u32::MAX && remap[e.to as usize] != u32::MAX).map(|e| Edge { from: remap[e.from as usize], to: remap[e.to as usize], ..e }).collect();
+    let landmarks = if g.landmarks.is_empty() { Vec::new() } else { g.landmarks.into_iter().enumerate().filter(|(i, _)| keep.contains(i)).map(|(_, l)| l).collect() };
     report.pruned_nodes = report.nodes_before_prune - nodes.len();
     report.pruned_edges = before - edges.len();
-    MotionGraph { meta: g.meta, nodes, edges, sprites, ..MotionGraph::default() }
+    MotionGraph { meta: g.meta, nodes, edges, sprites, landmarks, ..MotionGraph::default() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cut(frame: u32, w: u32, landmarks: Vec<[f32; 3]>) -> SpriteCut {
+        SpriteCut { frame, bbox: BBox { x: 10, y: 5, w, h: 40 }, rgba: vec![255; (w * 40 * 4) as usize], landmarks }
+    }
+
+    #[test]
+    fn a_mirrors_left_wrist_is_the_originals_right_wrist_flipped() {
+        let l: Vec<[f32; 3]> = (0..LANDMARKS).map(|j| [j as f32 * 0.5, 40.0 - j as f32, 0.9]).collect();
+        let out = node_landmarks(&[cut(0, 20, l.clone()), cut(1, 20, Vec::new())], true);
+        assert_eq!(out.len(), 4);
+        assert!(out[1].is_empty() && out[3].is_empty(), "a cut without landmarks has none, nor its mirror");
+        let m = &out[2];
+        // 15 is the left wrist, 16 the right one; 0 the nose stays the nose.
+        assert_eq!(m[15], [20.0 - l[16][0], l[16][1], l[16][2]]);
+        assert_eq!(m[16], [20.0 - l[15][0], l[15][1], l[15][2]]);
+        assert_eq!(m[0], [20.0 - l[0][0], l[0][1], l[0][2]]);
+        // The table is an involution that swaps only left and right.
+        for j in 0..LANDMARKS {
+            assert_eq!(LANDMARK_MIRROR[LANDMARK_MIRROR[j]], j);
+        }
+        assert!(node_landmarks(&[cut(0, 20, Vec::new())], true).is_empty(), "no landmarks at all: an empty list");
+    }
 }

@@ -68,6 +68,9 @@ pub struct PersonProb {
     pub region: [usize; 4],
     /// Probability × 255 per region pixel.
     pub prob: Vec<u8>,
+    /// The pose model's 33 body landmarks `[x, y, presence]` in frame pixels (continuous
+    /// coordinates), when the pose model saw the person in this frame.
+    pub landmarks: Option<Vec<[f32; 3]>>,
 }
 
 impl PersonProb {
@@ -170,7 +173,7 @@ fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Op
             prob.push((p * 255.0).round() as u8);
         }
     }
-    Some(PersonProb { region, prob })
+    Some(PersonProb { region, prob, landmarks: None })
 }
 
 /// The next frame's person box `[x0, y0, x1, y1]` (frame pixels) from this frame's landmarks, as
@@ -197,6 +200,14 @@ fn landmark_box(out: &PoseOutput, sq: Square, n: usize) -> Option<[f32; 4]> {
     }
     let (gx, gy) = ((x1 - x0) * 0.125, (y1 - y0) * 0.125);
     Some([x0 - gx, y0 - gy, x1 + gx, y1 + gy])
+}
+
+/// The 33 body landmarks of a pose output in frame pixels, with the sigmoid of their presence
+/// logit. The model's landmark x, y are crop pixels of the `n`×`n` input, as the crop's pixel
+/// grid (continuous coordinates), so they scale straight onto the crop square.
+fn frame_landmarks(out: &PoseOutput, sq: Square, n: usize) -> Vec<[f32; 3]> {
+    let k = sq.side / n as f32;
+    out.landmarks[..crate::core::graph::LANDMARKS].iter().map(|l| [sq.x + l[0] * k, sq.y + l[1] * k, sigmoid(l[4])]).collect()
 }
 
 /// The box `[x0, y0, x1, y1]` of a probability map's pixels above one half.
@@ -263,7 +274,7 @@ impl PersonTracker {
         let prob = Square::around(bx).region(w, h).map(|region| {
             let [rx, ry, rw, rh] = region;
             let prob = (0..rw * rh).map(|i| (rx + i % rw) + (ry + i / rw) * w).map(|j| if keep[j] != 0 { (p[j] * 255.0).round() as u8 } else { (p[j].min(0.5) * 255.0) as u8 }).collect();
-            PersonProb { region, prob }
+            PersonProb { region, prob, landmarks: None }
         });
         Ok(Some((bx, prob)))
     }
@@ -291,8 +302,9 @@ impl PersonTracker {
             };
             let out = self.pose.run(&crop_rgb(frame, w, h, sq, n))?;
             let prob = if out.presence >= 0.5 { prob_in_frame(&out.segmentation, n, sq, w, h) } else { None };
-            if let Some(prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) {
+            if let Some(mut prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) {
                 self.track = landmark_box(&out, sq, n).or_else(|| prob_box(&prob)).map(Square::around);
+                prob.landmarks = Some(frame_landmarks(&out, sq, n));
                 break Some(prob);
             }
             if !tracked {

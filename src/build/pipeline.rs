@@ -203,8 +203,9 @@ pub const CHUNK_FRAMES: usize = 16;
 /// The learned segmenter on one chunk: the person tracked through it in order (sequential, the
 /// tracker carries over between chunks), then each frame's probability refined by GrabCut
 /// (parallel).
-fn learned_chunk(tracker: &mut person::PersonTracker, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
-    let probs = frames.iter().map(|f| tracker.next(f, w, h)).collect::<Result<Vec<_>, _>>()?;
+fn learned_chunk(tracker: &mut person::PersonTracker, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
+    let mut probs = frames.iter().map(|f| tracker.next(f, w, h)).collect::<Result<Vec<_>, _>>()?;
+    let landmarks = probs.iter_mut().map(|p| p.as_mut().and_then(|p| p.landmarks.take())).collect();
     let out = probs
         .into_par_iter()
         .zip(frames.par_iter())
@@ -215,9 +216,9 @@ fn learned_chunk(tracker: &mut person::PersonTracker, frames: &[Vec<u8>], w: usi
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })
-        .collect();
+        .collect::<Result<Vec<_>, BuildError>>();
     pb.inc(frames.len() as u64);
-    out
+    Ok((out?, landmarks))
 }
 
 /// The main figure of a region's mask (0/255, region-sized), holes filled, with a soft edge,
@@ -322,7 +323,7 @@ fn user_mattes(dir: &Path, files: &[PathBuf], offset: usize, n: usize, w: usize,
 
 /// The sprites cut from each frame's figure mask (frame colours with the matte as alpha, inside
 /// the figure's box) and the binary masks per frame (for scoring).
-fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<FrameMask>>, first: u32, keep_cut_off: bool) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>, Vec<u32>) {
+fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<FrameMask>>, landmarks: &[Option<Vec<[f32; 3]>>], first: u32, keep_cut_off: bool) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>, Vec<u32>) {
     let mut cuts = Vec::new();
     let mut masks = Vec::with_capacity(cuts_full.len());
     let mut cut_off = Vec::new();
@@ -342,7 +343,9 @@ fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<Fra
                         rgba.extend_from_slice(&[f[p], f[p + 1], f[p + 2], matte[y * w + x]]);
                     }
                 }
-                cuts.push(SpriteCut { frame: i as u32 + first, bbox: BBox { x: b[0] as i32, y: b[1] as i32, w: b[2] as u32, h: b[3] as u32 }, rgba });
+                // Landmarks move with the sprite: frame pixels less the box's corner.
+                let lm = landmarks.get(i).and_then(Option::as_ref).map_or_else(Vec::new, |l| l.iter().map(|p| [p[0] - b[0] as f32, p[1] - b[1] as f32, p[2]]).collect());
+                cuts.push(SpriteCut { frame: i as u32 + first, bbox: BBox { x: b[0] as i32, y: b[1] as i32, w: b[2] as u32, h: b[3] as u32 }, rgba, landmarks: lm });
                 masks.push(Some(matte.iter().map(|v| if *v >= 128 { 255 } else { 0 }).collect()));
             }
         }
@@ -441,22 +444,22 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
         let offset = reader.frames_read() - chunk.len();
         let t = Instant::now();
-        let (chunk, masks) = match (&matte_files, person_tracker.as_mut()) {
+        let (chunk, masks, landmarks) = match (&matte_files, person_tracker.as_mut()) {
             (Some(files), _) => {
                 let m = user_mattes(opts.mattes.as_deref().unwrap_or(Path::new(".")), files, offset, chunk.len(), w, h, &pb)?;
-                (chunk, m)
+                (chunk, m, Vec::new())
             }
             (None, Some(pt)) => {
-                let m = learned_chunk(pt, &chunk, w, h, opts, &pb)?;
-                (chunk, m)
+                let (m, l) = learned_chunk(pt, &chunk, w, h, opts, &pb)?;
+                (chunk, m, l)
             }
             (None, None) => {
                 let all = video::Frames { rgb: chunk, width: fw, height: fh, fps: reader.fps };
                 let m = classic_frames(&all, opts, &pb)?;
-                (all.rgb, m)
+                (all.rgb, m, Vec::new())
             }
         };
-        let (cuts, masks, cut_off) = cut_sprites(&chunk, w, h, masks, opts.read.first + offset as u32, opts.keep_cut_off);
+        let (cuts, masks, cut_off) = cut_sprites(&chunk, w, h, masks, &landmarks, opts.read.first + offset as u32, opts.keep_cut_off);
         seconds.segment += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let pt = tracker.get_or_insert_with(|| points::PointTracker::new(w, h, &opts.points));

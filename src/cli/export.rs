@@ -1,4 +1,6 @@
-//! `spritegraph export`: the whole graph (meta, nodes, edges) as JSON for other tools.
+//! `spritegraph export`: the whole graph (meta, nodes, edges) as JSON for other tools; each node
+//! also lists its body `landmarks` (33 `[x, y, presence]` in sprite pixels, MediaPipe's order,
+//! empty when it has none).
 
 use anyhow::Result;
 use clap::Args;
@@ -18,13 +20,24 @@ pub struct ExportArgs {
 #[derive(serde::Serialize)]
 struct Export<'a> {
     meta: &'a spritegraph::GraphMeta,
-    nodes: &'a [spritegraph::Node],
+    nodes: Vec<NodeOut<'a>>,
     edges: &'a [spritegraph::Edge],
+    /// MediaPipe's landmark names, in the order of each node's `landmarks`.
+    landmark_names: &'a [&'a str],
+}
+
+/// One node: its record and its landmarks.
+#[derive(serde::Serialize)]
+struct NodeOut<'a> {
+    #[serde(flatten)]
+    node: &'a spritegraph::Node,
+    landmarks: &'a [[f32; 3]],
 }
 
 /// Runs `export`.
 pub fn run(a: ExportArgs) -> Result<()> {
     let g = super::open(&a.file)?;
-    let json = serde_json::to_vec_pretty(&Export { meta: g.meta(), nodes: g.nodes(), edges: g.edges() })?;
+    let nodes = g.nodes().iter().map(|n| NodeOut { node: n, landmarks: g.landmarks(n.id) }).collect();
+    let json = serde_json::to_vec_pretty(&Export { meta: g.meta(), nodes, edges: g.edges(), landmark_names: &spritegraph::core::graph::LANDMARK_NAMES })?;
     super::write_atomic(&a.output, &json)
 }

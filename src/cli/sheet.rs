@@ -22,6 +22,10 @@ pub struct SheetArgs {
     /// two overlaid as placed by d and s (red and cyan; grey where they agree).
     #[arg(long, conflicts_with = "points")]
     crossovers: bool,
+    /// Draw each sprite's body landmarks as a skeleton (the person's left side magenta, right
+    /// side cyan).
+    #[arg(long, conflicts_with = "crossovers")]
+    landmarks: bool,
 }
 
 /// Runs `sheet`.
@@ -42,7 +46,10 @@ pub fn run(a: SheetArgs) -> Result<()> {
         return super::write_atomic(&a.output, &png);
     }
     let (every, columns, cell) = if a.points { (a.every.unwrap_or_else(|| g.nodes().len().div_ceil(40).max(1)), 10, 128) } else { (a.every.unwrap_or_else(|| g.nodes().len().div_ceil(240).max(1)), 20, 64) };
-    let img = spritegraph::tools::pictures::contact_sheet_points(&g, every, columns, cell, a.points)?;
+    if a.landmarks && !g.has_landmarks() {
+        bail!("{} has no body landmarks (built with a segmenter other than learned, or before format version 3)", a.file.display());
+    }
+    let img = spritegraph::tools::pictures::contact_sheet_marks(&g, every, columns, cell, a.points, a.landmarks)?;
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
     super::write_atomic(&a.output, &png)

@@ -112,6 +112,46 @@ pub struct MotionGraph {
     /// For each edge `e_{i,j}`, the correspondences `[k, k′]`: feature point `k` of `S_i` is point
     /// `k′` of `S_j`; empty when the graph has no points, else one list per edge.
     pub matches: Vec<Vec<[u16; 2]>>,
+    /// The body landmarks of each node (MediaPipe's 33, in its order: 0 nose, 11/12 left/right
+    /// shoulder, 15/16 left/right wrist, 27/28 left/right ankle, …) as `[x, y, presence]`, x and y
+    /// in sprite pixels (continuous coordinates), presence in 0..=1; a mirrored node's are its
+    /// original's flipped with left and right swapped. Empty when the graph has none, else one
+    /// list per node, each empty (no person seen) or of [`LANDMARKS`] entries.
+    pub landmarks: Vec<Vec<[f32; 3]>>,
+}
+
+/// Body landmarks per sprite when a graph has them (MediaPipe pose).
+pub const LANDMARKS: usize = 33;
+
+/// MediaPipe's landmark index of each landmark's mirror image: left and right swapped (0 nose
+/// maps to itself).
+pub const LANDMARK_MIRROR: [usize; LANDMARKS] = [0, 4, 5, 6, 1, 2, 3, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15, 18, 17, 20, 19, 22, 21, 24, 23, 26, 25, 28, 27, 30, 29, 32, 31];
+
+/// MediaPipe's names of the 33 landmarks, in order.
+pub const LANDMARK_NAMES: [&str; LANDMARKS] = [
+    "nose", "left eye (inner)", "left eye", "left eye (outer)", "right eye (inner)", "right eye", "right eye (outer)", "left ear", "right ear", "mouth (left)", "mouth (right)",
+    "left shoulder", "right shoulder", "left elbow", "right elbow", "left wrist", "right wrist", "left pinky", "right pinky", "left index", "right index", "left thumb", "right thumb",
+    "left hip", "right hip", "left knee", "right knee", "left ankle", "right ankle", "left heel", "right heel", "left foot index", "right foot index",
+];
+
+/// Checks landmark lists against `nodes` nodes: none at all, or one list per node, each empty or
+/// of [`LANDMARKS`] finite entries with presence in 0..=1.
+pub(crate) fn check_landmarks(landmarks: &[Vec<[f32; 3]>], nodes: usize) -> Result<(), GraphError> {
+    if landmarks.is_empty() {
+        return Ok(());
+    }
+    if landmarks.len() != nodes {
+        return Err(GraphError::Landmarks(format!("{} landmark lists for {nodes} nodes", landmarks.len())));
+    }
+    for (i, l) in landmarks.iter().enumerate() {
+        if !l.is_empty() && l.len() != LANDMARKS {
+            return Err(GraphError::Landmarks(format!("sprite {i} has {} landmarks, not 0 or {LANDMARKS}", l.len())));
+        }
+        if l.iter().any(|p| !(p[0].is_finite() && p[1].is_finite() && (0.0..=1.0).contains(&p[2]))) {
+            return Err(GraphError::Landmarks(format!("sprite {i} has a non-finite landmark or a presence outside 0..1")));
+        }
+    }
+    Ok(())
 }
 
 /// Errors in a graph's structure (checked by the writer and, independently, by the reader).
@@ -184,6 +224,9 @@ pub enum GraphError {
     /// Point or correspondence lists that do not match the nodes or edges.
     #[error("feature points: {0}")]
     Points(String),
+    /// Body landmarks break the rules.
+    #[error("body landmarks: {0}")]
+    Landmarks(String),
 }
 
 /// Most feature points on one sprite.
@@ -266,7 +309,8 @@ impl MotionGraph {
         for (i, e) in self.edges.iter().enumerate() {
             check_edge(i, e, self.nodes.len())?;
         }
-        check_points(&self.points, &self.matches, &self.edges)
+        check_points(&self.points, &self.matches, &self.edges)?;
+        check_landmarks(&self.landmarks, self.nodes.len())
     }
 
     /// Number of edges of a kind.

@@ -79,6 +79,15 @@ fn line(img: &mut image::RgbImage, a: [f64; 2], b: [f64; 2], colour: [u8; 3]) {
 /// # Errors
 /// A damaged sprite.
 pub fn contact_sheet_points(g: &GraphFile, every: usize, columns: u32, cell: u32, points: bool) -> Result<image::RgbImage, crate::core::format::FormatError> {
+    contact_sheet_marks(g, every, columns, cell, points, false)
+}
+
+/// [`contact_sheet_points`], optionally with each sprite's body landmarks drawn as a skeleton
+/// (the person's left side magenta, right side cyan, across the body white).
+///
+/// # Errors
+/// A damaged sprite.
+pub fn contact_sheet_marks(g: &GraphFile, every: usize, columns: u32, cell: u32, points: bool, skeleton: bool) -> Result<image::RgbImage, crate::core::format::FormatError> {
     let ids: Vec<usize> = (0..g.nodes().len()).step_by(every.max(1)).collect();
     let ch = cell * 4 / 3;
     let rows = (ids.len() as u32).div_ceil(columns).max(1);
@@ -130,11 +139,28 @@ pub fn contact_sheet_points(g: &GraphFile, every: usize, columns: u32, cell: u32
                 }
             }
         }
+        if skeleton {
+            let lm = g.landmarks(id as u32);
+            let to_cell = |p: [f32; 3]| [f64::from(ox) + 2.0 + f64::from(p[0]) * scale, f64::from(oy) + 2.0 + f64::from(p[1]) * scale];
+            for &(a, b) in &SKELETON {
+                if let (Some(p), Some(q)) = (lm.get(a), lm.get(b)) {
+                    if p[2] > 0.5 && q[2] > 0.5 {
+                        // Left side magenta, right side cyan, the middle white.
+                        let colour = if a % 2 == 1 && b % 2 == 1 { [240, 60, 220] } else if a % 2 == 0 && b % 2 == 0 { [60, 220, 240] } else { [240, 240, 240] };
+                        line(&mut img, to_cell(*p), to_cell(*q), colour);
+                    }
+                }
+            }
+        }
         let label = format!("{id}{}", if g.nodes()[id].mirrored { "m" } else { "" });
         draw_text(&mut img, ox + 2, oy + ch + 3, &label, 1, [235, 235, 235]);
     }
     Ok(img)
 }
+
+/// The body skeleton drawn by `sheet --landmarks`: pairs of MediaPipe landmark indices (odd are
+/// the person's left side, even their right, from the shoulders down).
+const SKELETON: [(usize, usize); 12] = [(11, 12), (11, 13), (13, 15), (12, 14), (14, 16), (11, 23), (12, 24), (23, 24), (23, 25), (25, 27), (24, 26), (26, 28)];
 
 /// Draws sprite `id` into `img` with its anchor at `at` (image pixels) and `scale` image pixels
 /// per sprite pixel, inside the clip rectangle `clip = [x, y, w, h]`; `tint` multiplies its colour

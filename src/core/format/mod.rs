@@ -18,10 +18,10 @@
 //! | 60..64 | CRC-32 of bytes 0..60 |
 //! | 64.. | section table: one 32-byte entry per section: kind u32, flags u32, offset u64, length u64, CRC-32 u32, reserved u32 |
 //!
-//! Sections follow in the order META (kind 1), NODES (2), EDGES (3), then in version 2 POINTS (5)
-//! and MATCHES (6), then PIXELS (4); each starts at the previous end rounded up to 8 (zero
-//! padding), and PIXELS ends at the file's end. A version-1 file (no points) is still read, with
-//! no feature points.
+//! Sections follow in the order META (kind 1), NODES (2), EDGES (3), then from version 2 POINTS
+//! (5) and MATCHES (6), in version 3 LANDMARKS (7), then PIXELS (4); each starts at the previous
+//! end rounded up to 8 (zero padding), and PIXELS ends at the file's end. A version-1 file is
+//! still read, with no feature points; a version-2 file with no landmarks.
 //!
 //! - **META**: UTF-8 JSON of [`GraphMeta`] (writer, source size, frames, fps, build seconds, build
 //!   parameters), at most [`MAX_META_BYTES`].
@@ -34,12 +34,15 @@
 //!   in sprite pixels (Sec. IV-A). All counts zero means the graph carries no points.
 //! - **MATCHES** (v2): per edge in order, a u32 count then that many correspondences (k u16, k′ u16):
 //!   feature point k of the edge's source sprite is point k′ of its destination.
+//! - **LANDMARKS** (v3): per node in order, a u32 count (0 or 33) then that many body landmarks
+//!   as (x f32, y f32, presence f32), sprite pixels, MediaPipe's order
+//!   ([`crate::core::graph::LANDMARK_NAMES`]). All counts zero means the graph carries none.
 //! - **PIXELS**: the sprite images back to back in node order, each `w × h × 4` bytes of RGBA8 with
 //!   **straight (not premultiplied) alpha**, colour as filmed (sRGB), rows top to bottom.
 //!
 //! # Integrity
 //!
-//! META, NODES and EDGES (and in version 2 POINTS and MATCHES) carry a CRC-32 in the table and are
+//! META, NODES and EDGES (and from version 2 POINTS and MATCHES, in version 3 LANDMARKS) carry a CRC-32 in the table and are
 //! checked when the file is opened.
 //! PIXELS is too large to read at open (thousands of sprites): its table CRC is 0, and each
 //! sprite's pixels carry their own CRC-32 in its node record, checked the first time that sprite is
@@ -73,10 +76,11 @@ use std::sync::{Arc, OnceLock};
 
 /// The 8 bytes every `.sgraph` file starts with.
 pub const MAGIC: [u8; 8] = [0x89, b'S', b'G', b'R', b'A', b'P', b'H', b'\n'];
-/// The format version this writer produces (2: feature points and correspondences).
-pub const VERSION: u32 = 2;
+/// The format version this writer produces (3: body landmarks; 2 added feature points and
+/// correspondences).
+pub const VERSION: u32 = 3;
 /// The versions this reader accepts.
-pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 1..=2;
+pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 1..=3;
 /// Largest META section accepted.
 pub const MAX_META_BYTES: u64 = 1 << 20;
 /// Most nodes accepted.
@@ -214,6 +218,7 @@ pub struct GraphFile {
     verified: Vec<OnceLock<bool>>,
     points: Vec<Vec<[f32; 2]>>,
     matches: Vec<Vec<[u16; 2]>>,
+    landmarks: Vec<Vec<[f32; 3]>>,
     version: u32,
 }
 
@@ -251,6 +256,19 @@ impl GraphFile {
     #[must_use]
     pub fn matches(&self, index: usize) -> &[[u16; 2]] {
         self.matches.get(index).map_or(&[], Vec::as_slice)
+    }
+
+    /// Body landmarks of node `id` (see [`crate::core::graph::MotionGraph::landmarks`]); empty
+    /// when the graph has none or that sprite has none.
+    #[must_use]
+    pub fn landmarks(&self, id: u32) -> &[[f32; 3]] {
+        self.landmarks.get(id as usize).map_or(&[], Vec::as_slice)
+    }
+
+    /// Whether the graph carries body landmarks (format version 3 files built with them).
+    #[must_use]
+    pub fn has_landmarks(&self) -> bool {
+        !self.landmarks.is_empty()
     }
 
     /// Whether the graph carries feature points.
@@ -304,7 +322,7 @@ impl GraphFile {
                 self.sprite(id).map(|s| graph::SpriteImage { width: s.width, height: s.height, rgba: s.rgba.to_vec() })
             })
             .collect::<Result<_, _>>()?;
-        Ok(MotionGraph { meta: self.meta.clone(), nodes: self.nodes.clone(), edges: self.edges.clone(), sprites, points: self.points.clone(), matches: self.matches.clone() })
+        Ok(MotionGraph { meta: self.meta.clone(), nodes: self.nodes.clone(), edges: self.edges.clone(), sprites, points: self.points.clone(), matches: self.matches.clone(), landmarks: self.landmarks.clone() })
     }
 }
 
@@ -337,7 +355,7 @@ pub(crate) mod tests {
     }
 
     /// Start of the data in a version-2 file (header plus six table entries).
-    pub(super) const DATA_START: usize = HEADER_LEN + ENTRY_LEN * 6;
+    pub(super) const DATA_START: usize = HEADER_LEN + ENTRY_LEN * 7;
 
     /// Opens a file held in memory.
     pub(super) fn open(b: Vec<u8>) -> Result<GraphFile, FormatError> {

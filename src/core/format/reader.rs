@@ -4,8 +4,8 @@
 //! refused with the error of its earliest fault.
 
 use super::sections::{
-    align8, crc_ok, data_start, decode_edge, decode_match, decode_node, decode_point, order, Header, NodeRecord, Section, TableEntry,
-    EDGE_LEN, HEADER_CRC_AT, HEADER_LEN, MATCH_LEN, NODE_LEN, POINT_LEN,
+    align8, crc_ok, data_start, decode_edge, decode_landmark, decode_match, decode_node, decode_point, order, Header, NodeRecord, Section, TableEntry,
+    EDGE_LEN, HEADER_CRC_AT, HEADER_LEN, LANDMARK_LEN, MATCH_LEN, NODE_LEN, POINT_LEN,
 };
 use super::{io_err, Bytes, FormatError, GraphFile, MAGIC, MAX_EDGES, MAX_META_BYTES, MAX_NODES, SUPPORTED_VERSIONS};
 use crate::core::graph::{self, Edge, GraphMeta, Node};
@@ -82,9 +82,10 @@ impl GraphFile {
         let n_nodes = nodes.nodes.len();
         let edges = read_edges(&b[ranges[2].clone()], n_nodes)?;
         let (points, matches) = if version >= 2 { read_points(&b[ranges[3].clone()], &b[ranges[4].clone()], n_nodes, &edges)? } else { (Vec::new(), Vec::new()) };
+        let landmarks = if version >= 3 { read_landmarks(&b[ranges[5].clone()], n_nodes)? } else { Vec::new() };
         let verified = (0..n_nodes).map(|_| OnceLock::new()).collect();
         let Nodes { nodes, pixels, crcs, .. } = nodes;
-        Ok(GraphFile { bytes, meta, nodes, edges, pixels, crcs, verified, points, matches, version })
+        Ok(GraphFile { bytes, meta, nodes, edges, pixels, crcs, verified, points, matches, landmarks, version })
     }
 
     /// Reads a whole file into memory and opens it (use the memory-mapped opener in front ends).
@@ -293,6 +294,20 @@ const POINT_LISTS: Lists<[f32; 2]> = Lists { section: Section::Points, record: P
 /// The MATCHES layout.
 const MATCH_LISTS: Lists<[u16; 2]> = Lists { section: Section::Matches, record: MATCH_LEN, what: "correspondences on an edge", leftover: "holds bytes no edge owns", decode: decode_match };
 
+/// The LANDMARKS layout.
+const LANDMARK_LISTS: Lists<[f32; 3]> = Lists { section: Section::Landmarks, record: LANDMARK_LEN, what: "landmarks on a sprite", leftover: "holds bytes no sprite owns", decode: decode_landmark };
+
+/// Step 7 (version 3), LANDMARKS: per node a count (0 or 33) and its landmarks; all-zero counts
+/// mean "no landmarks".
+fn read_landmarks(b: &[u8], nodes: usize) -> Result<Vec<Vec<[f32; 3]>>, FormatError> {
+    let l = read_lists(b, nodes, &LANDMARK_LISTS)?;
+    if l.iter().all(Vec::is_empty) {
+        return Ok(Vec::new());
+    }
+    graph::check_landmarks(&l, nodes)?;
+    Ok(l)
+}
+
 /// Step 6, POINTS and MATCHES, then their cross-check against each other and the edges; all-zero
 /// counts mean "no points" (empty lists).
 fn read_points(pb: &[u8], mb: &[u8], nodes: usize, edges: &[Edge]) -> Result<(PointLists, MatchLists), FormatError> {
@@ -340,6 +355,16 @@ mod tests {
     use crate::core::format::tests::{entry_offset, open, reseal, sample, with_section_edit};
     use crate::core::format::{to_bytes, MAGIC};
     use crate::core::graph::GraphError;
+
+    #[test]
+    fn version_2_files_are_read_without_landmarks() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/v2-example.sgraph");
+        let f = GraphFile::read(&path).unwrap();
+        assert_eq!(f.version(), 2);
+        assert!(!f.has_landmarks() && f.landmarks(0).is_empty());
+        assert_eq!(f.nodes().len(), 4);
+        assert!(f.to_graph().unwrap().landmarks.is_empty());
+    }
 
     #[test]
     fn version_1_files_are_read_without_points() {
@@ -408,7 +433,7 @@ mod tests {
         assert!(matches!(open(b), Err(FormatError::Layout { section: Section::Edges, .. })));
         // A length that runs past the end.
         let mut b = to_bytes(&sample(2)).unwrap();
-        let o = entry_offset(5) + 16;
+        let o = entry_offset(6) + 16;
         b[o..o + 8].copy_from_slice(&u64::MAX.to_le_bytes());
         reseal(&mut b);
         assert!(matches!(open(b), Err(FormatError::Layout { section: Section::Pixels, .. })));

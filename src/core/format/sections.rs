@@ -18,6 +18,8 @@ pub(super) const EDGE_LEN: usize = 32;
 pub(super) const POINT_LEN: usize = 8;
 /// Length of one MATCHES record (k u16, k′ u16).
 pub(super) const MATCH_LEN: usize = 4;
+/// Length of one LANDMARKS record (x f32, y f32, presence f32).
+pub(super) const LANDMARK_LEN: usize = 12;
 /// Offset of the header's own CRC-32, which covers every header byte before it.
 pub(super) const HEADER_CRC_AT: usize = 60;
 
@@ -36,14 +38,16 @@ pub enum Section {
     Points = 5,
     /// Correspondences per edge (v2).
     Matches = 6,
+    /// Body landmarks per node (v3).
+    Landmarks = 7,
 }
 
 /// The sections of a version, in file order.
 pub(super) fn order(version: u32) -> &'static [Section] {
-    if version == 1 {
-        &[Section::Meta, Section::Nodes, Section::Edges, Section::Pixels]
-    } else {
-        &[Section::Meta, Section::Nodes, Section::Edges, Section::Points, Section::Matches, Section::Pixels]
+    match version {
+        1 => &[Section::Meta, Section::Nodes, Section::Edges, Section::Pixels],
+        2 => &[Section::Meta, Section::Nodes, Section::Edges, Section::Points, Section::Matches, Section::Pixels],
+        _ => &[Section::Meta, Section::Nodes, Section::Edges, Section::Points, Section::Matches, Section::Landmarks, Section::Pixels],
     }
 }
 
@@ -266,6 +270,18 @@ pub(super) fn put_point(out: &mut Vec<u8>, [x, y]: [f32; 2]) {
 /// Decodes one POINTS record from its [`POINT_LEN`] bytes.
 pub(super) fn decode_point(c: &[u8]) -> [f32; 2] {
     [f32::from_le_bytes(c[0..4].try_into().expect("4")), f32::from_le_bytes(c[4..8].try_into().expect("4"))]
+}
+
+/// Appends one LANDMARKS record.
+pub(super) fn put_landmark(out: &mut Vec<u8>, [x, y, p]: [f32; 3]) {
+    put_f32(out, x);
+    put_f32(out, y);
+    put_f32(out, p);
+}
+
+/// Decodes one LANDMARKS record from its [`LANDMARK_LEN`] bytes.
+pub(super) fn decode_landmark(c: &[u8]) -> [f32; 3] {
+    [0, 4, 8].map(|i| f32::from_le_bytes(c[i..i + 4].try_into().expect("4")))
 }
 
 /// Appends one MATCHES record.

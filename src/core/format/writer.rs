@@ -1,14 +1,14 @@
 //! Writing: [`to_bytes`] serialises a graph one section at a time and lays the sections out
 //! behind the header and table; [`write_file`] writes those bytes atomically.
 
-use super::sections::{align8, data_start, order, put_edge, put_match, put_node, put_point, put_u32, Header, TableEntry, EDGE_LEN, ENTRY_LEN, HEADER_LEN, NODE_LEN};
+use super::sections::{align8, data_start, order, put_edge, put_landmark, put_match, put_node, put_point, put_u32, Header, TableEntry, EDGE_LEN, ENTRY_LEN, HEADER_LEN, NODE_LEN};
 use super::{io_err, FormatError, MAX_EDGES, MAX_META_BYTES, MAX_NODES, VERSION};
 use crate::core::graph::{MotionGraph, SpriteImage};
 use std::io::Write;
 use std::path::Path;
 
 /// Sections this writer produces (those of [`VERSION`]).
-const SECTION_COUNT: usize = 6;
+const SECTION_COUNT: usize = 7;
 
 /// Serialises a graph to the bytes of a `.sgraph` file.
 ///
@@ -41,7 +41,7 @@ fn write_to(g: &MotionGraph, out: &mut impl Write) -> Result<(), WriteError> {
     check_limit("edge count", g.edges.len() as u64, MAX_EDGES).map_err(f)?;
     let meta = encode_meta(g).map_err(f)?;
     let (nodes, pixels_len) = encode_nodes(g);
-    let bodies = [meta, nodes, encode_edges(g), encode_points(g), encode_matches(g)];
+    let bodies = [meta, nodes, encode_edges(g), encode_points(g), encode_matches(g), encode_landmarks(g)];
     assemble(&bodies, pixels_len, &g.sprites, out).map_err(WriteError::Io)
 }
 
@@ -95,6 +95,19 @@ fn encode_points(g: &MotionGraph) -> Vec<u8> {
     points
 }
 
+/// LANDMARKS: per node, its landmark count (0 or 33) then its landmarks.
+fn encode_landmarks(g: &MotionGraph) -> Vec<u8> {
+    let mut out = Vec::new();
+    for i in 0..g.nodes.len() {
+        let l = g.landmarks.get(i).map_or(&[][..], Vec::as_slice);
+        put_u32(&mut out, l.len() as u32);
+        for &p in l {
+            put_landmark(&mut out, p);
+        }
+    }
+    out
+}
+
 /// MATCHES: per edge, its correspondence count then its correspondences.
 fn encode_matches(g: &MotionGraph) -> Vec<u8> {
     let mut matches = Vec::new();
@@ -134,10 +147,10 @@ fn encode_table(offsets: &[usize; SECTION_COUNT], sizes: &[usize; SECTION_COUNT]
 /// The whole file: header, table, the sections before PIXELS (`bodies`, zero-padded to their
 /// offsets), then the sprites' pixels (`pixels_len` bytes).
 fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[SpriteImage], out: &mut impl Write) -> std::io::Result<()> {
-    let [meta, nodes, edges, points, matches] = bodies;
-    let sizes = [meta.len(), nodes.len(), edges.len(), points.len(), matches.len(), pixels_len as usize];
+    let [meta, nodes, edges, points, matches, landmarks] = bodies;
+    let sizes = [meta.len(), nodes.len(), edges.len(), points.len(), matches.len(), landmarks.len(), pixels_len as usize];
     let (offsets, file_len) = layout(sizes);
-    let crcs = [crc32fast::hash(meta), crc32fast::hash(nodes), crc32fast::hash(edges), crc32fast::hash(points), crc32fast::hash(matches), 0];
+    let crcs = [crc32fast::hash(meta), crc32fast::hash(nodes), crc32fast::hash(edges), crc32fast::hash(points), crc32fast::hash(matches), crc32fast::hash(landmarks), 0];
     let table = encode_table(&offsets, &sizes, &crcs);
     let header = Header {
         version: VERSION,
@@ -226,6 +239,25 @@ mod tests {
     }
 
     #[test]
+    fn landmarks_round_trip_and_bad_ones_are_refused() {
+        let mut g = sample(3);
+        g.landmarks = vec![(0..33).map(|j| [j as f32, 2.0 * j as f32, 0.5]).collect(), Vec::new(), (0..33).map(|j| [1.0, j as f32, 1.0]).collect()];
+        let f = open(to_bytes(&g).unwrap()).unwrap();
+        assert_eq!(f.version(), 3);
+        assert!(f.has_landmarks());
+        assert_eq!(f.landmarks(0)[15], [15.0, 30.0, 0.5]);
+        assert!(f.landmarks(1).is_empty());
+        assert_eq!(f.to_graph().unwrap(), g);
+        for bad in [vec![vec![[0.0, 0.0, 0.5]; 12], Vec::new(), Vec::new()], vec![vec![[0.0, f32::NAN, 0.5]; 33], Vec::new(), Vec::new()], vec![vec![[0.0, 0.0, 1.5]; 33], Vec::new(), Vec::new()], vec![Vec::new(); 2]] {
+            let mut b = g.clone();
+            b.landmarks = bad;
+            assert!(matches!(to_bytes(&b), Err(FormatError::Graph(GraphError::Landmarks(_)))));
+        }
+        // A graph without landmarks reads back without them.
+        assert!(!open(to_bytes(&sample(3)).unwrap()).unwrap().has_landmarks());
+    }
+
+    #[test]
     fn round_trip() {
         let g = sample(9);
         let f = open(to_bytes(&g).unwrap()).unwrap();
@@ -239,7 +271,7 @@ mod tests {
         g.points = (0..4).map(|i| (0..i + 1).map(|k| [k as f32 + 0.5, i as f32 * 2.0]).collect()).collect();
         g.matches = g.edges.iter().map(|e| if e.from < e.to { vec![[0, 0]] } else { vec![] }).collect();
         let f = open(to_bytes(&g).unwrap()).unwrap();
-        assert_eq!(f.version(), 2);
+        assert_eq!(f.version(), 3);
         assert!(f.has_points());
         assert_eq!(f.points(3).len(), 4);
         assert_eq!(f.to_graph().unwrap(), g);
