@@ -79,6 +79,10 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
         }
     }
     eprintln!("{} sprites with landmarks, {mirrors_checked} mirrors checked", with.len());
+    // `info` reports them.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_spritegraph")).args(["info", "--json"]).arg(root.join("learned.sgraph")).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["sprites_with_landmarks"].as_f64().unwrap() >= 0.5 && v["mean_landmark_presence"].as_f64().unwrap() > 0.5, "{v}");
 }
 
 /// Frames with nobody in them: a clear error and no file.

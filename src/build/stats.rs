@@ -30,6 +30,10 @@ pub struct GraphStats {
     pub points_per_sprite: f64,
     /// Share of edges carrying at least one correspondence (0 without points).
     pub edges_with_correspondences: f64,
+    /// Share of sprites carrying body landmarks (0 without).
+    pub sprites_with_landmarks: f64,
+    /// Mean landmark presence over the sprites that carry landmarks (0 without).
+    pub mean_landmark_presence: f64,
     /// The crossover thresholds the build used (from the META section; absent in files written
     /// before thresholds were calibrated).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -109,8 +113,21 @@ pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
         height: meta.height,
         points_per_sprite: 0.0,
         edges_with_correspondences: 0.0,
+        sprites_with_landmarks: 0.0,
+        mean_landmark_presence: 0.0,
         thresholds: ThresholdStats::from_meta(meta),
     }
+}
+
+/// Fills the landmark figures of `s` from per-node landmark lists.
+pub fn add_landmarks(s: &mut GraphStats, landmarks: &[&[[f32; 3]]]) {
+    let with: Vec<&&[[f32; 3]]> = landmarks.iter().filter(|l| !l.is_empty()).collect();
+    if landmarks.is_empty() || with.is_empty() {
+        return;
+    }
+    s.sprites_with_landmarks = with.len() as f64 / landmarks.len() as f64;
+    let n: usize = with.iter().map(|l| l.len()).sum();
+    s.mean_landmark_presence = with.iter().flat_map(|l| l.iter()).map(|p| f64::from(p[2])).sum::<f64>() / n.max(1) as f64;
 }
 
 /// [`stats`] plus the feature-point figures.

@@ -240,7 +240,9 @@ pub fn run(a: BuildArgs) -> Result<()> {
     set_threads(a.threads)?;
     let opts = build_options(&a)?;
     let (g, report) = spritegraph::build::build(&a.input, &a.output, &opts).with_context(|| format!("building {}", a.input.display()))?;
-    let s = spritegraph::build::stats::stats_with_points(&g.meta, &g.nodes, &g.edges, &g.points, &g.matches);
+    let mut s = spritegraph::build::stats::stats_with_points(&g.meta, &g.nodes, &g.edges, &g.points, &g.matches);
+    let landmarks: Vec<&[[f32; 3]]> = g.landmarks.iter().map(Vec::as_slice).collect();
+    spritegraph::build::stats::add_landmarks(&mut s, &landmarks);
     if a.json {
         let mut v = serde_json::to_value(&s)?;
         let c = report.assemble.counts;

@@ -20,7 +20,9 @@ pub fn run(a: InfoArgs) -> Result<()> {
     let g = super::open(&a.file)?;
     let points: Vec<Vec<[f32; 2]>> = if g.has_points() { (0..g.nodes().len() as u32).map(|i| g.points(i).to_vec()).collect() } else { Vec::new() };
     let matches: Vec<Vec<[u16; 2]>> = if g.has_points() { (0..g.edges().len()).map(|i| g.matches(i).to_vec()).collect() } else { Vec::new() };
-    let s = spritegraph::build::stats::stats_with_points(g.meta(), g.nodes(), g.edges(), &points, &matches);
+    let mut s = spritegraph::build::stats::stats_with_points(g.meta(), g.nodes(), g.edges(), &points, &matches);
+    let landmarks: Vec<&[[f32; 3]]> = g.nodes().iter().map(|n| g.landmarks(n.id)).collect();
+    spritegraph::build::stats::add_landmarks(&mut s, &landmarks);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&s)?);
     } else {
@@ -40,6 +42,9 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
     println!("largest SCC           {:.1}%", s.largest_scc_fraction * 100.0);
     println!("source size           {}x{}", s.width, s.height);
     println!("points per sprite     {:.1} ({:.1}% of edges carry correspondences)", s.points_per_sprite, s.edges_with_correspondences * 100.0);
+    if s.sprites_with_landmarks > 0.0 {
+        println!("body landmarks        {:.1}% of sprites, mean presence {:.2}", s.sprites_with_landmarks * 100.0, s.mean_landmark_presence);
+    }
     if let Some(t) = &s.thresholds {
         println!("thresholds            Eq.1 {:.4} ({})  Eq.2 {:.4} ({})  Eq.4 {:.4} ({}); calibrated on {} sprite pairs {} frames apart", t.max_aspect, t.max_aspect_from, t.max_shape, t.max_shape_from, t.max_colour, t.max_colour_from, t.calibration_pairs, t.calibration_gap);
     }
