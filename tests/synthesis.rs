@@ -41,7 +41,7 @@ fn handles(graph: &std::path::Path) -> HandlesFile {
         frames: 40,
         look_ahead: 7,
         search: spritegraph::core::handles::SearchSpec::Greedy,
-        handles: hs.iter().map(|h| spritegraph::core::handles::HandleSpec { mode: spritegraph::core::handles::ModeSpec::Move, point: h.point, keys: keys(h) }).collect(),
+        handles: hs.iter().map(|h| spritegraph::core::handles::HandleSpec { mode: spritegraph::core::handles::ModeSpec::Move, point: h.point, joint: None, keys: keys(h) }).collect(),
     }
 }
 
@@ -59,6 +59,9 @@ fn setup(hf: &HandlesFile, graph: &std::path::Path, burn_in: bool) -> (ofx_testh
         let n = i + 1;
         p.set_param(&inst, &format!("handle{n}Mode"), None, PValue::Num(vec![1.0]));
         p.set_param(&inst, &format!("handle{n}Point"), None, PValue::Num(vec![h.point as f64]));
+        if let Some(j) = h.joint.as_deref().and_then(spritegraph::core::handles::joint_index) {
+            p.set_param(&inst, &format!("handle{n}Joint"), None, PValue::Num(vec![(j + 1) as f64]));
+        }
         for k in &h.keys {
             p.set_param(&inst, &format!("handle{n}Position"), Some(k[0]), PValue::Num(vec![k[1], k[2]]));
         }
@@ -87,6 +90,24 @@ fn describes_the_synthesis_parameters_on_pages() {
     assert_eq!(p.param_props(CTX, "handle1Point").unwrap().get_int("OfxParamPropDefault", 0), Some(-1));
     let pages: Vec<String> = names.iter().filter(|n| *n == "Controls" || *n == "Handles").cloned().collect();
     assert_eq!(pages, ["Controls", "Handles"]);
+    // Each handle can bind a body joint: "none", then MediaPipe's 33 names (15 left wrist is option 16).
+    let joint = p.param_props(CTX, "handle2Joint").unwrap().get_strs("OfxParamPropChoiceOption");
+    assert_eq!((joint.len(), joint[0].as_str(), joint[16].as_str(), joint[17].as_str()), (34, "none", "left wrist", "right wrist"));
+    let children = p.param_props(CTX, "Handles").unwrap().get_strs("OfxParamPropPageChild");
+    assert!(children.iter().any(|c| c == "handle1Joint"), "{children:?}");
+}
+
+#[test]
+fn a_joint_handle_on_a_graph_without_landmarks_is_named() {
+    // The actor graph is built with the classic segmenter: no body landmarks to follow.
+    let graph = built_graph();
+    let mut hf = handles(&graph);
+    hf.handles[0].joint = Some("left wrist".into());
+    let (_h, p, inst) = setup(&hf, &graph, false);
+    let (st, _) = p.render(&inst, &RenderRequest::full(3.0, W, H, Depth::Byte, Comps::Rgb));
+    assert_eq!(st, OK);
+    let m = inst.persistent_message().expect("message");
+    assert!(m.text.contains("handle1 is bound to the joint \"left wrist\"") && m.text.contains("no body landmarks"), "{}", m.text);
 }
 
 #[test]

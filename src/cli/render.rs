@@ -52,6 +52,12 @@ pub fn run(a: RenderArgs) -> Result<()> {
         bail!("start_node {} is out of range: the graph has nodes 0..={}", hf.start_node, g.nodes().len().saturating_sub(1));
     }
     for (i, h) in hf.handles.iter().enumerate() {
+        if let Some(j) = &h.joint {
+            if !g.has_landmarks() {
+                bail!("handle {} is bound to the joint {j:?}, but {} has no body landmarks (build it with the learned segmenter, or bind a feature point)", i + 1, a.graph.display());
+            }
+            continue;
+        }
         if h.point >= g.points(hf.start_node).len() {
             bail!("handle {} binds point {}, but start node {} has {} feature points", i + 1, h.point, hf.start_node, g.points(hf.start_node).len());
         }

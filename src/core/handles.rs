@@ -33,13 +33,24 @@ pub enum ModeSpec {
     Fix,
 }
 
+/// The landmark index of a joint's name (MediaPipe's, case-insensitive).
+#[must_use]
+pub fn joint_index(name: &str) -> Option<usize> {
+    crate::core::graph::LANDMARK_NAMES.iter().position(|n| n.eq_ignore_ascii_case(name.trim()))
+}
+
 /// One handle of the file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HandleSpec {
     /// Mode.
     pub mode: ModeSpec,
-    /// Feature point of the start sprite.
+    /// Feature point of the start sprite (ignored when `joint` is given; may be omitted then).
+    #[serde(default)]
     pub point: usize,
+    /// A body joint to drive instead of a feature point, by MediaPipe's name ("left wrist",
+    /// "nose", …; [`crate::core::graph::LANDMARK_NAMES`]); the graph must carry landmarks.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint: Option<String>,
     /// `[frame, x, y]` keys.
     pub keys: Vec<[f64; 3]>,
 }
@@ -136,6 +147,11 @@ impl HandlesFile {
             return Err(HandlesError::Value(format!("look_ahead must be 1..=64, got {}", f.look_ahead)));
         }
         for (i, h) in f.handles.iter_mut().enumerate() {
+            if let Some(j) = &h.joint {
+                if joint_index(j).is_none() {
+                    return Err(HandlesError::Value(format!("handle {} names the joint {j:?}, which is not one of: {}", i + 1, crate::core::graph::LANDMARK_NAMES.join(", "))));
+                }
+            }
             if h.mode != ModeSpec::Off && h.keys.is_empty() {
                 return Err(HandlesError::Value(format!("handle {} has no keys", i + 1)));
             }
@@ -161,6 +177,7 @@ impl HandlesFile {
                     ModeSpec::Fix => HandleMode::Fix,
                 },
                 point: h.point,
+                joint: h.joint.as_deref().and_then(joint_index),
                 positions: (0..n).map(|k| interpolate(&h.keys, f64::from(self.start_frame) + k as f64).unwrap_or([0.0; 2])).collect(),
             })
             .collect();
@@ -172,6 +189,17 @@ impl HandlesFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn joints_are_named_as_mediapipe_names_them() {
+        let text = r#"{"start_node": 0, "start_position": [1, 2], "frames": 5, "handles": [{"mode": "move", "joint": "Left Wrist", "keys": [[0, 1, 2]]}]}"#;
+        let f = HandlesFile::parse(text).unwrap();
+        let (_, handles, _, _) = f.traversal();
+        assert_eq!(handles[0].joint, Some(15));
+        let bad = text.replace("Left Wrist", "left hand");
+        let e = HandlesFile::parse(&bad).unwrap_err().to_string();
+        assert!(e.contains("\"left hand\"") && e.contains("left wrist"), "{e}");
+    }
 
     #[test]
     fn interpolation_is_linear_and_held() {

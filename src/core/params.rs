@@ -102,6 +102,16 @@ pub const SEARCH_OPTIONS: &[&str] = &["greedy", "global"];
 /// Options of `handleNMode`, in index order.
 pub const HANDLE_MODE_OPTIONS: &[&str] = &["Off", "Move", "Fix"];
 
+/// Options of `handleNJoint`, in index order: `none`, then MediaPipe's 33 landmark names (option
+/// `j + 1` is landmark `j`).
+pub static JOINT_OPTIONS: std::sync::LazyLock<Vec<&'static str>> = std::sync::LazyLock::new(|| std::iter::once("none").chain(crate::core::graph::LANDMARK_NAMES).collect());
+
+/// Script name of handle `n`'s joint (1-based): `handleNJoint`.
+#[must_use]
+pub fn handle_joint_name(n: usize) -> String {
+    format!("handle{n}Joint")
+}
+
 /// Script names of handle `n` (1-based): mode, point, position.
 #[must_use]
 pub fn handle_names(n: usize) -> [String; 3] {
@@ -130,7 +140,7 @@ pub const PARAMS: &[ParamSpec] = &[
     ParamSpec { name: BURN_IN, label: "Burn in", hint: "Draw \"Node n\" (the source frame of the sprite) and \"Back f\" (the background frame) into the image.", kind: ParamKindSpec::Bool { default: false }, animates: false, page: CONTROLS },
 ];
 
-/// Every parameter: [`PARAMS`] then, for each handle, its mode, point and position.
+/// Every parameter: [`PARAMS`] then, for each handle, its mode, point, joint and position.
 #[must_use]
 pub fn all() -> Vec<OwnedParamSpec> {
     let mut v: Vec<OwnedParamSpec> = PARAMS.iter().map(|p| OwnedParamSpec { name: p.name.to_string(), label: p.label.to_string(), hint: p.hint.to_string(), kind: p.kind, animates: p.animates, page: p.page }).collect();
@@ -138,6 +148,7 @@ pub fn all() -> Vec<OwnedParamSpec> {
         let [mode, point, position] = handle_names(n);
         v.push(OwnedParamSpec { name: mode, label: format!("Handle {n}"), hint: "Off, Move (its feature point follows the handle, Eq. 6) or Fix (its point should stay where the handle is).".into(), kind: ParamKindSpec::Choice { options: HANDLE_MODE_OPTIONS, default: 0 }, animates: false, page: HANDLE_PAGE });
         v.push(OwnedParamSpec { name: point, label: format!("Handle {n} point"), hint: "The feature point of the start sprite this handle drives (-1: none). Clicking a point in the viewer binds it.".into(), kind: ParamKindSpec::Int { default: -1, range: (-1, 4095), display: (-1, 200) }, animates: false, page: HANDLE_PAGE });
+        v.push(OwnedParamSpec { name: handle_joint_name(n), label: format!("Handle {n} joint"), hint: "A body joint this handle drives instead of a feature point (none: the point above). The graph must carry body landmarks (built with the learned segmenter).".into(), kind: ParamKindSpec::Choice { options: JOINT_OPTIONS.as_slice(), default: 0 }, animates: false, page: HANDLE_PAGE });
         v.push(OwnedParamSpec { name: position, label: format!("Handle {n} position"), hint: "Where the bound point should be, canonical coordinates; keyframe it on the timeline or drag it in the viewer.".into(), kind: ParamKindSpec::Point { default_normalised: [0.5, 0.5], range: (-1.0e6, 1.0e6), display: (-2000.0, 6000.0) }, animates: true, page: HANDLE_PAGE });
     }
     v

@@ -41,8 +41,12 @@ pub enum HandleMode {
 pub struct Handle {
     /// Off, move or fix.
     pub mode: HandleMode,
-    /// The bound feature point of the start sprite.
+    /// The bound feature point of the start sprite (ignored when `joint` is set).
     pub point: usize,
+    /// A body landmark (MediaPipe's index, [`crate::core::graph::LANDMARK_NAMES`]) the handle
+    /// drives instead of a feature point: on every sprite, that sprite's own landmark, so it
+    /// follows the joint through any edge; a sprite without landmarks counts as the point lost.
+    pub joint: Option<usize>,
     /// Canonical position per frame, `positions[t - start_frame]`.
     pub positions: Vec<[f64; 2]>,
 }
@@ -285,7 +289,11 @@ fn handle_error(g: &GraphFile, s: &State, handles: &[Handle], f: usize, lost: f6
             continue;
         }
         let target = h.positions[f.min(h.positions.len() - 1)];
-        match id.and_then(|k| pts.get(usize::from(k))) {
+        let at = match h.joint {
+            Some(j) => g.landmarks(s.node).get(j).map(|l| [l[0], l[1]]),
+            None => id.and_then(|k| pts.get(usize::from(k))).copied(),
+        };
+        match at.as_ref() {
             Some(p) => {
                 let q = screen(node, *p, s.pos, s.scale);
                 err += ((q[0] - target[0]).powi(2) + (q[1] - target[1]).powi(2)).sqrt();
@@ -322,7 +330,7 @@ fn play_on(g: &GraphFile, adj: &Adjacency, node: u32) -> Option<u32> {
 }
 
 fn initial(start: &Start, handles: &[Handle]) -> State {
-    State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: handles.iter().map(|h| u16::try_from(h.point).ok()).collect(), cost: 0.0, jump: 0.0, since_turn: u32::MAX }
+    State { node: start.node, prev: None, pos: start.position, scale: start.scale, ids: handles.iter().map(|h| if h.joint.is_some() { None } else { u16::try_from(h.point).ok() }).collect(), cost: 0.0, jump: 0.0, since_turn: u32::MAX }
 }
 
 fn to_step(s: &State, edge: Option<u32>) -> Step {
@@ -373,7 +381,11 @@ impl Path {
             }
             for (h, id) in handles.iter().zip(&s.ids) {
                 if h.mode != HandleMode::Off {
-                    lost += usize::from(id.and_then(|k| g.points(s.node).get(usize::from(k))).is_none());
+                    let here = match h.joint {
+                        Some(j) => g.landmarks(s.node).get(j).is_some(),
+                        None => id.and_then(|k| g.points(s.node).get(usize::from(k))).is_some(),
+                    };
+                    lost += usize::from(!here);
                 }
             }
             if t > 0 {
@@ -690,7 +702,7 @@ mod tests {
         let start = Start { node: 10, position: [0.0, 0.0], scale: 1.0 };
         // Down by one pixel a frame for 6 frames (towards node 16), then up for 6 (back to 10).
         let positions: Vec<[f64; 2]> = (0..13).map(|t| [0.0, point_y(10) - f64::from(if t <= 6 { t } else { 12 - t })]).collect();
-        let handles = [Handle { mode: HandleMode::Move, point: 0, positions }];
+        let handles = [Handle { mode: HandleMode::Move, point: 0, joint: None, positions }];
         for global in [false, true] {
             let opt = Search { global, reversal_cost: 0.0, ..Search::default() };
             let path = solve(&g, &Adjacency::new(&g), &start, &handles, 13, &opt);
@@ -702,10 +714,48 @@ mod tests {
     }
 
     #[test]
+    fn a_handle_bound_to_a_joint_follows_that_joint_through_the_edges() {
+        // A chain whose feature points say nothing (all at the same place), but whose left wrist
+        // (landmark 15) rises one pixel a node, and on whose crossover the wrist jumps back: a
+        // joint handle is driven by each sprite's own landmark, whatever the point tracks say.
+        let n = 20u32;
+        let mut g = MotionGraph::default();
+        for i in 0..n {
+            g.nodes.push(Node { id: i, source_frame: i, mirrored: false, bbox: BBox { x: 0, y: 0, w: 4, h: 40 }, anchor: [2.0, 40.0] });
+            g.sprites.push(SpriteImage { width: 4, height: 40, rgba: vec![255; 4 * 40 * 4] });
+            g.points.push(vec![[2.0, 20.0]]);
+            let mut l = vec![[2.0, 30.0, 0.9]; crate::core::graph::LANDMARKS];
+            l[15] = [2.0, 30.0 - i as f32, 0.9];
+            g.landmarks.push(l);
+        }
+        for i in 0..n - 1 {
+            g.edges.push(Edge { from: i, to: i + 1, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+            g.edges.push(Edge { from: i + 1, to: i, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+        }
+        g.edges.push(Edge { from: n - 1, to: 0, kind: EdgeKind::Crossover, d: [0.0, 0.0], s: 1.0 });
+        g.matches = g.edges.iter().map(|_| vec![[0, 0]]).collect();
+        let file = GraphFile::from_bytes(Arc::new(crate::core::format::to_bytes(&g).unwrap())).unwrap();
+        let start = Start { node: 3, position: [0.0, 0.0], scale: 1.0 };
+        // Screen y is up: the wrist of node i sits 40 − (30 − i) = 10 + i above the anchor.
+        let wrist_y = |node: u32| 10.0 + f64::from(node);
+        let positions: Vec<[f64; 2]> = (0..9).map(|t| [0.0, wrist_y(3 + t.min(6))]).collect();
+        let handles = [Handle { mode: HandleMode::Move, point: 0, joint: Some(15), positions }];
+        for global in [false, true] {
+            let path = solve(&file, &Adjacency::new(&file), &start, &handles, 9, &Search { global, ..Search::default() });
+            let nodes: Vec<u32> = path.iter().map(|s| s.node).collect();
+            assert_eq!(nodes[6], 9, "global={global}: {nodes:?}");
+            assert!(path.mean_handle_error() < 0.5 && path.lost_share() == 0.0, "global={global}: {}", path.mean_handle_error());
+        }
+        // The same handle on a graph without landmarks: lost on every frame.
+        let path = solve(&chain(20), &Adjacency::new(&chain(20)), &start, &handles, 9, &Search::default());
+        assert_eq!(path.lost_share(), 1.0);
+    }
+
+    #[test]
     fn fixed_handle_holds_and_reversals_cost() {
         let g = chain(20);
         let start = Start { node: 5, position: [0.0, 0.0], scale: 1.0 };
-        let handles = [Handle { mode: HandleMode::Fix, point: 0, positions: vec![[0.0, point_y(5)]; 10] }];
+        let handles = [Handle { mode: HandleMode::Fix, point: 0, joint: None, positions: vec![[0.0, point_y(5)]; 10] }];
         // Holding still is impossible (every step moves); with reversals free the walk dithers
         // around node 5, with them costly it must not undo its previous step.
         let free = solve(&g, &Adjacency::new(&g), &start, &handles, 10, &Search { reversal_cost: 0.0, turn_cost: 0.0, ..Search::default() });
@@ -795,7 +845,11 @@ mod tests {
             }
             for (h, id) in handles.iter().zip(&s.ids) {
                 if h.mode != HandleMode::Off {
-                    lost += usize::from(id.and_then(|k| g.points(s.node).get(usize::from(k))).is_none());
+                    let here = match h.joint {
+                        Some(j) => g.landmarks(s.node).get(j).is_some(),
+                        None => id.and_then(|k| g.points(s.node).get(usize::from(k))).is_some(),
+                    };
+                    lost += usize::from(!here);
                 }
             }
         }
@@ -817,10 +871,10 @@ mod tests {
         let y0 = point_y(6) * 1.5 - 2.0;
         let drag: Vec<[f64; 2]> = (0..frames).map(|t| [3.0, y0 - 1.5 * f64::from(if t <= 10 { t } else { 20 - t })]).collect();
         let handles = [
-            Handle { mode: HandleMode::Move, point: 0, positions: drag },
-            Handle { mode: HandleMode::Fix, point: 2, positions: vec![[3.0, y0 + 10.0]; frames as usize] },
-            Handle { mode: HandleMode::Off, point: 1, positions: vec![[0.0, 0.0]] },
-            Handle { mode: HandleMode::Move, point: 7, positions: vec![[0.0, 0.0]] },
+            Handle { mode: HandleMode::Move, point: 0, joint: None, positions: drag },
+            Handle { mode: HandleMode::Fix, point: 2, joint: None, positions: vec![[3.0, y0 + 10.0]; frames as usize] },
+            Handle { mode: HandleMode::Off, point: 1, joint: None, positions: vec![[0.0, 0.0]] },
+            Handle { mode: HandleMode::Move, point: 7, joint: None, positions: vec![[0.0, 0.0]] },
         ];
         let all: Vec<Option<u16>> = (0..3).map(Some).collect();
         let bound: Vec<Option<u16>> = vec![Some(0), Some(2), Some(1), None];
@@ -891,7 +945,7 @@ mod tests {
         let start = Start { node: 20, position: [0.0, 0.0], scale: 1.0 };
         let (leg, slack) = (12usize, 3usize);
         let positions: Vec<[f64; 2]> = (0..=2 * leg).map(|t| [0.0, point_y(20) - (if t <= leg { t } else { 2 * leg - t }) as f64]).collect();
-        let handles = [Handle { mode: HandleMode::Move, point: 0, positions }];
+        let handles = [Handle { mode: HandleMode::Move, point: 0, joint: None, positions }];
         let opt = Search { global, ..Search::default() };
         assert_eq!(opt.reversal_cost, Search::default().reversal_cost);
         let path = solve(&g, &Adjacency::new(&g), &start, &handles, 2 * leg + 1, &opt);

@@ -95,6 +95,7 @@ pub(crate) struct Values {
 pub(crate) struct HandleParams {
     pub mode: Param,
     pub point: Param,
+    pub joint: Param,
     pub position: Param,
 }
 
@@ -124,7 +125,7 @@ pub(crate) struct PathKey {
     frames: usize,
     look_ahead: i32,
     global: bool,
-    handles: Vec<(u8, i32, Vec<[u64; 2]>)>,
+    handles: Vec<(u8, i32, i32, Vec<[u64; 2]>)>,
 }
 
 const PATH_CACHE: usize = 4;
@@ -155,7 +156,7 @@ pub(crate) fn action_create_instance(args: ActionArgs) -> Result<()> {
     let handles = (1..=p::HANDLES)
         .map(|n| {
             let [m, k, pos] = p::handle_names(n);
-            Ok(HandleParams { mode: get(&m)?, point: get(&k)?, position: get(&pos)? })
+            Ok(HandleParams { mode: get(&m)?, point: get(&k)?, joint: get(&p::handle_joint_name(n))?, position: get(&pos)? })
         })
         .collect::<Result<Vec<_>>>()?;
     let params = Params {
@@ -297,16 +298,25 @@ impl Instance {
                 _ => HandleMode::Off,
             };
             let point = h.point.int_at(t0).map_err(read)?;
-            if mode == HandleMode::Off || point < 0 {
+            // Option 0 is "none"; option j + 1 is landmark j.
+            let joint = usize::try_from(h.joint.int_at(t0).map_err(read)?).ok().and_then(|c| c.checked_sub(1)).filter(|&j| j < crate::core::graph::LANDMARKS);
+            if mode == HandleMode::Off || (point < 0 && joint.is_none()) {
                 continue;
             }
-            let available = graph.points(node).len();
-            if point as usize >= available {
-                return Err(format!("SpriteGraph: handle{} binds point {point}, but start node {node} has {available} feature points", n + 1));
+            if let Some(j) = joint {
+                if !graph.has_landmarks() {
+                    return Err(format!("SpriteGraph: handle{} is bound to the joint \"{}\", but this graph has no body landmarks (build it with the learned segmenter, or bind a feature point)", n + 1, crate::core::graph::LANDMARK_NAMES[j]));
+                }
+            } else {
+                let available = graph.points(node).len();
+                if point as usize >= available {
+                    return Err(format!("SpriteGraph: handle{} binds point {point}, but start node {node} has {available} feature points", n + 1));
+                }
             }
             let positions: Vec<[f64; 2]> = (0..frames).map(|k| h.position.double2_at(t0 + k as f64)).collect::<Result<_>>().map_err(read)?;
-            key_handles.push((mode as u8, point, positions.iter().map(|p| [p[0].to_bits(), p[1].to_bits()]).collect()));
-            handles.push(Handle { mode, point: point as usize, positions });
+            let point = if joint.is_some() { -1 } else { point };
+            key_handles.push((mode as u8, point, joint.map_or(-1, |j| j as i32), positions.iter().map(|p| [p[0].to_bits(), p[1].to_bits()]).collect()));
+            handles.push(Handle { mode, point: point.max(0) as usize, joint, positions });
         }
         let key = PathKey {
             graph: self.graph.lock().as_ref().map(|(k, _)| k.clone()).ok_or("SpriteGraph: no graph loaded")?,

@@ -85,5 +85,5 @@ pub fn hand_and_root(g: &GraphFile, width: u32, height: u32, frames: usize, posi
         })
         .collect();
     let root_track: Vec<[f64; 2]> = (0..frames).map(|t| [r0[0] + walk(t), r0[1]]).collect();
-    Some((start, vec![Handle { mode: HandleMode::Move, point: hand, positions: hand_track }, Handle { mode: HandleMode::Move, point: torso, positions: root_track }]))
+    Some((start, vec![Handle { mode: HandleMode::Move, point: hand, joint: None, positions: hand_track }, Handle { mode: HandleMode::Move, point: torso, joint: None, positions: root_track }]))
 }
