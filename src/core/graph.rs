@@ -127,6 +127,10 @@ pub const LANDMARKS: usize = 33;
 /// maps to itself).
 pub const LANDMARK_MIRROR: [usize; LANDMARKS] = [0, 4, 5, 6, 1, 2, 3, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15, 18, 17, 20, 19, 22, 21, 24, 23, 26, 25, 28, 27, 30, 29, 32, 31];
 
+/// The body skeleton as pairs of landmark indices (shoulders, arms, torso, legs): odd indices are
+/// the person's left side, even their right, from the shoulders down.
+pub const SKELETON: [(usize, usize); 12] = [(11, 12), (11, 13), (13, 15), (12, 14), (14, 16), (11, 23), (12, 24), (23, 24), (23, 25), (25, 27), (24, 26), (26, 28)];
+
 /// MediaPipe's names of the 33 landmarks, in order.
 pub const LANDMARK_NAMES: [&str; LANDMARKS] = [
     "nose", "left eye (inner)", "left eye", "left eye (outer)", "right eye (inner)", "right eye", "right eye (outer)", "left ear", "right ear", "mouth (left)", "mouth (right)",

@@ -1,6 +1,7 @@
 //! What the viewer overlay shows (Fig. 7–8): the current sprite's feature points (green), the
 //! points bound to handles (blue when moved, orange when fixed), the handles themselves, and yellow
-//! arrows to where each bound point goes in the sprites reachable within the look-ahead. Plain
+//! arrows to where each bound point goes in the sprites reachable within the look-ahead, and the
+//! sprite's body skeleton when the graph carries landmarks (left side magenta, right cyan). Plain
 //! shapes in canonical coordinates; the plugin paints them with whatever the host offers.
 
 use crate::core::composite::Placement;
@@ -17,6 +18,10 @@ pub const FIXED: [f32; 4] = [1.0, 0.55, 0.1, 1.0];
 pub const TRANSITION: [f32; 4] = [1.0, 0.9, 0.1, 1.0];
 /// White: the handles.
 pub const HANDLE: [f32; 4] = [1.0, 1.0, 1.0, 1.0];
+/// Magenta: the skeleton's left side (the person's left).
+pub const LEFT: [f32; 4] = [0.95, 0.25, 0.85, 1.0];
+/// Cyan: the skeleton's right side.
+pub const RIGHT: [f32; 4] = [0.25, 0.85, 0.95, 1.0];
 
 /// A shape to paint.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,6 +53,8 @@ pub struct BoundHandle {
     pub mode: HandleMode,
     /// Its point in the sprite shown, if it still has one.
     pub point: Option<u16>,
+    /// The body joint it drives instead (a landmark index), if any.
+    pub joint: Option<usize>,
     /// The handle's position.
     pub position: [f64; 2],
 }
@@ -91,9 +98,22 @@ pub fn shapes(g: &GraphFile, adj: &Adjacency, node: u32, pos: [f64; 2], scale: f
             out.push(Shape::Dot { at: screen(nd, *p, pos, scale), radius: 2.0 * o.pixel, colour: POINT });
         }
     }
+    let lm = g.landmarks(node);
+    if o.show_points {
+        for &(a, b) in &crate::core::graph::SKELETON {
+            if let (Some(p), Some(q)) = (lm.get(a), lm.get(b)) {
+                if p[2] > 0.5 && q[2] > 0.5 {
+                    let colour = if a % 2 == 1 && b % 2 == 1 { LEFT } else if a % 2 == 0 && b % 2 == 0 { RIGHT } else { HANDLE };
+                    out.push(Shape::Line { from: screen(nd, [p[0], p[1]], pos, scale), to: screen(nd, [q[0], q[1]], pos, scale), colour });
+                }
+            }
+        }
+    }
     for h in handles.iter().filter(|h| h.mode != HandleMode::Off) {
         let colour = if h.mode == HandleMode::Fix { FIXED } else { MOVED };
-        if let Some(p) = h.point.and_then(|k| pts.get(usize::from(k))) {
+        if let Some(l) = h.joint.and_then(|j| lm.get(j)) {
+            out.push(Shape::Dot { at: screen(nd, [l[0], l[1]], pos, scale), radius: 4.0 * o.pixel, colour });
+        } else if let Some(p) = h.point.and_then(|k| pts.get(usize::from(k))) {
             let at = screen(nd, *p, pos, scale);
             out.push(Shape::Dot { at, radius: 4.0 * o.pixel, colour });
             if o.show_transitions {
@@ -105,4 +125,37 @@ pub fn shapes(g: &GraphFile, adj: &Adjacency, node: u32, pos: [f64; 2], scale: f
         out.push(Shape::Dot { at: h.position, radius: 3.0 * o.pixel, colour: HANDLE });
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::graph::{BBox, Edge, EdgeKind, MotionGraph, Node, SpriteImage, LANDMARKS};
+    use std::sync::Arc;
+
+    #[test]
+    fn the_skeleton_and_a_joint_handle_are_drawn_where_the_landmarks_are() {
+        let mut g = MotionGraph::default();
+        for i in 0..2u32 {
+            g.nodes.push(Node { id: i, source_frame: i, mirrored: false, bbox: BBox { x: 0, y: 0, w: 10, h: 40 }, anchor: [5.0, 40.0] });
+            g.sprites.push(SpriteImage { width: 10, height: 40, rgba: vec![255; 10 * 40 * 4] });
+            let mut l: Vec<[f32; 3]> = (0..LANDMARKS).map(|j| [5.0, j as f32, 0.9]).collect();
+            l[15] = [2.0, 20.0, 0.9];
+            g.landmarks.push(l);
+        }
+        g.edges.push(Edge { from: 0, to: 1, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+        g.edges.push(Edge { from: 1, to: 0, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+        let file = GraphFile::from_bytes(Arc::new(crate::core::format::to_bytes(&g).unwrap())).unwrap();
+        let adj = Adjacency::new(&file);
+        let o = OverlayOptions { show_points: true, show_transitions: false, look_ahead: 3, pixel: 1.0 };
+        let h = [BoundHandle { mode: HandleMode::Move, point: None, joint: Some(15), position: [100.0, 100.0] }];
+        let s = shapes(&file, &adj, 0, [50.0, 10.0], 2.0, &h, &o);
+        let lines = s.iter().filter(|x| matches!(x, Shape::Line { colour, .. } if *colour == LEFT || *colour == RIGHT)).count();
+        assert_eq!(lines, 10, "the skeleton's side segments");
+        let want = screen(&file.nodes()[0], [2.0, 20.0], [50.0, 10.0], 2.0);
+        assert!(s.iter().any(|x| matches!(x, Shape::Dot { at, colour, .. } if *at == want && *colour == MOVED)), "the joint's dot: {s:?}");
+        // Without show_points, no skeleton.
+        let quiet = shapes(&file, &adj, 0, [50.0, 10.0], 2.0, &h, &OverlayOptions { show_points: false, ..o });
+        assert!(!quiet.iter().any(|x| matches!(x, Shape::Line { .. })));
+    }
 }

@@ -200,7 +200,8 @@ mod tests {
         }
         assert_eq!(spec(START_SCALE).map(|p| p.animates), Some(true));
         let every = all();
-        assert_eq!(every.len(), PARAMS.len() + 3 * HANDLES);
+        assert_eq!(every.len(), PARAMS.len() + 4 * HANDLES);
         assert!(every.iter().any(|p| p.name == "handle4Position" && p.animates));
+        assert!(every.iter().any(|p| p.name == "handle3Joint" && !p.animates));
     }
 }

@@ -64,7 +64,11 @@ impl<'a> View<'a> {
         let bound = hp
             .iter()
             .zip(&ids)
-            .map(|(h, id)| BoundHandle { mode: mode_of(h.mode.int_at(time).unwrap_or(0)), point: *id, position: h.position.double2_at(time).unwrap_or([0.0; 2]) })
+            .map(|(h, id)| {
+                // Option 0 is "none"; option j + 1 is landmark j.
+                let joint = h.joint.int_at(time).ok().and_then(|c| usize::try_from(c).ok()).and_then(|c| c.checked_sub(1)).filter(|&j| j < crate::core::graph::LANDMARKS);
+                BoundHandle { mode: mode_of(h.mode.int_at(time).unwrap_or(0)), point: *id, joint, position: h.position.double2_at(time).unwrap_or([0.0; 2]) }
+            })
             .collect();
         View { interact, key: interact.raw() as usize, time, pixel, sc, hp, ids0, bound }
     }

@@ -142,7 +142,7 @@ pub fn contact_sheet_marks(g: &GraphFile, every: usize, columns: u32, cell: u32,
         if skeleton {
             let lm = g.landmarks(id as u32);
             let to_cell = |p: [f32; 3]| [f64::from(ox) + 2.0 + f64::from(p[0]) * scale, f64::from(oy) + 2.0 + f64::from(p[1]) * scale];
-            for &(a, b) in &SKELETON {
+            for &(a, b) in &crate::core::graph::SKELETON {
                 if let (Some(p), Some(q)) = (lm.get(a), lm.get(b)) {
                     if p[2] > 0.5 && q[2] > 0.5 {
                         // Left side magenta, right side cyan, the middle white.
@@ -158,9 +158,6 @@ pub fn contact_sheet_marks(g: &GraphFile, every: usize, columns: u32, cell: u32,
     Ok(img)
 }
 
-/// The body skeleton drawn by `sheet --landmarks`: pairs of MediaPipe landmark indices (odd are
-/// the person's left side, even their right, from the shoulders down).
-const SKELETON: [(usize, usize); 12] = [(11, 12), (11, 13), (13, 15), (12, 14), (14, 16), (11, 23), (12, 24), (23, 24), (23, 25), (25, 27), (24, 26), (26, 28)];
 
 /// Draws sprite `id` into `img` with its anchor at `at` (image pixels) and `scale` image pixels
 /// per sprite pixel, inside the clip rectangle `clip = [x, y, w, h]`; `tint` multiplies its colour
