@@ -368,3 +368,40 @@ fn your_own_mattes_build_in_chunks_with_points_across_them() {
     assert!(err.contains("20 mattes") && err.contains("few"), "{err}");
     assert!(!d.join("f.sgraph").exists());
 }
+
+#[test]
+fn a_clean_plate_finds_a_person_who_stays_put() {
+    // Twenty copies of one frame: the clip median is the person himself, so the classic
+    // segmenter finds no figure; with the clean plate it cuts him out whole.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(cli().args(["synth", "--frames", "1", "-o"]).arg(d).status().unwrap().success());
+    let still = d.join("still");
+    std::fs::create_dir(&still).unwrap();
+    for f in 0..20 {
+        std::fs::copy(d.join("frames/frame_0000.png"), still.join(format!("f_{f:04}.png"))).unwrap();
+    }
+    let frames = still.join("f_%04d.png");
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("a.sgraph")).args(["-q", "--segmenter", "classic"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "no moving figure without a plate");
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("p.sgraph")).arg("--plate").arg(d.join("plate.png")).args(["-q", "--json", "--no-mirrors"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["build"]["frames_with_figure"].as_u64(), Some(20), "{v}");
+    let g = spritegraph::storage::open_graph(&d.join("p.sgraph")).unwrap();
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("truth.json")).unwrap()).unwrap();
+    let tb = &truth["frames"][0]["bbox"];
+    let b = g.nodes()[0].bbox;
+    let t = |k: &str| tb[k].as_f64().unwrap_or_else(|| tb[["x", "y", "w", "h"].iter().position(|x| *x == k).unwrap()].as_f64().unwrap());
+    assert!((f64::from(b.h) - t("h")).abs() <= 4.0 && (f64::from(b.y) - t("y")).abs() <= 3.0, "box {b:?} vs truth {tb}");
+    // A plate of another size is named; so is a plate with the learned segmenter.
+    let small = d.join("small.png");
+    image::RgbImage::new(64, 48).save(&small).unwrap();
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("s.sgraph")).arg("--plate").arg(&small).arg("-q").output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("small.png") && err.contains("64x48") && err.contains("640x480"), "{err}");
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("l.sgraph")).arg("--plate").arg(d.join("plate.png")).args(["-q", "--segmenter", "learned"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--plate"), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -56,6 +56,14 @@ pub enum BuildError {
     /// A learned model could not be loaded or run.
     #[error(transparent)]
     Learned(#[from] super::learned::LearnedError),
+    /// The clean plate could not be used.
+    #[error("clean plate {path}: {why}")]
+    Plate {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        why: String,
+    },
     /// A user matte could not be used.
     #[error("matte {path}: {why}")]
     Matte {
@@ -100,6 +108,10 @@ pub struct BuildOptions {
     pub grabcut_iterations: i32,
     /// Frames sampled for the median background.
     pub background_samples: usize,
+    /// A clean plate (the scene without the person, an RGB image of the frames' size after the
+    /// region of interest and downscale) to use as the classic segmenter's background instead of
+    /// the clip median, which absorbs a person who stays put.
+    pub plate: Option<PathBuf>,
     /// Seed rectangle x, y, w, h: the figure's box in the first frame.
     pub seed_box: Option<[usize; 4]>,
     /// Folder of user mattes (one grey image per frame, `NNNN.png` or sorted names); when set,
@@ -130,7 +142,7 @@ pub struct BuildOptions {
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, plate: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, progress: true }
     }
 }
 
@@ -239,13 +251,28 @@ fn matte_in_region(mask: &[u8], region: [usize; 4], w: usize, h: usize, min_area
     Some((full, [bx, by, bx1 - bx, by1 - by]))
 }
 
-/// The classic segmenter: clip-median background, difference mask, the figure tracked by its
+/// A clean plate as RGB8, checked against the frames' size.
+fn read_plate(path: &Path, w: usize, h: usize) -> Result<Vec<u8>, BuildError> {
+    let err = |why: String| BuildError::Plate { path: path.display().to_string(), why };
+    let img = image::open(path).map_err(|e| err(e.to_string()))?.to_rgb8();
+    if (img.width() as usize, img.height() as usize) != (w, h) {
+        return Err(err(format!("is {}x{}, the frames (after --roi and --downscale) are {w}x{h}", img.width(), img.height())));
+    }
+    Ok(img.into_raw())
+}
+
+/// The classic segmenter: clip-median background (or a clean plate), difference mask, the figure tracked by its
 /// box, GrabCut, soft edge.
 fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<Vec<Option<FrameMask>>, BuildError> {
     let (w, h) = (frames.width as usize, frames.height as usize);
-    let step = (frames.rgb.len() / opts.background_samples.max(1)).max(1);
-    let sampled: Vec<&[u8]> = frames.rgb.iter().step_by(step).map(|f| &f[..]).collect();
-    let bg = segment::median_background(&sampled, w, h);
+    let bg = match &opts.plate {
+        Some(p) => read_plate(p, w, h)?,
+        None => {
+            let step = (frames.rgb.len() / opts.background_samples.max(1)).max(1);
+            let sampled: Vec<&[u8]> = frames.rgb.iter().step_by(step).map(|f| &f[..]).collect();
+            segment::median_background(&sampled, w, h)
+        }
+    };
     // Tracking is sequential (each frame starts from the last box); it is cheap.
     let mut prev = opts.seed_box;
     let mut coarse = Vec::with_capacity(frames.rgb.len());
@@ -412,6 +439,9 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let matte_files = opts.mattes.as_deref().map(matte_files).transpose()?;
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
+    }
+    if opts.plate.is_some() && (opts.mattes.is_some() || opts.segmenter != Segmenter::Classic) {
+        return Err(BuildError::BadOption("a clean plate (--plate) is the classic segmenter's background; pass --segmenter classic with it".into()));
     }
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Mattes {
         return Err(BuildError::BadOption("the mattes segmenter needs a folder of mattes (--mattes DIR)".into()));

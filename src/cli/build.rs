@@ -52,6 +52,11 @@ pub struct BuildArgs {
     /// ~/.cache/spritegraph/models, where `.ci/fetch-models` puts them).
     #[arg(long)]
     models: Option<PathBuf>,
+    /// A clean plate: an image of the scene without the person, the frames' size (after --roi and
+    /// --downscale), used by the classic segmenter as its background instead of the clip median
+    /// (which absorbs a person who stays put).
+    #[arg(long)]
+    plate: Option<PathBuf>,
     /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too).
     #[arg(long, value_parser = super::parse_rect)]
     seed_box: Option<[u32; 4]>,
@@ -137,6 +142,8 @@ fn choose_segmenter(a: &BuildArgs, models: &std::path::Path, model: spritegraph:
         (Some(s), Some(_)) => bail!("--mattes is the mattes segmenter; it cannot go with --segmenter {s:?}"),
         (Some(SegmenterArg::Learned), None) => Segmenter::Learned,
         (Some(SegmenterArg::Classic), None) => Segmenter::Classic,
+        // A clean plate is the classic segmenter's background.
+        (None, None) if a.plate.is_some() => Segmenter::Classic,
         (None, None) => {
             let files = spritegraph::build::person::model_files(models, model);
             match files.iter().find(|(_, ok)| !ok) {
@@ -174,6 +181,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         progress: super::show_progress(a.quiet || a.json),
         keep_cut_off: a.keep_cut_off,
         keep_masks: false,
+        plate: a.plate.clone(),
         ..BuildOptions::default()
     };
     o.model = match a.model {

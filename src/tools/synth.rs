@@ -368,6 +368,12 @@ impl Actor {
         self.render(f, &pose, root)
     }
 
+    /// The clean plate: the background alone, without the actor or sensor noise (RGB8).
+    #[must_use]
+    pub fn plate(&self) -> Vec<u8> {
+        self.background.iter().map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8).collect()
+    }
+
     /// Renders a pose at a root position as frame `f` (the frame index seeds the noise).
     #[must_use]
     pub fn render(&self, f: u32, pose: &Pose, root: [f32; 2]) -> SynthFrame {
@@ -502,6 +508,8 @@ pub fn write_dataset(dir: &std::path::Path, actor: &Actor, frames: u32, progress
             Ok(fr.truth)
         })
         .collect::<Result<_, String>>()?;
+    let plate = image::RgbImage::from_raw(w, h, actor.plate()).ok_or("plate size")?;
+    plate.save(dir.join("plate.png")).map_err(|e| format!("write {}: {e}", dir.join("plate.png").display()))?;
     let truth = Truth { width: w, height: h, fps: 25.0, seed: actor.seed, parts: PARTS.iter().map(|s| s.to_string()).collect(), frames: truths };
     let json = serde_json::to_vec_pretty(&truth).map_err(|e| e.to_string())?;
     let path = dir.join("truth.json");
