@@ -279,6 +279,14 @@ fn step_state(g: &GraphFile, adj: &Adjacency, s: &State, edge: u32) -> State {
     State { node: e.to, prev: Some(s.node), pos: [s.pos[0] + s.scale * f64::from(e.d[0]), s.pos[1] - s.scale * f64::from(e.d[1])], scale, ids, cost: s.cost, jump, since_turn }
 }
 
+/// Whether handle `h` (bound point `id` there) still has its point or joint on `node`.
+fn bound_here(g: &GraphFile, node: u32, h: &Handle, id: Option<u16>) -> bool {
+    match h.joint {
+        Some(j) => g.landmarks(node).get(j).is_some(),
+        None => id.and_then(|k| g.points(node).get(usize::from(k))).is_some(),
+    }
+}
+
 /// Handle error of a state at frame offset `f`: distance of each bound point to its handle.
 fn handle_error(g: &GraphFile, s: &State, handles: &[Handle], f: usize, lost: f64) -> f64 {
     let node = &g.nodes()[s.node as usize];
@@ -381,11 +389,7 @@ impl Path {
             }
             for (h, id) in handles.iter().zip(&s.ids) {
                 if h.mode != HandleMode::Off {
-                    let here = match h.joint {
-                        Some(j) => g.landmarks(s.node).get(j).is_some(),
-                        None => id.and_then(|k| g.points(s.node).get(usize::from(k))).is_some(),
-                    };
-                    lost += usize::from(!here);
+                    lost += usize::from(!bound_here(g, s.node, h, *id));
                 }
             }
             if t > 0 {
@@ -845,11 +849,7 @@ mod tests {
             }
             for (h, id) in handles.iter().zip(&s.ids) {
                 if h.mode != HandleMode::Off {
-                    let here = match h.joint {
-                        Some(j) => g.landmarks(s.node).get(j).is_some(),
-                        None => id.and_then(|k| g.points(s.node).get(usize::from(k))).is_some(),
-                    };
-                    lost += usize::from(!here);
+                    lost += usize::from(!bound_here(g, s.node, h, *id));
                 }
             }
         }
