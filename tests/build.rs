@@ -405,3 +405,35 @@ fn a_clean_plate_finds_a_person_who_stays_put() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--plate"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn written_mattes_build_the_same_sprites_when_read_back() {
+    // `--write-mattes DIR` then `--mattes DIR`: the user's correct-and-rebuild loop. The second
+    // build must cut the same sprites: the same frames, the same boxes (a user matte's box is that
+    // of its pixels at half or more, so a soft rim below half may be trimmed: 2 px at most).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(cli().args(["synth", "--frames", "24", "-o"]).arg(d).status().unwrap().success());
+    let frames = d.join("frames/frame_%04d.png");
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("a.sgraph")).arg("--write-mattes").arg(d.join("mattes")).args(["-q", "--no-mirrors", "--segmenter", "classic"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let names: Vec<String> = std::fs::read_dir(d.join("mattes")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names.len(), 24, "{names:?}");
+    assert!(names.iter().all(|n| n.starts_with("matte_") && n.ends_with(".png")), "{names:?}");
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("b.sgraph")).arg("--mattes").arg(d.join("mattes")).args(["-q", "--no-mirrors"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (a, b) = (spritegraph::storage::open_graph(&d.join("a.sgraph")).unwrap(), spritegraph::storage::open_graph(&d.join("b.sgraph")).unwrap());
+    assert_eq!(a.nodes().len(), b.nodes().len());
+    for (i, (na, nb)) in a.nodes().iter().zip(b.nodes()).enumerate() {
+        assert_eq!(na.source_frame, nb.source_frame, "node {i}");
+        let (p, q) = (na.bbox, nb.bbox);
+        let sides = [p.x - q.x, p.y - q.y, (p.x + p.w as i32) - (q.x + q.w as i32), (p.y + p.h as i32) - (q.y + q.h as i32)];
+        assert!(sides.iter().all(|d| d.abs() <= 2), "node {i}: boxes {p:?} and {q:?}");
+    }
+    // A folder that cannot be made is a clear error and no graph file.
+    std::fs::write(d.join("file"), b"x").unwrap();
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("c.sgraph")).arg("--write-mattes").arg(d.join("file/sub")).args(["-q", "--segmenter", "classic"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("writing matte"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!d.join("c.sgraph").exists());
+}

@@ -37,7 +37,7 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path();
     let actor = spritegraph::tools::synth::Actor::new(640, 480, 1);
-    spritegraph::tools::synth::write_dataset(root, &actor, frames, &|| {}).unwrap();
+    let truth = spritegraph::tools::synth::write_dataset(root, &actor, frames, &|| {}).unwrap();
     let input = root.join("frames/frame_%04d.png");
     let t = std::time::Instant::now();
     let (_, report) = build(&input, &root.join("learned.sgraph"), &learned()).unwrap();
@@ -51,7 +51,7 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
         report.seconds.segment * 1e3 / f64::from(frames)
     );
     assert_eq!(report.cut_frames, frames as usize, "every frame has a figure");
-    assert!(mean >= 0.85, "learned mean IoU {mean}");
+    assert!(mean >= 0.93, "learned mean IoU {mean}");
 
     // The pose model's 33 landmarks are stored with each sprite it saw (format version 3): the
     // upright actor's nose above his ankles, his hips inside the sprite, and a mirror's landmark j
@@ -79,10 +79,75 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
         }
     }
     eprintln!("{} sprites with landmarks, {mirrors_checked} mirrors checked", with.len());
+    joints_follow_the_skeleton(&g, &truth);
     // `info` reports them.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_spritegraph")).args(["info", "--json"]).arg(root.join("learned.sgraph")).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["sprites_with_landmarks"].as_f64().unwrap() >= 0.5 && v["mean_landmark_presence"].as_f64().unwrap() > 0.5, "{v}");
+}
+
+/// A joint-bound handle is driven by the sprite's landmark placed as the path places the sprite
+/// (`traversal::screen` after each edge's d and s). Against the synthetic actor's skeleton: each
+/// sprite's head, hip centre and ankle centre (left-right symmetric, so the model's side
+/// convention does not matter) lie near the true joints; and across every crossover edge the
+/// landmark, placed through the edge, lands where the true joint of the sprite entered lands
+/// placed the same way (it follows the joint, not a feature point), while the truth itself moves
+/// little (a crossover joins similar poses).
+fn joints_follow_the_skeleton(g: &spritegraph::GraphFile, truth: &spritegraph::tools::synth::Truth) {
+    use spritegraph::core::graph::EdgeKind;
+    use spritegraph::core::traversal::screen;
+    let mid = |a: [f32; 2], b: [f32; 2]| [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+    // (name, landmark position, true position), sprite pixels of node `n` (mirrors flipped).
+    let joints = |n: &spritegraph::Node| -> Option<[(&str, [f32; 2], [f32; 2]); 3]> {
+        let l = g.landmarks(n.id);
+        if l.len() != spritegraph::core::graph::LANDMARKS {
+            return None;
+        }
+        let t = &truth.frames.get(n.source_frame as usize)?.joints;
+        // A mirror's box is placed elsewhere; its pixels are its original's, flipped.
+        let o = g.nodes().iter().find(|o| !o.mirrored && o.source_frame == n.source_frame)?;
+        let local = |p: [f32; 2]| {
+            let (x, y) = (p[0] - o.bbox.x as f32, p[1] - o.bbox.y as f32);
+            [if n.mirrored { n.bbox.w as f32 - x } else { x }, y]
+        };
+        let lm = |j: usize| [l[j][0], l[j][1]];
+        Some([("head", lm(0), local(t["head"])), ("hip centre", mid(lm(23), lm(24)), local(mid(t["hip_l"], t["hip_r"]))), ("ankle centre", mid(lm(27), lm(28)), local(mid(t["ankle_l"], t["ankle_r"])))])
+    };
+    // Per sprite: median error per joint, as a share of the sprite's height (measured 8.0 %, 3.2 %
+    // and 7.0 %: the nose sits in front of the head's centre, the ankle above the foot's end).
+    let mut medians = Vec::new();
+    for k in 0..3 {
+        let mut e: Vec<f32> = g.nodes().iter().filter_map(|n| joints(n).map(|j| ((j[k].1[0] - j[k].2[0]).hypot(j[k].1[1] - j[k].2[1])) / n.bbox.h as f32)).collect();
+        e.sort_by(f32::total_cmp);
+        let median = e[e.len() / 2];
+        let name = joints(&g.nodes()[0]).map_or("?", |j| j[k].0);
+        eprintln!("{name}: median landmark error {:.1} % of the sprite's height over {} sprites", 100.0 * median, e.len());
+        medians.push((name, median));
+    }
+    for (k, (name, median)) in medians.into_iter().enumerate() {
+        assert!(median < if k == 1 { 0.06 } else { 0.12 }, "{name}: median error {median} of the height");
+    }
+    // Across crossovers: the sprite left sits at the origin at scale 1; the sprite entered is
+    // placed by the edge; compare where the landmark and the true joint land.
+    let (mut follow, mut moved, mut crossed) = (Vec::new(), Vec::new(), 0);
+    for e in g.edges().iter().filter(|e| e.kind == EdgeKind::Crossover) {
+        let (a, b) = (&g.nodes()[e.from as usize], &g.nodes()[e.to as usize]);
+        let (Some(ja), Some(jb)) = (joints(a), joints(b)) else { continue };
+        let pos_b = [f64::from(e.d[0]), -f64::from(e.d[1])];
+        let s = f64::from(e.s);
+        let k = 1; // the hip centre: the landmark the model places best
+        let (land, true_b, true_a) = (screen(b, jb[k].1, pos_b, s), screen(b, jb[k].2, pos_b, s), screen(a, ja[k].2, [0.0, 0.0], 1.0));
+        follow.push(((land[0] - true_b[0]).hypot(land[1] - true_b[1]) / f64::from(b.bbox.h)) as f32);
+        moved.push(((true_b[0] - true_a[0]).hypot(true_b[1] - true_a[1]) / f64::from(a.bbox.h)) as f32);
+        crossed += 1;
+    }
+    assert!(crossed >= 10, "{crossed} crossovers between sprites with landmarks");
+    for v in [&mut follow, &mut moved] {
+        v.sort_by(f32::total_cmp);
+    }
+    let (f, m) = (follow[follow.len() / 2], moved[moved.len() / 2]);
+    eprintln!("over {crossed} crossovers: the placed hip landmark is {:.1} % of the height from the placed true hip centre (median); the true hip centre moves {:.1} %", 100.0 * f, 100.0 * m);
+    assert!(f < 0.06 && m < 0.06, "hip landmark {f}, true joint moves {m} of the height across a crossover");
 }
 
 /// Frames with nobody in them: a clear error and no file.

@@ -232,6 +232,8 @@ pub struct TrackCounts {
     pub redetections: usize,
     /// Frames cut by the selfie model's probability alone (the pose model saw nobody there).
     pub selfie_frames: usize,
+    /// Frames where the chosen pose model saw nobody and the lite model, run on the same crop, did.
+    pub second_opinions: usize,
 }
 
 /// Follows one person through a clip, frame by frame (see the module documentation).
@@ -239,6 +241,11 @@ pub struct TrackCounts {
 pub struct PersonTracker {
     selfie: SelfieSegmenter,
     pose: PoseLandmarker,
+    /// The lite pose model, asked on the same crop when `pose` (full or heavy) sees nobody: on the
+    /// synthetic actor the full model misses the figure in about half the frames that lite finds.
+    second: Option<PoseLandmarker>,
+    /// Frames where `second` found the person that `pose` missed.
+    second_opinions: usize,
     /// Smallest selfie blob taken for a person, pixels.
     min_area: usize,
     /// The box the person should be in when detecting: the seed box, then the last box seen.
@@ -261,7 +268,9 @@ impl PersonTracker {
     pub fn load(dir: &Path, model: PoseModel, seed_box: Option<[usize; 4]>, min_area: usize) -> Result<PersonTracker, LearnedError> {
         let selfie = SelfieSegmenter::load(dir.join(SELFIE_MODEL))?;
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
-        Ok(PersonTracker { selfie, pose, min_area, hint: seed_box, track: None, prev: None, redetections: 0, selfie_frames: 0 })
+        let lite = dir.join(PoseModel::Lite.file_name());
+        let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, min_area, hint: seed_box, track: None, prev: None, redetections: 0, selfie_frames: 0 })
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
@@ -282,7 +291,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions }
     }
 
     /// The next frame's person probability (damped), or `None` when it has no person.
@@ -300,7 +309,17 @@ impl PersonTracker {
                     None => break None,
                 },
             };
-            let out = self.pose.run(&crop_rgb(frame, w, h, sq, n))?;
+            let input = crop_rgb(frame, w, h, sq, n);
+            let mut out = self.pose.run(&input)?;
+            if out.presence < 0.5 {
+                if let Some(second) = &self.second {
+                    let other = second.run(&input)?;
+                    if other.presence >= 0.5 {
+                        self.second_opinions += 1;
+                        out = other;
+                    }
+                }
+            }
             let prob = if out.presence >= 0.5 { prob_in_frame(&out.segmentation, n, sq, w, h) } else { None };
             if let Some(mut prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) {
                 self.track = landmark_box(&out, sq, n).or_else(|| prob_box(&prob)).map(Square::around);

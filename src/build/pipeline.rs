@@ -72,6 +72,14 @@ pub enum BuildError {
         /// What is wrong.
         why: String,
     },
+    /// A matte could not be written to `--write-mattes`.
+    #[error("writing matte {path}: {why}")]
+    WriteMatte {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        why: String,
+    },
     /// An option is out of range.
     #[error("{0}")]
     BadOption(String),
@@ -136,13 +144,17 @@ pub struct BuildOptions {
     /// frame and cuts without pixels, so the build holds one copy of the sprites and no
     /// full-frame buffer per frame.
     pub keep_masks: bool,
+    /// Write each frame's matte (0–255, the frame's size; black where no figure was found) into
+    /// this folder as `matte_NNNNN.png`, NNNNN counting the frames read from 0: the folder is then
+    /// `--mattes` input for the same read options, for a user to correct a few mattes and rebuild.
+    pub write_mattes: Option<PathBuf>,
     /// Show progress bars.
     pub progress: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, plate: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, plate: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, progress: true }
     }
 }
 
@@ -348,6 +360,24 @@ fn user_mattes(dir: &Path, files: &[PathBuf], offset: usize, n: usize, w: usize,
         .collect()
 }
 
+/// Writes `masks` (frames `offset..`) as grey PNGs into `dir` (see [`BuildOptions::write_mattes`]),
+/// each through a temporary file renamed into place.
+fn write_mattes(dir: &Path, offset: usize, masks: &[Option<FrameMask>], w: usize, h: usize) -> Result<(), BuildError> {
+    let err = |path: &Path, why: String| BuildError::WriteMatte { path: path.display().to_string(), why };
+    std::fs::create_dir_all(dir).map_err(|e| err(dir, e.to_string()))?;
+    masks.par_iter().enumerate().try_for_each(|(k, m)| {
+        let path = dir.join(format!("matte_{:05}.png", offset + k));
+        let grey = m.as_ref().map_or_else(|| vec![0; w * h], |(matte, _)| matte.clone());
+        let img = image::GrayImage::from_raw(w as u32, h as u32, grey).ok_or_else(|| err(&path, "matte is not the frame's size".into()))?;
+        let mut png = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut png, image::ImageFormat::Png).map_err(|e| err(&path, e.to_string()))?;
+        let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| err(&path, e.to_string()))?;
+        std::io::Write::write_all(&mut tmp, png.get_ref()).map_err(|e| err(&path, e.to_string()))?;
+        tmp.persist(&path).map_err(|e| err(&path, e.error.to_string()))?;
+        Ok(())
+    })
+}
+
 /// The sprites cut from each frame's figure mask (frame colours with the matte as alpha, inside
 /// the figure's box) and the binary masks per frame (for scoring).
 fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<FrameMask>>, landmarks: &[Option<Vec<[f32; 3]>>], first: u32, keep_cut_off: bool) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>, Vec<u32>) {
@@ -489,6 +519,9 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 (all.rgb, m, Vec::new())
             }
         };
+        if let Some(dir) = &opts.write_mattes {
+            write_mattes(dir, offset, &masks, w, h)?;
+        }
         let (cuts, masks, cut_off) = cut_sprites(&chunk, w, h, masks, &landmarks, opts.read.first + offset as u32, opts.keep_cut_off);
         seconds.segment += t.elapsed().as_secs_f64();
         let t = Instant::now();

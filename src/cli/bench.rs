@@ -46,6 +46,9 @@ pub struct SegmentArgs {
     /// `learned` (default) or `classic`.
     #[arg(long, default_value = "learned")]
     segmenter: String,
+    /// Pose landmark model of the learned segmenter.
+    #[arg(long, value_enum, default_value = "full")]
+    model: super::build::ModelArg,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -165,7 +168,7 @@ fn segment(a: &SegmentArgs) -> Result<()> {
         "classic" => spritegraph::build::Segmenter::Classic,
         other => anyhow::bail!("--segmenter must be learned or classic, not {other}"),
     };
-    let b = spritegraph::tools::bench::segment::run(&a.clips, a.synthetic_frames, a.synthetic_width, segmenter, &spritegraph::build::BuildOptions::default())?;
+    let b = spritegraph::tools::bench::segment::run(&a.clips, a.synthetic_frames, a.synthetic_width, segmenter, &spritegraph::build::BuildOptions { model: a.model.pose_model(), ..spritegraph::build::BuildOptions::default() })?;
     if a.json {
         return json(&b);
     }

@@ -36,6 +36,10 @@ pub struct BuildArgs {
     /// GrabCut iterations refining each frame's mask (0: background model only).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(0..=10))]
     grabcut_iterations: i32,
+    /// Also write each frame's matte into DIR as `matte_NNNNN.png` (frames read, from 0; black
+    /// where no figure): correct a few and pass the folder back with `--mattes DIR`.
+    #[arg(long, value_name = "DIR")]
+    write_mattes: Option<PathBuf>,
     /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation
     /// (the same as `--segmenter mattes`).
     #[arg(long)]
@@ -126,10 +130,20 @@ enum SegmenterArg {
 
 /// `--model`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum ModelArg {
+pub(crate) enum ModelArg {
     Lite,
     Full,
     Heavy,
+}
+
+impl ModelArg {
+    pub(crate) fn pose_model(self) -> spritegraph::build::PoseModel {
+        match self {
+            ModelArg::Lite => spritegraph::build::PoseModel::Lite,
+            ModelArg::Full => spritegraph::build::PoseModel::Full,
+            ModelArg::Heavy => spritegraph::build::PoseModel::Heavy,
+        }
+    }
 }
 
 /// The segmenter from `--segmenter`, `--mattes` and which models are present (a one-line note on
@@ -181,14 +195,11 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         progress: super::show_progress(a.quiet || a.json),
         keep_cut_off: a.keep_cut_off,
         keep_masks: false,
+        write_mattes: a.write_mattes.clone(),
         plate: a.plate.clone(),
         ..BuildOptions::default()
     };
-    o.model = match a.model {
-        ModelArg::Lite => spritegraph::build::PoseModel::Lite,
-        ModelArg::Full => spritegraph::build::PoseModel::Full,
-        ModelArg::Heavy => spritegraph::build::PoseModel::Heavy,
-    };
+    o.model = a.model.pose_model();
     if let Some(m) = &a.models {
         o.models = m.clone();
     }
@@ -271,7 +282,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
         println!("skipped (cut off)     {} frames where the figure touches the frame's edge: {} (--keep-cut-off keeps them)", report.cut_off_frames.len(), ranges(&report.cut_off_frames));
     }
     if let Some(c) = report.learned {
-        println!("learned segmenter     {} re-detections, {} frames cut by the selfie model alone", c.redetections, c.selfie_frames);
+        println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} frames cut by the selfie model alone", c.redetections, c.second_opinions, c.selfie_frames);
     }
     let sec = report.seconds;
     println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  points {:.2}  write {:.2}", sec.decode, sec.segment, sec.matching, sec.points, sec.write);

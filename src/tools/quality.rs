@@ -48,9 +48,15 @@ pub struct Quality {
 /// Mean and worst IoU of cut masks against true masks (a frame with no cut scores 0).
 #[must_use]
 pub fn segmentation_iou(cut: &[Option<Vec<u8>>], truth: &[Vec<u8>]) -> (f64, f64) {
-    let scores: Vec<f64> = cut.iter().zip(truth).map(|(c, t)| c.as_ref().map_or(0.0, |c| crate::build::segment::iou(c, t))).collect();
+    let scores = frame_iou(cut, truth);
     let mean = scores.iter().sum::<f64>() / scores.len().max(1) as f64;
     (mean, scores.iter().copied().fold(1.0, f64::min))
+}
+
+/// Each frame's IoU of `cut` against `truth` (0 where no figure was cut).
+#[must_use]
+pub fn frame_iou(cut: &[Option<Vec<u8>>], truth: &[Vec<u8>]) -> Vec<f64> {
+    cut.iter().zip(truth).map(|(c, t)| c.as_ref().map_or(0.0, |c| crate::build::segment::iou(c, t))).collect()
 }
 
 /// The truly similar pairs `(a, b, mirror)` of the truth (see the module docs).

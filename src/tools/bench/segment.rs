@@ -33,6 +33,9 @@ pub struct ClipSegment {
     pub mean_iou: Option<f64>,
     /// Worst frame's IoU against the true masks (synthetic actor only).
     pub worst_iou: Option<f64>,
+    /// The frames (from 0) whose IoU is below 0.85, with their IoU (synthetic actor only).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub frames_below_085: Vec<(usize, f64)>,
 }
 
 /// `bench segment --json`.
@@ -88,6 +91,7 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
         box_height_stability: box_height_stability(&heights),
         mean_iou: None,
         worst_iou: None,
+        frames_below_085: Vec::new(),
     };
     Ok((clip, report))
 }
@@ -110,6 +114,7 @@ pub fn run(clips: &[PathBuf], synthetic_frames: u32, synthetic_width: u32, segme
         let masks: Vec<Vec<u8>> = (0..truth.frames.len()).map(|f| Ok(image::open(tmp.path().join(format!("masks/mask_{f:04}.png")))?.to_luma8().into_raw())).collect::<Result<_>>()?;
         let (mean, worst) = crate::tools::quality::segmentation_iou(&report.masks, &masks);
         (clip.mean_iou, clip.worst_iou) = (Some(mean), Some(worst));
+        clip.frames_below_085 = crate::tools::quality::frame_iou(&report.masks, &masks).into_iter().enumerate().filter(|&(_, v)| v < 0.85).collect();
         out.push(clip);
     }
     for c in clips {
