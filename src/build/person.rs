@@ -210,6 +210,89 @@ fn frame_landmarks(out: &PoseOutput, sq: Square, n: usize) -> Vec<[f32; 3]> {
     out.landmarks[..crate::core::graph::LANDMARKS].iter().map(|l| [sq.x + l[0] * k, sq.y + l[1] * k, sigmoid(l[4])]).collect()
 }
 
+/// How many recent box heights [`PersonTracker`] keeps to judge a short matte.
+const HEIGHT_HISTORY: usize = 15;
+
+/// A matte shorter than this share of the recent median height is suspect; a selfie figure must be
+/// within this ratio of the median either way to replace it.
+const SHORT_MATTE: f32 = 0.8;
+
+/// The larger of `prob` and the selfie probability `selfie` (frame-sized, `[0, 1]`, counted only
+/// on the kept figure `keep`, box `sb` x, y, w, h) over the union of their regions.
+fn merged(prob: &PersonProb, selfie: &[f32], keep: &[u8], sb: [usize; 4], w: usize, h: usize) -> PersonProb {
+    let [rx, ry, rw, rh] = prob.region;
+    let (x0, y0) = (rx.min(sb[0]), ry.min(sb[1]));
+    let (x1, y1) = ((rx + rw).max(sb[0] + sb[2]).min(w), (ry + rh).max(sb[1] + sb[3]).min(h));
+    let mut out = Vec::with_capacity((x1 - x0) * (y1 - y0));
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let j = y * w + x;
+            let s = if keep[j] != 0 { (selfie[j] * 255.0).round() as u8 } else { 0 };
+            out.push(prob.at(x, y).max(s));
+        }
+    }
+    PersonProb { region: [x0, y0, x1 - x0, y1 - y0], prob: out, landmarks: prob.landmarks.clone() }
+}
+
+/// `prob` with the previous frame's `prev` moved so that the tops and horizontal centres of their
+/// boxes meet, as probable foreground (at most [`CARRIED_PRIOR`]) where `prob` is lower, over the
+/// union of their regions.
+fn carried(prob: &PersonProb, prev: &PersonProb, w: usize, h: usize) -> PersonProb {
+    let (Some(a), Some(b)) = (prob_box(prob), prob_box(prev)) else { return prob.clone() };
+    let dx = ((a[0] + a[2]) - (b[0] + b[2])) / 2.0;
+    let dy = a[1] - b[1];
+    let [px, py, pw, ph] = prev.region;
+    let moved = |v: usize, d: f32, hi: usize| ((v as f32 + d).round().max(0.0) as usize).min(hi);
+    let [rx, ry, rw, rh] = prob.region;
+    let (x0, y0) = (rx.min(moved(px, dx, w)), ry.min(moved(py, dy, h)));
+    let (x1, y1) = ((rx + rw).max(moved(px + pw, dx, w)), (ry + rh).max(moved(py + ph, dy, h)));
+    let mut out = Vec::with_capacity((x1 - x0) * (y1 - y0));
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let (sx, sy) = ((x as f32 - dx).round(), (y as f32 - dy).round());
+            let old = if sx >= 0.0 && sy >= 0.0 { prev.at(sx as usize, sy as usize).min(CARRIED_PRIOR) } else { 0 };
+            out.push(prob.at(x, y).max(old));
+        }
+    }
+    PersonProb { region: [x0, y0, x1 - x0, y1 - y0], prob: out, landmarks: prob.landmarks.clone() }
+}
+
+/// The most a carried-over previous matte says (out of 255): probable foreground, never certain.
+const CARRIED_PRIOR: u8 = 170;
+
+/// Pixels of a probability map above one half.
+fn area(p: &PersonProb) -> usize {
+    p.prob.iter().filter(|v| **v > 127).count()
+}
+
+/// A crop grown towards each side of `sq` that cuts the matte `p` (see [`cut_sides`]): the side
+/// × 1.5, the centre moved a quarter side towards each cut side; `None` when no side cuts it.
+fn grown_crop(p: &PersonProb, sq: Square, w: usize, h: usize) -> Option<Square> {
+    let [l, t, r, b] = cut_sides(p, sq, w, h);
+    if !(l || t || r || b) {
+        return None;
+    }
+    let shift = |neg: bool, pos: bool| 0.25 * sq.side * (f32::from(u8::from(pos)) - f32::from(u8::from(neg)));
+    let (cx, cy) = (sq.x + sq.side / 2.0 + shift(l, r), sq.y + sq.side / 2.0 + shift(t, b));
+    let side = 1.5 * sq.side;
+    Some(Square { x: cx - side / 2.0, y: cy - side / 2.0, side })
+}
+
+/// Which sides of the crop `sq` (left, top, right, bottom) cut the matte `p`: the side lies inside
+/// the frame and the matte covers at least 2 % of it (3 pixels or more) in its outermost two
+/// pixels. A side past the frame's edge is the frame's business (see the cut-off frames).
+fn cut_sides(p: &PersonProb, sq: Square, w: usize, h: usize) -> [bool; 4] {
+    let [_, _, rw, rh] = p.region;
+    let need = ((0.02 * sq.side) as usize).max(3);
+    let on = |x: usize, y: usize| p.prob[y * rw + x] > 127;
+    let count_cols = |xs: std::ops::Range<usize>| (0..rh).filter(|&y| xs.clone().any(|x| on(x, y))).count();
+    let count_rows = |ys: std::ops::Range<usize>| (0..rw).filter(|&x| ys.clone().any(|y| on(x, y))).count();
+    let inside = [sq.x >= 0.0, sq.y >= 0.0, sq.x + sq.side <= w as f32, sq.y + sq.side <= h as f32];
+    let band = 2.min(rw).min(rh);
+    let counts = [count_cols(0..band), count_rows(0..band), count_cols(rw - band..rw), count_rows(rh - band..rh)];
+    [0, 1, 2, 3].map(|k| inside[k] && counts[k] >= need)
+}
+
 /// The box `[x0, y0, x1, y1]` of a probability map's pixels above one half.
 fn prob_box(p: &PersonProb) -> Option<[f32; 4]> {
     let [rx, ry, rw, _] = p.region;
@@ -234,6 +317,14 @@ pub struct TrackCounts {
     pub selfie_frames: usize,
     /// Frames where the chosen pose model saw nobody and the lite model, run on the same crop, did.
     pub second_opinions: usize,
+    /// Frames whose matte the crop's side cut, taken again from a grown crop.
+    pub crops_grown: usize,
+    /// Frames whose matte was much shorter than the last frames' and which the selfie model's
+    /// figure of a usual height made whole.
+    pub restored: usize,
+    /// Frames whose short matte neither model could make whole, given the previous frame's matte
+    /// as a probable-foreground prior.
+    pub carried: usize,
 }
 
 /// Follows one person through a clip, frame by frame (see the module documentation).
@@ -246,6 +337,14 @@ pub struct PersonTracker {
     second: Option<PoseLandmarker>,
     /// Frames where `second` found the person that `pose` missed.
     second_opinions: usize,
+    /// Frames whose matte was cut by the crop's side and taken from a grown crop instead.
+    crops_grown: usize,
+    /// The box heights of the last frames with a person (at most [`HEIGHT_HISTORY`]).
+    heights: std::collections::VecDeque<f32>,
+    /// Frames whose short matte the selfie model's figure made whole.
+    restored: usize,
+    /// Frames whose short matte took the previous frame's as a prior.
+    carried: usize,
     /// Smallest selfie blob taken for a person, pixels.
     min_area: usize,
     /// The box the person should be in when detecting: the seed box, then the last box seen.
@@ -270,7 +369,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, min_area, hint: seed_box, track: None, prev: None, redetections: 0, selfie_frames: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, track: None, prev: None, redetections: 0, selfie_frames: 0 })
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
@@ -288,10 +387,70 @@ impl PersonTracker {
         Ok(Some((bx, prob)))
     }
 
+    /// The pose model on crop `sq` (the lite model's second look when the chosen one sees nobody)
+    /// and, when it sees a person, its probability in the frame.
+    fn look(&mut self, frame: &[u8], w: usize, h: usize, sq: Square) -> Result<(PoseOutput, Option<PersonProb>), LearnedError> {
+        let n = self.pose.input_size().0;
+        let input = crop_rgb(frame, w, h, sq, n);
+        let mut out = self.pose.run(&input)?;
+        if out.presence < 0.5 {
+            if let Some(second) = &self.second {
+                let other = second.run(&input)?;
+                if other.presence >= 0.5 {
+                    self.second_opinions += 1;
+                    out = other;
+                }
+            }
+        }
+        let prob = if out.presence >= 0.5 { prob_in_frame(&out.segmentation, n, sq, w, h) } else { None };
+        Ok((out, prob))
+    }
+
+    /// `prob`, or, when its box is under [`SHORT_MATTE`] of the recent frames' median height (the
+    /// pose model lost the legs, say) while the selfie model's figure over it has a usual height
+    /// (within [`SHORT_MATTE`] of the median either way), the larger of the two probabilities over
+    /// the union of their boxes. Records the height kept.
+    fn restore_short(&mut self, frame: &[u8], w: usize, h: usize, prob: PersonProb) -> Result<PersonProb, LearnedError> {
+        let Some(b) = prob_box(&prob) else { return Ok(prob) };
+        let height = b[3] - b[1];
+        let mut sorted: Vec<f32> = self.heights.iter().copied().collect();
+        sorted.sort_by(f32::total_cmp);
+        let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+        let mut out = prob;
+        if sorted.len() >= HEIGHT_HISTORY / 2 && height < SHORT_MATTE * median {
+            let p = self.selfie.mask(frame, w, h)?;
+            let mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
+            let hint = [b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize];
+            if let Some((keep, sb)) = segment::main_figure(&mask, w, h, self.min_area, Some(hint)) {
+                let sh = sb[3] as f32;
+                let overlaps = (sb[0] as f32) < b[2] && (sb[0] + sb[2]) as f32 > b[0] && (sb[1] as f32) < b[3] && (sb[1] + sb[3]) as f32 > b[1];
+                if overlaps && sh >= SHORT_MATTE * median && sh * SHORT_MATTE <= median {
+                    out = merged(&out, &p, &keep, sb, w, h);
+                    self.restored += 1;
+                }
+            }
+            // Neither model sees the rest: the previous frame's matte, its top aligned with this
+            // one's, becomes a probable-foreground prior for GrabCut to accept or refuse by colour.
+            if prob_box(&out).is_some_and(|o| o[3] - o[1] < SHORT_MATTE * median) {
+                if let Some(prev) = self.prev.as_ref().filter(|p| prob_box(p).is_some_and(|pb| pb[3] - pb[1] >= SHORT_MATTE * median)) {
+                    out = carried(&out, prev, w, h);
+                    self.carried += 1;
+                }
+            }
+        }
+        if let Some(b) = prob_box(&out) {
+            if self.heights.len() == HEIGHT_HISTORY {
+                self.heights.pop_front();
+            }
+            self.heights.push_back(b[3] - b[1]);
+        }
+        Ok(out)
+    }
+
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried }
     }
 
     /// The next frame's person probability (damped), or `None` when it has no person.
@@ -309,18 +468,17 @@ impl PersonTracker {
                     None => break None,
                 },
             };
-            let input = crop_rgb(frame, w, h, sq, n);
-            let mut out = self.pose.run(&input)?;
-            if out.presence < 0.5 {
-                if let Some(second) = &self.second {
-                    let other = second.run(&input)?;
-                    if other.presence >= 0.5 {
-                        self.second_opinions += 1;
-                        out = other;
-                    }
+            let (mut sq, (mut out, mut prob)) = (sq, self.look(frame, w, h, sq)?);
+            // A matte cut straight by the crop's side (a raised arm can pull MediaPipe's crop up
+            // off the legs): look once more with a crop grown towards that side, and keep that
+            // matte if the model still sees the person there and it is no smaller.
+            if let Some((grown, first)) = prob.as_ref().and_then(|p| Some((grown_crop(p, sq, w, h)?, area(p)))) {
+                let (o2, p2) = self.look(frame, w, h, grown)?;
+                if let Some(p2) = p2.filter(|q| area(q) >= first) {
+                    self.crops_grown += 1;
+                    (sq, out, prob) = (grown, o2, Some(p2));
                 }
             }
-            let prob = if out.presence >= 0.5 { prob_in_frame(&out.segmentation, n, sq, w, h) } else { None };
             if let Some(mut prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) {
                 self.track = landmark_box(&out, sq, n).or_else(|| prob_box(&prob)).map(Square::around);
                 prob.landmarks = Some(frame_landmarks(&out, sq, n));
@@ -336,8 +494,10 @@ impl PersonTracker {
         };
         let Some(mut prob) = found else {
             self.prev = None;
+            self.heights.clear();
             return Ok(None);
         };
+        prob = self.restore_short(frame, w, h, prob)?;
         if let Some(prev) = &self.prev {
             let [rx, ry, rw, _] = prob.region;
             for (i, v) in prob.prob.iter_mut().enumerate() {
@@ -451,6 +611,54 @@ mod tests {
         assert_eq!((sq.x + sq.side / 2.0, sq.y + sq.side / 2.0), (120.0, 150.0));
         assert_eq!(sq.region(640, 480), Some([0, 25, 245, 250]));
         assert_eq!(Square { x: 700.0, y: 0.0, side: 20.0 }.region(640, 480), None);
+    }
+
+    /// A probability map over `region` (x, y, w, h) that is 255 on `inside(x, y)` (frame pixels).
+    fn map(region: [usize; 4], inside: impl Fn(usize, usize) -> bool) -> PersonProb {
+        let prob = (0..region[2] * region[3]).map(|i| if inside(region[0] + i % region[2], region[1] + i / region[2]) { 255 } else { 0 }).collect();
+        PersonProb { region, prob, landmarks: None }
+    }
+
+    #[test]
+    fn a_matte_cut_by_the_crop_side_grows_the_crop_that_way() {
+        // A crop 100 px square at (50, 20); a figure from y = 40 down past the crop's bottom.
+        let sq = Square { x: 50.0, y: 20.0, side: 100.0 };
+        let p = map([50, 20, 100, 100], |x, y| (90..110).contains(&x) && y >= 40);
+        assert_eq!(cut_sides(&p, sq, 640, 480), [false, false, false, true]);
+        let g = grown_crop(&p, sq, 640, 480).unwrap();
+        assert_eq!(g.side, 150.0);
+        assert_eq!((g.x + g.side / 2.0, g.y + g.side / 2.0), (100.0, 95.0), "centre moved a quarter side down");
+        // The same figure whole inside the crop: nothing to grow.
+        let whole = map([50, 20, 100, 100], |x, y| (90..110).contains(&x) && (40..110).contains(&y));
+        assert_eq!(grown_crop(&whole, sq, 640, 480), None);
+        // A side beyond the frame's edge does not count (the frame cuts the figure there).
+        let low = Square { x: 50.0, y: 400.0, side: 100.0 };
+        let p = map([50, 400, 100, 80], |x, y| (90..110).contains(&x) && y >= 420);
+        assert_eq!(cut_sides(&p, low, 640, 480), [false; 4]);
+        // A touch of one or two pixels is not a cut.
+        let tip = map([50, 20, 100, 100], |x, y| x == 100 && y >= 40);
+        assert_eq!(cut_sides(&tip, sq, 640, 480), [false; 4]);
+    }
+
+    #[test]
+    fn a_short_matte_takes_the_last_frames_as_a_probable_prior_or_the_selfie_figure() {
+        // Last frame: a figure 20 wide, rows 10..90. This frame: the same figure moved 5 px right,
+        // its matte only rows 10..50 (legs lost).
+        let (w, h) = (100, 100);
+        let prev = map([0, 0, 60, 100], |x, y| (20..40).contains(&x) && (10..90).contains(&y));
+        let cur = map([10, 0, 50, 60], |x, y| (25..45).contains(&x) && (10..50).contains(&y));
+        let c = carried(&cur, &prev, w, h);
+        assert_eq!(prob_box(&c), Some([25.0, 10.0, 45.0, 90.0]), "the legs come back where the figure is now");
+        assert_eq!(c.at(30, 20), 255, "this frame's own matte keeps its certainty");
+        assert_eq!(c.at(30, 80), CARRIED_PRIOR, "the carried part is only probable");
+        assert!(prior_of(CARRIED_PRIOR) == Prior::ProbableForeground);
+        assert_eq!(c.at(22, 80), 0, "nothing where the figure was but is not now");
+        // The selfie figure over the union of the boxes, counted only on its kept component.
+        let selfie: Vec<f32> = (0..w * h).map(|i| if (25..45).contains(&(i % w)) && i / w >= 10 && i / w < 92 { 0.9 } else { 0.0 }).collect();
+        let keep: Vec<u8> = (0..w * h).map(|i| if i / w < 92 { 255 } else { 0 }).collect();
+        let m = merged(&cur, &selfie, &keep, [25, 10, 20, 82], w, h);
+        assert_eq!(prob_box(&m), Some([25.0, 10.0, 45.0, 92.0]));
+        assert_eq!((m.at(30, 20), m.at(30, 85)), (255, 230));
     }
 
     #[test]
