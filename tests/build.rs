@@ -144,6 +144,7 @@ fn info_and_export_print_the_documented_keys() {
     assert_eq!(t["max_shape_from"], "calibrated", "{t}");
     assert_eq!(t["calibration_gap"].as_u64(), Some(3));
     assert!(t["calibration_pairs"].as_u64().unwrap() > 500, "{t}");
+    assert_eq!(t["loosened"].as_f64(), Some(1.0), "the synthetic actor has crossovers enough: {t}");
     for (k, want) in [("max_aspect", cal.thresholds.aspect), ("max_shape", cal.thresholds.shape), ("max_colour", cal.thresholds.colour)] {
         assert!((t[k].as_f64().unwrap() - want).abs() < 1e-4, "{k}: {t}");
     }

@@ -77,6 +77,7 @@ fn shape_of(c: &SpriteCut, rgba: &[u8]) -> SpriteShape {
         contexts,
         sprite: MatchSprite::new(rgba, w, h, MATCH_HEIGHT, false),
         mirrored: MatchSprite::new(rgba, w, h, MATCH_HEIGHT, true),
+        landmarks: c.landmarks.clone(),
     }
 }
 
@@ -206,6 +207,7 @@ fn record_thresholds(meta: &mut GraphMeta, opts: &MatchOptions, c: &Calibration)
         let from = match how {
             Threshold::Fixed(_) => "fixed",
             Threshold::Calibrated if c.pairs == 0 => "tuned (too few frames to calibrate)",
+            Threshold::Calibrated if c.loosened > 1.0 => "loosened (calibrated, then loosened to reach the least crossovers per sprite)",
             Threshold::Calibrated => "calibrated",
         };
         meta.params.insert(name.to_string(), format!("{value:.4}"));
@@ -213,6 +215,11 @@ fn record_thresholds(meta: &mut GraphMeta, opts: &MatchOptions, c: &Calibration)
     }
     meta.params.insert("calibration_gap".to_string(), opts.calibration_gap.to_string());
     meta.params.insert("calibration_pairs".to_string(), c.pairs.to_string());
+    meta.params.insert("threshold_loosened".to_string(), format!("{:.3}", c.loosened));
+    meta.params.insert("min_crossovers_per_sprite".to_string(), format!("{}", opts.min_crossovers_per_sprite));
+    if let Some(v) = opts.max_landmark_distance {
+        meta.params.insert("max_landmark_distance".to_string(), format!("{v}"));
+    }
 }
 
 /// Keeps only the nodes of the largest strongly connected component, renumbering them in order.

@@ -46,7 +46,26 @@ pub struct MatchOptions {
     /// counts a pixel outside one sprite as black, so two dark sprites that barely overlap can
     /// score as similar; this rejects them).
     pub min_overlap: f64,
+    /// Fewest crossover pairs per original sprite the calibrated thresholds must give; below it
+    /// they are loosened together (see [`find_pairs`]). 0 never loosens them.
+    pub min_crossovers_per_sprite: f64,
+    /// Beyond the paper, off by default (`None`): the largest mean distance between the two
+    /// sprites' body landmarks once `b` is placed on `a` by the pair's d and s, as a share of `a`'s
+    /// height (see [`landmark_distance`]). Pairs where either sprite lacks landmarks pass.
+    pub max_landmark_distance: Option<f64>,
+    /// The most the calibrated thresholds may be loosened to reach
+    /// [`MatchOptions::min_crossovers_per_sprite`], as a factor (1 never loosens them).
+    pub max_loosen: f64,
 }
+
+/// Default [`MatchOptions::min_crossovers_per_sprite`]: one crossover per ten source frames.
+pub const MIN_CROSSOVERS_PER_SPRITE: f64 = 0.1;
+
+/// Default [`MatchOptions::max_loosen`].
+pub const MAX_LOOSEN: f64 = 2.0;
+
+/// The loosening factors tried, in order, up to [`MatchOptions::max_loosen`].
+const LOOSEN_STEPS: [f64; 8] = [1.125, 1.25, 1.375, 1.5, 1.625, 1.75, 1.875, 2.0];
 
 /// The fixed thresholds tuned on the synthetic actor (seed 1, 640×480), used with
 /// [`MatchOptions::fixed`] and where a clip is too short to calibrate.
@@ -57,7 +76,7 @@ impl Default for MatchOptions {
     /// against exhaustive matching falls below 0.95 at 48 with calibrated thresholds), gap 12
     /// frames, radius 6.
     fn default() -> Self {
-        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP }
+        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None }
     }
 }
 
@@ -88,6 +107,9 @@ pub struct Calibration {
     pub thresholds: Thresholds,
     /// Sprite pairs measured.
     pub pairs: usize,
+    /// The factor the calibrated thresholds were loosened by to reach
+    /// [`MatchOptions::min_crossovers_per_sprite`] (1: not loosened; fixed ones never are).
+    pub loosened: f64,
 }
 
 /// Default [`MatchOptions::min_overlap`].
@@ -111,6 +133,8 @@ pub struct SpriteShape {
     pub sprite: MatchSprite,
     /// The same, mirrored.
     pub mirrored: MatchSprite,
+    /// The pose model's 33 body landmarks `[x, y, presence]` (sprite pixels), or empty.
+    pub landmarks: Vec<[f32; 3]>,
 }
 
 /// A similar pair: node `a` (original index) and node `b` (original index, `mirror` = its mirror).
@@ -171,7 +195,7 @@ pub fn calibrate(shapes: &[SpriteShape], opts: &MatchOptions) -> Calibration {
     let any = wanted(opts.max_aspect) || wanted(opts.max_shape) || wanted(opts.max_colour);
     if !any || pairs.len() < MIN_CALIBRATION_PAIRS {
         let thresholds = Thresholds { aspect: pick(opts.max_aspect, TUNED.aspect, None), shape: pick(opts.max_shape, TUNED.shape, None), colour: pick(opts.max_colour, TUNED.colour, None) };
-        return Calibration { thresholds, pairs: 0 };
+        return Calibration { thresholds, pairs: 0, loosened: 1.0 };
     }
     let aspect = |i: usize| f64::from(shapes[i].size[0]) / f64::from(shapes[i].size[1]);
     let measured: Vec<[f64; 3]> = pairs
@@ -189,15 +213,46 @@ pub fn calibrate(shapes: &[SpriteShape], opts: &MatchOptions) -> Calibration {
         (!v.is_empty()).then(|| v[v.len() / 2])
     };
     let thresholds = Thresholds { aspect: pick(opts.max_aspect, TUNED.aspect, median(0)), shape: pick(opts.max_shape, TUNED.shape, median(1)), colour: pick(opts.max_colour, TUNED.colour, median(2)) };
-    Calibration { thresholds, pairs: pairs.len() }
+    Calibration { thresholds, pairs: pairs.len(), loosened: 1.0 }
 }
 
 /// Finds the similar pairs among `shapes` (originals, in frame order), with the thresholds
-/// [`calibrate`] resolves.
+/// [`calibrate`] resolves. Where they keep fewer than [`MatchOptions::min_crossovers_per_sprite`]
+/// pairs per sprite (a clip whose poses never come back as closely as its own motion over a
+/// tenth of a second), the calibrated ones are multiplied together by the least factor of
+/// [`LOOSEN_STEPS`], up to [`MatchOptions::max_loosen`], that reaches it (or the largest): one
+/// matching at the loosest factor says which, and a last matching at that factor gives the pairs.
 #[must_use]
 pub fn find_pairs(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, StageCounts, Calibration) {
-    let calibration = calibrate(shapes, opts);
-    let t = calibration.thresholds;
+    let mut calibration = calibrate(shapes, opts);
+    let (pairs, counts, _) = match_at(shapes, opts, calibration.thresholds);
+    let want = opts.min_crossovers_per_sprite * shapes.len() as f64;
+    let any = [opts.max_aspect, opts.max_shape, opts.max_colour].iter().any(|t| matches!(t, Threshold::Calibrated));
+    let steps: Vec<f64> = LOOSEN_STEPS.iter().copied().filter(|&k| k <= opts.max_loosen + 1e-9).collect();
+    let Some(&loosest) = steps.last() else { return (pairs, counts, calibration) };
+    if !any || calibration.pairs == 0 || (pairs.len() as f64) >= want {
+        return (pairs, counts, calibration);
+    }
+    let scaled = |k: f64| {
+        let t = calibration.thresholds;
+        let f = |th: Threshold, v: f64| if matches!(th, Threshold::Calibrated) { v * k } else { v };
+        Thresholds { aspect: f(opts.max_aspect, t.aspect), shape: f(opts.max_shape, t.shape), colour: f(opts.max_colour, t.colour) }
+    };
+    let (_, _, loose) = match_at(shapes, opts, scaled(loosest));
+    let k = steps.iter().copied().find(|&k| {
+        let t = scaled(k);
+        let kept: Vec<Pair> = loose.iter().filter(|p| p.da <= t.aspect && p.dc <= t.shape && p.dt <= t.colour).copied().collect();
+        local_minima(&kept).len() as f64 >= want
+    }).unwrap_or(loosest);
+    let (pairs, counts, _) = match_at(shapes, opts, scaled(k));
+    calibration.thresholds = scaled(k);
+    calibration.loosened = k;
+    (pairs, counts, calibration)
+}
+
+/// The pairs kept (local minima) at thresholds `t`, the stage counts, and every pair that passed
+/// all three thresholds before the local-minimum selection.
+fn match_at(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds) -> (Vec<Pair>, StageCounts, Vec<Pair>) {
     let n = shapes.len();
     let mirrored: Vec<Vec<[f32; BINS]>> = shapes.par_iter().map(|s| mirror_contexts(&s.contexts)).collect();
     let sums: Vec<[f32; BINS]> = shapes.par_iter().map(|s| summary(&s.contexts)).collect();
@@ -265,6 +320,11 @@ pub fn find_pairs(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, St
             }
             let anchor_b = if mirror { Mirror::new(shapes[b].size[0]).point(shapes[b].anchor) } else { shapes[b].anchor };
             let (d, s) = crossover_attributes(shapes[a].size[1], shapes[b].size[1], shapes[a].anchor, anchor_b, &shapes[a].sprite, &al);
+            if let Some(max) = opts.max_landmark_distance {
+                if landmark_distance(&shapes[a], &shapes[b], mirror, d, s).is_some_and(|dl| dl > max) {
+                    return (true, None);
+                }
+            }
             (true, Some(Pair { a, b, mirror, da, dc, dt: al.dt, d, s }))
         })
         .collect();
@@ -273,7 +333,44 @@ pub fn find_pairs(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, St
     counts.colour = pairs.len();
     let kept = local_minima(&pairs);
     counts.minima = kept.len();
-    (kept, counts, calibration)
+    (kept, counts, pairs)
+}
+
+/// Landmarks [`landmark_distance`] compares: the nose and the body from the shoulders down (the
+/// face's ten others crowd round the nose and would weigh it elevenfold).
+const COMPARED_LANDMARKS: [usize; 23] = [0, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32];
+
+/// Fewest landmarks seen (presence above one half) in both sprites for [`landmark_distance`] to
+/// judge a pair.
+const MIN_COMPARED: usize = 8;
+
+/// Beyond the paper: the mean distance between `a`'s body landmarks and `b`'s (mirrored with left
+/// and right swapped when `mirror`) once `b` is placed on `a` as the crossover places it — point
+/// `p` of `b` lands on `A_a + d + s·(p − A_b)` — as a share of `a`'s height. `None` when either
+/// sprite lacks landmarks or fewer than [`MIN_COMPARED`] are seen in both.
+#[must_use]
+pub fn landmark_distance(a: &SpriteShape, b: &SpriteShape, mirror: bool, d: [f32; 2], s: f32) -> Option<f64> {
+    let n = crate::core::graph::LANDMARKS;
+    if a.landmarks.len() != n || b.landmarks.len() != n {
+        return None;
+    }
+    let flip = Mirror::new(b.size[0]);
+    let anchor_b = if mirror { flip.point(b.anchor) } else { b.anchor };
+    let of_b = |j: usize| {
+        let l = b.landmarks[if mirror { crate::core::graph::LANDMARK_MIRROR[j] } else { j }];
+        let p = if mirror { flip.point([l[0], l[1]]) } else { [l[0], l[1]] };
+        ([a.anchor[0] + d[0] + s * (p[0] - anchor_b[0]), a.anchor[1] + d[1] + s * (p[1] - anchor_b[1])], l[2])
+    };
+    let (mut sum, mut count) = (0.0f64, 0usize);
+    for &j in &COMPARED_LANDMARKS {
+        let la = a.landmarks[j];
+        let (pb, presence) = of_b(j);
+        if la[2] > 0.5 && presence > 0.5 {
+            sum += f64::from((la[0] - pb[0]).hypot(la[1] - pb[1]));
+            count += 1;
+        }
+    }
+    (count >= MIN_COMPARED).then(|| sum / count as f64 / f64::from(a.size[1].max(1)))
 }
 
 /// Keeps pairs whose Eq. (4) score is no larger than that of any similar pair one frame away on
@@ -319,7 +416,7 @@ mod tests {
         let rgba: Vec<u8> = (0..w * h).flat_map(|_| [shade, shade, shade, 255]).collect();
         let mask = vec![255u8; w * h];
         let (_, contexts) = describe(&mask, w, h, 48);
-        SpriteShape { frame, size: [w as u32, h as u32], anchor: [w as f32 / 2.0, h as f32], contexts, sprite: MatchSprite::new(&rgba, w, h, 40, false), mirrored: MatchSprite::new(&rgba, w, h, 40, true) }
+        SpriteShape { frame, size: [w as u32, h as u32], anchor: [w as f32 / 2.0, h as f32], contexts, sprite: MatchSprite::new(&rgba, w, h, 40, false), mirrored: MatchSprite::new(&rgba, w, h, 40, true), landmarks: Vec::new() }
     }
 
     #[test]
@@ -357,5 +454,75 @@ mod tests {
         assert!(pairs.iter().all(|p| p.da <= cal.thresholds.aspect && p.dc <= cal.thresholds.shape && p.dt <= cal.thresholds.colour));
         // The twins themselves (b = a + 20) are among the kept local minima.
         assert!(pairs.iter().any(|p| p.b == p.a + 20 && p.da == 0.0), "{pairs:?}");
+    }
+
+    #[test]
+    fn thresholds_loosen_until_the_clip_has_crossovers() {
+        // Widths 12..31 twice, the second time a little lighter: the twins 20 frames apart differ
+        // by 1.25 times what three frames of motion cost in Eq. 4, so the calibrated thresholds
+        // keep no pair; loosened, the twins are found.
+        let shapes: Vec<SpriteShape> = (0..40).map(|f| rect(f, 12 + (f as usize % 20), if f >= 20 { 120 } else { 100 })).collect();
+        let strict = MatchOptions { mirrors: false, min_crossovers_per_sprite: 0.0, ..MatchOptions::default() };
+        let (pairs, _, cal) = find_pairs(&shapes, &strict);
+        assert!(pairs.is_empty() && cal.loosened == 1.0, "{pairs:?}");
+        // Local minima keep one pair of the twin diagonal: ask for one per 40 sprites.
+        let want = MatchOptions { mirrors: false, min_crossovers_per_sprite: 1.0 / 40.0, ..MatchOptions::default() };
+        let (pairs, _, loose) = find_pairs(&shapes, &want);
+        assert!(loose.loosened > 1.0 && loose.loosened < MAX_LOOSEN, "{}", loose.loosened);
+        assert!(!pairs.is_empty());
+        assert!((loose.thresholds.colour / cal.thresholds.colour - loose.loosened).abs() < 1e-9 && (loose.thresholds.aspect / cal.thresholds.aspect - loose.loosened).abs() < 1e-9, "all calibrated thresholds scale together");
+        assert!(pairs.iter().all(|p| p.b == p.a + 20 && p.dt <= loose.thresholds.colour), "{pairs:?}");
+        // The least factor that reaches the target: one step less keeps none.
+        if let Some(k) = LOOSEN_STEPS.iter().copied().filter(|&k| k < loose.loosened).last() {
+            let (p, _, _) = find_pairs(&shapes, &MatchOptions { max_loosen: k, ..want.clone() });
+            assert!(p.is_empty(), "×{k} already gives {p:?}");
+        }
+        // Fixed thresholds are never loosened.
+        let fixed = MatchOptions { mirrors: false, max_aspect: Threshold::Fixed(cal.thresholds.aspect), max_shape: Threshold::Fixed(cal.thresholds.shape), max_colour: Threshold::Fixed(cal.thresholds.colour), ..MatchOptions::default() };
+        let (p, _, c) = find_pairs(&shapes, &fixed);
+        assert!(p.is_empty() && c.loosened == 1.0);
+    }
+
+    #[test]
+    fn landmark_distance_places_b_on_a_by_d_and_s() {
+        use crate::core::graph::{LANDMARKS, LANDMARK_MIRROR};
+        // A 40×100 sprite whose landmarks spread over it, seen everywhere.
+        let mut a = rect(0, 40, 100);
+        a.size = [40, 100];
+        a.anchor = [20.0, 100.0];
+        a.landmarks = (0..LANDMARKS).map(|j| [5.0 + (j % 6) as f32 * 6.0, 3.0 * j as f32, 0.9]).collect();
+        // The same figure in a sprite twice as big and 10 px further right: s = 1/2, d = 0 brings
+        // it back exactly.
+        let mut b = a.clone();
+        b.size = [80, 200];
+        b.anchor = [50.0, 200.0];
+        b.landmarks = a.landmarks.iter().map(|l| [10.0 + 2.0 * l[0], 2.0 * l[1], l[2]]).collect();
+        assert!(landmark_distance(&a, &b, false, [0.0, 0.0], 0.5).unwrap() < 1e-6);
+        // Displaced by d: every landmark 5 px off, 0.05 of a's height.
+        assert!((landmark_distance(&a, &b, false, [3.0, 4.0], 0.5).unwrap() - 0.05).abs() < 1e-6);
+        // The mirror image, compared as a mirror: left and right swap back.
+        let mut m = a.clone();
+        let flip = Mirror::new(40);
+        m.landmarks = (0..LANDMARKS).map(|j| { let l = a.landmarks[LANDMARK_MIRROR[j]]; let p = flip.point([l[0], l[1]]); [p[0], p[1], l[2]] }).collect();
+        m.anchor = flip.point(a.anchor);
+        assert!(landmark_distance(&a, &m, true, [0.0, 0.0], 1.0).unwrap() < 1e-5);
+        // Too few seen, or none at all: no judgement.
+        let mut dim = b.clone();
+        for l in &mut dim.landmarks[4..] {
+            l[2] = 0.1;
+        }
+        assert_eq!(landmark_distance(&a, &dim, false, [0.0, 0.0], 0.5), None);
+        assert_eq!(landmark_distance(&a, &rect(1, 40, 100), false, [0.0, 0.0], 1.0), None);
+        // The check rejects a pair whose wrists differ even though its shapes agree.
+        let mut raised = a.clone();
+        raised.frame = 30;
+        for j in [15, 16, 17, 18, 19, 20, 21, 22] {
+            raised.landmarks[j][1] -= 60.0;
+        }
+        let shapes = vec![a.clone(), raised];
+        let on = MatchOptions { mirrors: false, max_landmark_distance: Some(0.1), min_crossovers_per_sprite: 0.0, ..MatchOptions::fixed() };
+        let (with, _, _) = find_pairs(&shapes, &on);
+        let (without, _, _) = find_pairs(&shapes, &MatchOptions { max_landmark_distance: None, ..on });
+        assert_eq!((with.len(), without.len()), (0, 1));
     }
 }

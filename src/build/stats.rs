@@ -60,6 +60,9 @@ pub struct ThresholdStats {
     pub calibration_gap: u32,
     /// Sprite pairs measured (0: none calibrated).
     pub calibration_pairs: usize,
+    /// The factor the calibrated thresholds were loosened by to reach the least crossovers per
+    /// sprite (1: not loosened; files older than this field read 1).
+    pub loosened: f64,
 }
 
 impl ThresholdStats {
@@ -78,6 +81,7 @@ impl ThresholdStats {
             max_colour_from: from("max_colour_from")?,
             calibration_gap: p("calibration_gap")?.parse().ok()?,
             calibration_pairs: p("calibration_pairs")?.parse().ok()?,
+            loosened: num("threshold_loosened").unwrap_or(1.0),
         })
     }
 }

@@ -86,6 +86,37 @@ pub struct BenchArgs {
     /// Keep the synthetic data here instead of a temporary folder.
     #[arg(long)]
     keep: Option<PathBuf>,
+    /// `classic` (default: the figures in the README) or `learned` (also scores the optional
+    /// landmark check on crossovers, `bench quality`).
+    #[arg(long, default_value = "classic")]
+    segmenter: String,
+    /// `bench quality` only: score the family of actors of these seeds instead of the standard
+    /// one (`10..19`: seeds 10 to 19 inclusive, or a comma list); seed 1 is the standard actor
+    /// the builder was tuned on, every other seed an actor nothing was tuned on.
+    #[arg(long, value_parser = parse_seeds)]
+    seeds: Option<SeedList>,
+}
+
+/// The seeds of `--seeds`.
+#[derive(Debug, Clone)]
+struct SeedList(Vec<u64>);
+
+/// `A..B` (inclusive) or `A,B,C`.
+fn parse_seeds(s: &str) -> Result<SeedList, String> {
+    let bad = |_| format!("--seeds takes A..B or a comma list of numbers, not {s:?}");
+    let v: Vec<u64> = if let Some((a, b)) = s.split_once("..") {
+        let (a, b) = (a.trim().parse::<u64>().map_err(bad)?, b.trim().parse::<u64>().map_err(bad)?);
+        if b < a || b - a >= 1000 {
+            return Err(format!("--seeds {s}: the range must run upwards over at most 1000 seeds"));
+        }
+        (a..=b).collect()
+    } else {
+        s.split(',').map(|x| x.trim().parse::<u64>().map_err(bad)).collect::<Result<_, _>>()?
+    };
+    if v.is_empty() {
+        return Err("--seeds: no seed given".into());
+    }
+    Ok(SeedList(v))
 }
 
 /// Prints `value` as pretty JSON.
@@ -106,11 +137,23 @@ pub fn run(which: Bench) -> Result<()> {
     }
 }
 
+fn bench_segmenter(a: &BenchArgs) -> Result<spritegraph::build::Segmenter> {
+    Ok(match a.segmenter.as_str() {
+        "learned" => spritegraph::build::Segmenter::Learned,
+        "classic" => spritegraph::build::Segmenter::Classic,
+        other => anyhow::bail!("--segmenter must be learned or classic, not {other}"),
+    })
+}
+
 fn built(a: &BenchArgs) -> Result<actor::BuiltActor> {
-    actor::build_actor(a.frames, a.width, a.keep.as_deref(), super::show_progress(a.json))
+    anyhow::ensure!(a.seeds.is_none(), "--seeds is for `bench quality` only");
+    actor::build_actor(a.frames, a.width, a.keep.as_deref(), super::show_progress(a.json), bench_segmenter(a)?)
 }
 
 fn quality(a: &BenchArgs) -> Result<()> {
+    if let Some(seeds) = &a.seeds {
+        return family(a, &seeds.0);
+    }
     let b = built(a)?;
     let q = actor::quality(&b)?;
     if a.json {
@@ -121,6 +164,29 @@ fn quality(a: &BenchArgs) -> Result<()> {
     println!("crossover precision       {:.3} ({} pairs joined, pose RMSE <= {} rad)", q.crossover_precision, q.pairs_found, spritegraph::tools::quality::POSE_RMSE_OK);
     println!("crossover recall          {:.3} ({} truly similar pairs)", q.crossover_recall, q.pairs_true);
     println!("sequential d error (px)   {:.3} vs true anchor motion, {:.3} vs true root motion", q.sequential_d_error_px, q.sequential_root_error_px);
+    for c in &q.landmark_check {
+        println!("with --max-landmark-distance {:.2}: precision {:.3}, recall {:.3} ({} pairs joined)", c.max_landmark_distance, c.crossover_precision, c.crossover_recall, c.pairs_found);
+    }
+    Ok(())
+}
+
+fn family(a: &BenchArgs, seeds: &[u64]) -> Result<()> {
+    anyhow::ensure!(a.keep.is_none(), "--keep keeps one actor; it does not go with --seeds");
+    if !a.json {
+        println!("{:>5} {:>6} {:>3} {:>5} {:>4} {:>4} {:>7} {:>7} {:>9} {:>7} {:>9} {:>9} {:>7}", "seed", "scale", "bg", "noise", "blur", "mp4", "IoU", "worst", "precision", "recall", "xover/node", "shortlist", "loosen");
+    }
+    let show = |s: &actor::SeedQuality| {
+        if !a.json {
+            println!("{:>5} {:>6.2} {:>3} {:>5.1} {:>4.1} {:>4} {:>7.3} {:>7.3} {:>9.3} {:>7.3} {:>9.3} {:>9.3} {:>7.3}", s.seed, s.scale, s.background, s.noise, s.blur, if s.compressed { "yes" } else { "no" }, s.iou, s.iou_worst, s.crossover_precision, s.crossover_recall, s.crossovers_per_node, s.shortlist_recall, s.loosened);
+        }
+    };
+    let f = actor::family(seeds, a.frames, a.width, bench_segmenter(a)?, &show)?;
+    if a.json {
+        return json(&f);
+    }
+    for (name, v) in [("mean", &f.mean), ("worst", &f.worst)] {
+        println!("{name:>5}: IoU {:.3}, precision {:.3}, recall {:.3}, crossovers per node {:.3}, shortlist recall {:.3}", v.iou, v.crossover_precision, v.crossover_recall, v.crossovers_per_node, v.shortlist_recall);
+    }
     Ok(())
 }
 

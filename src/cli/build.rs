@@ -80,6 +80,19 @@ pub struct BuildArgs {
     /// source frames apart: a crossover may cost what the clip's own motion costs over that time.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
     calibration_gap: u32,
+    /// Fewest crossover pairs per source sprite: where the calibrated thresholds give fewer, they
+    /// are loosened together (by at most `--max-loosen`) until they do. 0 never loosens them.
+    #[arg(long, default_value_t = spritegraph::build::crossover::MIN_CROSSOVERS_PER_SPRITE)]
+    crossovers_per_node: f64,
+    /// The most the calibrated thresholds may be loosened to reach `--crossovers-per-node`, as a
+    /// factor (1 to 2).
+    #[arg(long, default_value_t = spritegraph::build::crossover::MAX_LOOSEN)]
+    max_loosen: f64,
+    /// Beyond the paper, off unless given: reject a crossover pair whose body landmarks, once one
+    /// sprite is placed on the other by the pair's d and s, lie further apart than this share of
+    /// the sprite's height on average (learned segmenter only; pairs without landmarks pass).
+    #[arg(long, value_name = "SHARE")]
+    max_landmark_distance: Option<f64>,
     /// Use the fixed thresholds tuned on the synthetic actor (0.12, 0.11, 0.085) instead of
     /// calibrating; --max-* still override each.
     #[arg(long)]
@@ -207,6 +220,20 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
     use spritegraph::build::crossover::{MatchOptions, Threshold};
     o.matching = if a.fixed_thresholds { MatchOptions::fixed() } else { MatchOptions::default() };
     o.matching.calibration_gap = a.calibration_gap;
+    if !(a.crossovers_per_node.is_finite() && (0.0..=10.0).contains(&a.crossovers_per_node)) {
+        bail!("--crossovers-per-node must be between 0 and 10, not {}", a.crossovers_per_node);
+    }
+    if !(a.max_loosen.is_finite() && (1.0..=2.0).contains(&a.max_loosen)) {
+        bail!("--max-loosen must be between 1 and 2, not {}", a.max_loosen);
+    }
+    o.matching.min_crossovers_per_sprite = a.crossovers_per_node;
+    o.matching.max_loosen = a.max_loosen;
+    if let Some(v) = a.max_landmark_distance {
+        if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+            bail!("--max-landmark-distance must be a share of the sprite's height in (0, 1], not {v}");
+        }
+    }
+    o.matching.max_landmark_distance = a.max_landmark_distance;
     for (slot, v) in [(&mut o.matching.max_aspect, a.max_aspect), (&mut o.matching.max_shape, a.max_shape), (&mut o.matching.max_colour, a.max_colour)] {
         if let Some(v) = v {
             *slot = Threshold::Fixed(v);

@@ -46,6 +46,7 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
         println!("body landmarks        {:.1}% of sprites, mean presence {:.2}", s.sprites_with_landmarks * 100.0, s.mean_landmark_presence);
     }
     if let Some(t) = &s.thresholds {
-        println!("thresholds            Eq.1 {:.4} ({})  Eq.2 {:.4} ({})  Eq.4 {:.4} ({}); calibrated on {} sprite pairs {} frames apart", t.max_aspect, t.max_aspect_from, t.max_shape, t.max_shape_from, t.max_colour, t.max_colour_from, t.calibration_pairs, t.calibration_gap);
+        let loosened = if t.loosened > 1.0 { format!(", then loosened ×{:.3} to reach the least crossovers per sprite", t.loosened) } else { String::new() };
+        println!("thresholds            Eq.1 {:.4} ({})  Eq.2 {:.4} ({})  Eq.4 {:.4} ({}); calibrated on {} sprite pairs {} frames apart{loosened}", t.max_aspect, t.max_aspect_from, t.max_shape, t.max_shape_from, t.max_colour, t.max_colour_from, t.calibration_pairs, t.calibration_gap);
     }
 }

@@ -43,6 +43,23 @@ pub struct Quality {
     pub sequential_d_error_px: f64,
     /// Mean sequential displacement error against the true root (pelvis) motion (pixels).
     pub sequential_root_error_px: f64,
+    /// The same matching with the optional landmark check on, at a few settings (only when the
+    /// sprites have body landmarks: the learned segmenter).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub landmark_check: Vec<LandmarkCheck>,
+}
+
+/// Crossover precision and recall with `--max-landmark-distance` at one setting.
+#[derive(Debug, Clone, Serialize)]
+pub struct LandmarkCheck {
+    /// The setting (share of the sprite's height).
+    pub max_landmark_distance: f64,
+    /// Crossover precision.
+    pub crossover_precision: f64,
+    /// Crossover recall.
+    pub crossover_recall: f64,
+    /// Pairs joined.
+    pub pairs_found: usize,
 }
 
 /// Mean and worst IoU of cut masks against true masks (a frame with no cut scores 0).

@@ -111,9 +111,180 @@ struct Body {
     shin: f32,
 }
 
-/// Proportions for a 480-pixel-high frame, scaled by `k = height / 480`.
-fn body(k: f32) -> Body {
-    Body { torso: 78.0 * k, neck: 10.0 * k, head_r: 17.0 * k, upper_arm: 44.0 * k, forearm: 40.0 * k, thigh: 54.0 * k, shin: 52.0 * k }
+/// One act of a motion script.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Act {
+    /// Walk across the frame to the other side (towards the farther edge), the gait cycle
+    /// starting `phase` frames in.
+    Walk {
+        /// Frames into the gait cycle at the start.
+        phase: f32,
+    },
+    /// Raise one arm overhead and lower it (`right`: the actor's right arm).
+    RaiseArm {
+        /// Which arm.
+        right: bool,
+    },
+    /// Raise both arms overhead and lower them.
+    RaiseBoth,
+    /// Squat and stand up.
+    Squat,
+    /// Two punches with the right arm.
+    Punch,
+    /// A kick forward with the right leg, twice.
+    Kick,
+    /// Stand still.
+    Pause,
+}
+
+/// How one synthetic actor looks and moves: proportions, clothes, background, camera and script.
+/// Seed 1 is the standard actor that the builder was tuned on; every other seed draws its own
+/// ([`Style::from_seed`]), so seeds 10 and up are actors nothing was tuned on.
+#[derive(Debug, Clone)]
+pub struct Style {
+    /// Figure size relative to the standard actor (1: about 236 px high in a 480-px frame).
+    pub scale: f32,
+    /// Lengths relative to the standard: torso, neck, head radius, upper arm, forearm, thigh, shin.
+    pub lengths: [f32; 7],
+    /// Limb radii relative to the standard.
+    pub girth: f32,
+    /// Torso radius relative to the standard.
+    pub torso_girth: f32,
+    /// Per part (in [`PARTS`] order): colour (linear 0..1) and texture pattern (0–4).
+    pub clothes: [([f32; 3], u8); 10],
+    /// Background kind: 0 textured sky and tiled floor, 1 cluttered, 2 a ground plane in
+    /// perspective.
+    pub background: u8,
+    /// Horizon height as a share of the frame height.
+    pub horizon: f32,
+    /// Sky and floor base colours.
+    pub sky: [f32; 3],
+    /// Floor: the light and the dark tiles' grey levels, and a tint added to each channel.
+    pub floor: (f32, f32, [f32; 3]),
+    /// Sensor noise standard deviation, 8-bit codes.
+    pub noise: f32,
+    /// Gaussian blur of the camera, pixels (0: none).
+    pub blur: f32,
+    /// Whether the clip is meant to be built from a compressed video (mp4) rather than images.
+    pub compressed: bool,
+    /// The script: acts and their lengths in frames.
+    pub script: Vec<(Act, u32)>,
+}
+
+/// The standard actor's script (600 frames at 25 fps): walk right, raise the right arm, walk
+/// left, raise both arms, squat, punch twice, walk right.
+const STANDARD_SCRIPT: [(Act, u32); 7] = [(Act::Walk { phase: 0.0 }, 120), (Act::RaiseArm { right: true }, 60), (Act::Walk { phase: 7.0 }, 120), (Act::RaiseBoth, 60), (Act::Squat, 60), (Act::Punch, 60), (Act::Walk { phase: 0.0 }, 120)];
+
+impl Style {
+    /// The standard actor (seed 1).
+    #[must_use]
+    pub fn standard() -> Style {
+        let skin = [0.92, 0.72, 0.58];
+        Style {
+            scale: 1.0,
+            lengths: [1.0; 7],
+            girth: 1.0,
+            torso_girth: 1.0,
+            clothes: [([0.66, 0.17, 0.14], 1), ([0.82, 0.62, 0.5], 2), ([0.14, 0.19, 0.42], 3), ([0.12, 0.16, 0.36], 2), ([0.78, 0.22, 0.18], 0), (skin, 4), ([0.18, 0.24, 0.52], 3), ([0.16, 0.21, 0.46], 2), ([0.86, 0.26, 0.2], 1), (skin, 2)],
+            background: 0,
+            horizon: 0.62,
+            sky: [0.55, 0.6, 0.58],
+            floor: (0.5, 0.42, [0.05, 0.0, -0.06]),
+            noise: 2.0,
+            blur: 0.0,
+            compressed: false,
+            script: STANDARD_SCRIPT.to_vec(),
+        }
+    }
+
+    /// The standard actor for seed 1; for any other seed, proportions, clothes, figure size,
+    /// background, noise, blur, compression and script drawn from the seed.
+    #[must_use]
+    pub fn from_seed(seed: u64) -> Style {
+        if seed == 1 {
+            return Style::standard();
+        }
+        let mut r = Rng::new(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5EED);
+        let mut between = |lo: f32, hi: f32| lo + (hi - lo) * r.unit();
+        let scale = between(0.42, 1.2);
+        let lengths = [between(0.85, 1.15), between(0.7, 1.3), between(0.85, 1.2), between(0.85, 1.15), between(0.85, 1.15), between(0.85, 1.15), between(0.85, 1.15)];
+        let (girth, torso_girth) = (between(0.75, 1.4), between(0.8, 1.4));
+        let hue = |h: f32, sat: f32, val: f32| -> [f32; 3] {
+            let c = val * sat;
+            let x = c * (1.0 - ((h * 6.0) % 2.0 - 1.0).abs());
+            let (r, g, b) = match (h * 6.0) as u32 {
+                0 => (c, x, 0.0),
+                1 => (x, c, 0.0),
+                2 => (0.0, c, x),
+                3 => (0.0, x, c),
+                4 => (x, 0.0, c),
+                _ => (c, 0.0, x),
+            };
+            [r + val - c, g + val - c, b + val - c]
+        };
+        let mut r2 = Rng::new(seed ^ 0xC1_07E5);
+        let mut pick = |lo: f32, hi: f32| lo + (hi - lo) * r2.unit();
+        let skins = [[0.92, 0.72, 0.58], [0.76, 0.55, 0.4], [0.55, 0.37, 0.26], [0.36, 0.24, 0.17], [0.96, 0.8, 0.7]];
+        let skin = skins[(pick(0.0, 4.999)) as usize];
+        let shirt = hue(pick(0.0, 0.999), pick(0.35, 0.9), pick(0.3, 0.9));
+        let trousers = hue(pick(0.0, 0.999), pick(0.2, 0.8), pick(0.15, 0.7));
+        let shade = |c: [f32; 3], k: f32| [(c[0] * k).min(1.0), (c[1] * k).min(1.0), (c[2] * k).min(1.0)];
+        let (shirt_p, trousers_p, sleeve_p) = (pick(0.0, 4.999) as u8, pick(0.0, 3.999) as u8, pick(0.0, 3.999) as u8);
+        let long_sleeves = pick(0.0, 1.0) < 0.5;
+        let forearm = if long_sleeves { shirt } else { skin };
+        let clothes = [
+            (shade(shirt, 0.85), sleeve_p),
+            (shade(forearm, 0.9), 2),
+            (shade(trousers, 0.8), trousers_p),
+            (shade(trousers, 0.7), 2),
+            (shirt, shirt_p),
+            (skin, 4),
+            (trousers, trousers_p),
+            (shade(trousers, 0.88), 2),
+            (shade(shirt, 1.1), sleeve_p),
+            (forearm, 2),
+        ];
+        let background = pick(0.0, 2.999) as u8;
+        let horizon = pick(0.5, 0.7);
+        let sky = hue(pick(0.0, 0.999), pick(0.05, 0.4), pick(0.4, 0.85));
+        let tint = hue(pick(0.0, 0.999), pick(0.2, 0.8), 0.12);
+        let light = pick(0.3, 0.6);
+        let floor = (light, light - pick(0.05, 0.15), [tint[0] - 0.06, tint[1] - 0.06, tint[2] - 0.06]);
+        let noise = pick(1.0, 6.0);
+        let blur = [0.0, 0.0, 0.7, 1.2][pick(0.0, 3.999) as usize];
+        let compressed = pick(0.0, 1.0) < 0.5;
+        // Acts between walks, in a random order; walks carry the actor to the other side and
+        // back (both ways), and a pause now and then.
+        let mut acts = vec![Act::RaiseArm { right: pick(0.0, 1.0) < 0.5 }, Act::RaiseBoth, Act::Squat, Act::Punch, Act::Kick, Act::Pause];
+        for i in (1..acts.len()).rev() {
+            let j = (pick(0.0, 1.0) * (i + 1) as f32) as usize;
+            acts.swap(i, j.min(i));
+        }
+        let walk_frames = pick(90.0, 150.0) as u32;
+        let mut script = Vec::new();
+        let mut total = 0;
+        let mut i = 0;
+        while total < SCRIPT_FRAMES {
+            let (act, len) = if i % 2 == 0 { (Act::Walk { phase: pick(0.0, 28.0).floor() }, walk_frames) } else { (acts[(i / 2) % acts.len()], if acts[(i / 2) % acts.len()] == Act::Pause { 40 } else { 60 }) };
+            let len = len.min(SCRIPT_FRAMES - total);
+            script.push((act, len));
+            total += len;
+            i += 1;
+        }
+        Style { scale, lengths, girth, torso_girth, clothes, background, horizon, sky, floor, noise, blur, compressed, script }
+    }
+
+    /// Proportions in a frame `height` pixels high.
+    fn body(&self, height: u32) -> Body {
+        let k = height as f32 / 480.0 * self.scale;
+        let l = self.lengths;
+        Body { torso: 78.0 * k * l[0], neck: 10.0 * k * l[1], head_r: 17.0 * k * l[2], upper_arm: 44.0 * k * l[3], forearm: 40.0 * k * l[4], thigh: 54.0 * k * l[5], shin: 52.0 * k * l[6] }
+    }
+
+    /// The size factor of radii and offsets: frame height / 480 × [`Style::scale`].
+    fn k(&self, height: u32) -> f32 {
+        height as f32 / 480.0 * self.scale
+    }
 }
 
 /// Frames in the standard script.
@@ -129,12 +300,17 @@ fn bump(t: f32) -> f32 {
     smooth((t * 2.0).min(2.0 - t * 2.0) * 1.0)
 }
 
-/// Pose and pelvis position at frame `f` of the standard script (25 fps, 600 frames): walk right,
-/// raise the right arm, walk left, raise both arms, squat, punch twice, walk right.
+/// Pose and pelvis position at frame `f` of the standard actor's script (see [`Style::standard`]).
 #[must_use]
 pub fn script(f: u32, width: u32, height: u32) -> (Pose, [f32; 2]) {
-    let k = height as f32 / 480.0;
-    let body = body(k);
+    script_of(&Style::standard(), f, width, height)
+}
+
+/// Pose and pelvis position at frame `f` of `style`'s script (past its end, its last frame).
+#[must_use]
+pub fn script_of(style: &Style, f: u32, width: u32, height: u32) -> (Pose, [f32; 2]) {
+    let k = style.k(height);
+    let body = style.body(height);
     let ground = height as f32 * 0.86;
     let stand_y = ground - body.thigh - body.shin - 6.0 * k;
     let walk = |t: f32| -> Pose {
@@ -145,51 +321,79 @@ pub fn script(f: u32, width: u32, height: u32) -> (Pose, [f32; 2]) {
     let stand = Pose { torso: 0.0, shoulder_l: -0.12, elbow_l: 0.15, shoulder_r: 0.12, elbow_r: -0.15, hip_l: 0.06, knee_l: 0.0, hip_r: -0.06, knee_r: 0.0 };
     let left = width as f32 * 0.18;
     let right = width as f32 * 0.82;
-    let speed = (right - left) / 120.0;
     let f = f as f32;
-    // (start, end) of each act.
-    if f < 120.0 {
-        (walk(f), [left + speed * f, stand_y - 2.0 * (f * std::f32::consts::TAU / 14.0).cos().abs()])
-    } else if f < 180.0 {
-        let k = bump((f - 120.0) / 60.0);
-        let mut p = stand;
-        p.shoulder_r = 0.12 + k * (std::f32::consts::PI - 0.3);
-        p.elbow_r = -0.15 + k * 0.1;
-        (p, [right, stand_y])
-    } else if f < 300.0 {
-        let t = f - 180.0;
-        (walk(t + 7.0), [right - speed * t, stand_y - 2.0 * (t * std::f32::consts::TAU / 14.0).cos().abs()])
-    } else if f < 360.0 {
-        let k = bump((f - 300.0) / 60.0);
-        let mut p = stand;
-        p.shoulder_l = -0.12 - k * (std::f32::consts::PI - 0.3);
-        p.shoulder_r = 0.12 + k * (std::f32::consts::PI - 0.3);
-        (p, [left, stand_y])
-    } else if f < 420.0 {
-        let k = bump((f - 360.0) / 60.0);
-        let mut p = stand;
-        p.hip_l = 0.06 + k * 1.1;
-        p.knee_l = -k * 1.9;
-        p.hip_r = -0.06 + k * 1.1;
-        p.knee_r = -k * 1.9;
-        p.torso = k * 0.35;
-        p.shoulder_l = -0.12 + k * 0.9;
-        p.shoulder_r = 0.12 + k * 0.9;
-        let drop = k * 0.55 * body.thigh;
-        (p, [left + k * 6.0, stand_y + drop])
-    } else if f < 480.0 {
-        let t = (f - 420.0) / 30.0;
-        let k = bump(t.fract());
-        let mut p = stand;
-        p.shoulder_l = 0.4;
-        p.elbow_l = 1.6;
-        p.shoulder_r = 0.4 + k * 1.2;
-        p.elbow_r = 1.6 * (1.0 - k);
-        (p, [left, stand_y])
-    } else {
-        let t = f - 480.0;
-        (walk(t), [left + speed * t, stand_y - 2.0 * (t * std::f32::consts::TAU / 14.0).cos().abs()])
+    // Walk along the acts, carrying the actor's x from one to the next.
+    let mut x = left;
+    let mut start = 0.0f32;
+    let last = style.script.len().saturating_sub(1);
+    for (i, &(act, len)) in style.script.iter().enumerate() {
+        let len = len as f32;
+        let t = f - start;
+        let dir = if x < width as f32 / 2.0 { 1.0 } else { -1.0 };
+        let speed = (right - left) / len;
+        if t < len || i == last {
+            let t = t.min(len);
+            return match act {
+                Act::Walk { phase } => (walk(t + phase), [x + dir * speed * t, stand_y - 2.0 * (t * std::f32::consts::TAU / 14.0).cos().abs()]),
+                Act::RaiseArm { right: r } => {
+                    let k = bump(t / len);
+                    let mut p = stand;
+                    if r {
+                        p.shoulder_r = 0.12 + k * (std::f32::consts::PI - 0.3);
+                        p.elbow_r = -0.15 + k * 0.1;
+                    } else {
+                        p.shoulder_l = -0.12 - k * (std::f32::consts::PI - 0.3);
+                        p.elbow_l = 0.15 - k * 0.1;
+                    }
+                    (p, [x, stand_y])
+                }
+                Act::RaiseBoth => {
+                    let k = bump(t / len);
+                    let mut p = stand;
+                    p.shoulder_l = -0.12 - k * (std::f32::consts::PI - 0.3);
+                    p.shoulder_r = 0.12 + k * (std::f32::consts::PI - 0.3);
+                    (p, [x, stand_y])
+                }
+                Act::Squat => {
+                    let k = bump(t / len);
+                    let mut p = stand;
+                    p.hip_l = 0.06 + k * 1.1;
+                    p.knee_l = -k * 1.9;
+                    p.hip_r = -0.06 + k * 1.1;
+                    p.knee_r = -k * 1.9;
+                    p.torso = k * 0.35;
+                    p.shoulder_l = -0.12 + k * 0.9;
+                    p.shoulder_r = 0.12 + k * 0.9;
+                    let drop = k * 0.55 * body.thigh;
+                    (p, [x + k * 6.0, stand_y + drop])
+                }
+                Act::Punch => {
+                    let k = bump((t / 30.0).fract());
+                    let mut p = stand;
+                    p.shoulder_l = 0.4;
+                    p.elbow_l = 1.6;
+                    p.shoulder_r = 0.4 + k * 1.2;
+                    p.elbow_r = 1.6 * (1.0 - k);
+                    (p, [x, stand_y])
+                }
+                Act::Kick => {
+                    let k = bump((t / 30.0).fract());
+                    let mut p = stand;
+                    p.hip_r = -0.06 + k * 1.3;
+                    p.knee_r = -k * 0.4;
+                    p.shoulder_l = -0.12 - k * 0.5;
+                    p.shoulder_r = 0.12 - k * 0.4;
+                    (p, [x, stand_y])
+                }
+                Act::Pause => (stand, [x, stand_y]),
+            };
+        }
+        if let Act::Walk { .. } = act {
+            x = if dir > 0.0 { right } else { left };
+        }
+        start += len;
     }
+    (stand, [x, stand_y])
 }
 
 /// A capsule part: segment a–b with radius r, a texture hue and the part's own frame for texture
@@ -208,9 +412,10 @@ fn limb(from: [f32; 2], len: f32, angle: f32) -> [f32; 2] {
 }
 
 /// The figure's parts and joints for a pose at `root`.
-fn skeleton(p: &Pose, root: [f32; 2], k: f32) -> (Vec<Capsule>, BTreeMap<String, [f32; 2]>) {
+fn skeleton(style: &Style, p: &Pose, root: [f32; 2], height: u32) -> (Vec<Capsule>, BTreeMap<String, [f32; 2]>) {
     let up = std::f32::consts::PI;
-    let b = body(k);
+    let b = style.body(height);
+    let k = style.k(height);
     let neck = limb(root, b.torso, up + p.torso);
     let head = limb(neck, b.neck + b.head_r, up + p.torso);
     let shoulder_l = [neck[0] - 3.0 * k, neck[1] + 6.0 * k];
@@ -225,21 +430,11 @@ fn skeleton(p: &Pose, root: [f32; 2], k: f32) -> (Vec<Capsule>, BTreeMap<String,
     let ankle_l = limb(knee_l, b.shin, p.hip_l + p.knee_l);
     let knee_r = limb(hip_r, b.thigh, p.hip_r);
     let ankle_r = limb(knee_r, b.shin, p.hip_r + p.knee_r);
-    let skin = [0.92, 0.72, 0.58];
-    let shirt = [0.78, 0.22, 0.18];
-    let trousers = [0.18, 0.24, 0.52];
-    let parts = vec![
-        Capsule { a: shoulder_l, b: elbow_l, r: 8.0 * k, colour: [0.66, 0.17, 0.14], pattern: 1 },
-        Capsule { a: elbow_l, b: hand_l, r: 6.5 * k, colour: [0.82, 0.62, 0.5], pattern: 2 },
-        Capsule { a: hip_l, b: knee_l, r: 10.5 * k, colour: [0.14, 0.19, 0.42], pattern: 3 },
-        Capsule { a: knee_l, b: ankle_l, r: 8.5 * k, colour: [0.12, 0.16, 0.36], pattern: 2 },
-        Capsule { a: root, b: neck, r: 17.0 * k, colour: shirt, pattern: 0 },
-        Capsule { a: head, b: head, r: b.head_r, colour: skin, pattern: 4 },
-        Capsule { a: hip_r, b: knee_r, r: 10.5 * k, colour: trousers, pattern: 3 },
-        Capsule { a: knee_r, b: ankle_r, r: 8.5 * k, colour: [0.16, 0.21, 0.46], pattern: 2 },
-        Capsule { a: shoulder_r, b: elbow_r, r: 8.0 * k, colour: [0.86, 0.26, 0.2], pattern: 1 },
-        Capsule { a: elbow_r, b: hand_r, r: 6.5 * k, colour: skin, pattern: 2 },
-    ];
+    // Radii of the standard actor, by part, scaled by the style's girth.
+    let (g, tg) = (style.girth, style.torso_girth);
+    let radius = [8.0 * g, 6.5 * g, 10.5 * g, 8.5 * g, 17.0 * tg, 0.0, 10.5 * g, 8.5 * g, 8.0 * g, 6.5 * g];
+    let ends = [(shoulder_l, elbow_l), (elbow_l, hand_l), (hip_l, knee_l), (knee_l, ankle_l), (root, neck), (head, head), (hip_r, knee_r), (knee_r, ankle_r), (shoulder_r, elbow_r), (elbow_r, hand_r)];
+    let parts = ends.iter().zip(radius).zip(style.clothes).map(|((&(a, e), r), (colour, pattern))| Capsule { a, b: e, r: if r == 0.0 { b.head_r } else { r * k }, colour, pattern }).collect();
     let mut joints = BTreeMap::new();
     for (k, v) in [
         ("root", root),
@@ -263,10 +458,11 @@ fn skeleton(p: &Pose, root: [f32; 2], k: f32) -> (Vec<Capsule>, BTreeMap<String,
     (parts, joints)
 }
 
-/// Joint positions (pixels) of a pose at `root` in a frame `height` pixels high.
+/// Joint positions (pixels) of the standard actor in a pose at `root` in a frame `height` pixels
+/// high.
 #[must_use]
 pub fn joints(p: &Pose, root: [f32; 2], height: u32) -> BTreeMap<String, [f32; 2]> {
-    skeleton(p, root, height as f32 / 480.0).1
+    skeleton(&Style::standard(), p, root, height).1
 }
 
 /// Coverage (0..1, 1-pixel soft edge), texture coordinates along and across the capsule.
@@ -312,27 +508,39 @@ pub struct SynthFrame {
     pub truth: FrameTruth,
 }
 
-/// The actor's world: size, seed and the static background.
+/// The actor's world: size, seed, style and the static background.
 #[derive(Debug, Clone)]
 pub struct Actor {
     /// Width.
     pub width: u32,
     /// Height.
     pub height: u32,
-    /// Seed (background texture and noise).
+    /// Seed (style, background texture and noise).
     pub seed: u64,
     /// Sensor noise standard deviation, in 8-bit codes.
     pub noise: f32,
+    /// How the actor looks and moves ([`Style::from_seed`]).
+    pub style: Style,
     background: Vec<f32>,
 }
 
 impl Actor {
-    /// Builds the background for a `width × height` clip.
+    /// The actor of `seed` (seed 1: the standard actor) in a `width × height` clip.
     #[must_use]
     pub fn new(width: u32, height: u32, seed: u64) -> Actor {
+        Actor::with_style(width, height, seed, Style::from_seed(seed))
+    }
+
+    /// An actor of `style` in a `width × height` clip; `seed` draws the background's blobs and the
+    /// noise.
+    #[must_use]
+    pub fn with_style(width: u32, height: u32, seed: u64, style: Style) -> Actor {
         let mut rng = Rng::new(seed);
-        let blobs: Vec<([f32; 2], f32, [f32; 3])> = (0..40).map(|_| ([rng.unit() * width as f32, rng.unit() * height as f32 * 0.8], 10.0 + rng.unit() * 40.0, [rng.unit(), rng.unit(), rng.unit()])).collect();
-        let horizon = height as f32 * 0.62;
+        let count = if style.background == 1 { 140 } else { 40 };
+        let blobs: Vec<([f32; 2], f32, [f32; 3])> = (0..count).map(|_| ([rng.unit() * width as f32, rng.unit() * height as f32 * 0.8], 10.0 + rng.unit() * 40.0, [rng.unit(), rng.unit(), rng.unit()])).collect();
+        let horizon = height as f32 * style.horizon;
+        let (sky, floor) = (style.sky, style.floor);
+        let strength = if style.background == 1 { 0.6 } else { 0.35 };
         let mut background = vec![0.0f32; (width * height * 3) as usize];
         background.par_chunks_mut((width * 3) as usize).enumerate().for_each(|(y, row)| {
             let yf = y as f32;
@@ -340,16 +548,24 @@ impl Actor {
                 let xf = x as f32;
                 let mut c = if yf < horizon {
                     let w = 0.5 + 0.5 * (xf * 0.05).sin() * (yf * 0.07).cos();
-                    [0.55 + 0.1 * w, 0.6 + 0.08 * w, 0.58 + 0.05 * w]
+                    [sky[0] + 0.1 * w, sky[1] + 0.08 * w, sky[2] + 0.05 * w]
                 } else {
-                    let tile = ((xf / 32.0).floor() as i32 + ((yf - horizon) / 16.0).floor() as i32) % 2 == 0;
-                    let k = if tile { 0.5 } else { 0.42 };
-                    [k + 0.05, k, k - 0.06]
+                    // Tiles 32 × 16 px, or in perspective: narrower and shorter towards the horizon.
+                    let tile = if style.background == 2 {
+                        let depth = (yf - horizon + 8.0) / (height as f32 - horizon + 8.0);
+                        let u = (xf - width as f32 / 2.0) / (40.0 * depth);
+                        let v = 6.0 / depth;
+                        (u.floor() as i32 + v.floor() as i32) % 2 == 0
+                    } else {
+                        ((xf / 32.0).floor() as i32 + ((yf - horizon) / 16.0).floor() as i32) % 2 == 0
+                    };
+                    let k = if tile { floor.0 } else { floor.1 };
+                    [k + floor.2[0], k + floor.2[1], k + floor.2[2]]
                 };
                 for (p, r, col) in &blobs {
                     let d = ((xf - p[0]).powi(2) + (yf - p[1]).powi(2)).sqrt();
                     if d < *r && yf < horizon {
-                        let m = 0.35 * (1.0 - d / r);
+                        let m = strength * (1.0 - d / r);
                         for k in 0..3 {
                             c[k] = c[k] * (1.0 - m) + col[k] * m;
                         }
@@ -358,13 +574,13 @@ impl Actor {
                 row[x * 3..x * 3 + 3].copy_from_slice(&c);
             }
         });
-        Actor { width, height, seed, noise: 2.0, background }
+        Actor { width, height, seed, noise: style.noise, style, background }
     }
 
     /// Renders frame `f` of the standard script.
     #[must_use]
     pub fn frame(&self, f: u32) -> SynthFrame {
-        let (pose, root) = script(f, self.width, self.height);
+        let (pose, root) = script_of(&self.style, f, self.width, self.height);
         self.render(f, &pose, root)
     }
 
@@ -378,7 +594,7 @@ impl Actor {
     #[must_use]
     pub fn render(&self, f: u32, pose: &Pose, root: [f32; 2]) -> SynthFrame {
         let (w, h) = (self.width as usize, self.height as usize);
-        let (parts, joints) = skeleton(pose, root, self.height as f32 / 480.0);
+        let (parts, joints) = skeleton(&self.style, pose, root, self.height);
         let mut col = self.background.clone();
         let mut mask = vec![0u8; w * h];
         let mut ids = vec![0u8; w * h];
@@ -426,11 +642,43 @@ impl Actor {
                 }
             }
         }
+        if self.style.blur > 0.0 {
+            col = blurred(&col, w, h, self.style.blur);
+        }
         let mut rng = Rng::new(self.seed.wrapping_mul(31).wrapping_add(u64::from(f)));
         let rgb: Vec<u8> = col.iter().map(|v| (v * 255.0 + rng.gauss() * self.noise).round().clamp(0.0, 255.0) as u8).collect();
         let bbox = if mx1 >= mx0 && my1 >= my0 { [mx0 as i32, my0 as i32, (mx1 - mx0 + 1) as i32, (my1 - my0 + 1) as i32] } else { [0, 0, 0, 0] };
         SynthFrame { rgb, mask, parts: ids, truth: FrameTruth { frame: f, root, pose: *pose, joints, bbox } }
     }
+}
+
+/// A separable Gaussian blur of standard deviation `sigma` pixels over an RGB float image
+/// (edges clamped): the camera's softness, applied before the sensor noise.
+fn blurred(img: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    let r = (2.5 * sigma).ceil() as i64;
+    let weights: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let total: f32 = weights.iter().sum();
+    let pass = |src: &[f32], horizontal: bool| -> Vec<f32> {
+        let mut out = vec![0.0f32; src.len()];
+        out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
+            for x in 0..w {
+                let mut acc = [0.0f32; 3];
+                for (i, wt) in weights.iter().enumerate() {
+                    let o = i as i64 - r;
+                    let (sx, sy) = if horizontal { ((x as i64 + o).clamp(0, w as i64 - 1) as usize, y) } else { (x, (y as i64 + o).clamp(0, h as i64 - 1) as usize) };
+                    let p = (sy * w + sx) * 3;
+                    for k in 0..3 {
+                        acc[k] += wt * src[p + k];
+                    }
+                }
+                for k in 0..3 {
+                    row[x * 3 + k] = acc[k] / total;
+                }
+            }
+        });
+        out
+    };
+    pass(&pass(img, true), false)
 }
 
 #[cfg(test)]
@@ -439,8 +687,8 @@ mod tests {
 
     #[test]
     fn deterministic_and_figure_inside_frame() {
-        let a = Actor::new(320, 240, 7);
-        let b = Actor::new(320, 240, 7);
+        let a = Actor::new(320, 240, 1);
+        let b = Actor::new(320, 240, 1);
         for f in [0, 150, 250, 330, 390, 450, 599] {
             let (x, y) = (a.frame(f), b.frame(f));
             assert_eq!(x.rgb, y.rgb, "frame {f} deterministic");
@@ -449,6 +697,38 @@ mod tests {
             let [bx, by, bw, bh] = x.truth.bbox;
             assert!(bx > 0 && by > 0 && bx + bw < 320 && by + bh < 240, "frame {f}: box {:?}", x.truth.bbox);
         }
+    }
+
+    #[test]
+    fn seeds_draw_different_actors_that_stay_in_the_frame_and_walk_both_ways() {
+        let standard = Style::standard();
+        assert_eq!(Style::from_seed(1).script, standard.script);
+        let mut heights = Vec::new();
+        for seed in 10..20u64 {
+            let st = Style::from_seed(seed);
+            assert_eq!(st.script.iter().map(|a| a.1).sum::<u32>(), SCRIPT_FRAMES, "seed {seed}: {:?}", st.script);
+            assert_ne!(st.clothes[4].0, standard.clothes[4].0, "seed {seed} has its own shirt");
+            let a = Actor::new(320, 240, seed);
+            let xs: Vec<f32> = (0..SCRIPT_FRAMES).map(|f| script_of(&a.style, f, 320, 240).1[0]).collect();
+            assert!(xs.windows(2).any(|w| w[1] > w[0] + 0.5) && xs.windows(2).any(|w| w[1] < w[0] - 0.5), "seed {seed} walks both ways");
+            for f in (0..SCRIPT_FRAMES).step_by(37) {
+                let fr = a.frame(f);
+                let [bx, by, bw, bh] = fr.truth.bbox;
+                assert!(bx > 0 && by > 0 && bx + bw < 320 && by + bh < 240 && bh > 20, "seed {seed} frame {f}: box {:?}", fr.truth.bbox);
+                heights.push(bh);
+            }
+        }
+        // Figure heights over the family span small and large actors (at 640×480, twice these).
+        let (lo, hi) = (heights.iter().min().copied().unwrap_or(0), heights.iter().max().copied().unwrap_or(0));
+        assert!(lo < 60 && hi > 100, "heights {lo}..{hi} at 320×240");
+        // Blur softens: a blurred actor's frame has smaller pixel-to-pixel differences.
+        let mut st = Style::standard();
+        let sharp = Actor::with_style(160, 120, 3, st.clone()).frame(10).rgb;
+        st.blur = 1.2;
+        st.noise = 2.0;
+        let soft = Actor::with_style(160, 120, 3, st).frame(10).rgb;
+        let grad = |v: &[u8]| v.windows(4).map(|w| (i32::from(w[3]) - i32::from(w[0])).abs() as u64).sum::<u64>();
+        assert!(grad(&soft) < grad(&sharp), "{} vs {}", grad(&soft), grad(&sharp));
     }
 
     #[test]
@@ -518,8 +798,8 @@ pub fn write_dataset(dir: &std::path::Path, actor: &Actor, frames: u32, progress
     Ok(truth)
 }
 
-/// Renders the actor at `width` × ¾`width` with `seed` into `output` ([`write_dataset`]) and, with
-/// `video`, also `output/video.mp4` (OpenCV's writer).
+/// Renders the actor of `seed` at `width` × ¾`width` into `output` ([`write_dataset`]) and, with
+/// `video`, also `output/video.mp4` (OpenCV's writer, compressed).
 ///
 /// # Errors
 /// What [`write_dataset`] reports, and video encoding failures.

@@ -31,19 +31,30 @@ pub struct BuiltActor {
     _tmp: Option<tempfile::TempDir>,
 }
 
-/// Synthesises the actor (seed 1) into `keep` (or a temporary folder) and builds its graph with
-/// the default options.
+/// Synthesises the standard actor (seed 1) into `keep` (or a temporary folder) and builds its
+/// graph with the default options.
 ///
 /// # Errors
 /// Synthesis, build and I/O failures.
-pub fn build_actor(frames: u32, width: u32, keep: Option<&Path>, progress: bool) -> Result<BuiltActor> {
+pub fn build_actor(frames: u32, width: u32, keep: Option<&Path>, progress: bool, segmenter: crate::build::Segmenter) -> Result<BuiltActor> {
+    build_seed(1, frames, width, keep, progress, segmenter)
+}
+
+/// [`build_actor`] for the actor of `seed`; an actor whose style is compressed is built from the
+/// mp4 written beside its frames.
+///
+/// # Errors
+/// Synthesis, build and I/O failures.
+pub fn build_seed(seed: u64, frames: u32, width: u32, keep: Option<&Path>, progress: bool, segmenter: crate::build::Segmenter) -> Result<BuiltActor> {
     let tmp = if keep.is_none() { Some(tempfile::tempdir()?) } else { None };
     let dir = keep.map_or_else(|| tmp.as_ref().map(|t| t.path().to_path_buf()).unwrap_or_default(), Path::to_path_buf);
     std::fs::create_dir_all(&dir)?;
-    let truth = crate::tools::synth::write_clip(&dir, frames, width, 1, false)?;
-    let opts = BuildOptions { progress, ..Default::default() };
+    let compressed = crate::tools::synth::Style::from_seed(seed).compressed;
+    let truth = crate::tools::synth::write_clip(&dir, frames, width, seed, compressed)?;
+    let opts = BuildOptions { progress, segmenter, ..Default::default() };
+    let input = if compressed { dir.join("video.mp4") } else { dir.join("frames/frame_%04d.png") };
     let t = std::time::Instant::now();
-    let (graph, report) = crate::build::build(&dir.join("frames/frame_%04d.png"), &dir.join("bench.sgraph"), &opts)?;
+    let (graph, report) = crate::build::build(&input, &dir.join("bench.sgraph"), &opts)?;
     let wall_seconds = t.elapsed().as_secs_f64();
     Ok(BuiltActor { dir, frames, width, truth, opts, graph, report, wall_seconds, _tmp: tmp })
 }
@@ -53,7 +64,11 @@ fn grey_images(b: &BuiltActor, folder: &str, prefix: &str) -> Result<Vec<Vec<u8>
     (0..b.frames).map(|f| Ok(image::open(b.dir.join(format!("{folder}/{prefix}_{f:04}.png")))?.to_luma8().into_raw())).collect()
 }
 
-/// Segmentation IoU, crossover precision and recall, sequential d error (see [`quality`]).
+/// The `--max-landmark-distance` settings [`quality`] scores the landmark check at.
+pub const LANDMARK_SETTINGS: [f64; 3] = [0.05, 0.08, 0.12];
+
+/// Segmentation IoU, crossover precision and recall, sequential d error (see [`quality`]); with
+/// landmarks, the same with the landmark check at each of [`LANDMARK_SETTINGS`].
 ///
 /// # Errors
 /// When the true masks cannot be read.
@@ -63,7 +78,21 @@ pub fn quality(b: &BuiltActor) -> Result<Quality> {
     let frame_of: Vec<u32> = b.report.cuts.iter().map(|c| c.frame).collect();
     let (crossover_precision, crossover_recall, pairs_true) = quality::crossover_scores(&b.report.assemble.pairs, &frame_of, &b.truth, b.opts.matching.min_gap);
     let (sequential_d_error_px, sequential_root_error_px) = quality::sequential_errors(&b.graph, &b.truth);
-    Ok(Quality { iou, iou_worst, crossover_precision, crossover_recall, pairs_found: b.report.assemble.pairs.len(), pairs_true, sequential_d_error_px, sequential_root_error_px })
+    let landmark_check = if b.report.cuts.iter().any(|c| !c.landmarks.is_empty()) {
+        let shapes = crate::build::assemble::shapes(&b.report.cuts);
+        LANDMARK_SETTINGS
+            .iter()
+            .map(|&x| {
+                let opts = crate::build::crossover::MatchOptions { max_landmark_distance: Some(x), ..b.opts.matching.clone() };
+                let (pairs, _, _) = crate::build::crossover::find_pairs(&shapes, &opts);
+                let (p, r, _) = quality::crossover_scores(&pairs, &frame_of, &b.truth, b.opts.matching.min_gap);
+                quality::LandmarkCheck { max_landmark_distance: x, crossover_precision: p, crossover_recall: r, pairs_found: pairs.len() }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    Ok(Quality { iou, iou_worst, crossover_precision, crossover_recall, pairs_found: b.report.assemble.pairs.len(), pairs_true, sequential_d_error_px, sequential_root_error_px, landmark_check })
 }
 
 /// Feature points: tracking error against the truth, crossover correspondences on the same part.
@@ -131,4 +160,102 @@ pub fn speed(b: &BuiltActor) -> BuildSpeed {
         exhaustive_match_ms_per_frame: exhaustive_s * 1000.0 / n,
         threads: rayon::current_num_threads(),
     }
+}
+
+/// One actor of `bench quality --seeds`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SeedQuality {
+    /// The actor's seed.
+    pub seed: u64,
+    /// Figure size relative to the standard actor.
+    pub scale: f32,
+    /// Background kind (0 textured, 1 cluttered, 2 ground plane).
+    pub background: u8,
+    /// Sensor noise, 8-bit codes.
+    pub noise: f32,
+    /// Camera blur, pixels.
+    pub blur: f32,
+    /// Whether it was built from an mp4.
+    pub compressed: bool,
+    /// Mean segmentation IoU.
+    pub iou: f64,
+    /// Worst frame's IoU.
+    pub iou_worst: f64,
+    /// Crossover precision.
+    pub crossover_precision: f64,
+    /// Crossover recall (one representative per truly similar stretch).
+    pub crossover_recall: f64,
+    /// Crossover edges per node of the graph.
+    pub crossovers_per_node: f64,
+    /// Share of the exhaustive matcher's pairs the shortlist keeps.
+    pub shortlist_recall: f64,
+    /// The factor the calibrated thresholds were loosened by (1: not).
+    pub loosened: f64,
+}
+
+/// Mean and worst over the seeds of `bench quality --seeds`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FamilySummary {
+    /// Segmentation IoU.
+    pub iou: f64,
+    /// Crossover precision.
+    pub crossover_precision: f64,
+    /// Crossover recall.
+    pub crossover_recall: f64,
+    /// Crossover edges per node.
+    pub crossovers_per_node: f64,
+    /// Shortlist recall.
+    pub shortlist_recall: f64,
+}
+
+/// `bench quality --seeds A..B --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FamilyQuality {
+    /// Each actor.
+    pub seeds: Vec<SeedQuality>,
+    /// Means over the actors.
+    pub mean: FamilySummary,
+    /// The worst actor's value of each (the lowest).
+    pub worst: FamilySummary,
+}
+
+/// Builds and scores the actor of each seed (see [`build_seed`], [`quality`] and [`speed`]),
+/// calling `done` after each.
+///
+/// # Errors
+/// The first actor that fails to synthesise or build.
+pub fn family(seeds: &[u64], frames: u32, width: u32, segmenter: crate::build::Segmenter, done: &dyn Fn(&SeedQuality)) -> Result<FamilyQuality> {
+    let mut out = Vec::new();
+    for &seed in seeds {
+        let b = build_seed(seed, frames, width, None, false, segmenter)?;
+        let q = quality(&b)?;
+        let sp = speed(&b);
+        let st = crate::tools::synth::Style::from_seed(seed);
+        let crossovers = b.graph.edges.iter().filter(|e| e.kind == crate::core::graph::EdgeKind::Crossover).count();
+        let s = SeedQuality {
+            seed,
+            scale: st.scale,
+            background: st.background,
+            noise: st.noise,
+            blur: st.blur,
+            compressed: st.compressed,
+            iou: q.iou,
+            iou_worst: q.iou_worst,
+            crossover_precision: q.crossover_precision,
+            crossover_recall: q.crossover_recall,
+            crossovers_per_node: crossovers as f64 / b.graph.nodes.len().max(1) as f64,
+            shortlist_recall: sp.shortlist_recall,
+            loosened: b.report.assemble.calibration.loosened,
+        };
+        done(&s);
+        out.push(s);
+    }
+    let n = out.len().max(1) as f64;
+    let fold = |f: &dyn Fn(&SeedQuality) -> f64| (out.iter().map(f).sum::<f64>() / n, out.iter().map(f).fold(f64::INFINITY, f64::min));
+    let (iou, crossover_precision, crossover_recall, crossovers_per_node, shortlist_recall) = (fold(&|s| s.iou), fold(&|s| s.crossover_precision), fold(&|s| s.crossover_recall), fold(&|s| s.crossovers_per_node), fold(&|s| s.shortlist_recall));
+    Ok(FamilyQuality {
+        mean: FamilySummary { iou: iou.0, crossover_precision: crossover_precision.0, crossover_recall: crossover_recall.0, crossovers_per_node: crossovers_per_node.0, shortlist_recall: shortlist_recall.0 },
+        worst: FamilySummary { iou: iou.1, crossover_precision: crossover_precision.1, crossover_recall: crossover_recall.1, crossovers_per_node: crossovers_per_node.1, shortlist_recall: shortlist_recall.1 },
+        seeds: out,
+    })
 }
