@@ -438,3 +438,44 @@ fn written_mattes_build_the_same_sprites_when_read_back() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("writing matte"), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(!d.join("c.sgraph").exists());
 }
+
+/// Mean IoU of the mattes in `dir` (`matte_NNNNN.png`, frames read from 0) against the synthetic
+/// actor's true masks from frame `first` on.
+fn mattes_iou(dir: &std::path::Path, truth: &std::path::Path, first: u32, n: u32) -> (f64, f64) {
+    let read = |p: std::path::PathBuf| Some(image::open(p).unwrap().to_luma8().into_raw().into_iter().map(|v| if v >= 128 { 255 } else { 0 }).collect::<Vec<u8>>());
+    let cut: Vec<Option<Vec<u8>>> = (0..n).map(|k| read(dir.join(format!("matte_{k:05}.png")))).collect();
+    let want: Vec<Vec<u8>> = (0..n).map(|k| read(truth.join(format!("masks/mask_{:04}.png", first + k))).unwrap()).collect();
+    spritegraph::tools::quality::segmentation_iou(&cut, &want)
+}
+
+#[test]
+fn key_mattes_carry_a_person_who_stays_put() {
+    // Frames 120–179: the actor stands in one place raising his arm, so the clip's median
+    // background holds his body and the classic segmenter loses it. Three key mattes (the true
+    // masks of frames 0, 30 and 59 of the range) carried by optical flow and GrabCut recover him.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(cli().args(["synth", "--frames", "180", "-o"]).arg(d).status().unwrap().success());
+    let frames = d.join("frames/frame_%04d.png");
+    let range = ["--first", "120", "--last", "179", "-q", "--no-mirrors"];
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("plain.sgraph")).args(range).args(["--segmenter", "classic", "--write-mattes"]).arg(d.join("plain")).output().unwrap();
+    let plain = if out.status.success() { mattes_iou(&d.join("plain"), d, 120, 60) } else { (0.0, 0.0) };
+    let keys = d.join("keys");
+    std::fs::create_dir(&keys).unwrap();
+    for k in [0u32, 30, 59] {
+        std::fs::copy(d.join(format!("masks/mask_{:04}.png", 120 + k)), keys.join(format!("key_{k:04}.png"))).unwrap();
+    }
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("keys.sgraph")).args(range).arg("--key-mattes").arg(&keys).arg("--write-mattes").arg(d.join("carried")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (mean, worst) = mattes_iou(&d.join("carried"), d, 120, 60);
+    eprintln!("standing still, frames 120-179: classic IoU {:.3} mean / {:.3} worst; with 3 key mattes {mean:.3} / {worst:.3}", plain.0, plain.1);
+    assert!(mean >= 0.9 && worst >= 0.75 && mean > plain.0 + 0.1, "key mattes {mean} / {worst}, classic {plain:?}");
+    // A key matte of the wrong size, or a folder without numbered files, is a clear error.
+    let bad = d.join("bad");
+    std::fs::create_dir(&bad).unwrap();
+    image::GrayImage::new(10, 10).save(bad.join("key_0003.png")).unwrap();
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("bad.sgraph")).args(range).arg("--key-mattes").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is 10x10"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!d.join("bad.sgraph").exists());
+}

@@ -1,5 +1,5 @@
 //! The construction pipeline, video → sprites → graph file (Sec. III and IV-A of the paper).
-//! May use OpenCV only in `video`, `grabcut` and `tracking`; never `ofx`, `plugin` or `tools`.
+//! May use OpenCV only in `video`, `grabcut`, `tracking` and `key_mattes`; never `ofx`, `plugin` or `tools`.
 //!
 //! Pure parts (plain Rust):
 //! - [`segment`]: background model, difference masks, the main figure.
@@ -13,6 +13,8 @@
 //! - [`video`]: decoding videos and image sequences (and writing mp4).
 //! - [`grabcut`]: GrabCut refinement of a mask.
 //! - [`tracking`]: Harris corners tracked by optical flow, re-seeded every N frames (Sec. IV-A).
+//! - [`key_mattes`]: a user's keyframe mattes carried to the frames between by dense optical flow
+//!   and GrabCut (`--key-mattes`).
 //!
 //! Learned matte (pure Rust inference with tract, issue 9):
 //! - [`learned`]: MediaPipe's TFLite person models, prepared for tract and run.
@@ -25,6 +27,7 @@ pub mod align;
 pub mod assemble;
 pub mod crossover;
 pub mod grabcut;
+pub mod key_mattes;
 pub mod learned;
 pub mod person;
 pub mod pipeline;

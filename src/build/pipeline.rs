@@ -120,6 +120,9 @@ pub struct BuildOptions {
     /// region of interest and downscale) to use as the classic segmenter's background instead of
     /// the clip median, which absorbs a person who stays put.
     pub plate: Option<PathBuf>,
+    /// Keyframe mattes for the classic segmenter (see [`super::key_mattes`]): a folder of grey
+    /// images named by the frame they belong to (counted from the first frame read).
+    pub key_mattes: Option<PathBuf>,
     /// Seed rectangle x, y, w, h: the figure's box in the first frame.
     pub seed_box: Option<[usize; 4]>,
     /// Folder of user mattes (one grey image per frame, `NNNN.png` or sorted names); when set,
@@ -154,7 +157,7 @@ pub struct BuildOptions {
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, plate: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, progress: true }
     }
 }
 
@@ -285,6 +288,13 @@ fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
             segment::median_background(&sampled, w, h)
         }
     };
+    if let Some(dir) = &opts.key_mattes {
+        let keys = super::key_mattes::read_keys(&super::key_mattes::key_files(dir)?, frames.rgb.len(), w, h)?;
+        let diff: Vec<Option<Vec<u8>>> = frames.rgb.par_iter().map(|f| Some(segment::difference_mask(f, &bg, opts.threshold))).collect();
+        let masks = super::key_mattes::propagate(&frames.rgb, w, h, &keys, &diff, opts.grabcut_iterations.max(1))?;
+        pb.inc(frames.rgb.len() as u64);
+        return Ok(masks.into_iter().map(|m| matte_in_region(&m, [0, 0, w, h], w, h, opts.min_area / 4)).collect());
+    }
     // Tracking is sequential (each frame starts from the last box); it is cheap.
     let mut prev = opts.seed_box;
     let mut coarse = Vec::with_capacity(frames.rgb.len());

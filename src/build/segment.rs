@@ -76,6 +76,34 @@ fn morph(mask: &[u8], w: usize, h: usize, dilate: bool) -> Vec<u8> {
     out
 }
 
+/// Dilation by a `(2r + 1)`-pixel square: a pixel is set if any set pixel lies within `r` of it
+/// along both axes. Two passes of running counts, linear in the pixels whatever `r`.
+#[must_use]
+pub fn dilate(mask: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
+    let pass = |src: &[u8], len: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| -> Vec<u8> {
+        let mut out = vec![0u8; src.len()];
+        for line in 0..lines {
+            // Set pixels within [i − r, i + r] along the line.
+            let mut count = 0usize;
+            for i in 0..len.min(r) {
+                count += usize::from(src[at(line, i)] != 0);
+            }
+            for i in 0..len {
+                if i + r < len {
+                    count += usize::from(src[at(line, i + r)] != 0);
+                }
+                if i > r {
+                    count -= usize::from(src[at(line, i - r - 1)] != 0);
+                }
+                out[at(line, i)] = if count > 0 { 255 } else { 0 };
+            }
+        }
+        out
+    };
+    let rows = pass(mask, w, h, &|y, x| y * w + x);
+    pass(&rows, h, w, &|x, y| y * w + x)
+}
+
 /// Morphological opening (erode then dilate, 3×3), removing specks.
 #[must_use]
 pub fn open(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
@@ -288,5 +316,21 @@ mod tests {
         assert!(f[w + 1] > 0 && f[w + 1] < 255 && f[2 * w + 2] == 255 - 255 / 9 || f[2 * w + 2] > 200);
         assert_eq!(iou(&m, &m), 1.0);
         assert!(iou(&m, &vec![0; w * h]) == 0.0);
+    }
+
+    #[test]
+    fn square_dilation_reaches_r_pixels_each_way() {
+        let (w, h) = (12, 9);
+        let mut m = vec![0u8; w * h];
+        m[4 * w + 5] = 255;
+        let d = dilate(&m, w, h, 2);
+        for y in 0..h {
+            for x in 0..w {
+                let inside = (3..=7).contains(&x) && (2..=6).contains(&y);
+                assert_eq!(d[y * w + x] == 255, inside, "({x}, {y})");
+            }
+        }
+        assert_eq!(dilate(&m, w, h, 0), m);
+        assert!(dilate(&m, w, h, 20).iter().all(|v| *v == 255));
     }
 }

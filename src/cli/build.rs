@@ -36,6 +36,11 @@ pub struct BuildArgs {
     /// GrabCut iterations refining each frame's mask (0: background model only).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(0..=10))]
     grabcut_iterations: i32,
+    /// Keyframe mattes for the classic segmenter: grey images of the figure on a few frames, each
+    /// named with its frame number last (frames read, from 0: `matte_00040.png`), carried to the
+    /// frames between by optical flow and GrabCut. Implies `--segmenter classic`.
+    #[arg(long, value_name = "DIR")]
+    key_mattes: Option<PathBuf>,
     /// Also write each frame's matte into DIR as `matte_NNNNN.png` (frames read, from 0; black
     /// where no figure): correct a few and pass the folder back with `--mattes DIR`.
     #[arg(long, value_name = "DIR")]
@@ -163,6 +168,12 @@ impl ModelArg {
 /// stderr when the default falls back to classic).
 fn choose_segmenter(a: &BuildArgs, models: &std::path::Path, model: spritegraph::build::PoseModel) -> Result<spritegraph::build::Segmenter> {
     use spritegraph::build::Segmenter;
+    if a.key_mattes.is_some() {
+        return match (a.segmenter, &a.mattes) {
+            (None | Some(SegmenterArg::Classic), None) => Ok(Segmenter::Classic),
+            _ => bail!("--key-mattes belong to the classic segmenter; they cannot go with --mattes or --segmenter learned"),
+        };
+    }
     Ok(match (a.segmenter, &a.mattes) {
         (None | Some(SegmenterArg::Mattes), Some(_)) => Segmenter::Mattes,
         (Some(SegmenterArg::Mattes), None) => bail!("--segmenter mattes needs --mattes DIR"),
@@ -210,6 +221,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         keep_masks: false,
         write_mattes: a.write_mattes.clone(),
         plate: a.plate.clone(),
+        key_mattes: a.key_mattes.clone(),
         ..BuildOptions::default()
     };
     o.model = a.model.pose_model();

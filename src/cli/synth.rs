@@ -16,17 +16,20 @@ pub struct SynthArgs {
     /// Width (height is 3/4 of it).
     #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(64..=4096))]
     width: u32,
-    /// Seed of the background and the noise.
+    /// Which actor: 1 is the standard actor the builder was tuned on; any other seed draws its
+    /// own proportions, clothes, figure size, background, noise, blur and script (and whether it
+    /// is meant to be built from an mp4, which is then written too).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Also write video.mp4 (OpenCV's video writer).
+    /// Also write video.mp4 (OpenCV's video writer; always for a seed whose style is compressed).
     #[arg(long)]
     video: bool,
 }
 
 /// Runs `synth`.
 pub fn run(a: SynthArgs) -> Result<()> {
-    let t = spritegraph::tools::synth::write_clip(&a.output, a.frames, a.width, a.seed, a.video)?;
+    let video = a.video || spritegraph::tools::synth::Style::from_seed(a.seed).compressed;
+    let t = spritegraph::tools::synth::write_clip(&a.output, a.frames, a.width, a.seed, video)?;
     eprintln!("wrote {} frames of {}x{} to {}", t.frames.len(), t.width, t.height, a.output.display());
     Ok(())
 }
