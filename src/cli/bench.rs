@@ -66,6 +66,10 @@ pub struct SearchArgs {
     /// Frames of the speed run.
     #[arg(long, default_value_t = 1000)]
     speed_frames: usize,
+    /// Also the reachable-track benchmark: a random route through the graph is the truth, its
+    /// points' trajectories keyed every 1, 5 and 10 frames are the handles.
+    #[arg(long)]
+    reachable: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -215,7 +219,7 @@ fn build(a: &BenchArgs) -> Result<()> {
 }
 
 fn search(a: SearchArgs) -> Result<()> {
-    let b = search::run(a.graph, a.frames, a.speed_frames)?;
+    let b = search::run(a.graph, a.frames, a.speed_frames, a.reachable)?;
     if a.json {
         return json(&b);
     }
@@ -225,6 +229,9 @@ fn search(a: SearchArgs) -> Result<()> {
     println!("points lost          greedy {:.3}      global {:.3}", b.greedy_lost_share, b.global_lost_share);
     println!("solve {} frames, {} handles, L = 7: greedy {:.1} ms   global {:.1} ms", b.speed_frames, b.speed_handles, b.greedy_solve_ms, b.global_solve_ms);
     println!("adjacency and carry table, built once per graph: {:.1} ms", b.adjacency_ms);
+    for r in &b.reachable {
+        println!("reachable track, a key every {:>2} frames: mean error greedy {:.2} px, global {:.2} px; sprite agreement greedy {:.3}, global {:.3}", r.key_every, r.greedy_mean_px, r.global_mean_px, r.greedy_node_agreement, r.global_node_agreement);
+    }
     Ok(())
 }
 

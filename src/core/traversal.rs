@@ -469,6 +469,28 @@ impl Path {
     }
 }
 
+/// The path that takes `edges` in turn from the start, placed and carrying points exactly as
+/// [`solve`] places and carries them, and scored against `handles`: a route chosen elsewhere (a
+/// benchmark's ground truth, say) as a [`Path`]. `None` when an edge does not leave the node the
+/// route has reached, or is not an edge of `g`.
+#[must_use]
+pub fn replay(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle], edges: &[u32]) -> Option<Path> {
+    if start.node as usize >= g.nodes().len() || !adj.fits(g) {
+        return None;
+    }
+    let mut s = initial(start, handles);
+    let mut states = vec![(s.clone(), None)];
+    for &e in edges {
+        let ed = g.edges().get(e as usize)?;
+        if ed.from != s.node {
+            return None;
+        }
+        s = step_state(g, adj, &s, e);
+        states.push((s.clone(), Some(e)));
+    }
+    Some(Path::new(g, start, handles, states))
+}
+
 /// Solves `frames` frames from the start (frame 0 shows the start sprite), with the greedy Eq. (6)
 /// walk judged [`Search::look_ahead`] edges ahead or the global search, placing each sprite by
 /// Sec. III-C. `adj` is `g`'s [`Adjacency`], built once per loaded graph.
@@ -753,6 +775,24 @@ mod tests {
         // The same handle on a graph without landmarks: lost on every frame.
         let path = solve(&chain(20), &Adjacency::new(&chain(20)), &start, &handles, 9, &Search::default());
         assert_eq!(path.lost_share(), 1.0);
+    }
+
+    #[test]
+    fn a_replayed_route_is_the_solved_path() {
+        // The edges a search took, replayed, give the same steps, points and handle error; a
+        // route whose edge does not leave the node reached is refused.
+        let g = chain(20);
+        let adj = Adjacency::new(&g);
+        let start = Start { node: 2, position: [5.0, 7.0], scale: 1.5 };
+        let positions: Vec<[f64; 2]> = (0..12).map(|t| [5.0, 7.0 + f64::from(t)]).collect();
+        let handles = [Handle { mode: HandleMode::Move, point: 0, joint: None, positions }];
+        let solved = solve(&g, &adj, &start, &handles, 12, &Search { global: true, ..Search::default() });
+        let edges: Vec<u32> = solved.iter().skip(1).map(|s| s.edge.unwrap()).collect();
+        let again = replay(&g, &adj, &start, &handles, &edges).unwrap();
+        assert_eq!(again, solved);
+        let wrong = g.edges().iter().position(|e| e.from != 2).unwrap() as u32;
+        assert!(replay(&g, &adj, &start, &handles, &[wrong]).is_none());
+        assert!(replay(&g, &adj, &start, &handles, &[u32::MAX]).is_none());
     }
 
     #[test]
