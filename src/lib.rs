@@ -9,7 +9,7 @@
 //! - [`build`] (feature `builder`): the construction pipeline, its pure parts and its OpenCV edge.
 //! - [`tools`] (feature `tools`): the synthetic actor, scoring, scenarios, pictures, benchmarks.
 //! - `plugin` (private): the OpenFX plugin, translating between the host and the core.
-//! - [`storage`]: opening graph files memory-mapped.
+//! - [`storage`]: opening graph files (read into memory, then validated).
 //!
 //! The plugin bundle is built with neither feature (`bundle/build`), so it compiles only `core`,
 //! `storage` and `plugin`.

@@ -324,6 +324,52 @@ fn rebuilt_file_is_picked_up_and_reload_rereads() {
 }
 
 #[test]
+fn a_graph_file_rewritten_truncated_or_deleted_in_place_never_faults() {
+    // Issue 12: the file changed underneath a loaded graph without a rename (same inode). The
+    // plugin holds its own copy of what it read, so nothing can fault; a change of identity is
+    // noticed and the file read again: new pixels, or the background with a message naming it.
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_graph(dir.path());
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
+    p.set_param(&inst, "graphFile", None, path_value(&path));
+    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
+    p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
+    let req = RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba);
+    let (st, first) = p.render(&inst, &req);
+    assert_eq!(st, OK);
+    // Rewritten in place: other sprite colours, the same inode.
+    let mut g = graph();
+    for s in &mut g.sprites {
+        for px in s.rgba.chunks_exact_mut(4) {
+            px[1] = 255 - px[1];
+        }
+    }
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    std::fs::OpenOptions::new().write(true).truncate(true).open(&path).unwrap();
+    std::fs::write(&path, spritegraph::core::format::to_bytes(&g).unwrap()).unwrap();
+    let (st, second) = p.render(&inst, &req);
+    assert_eq!(st, OK);
+    assert!(first.data != second.data, "the rewrite is noticed");
+    assert_eq!(inst.persistent_message(), None);
+    // Truncated in place: the background and a message naming the file, never a fault.
+    std::fs::OpenOptions::new().write(true).open(&path).unwrap().set_len(200).unwrap();
+    assert_background(&p, &inst);
+    let m = inst.persistent_message().expect("a message for the truncated file");
+    assert!(m.text.contains(&*path.to_string_lossy()), "{}", m.text);
+    // Deleted: the same.
+    std::fs::remove_file(&path).unwrap();
+    assert_background(&p, &inst);
+    assert!(inst.persistent_message().is_some());
+    // Back in place: rendering again, the message gone.
+    std::fs::write(&path, spritegraph::core::format::to_bytes(&g).unwrap()).unwrap();
+    let (st, again) = p.render(&inst, &req);
+    assert_eq!(st, OK);
+    assert!(again.data == second.data);
+    assert_eq!(inst.persistent_message(), None);
+}
+
+#[test]
 fn half_float_is_refused_with_a_message_and_missing_render_scale_defaults() {
     let dir = tempfile::tempdir().unwrap();
     let gpath = write_graph(dir.path());

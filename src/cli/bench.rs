@@ -1,7 +1,7 @@
 //! `spritegraph bench …`: prints the figures of [`spritegraph::tools::bench`] as a table or as
 //! one JSON object (`--json`).
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use spritegraph::tools::bench::{actor, render, search};
 use std::path::PathBuf;
@@ -20,6 +20,17 @@ pub enum Bench {
     /// Segmentation per clip: ms per frame, frames with a figure, box height stability, IoU on the
     /// synthetic actor.
     Segment(SegmentArgs),
+    /// Opening a graph file as the plugin opens it (read into memory and validated): ms and MiB/s.
+    Open {
+        /// The graph file.
+        graph: PathBuf,
+        /// Repetitions (the median is printed).
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Render cost of a 1920×1080 float RGBA frame (background copy + sprite) against a plain copy.
     Render {
         /// Print one JSON object.
@@ -138,6 +149,7 @@ pub fn run(which: Bench) -> Result<()> {
         Bench::Search(a) => search(a),
         Bench::Segment(a) => segment(&a),
         Bench::Render { json, repeat } => render(json, repeat),
+        Bench::Open { graph, repeat, json: j } => open(&graph, repeat, j),
     }
 }
 
@@ -252,6 +264,32 @@ fn segment(a: &SegmentArgs) -> Result<()> {
         let mem = c.peak_memory_mib.map_or_else(|| "-".to_string(), |m| format!("{m:.0}"));
         println!("{:<40} {:>9} {:>7} {:>7} {:>8} {:>9.1} {:>9.1} {:>9} {:>9.3} {:>7} {:>7}", c.clip, c.segmenter, c.frames, c.frames_with_figure, c.frames_cut_off, c.ms_per_frame, c.build_ms_per_frame, mem, c.box_height_stability, f(c.mean_iou), f(c.worst_iou));
     }
+    Ok(())
+}
+
+fn open(path: &std::path::Path, repeat: usize, json_out: bool) -> Result<()> {
+    let bytes = std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?.len();
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (mut open_ms, mut verify_ms) = (Vec::new(), Vec::new());
+    for _ in 0..repeat.max(1) {
+        let t = std::time::Instant::now();
+        let g = spritegraph::storage::open_graph(path)?;
+        open_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = std::time::Instant::now();
+        for id in 0..g.nodes().len() as u32 {
+            g.sprite(id)?;
+        }
+        verify_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let (o, v) = (median(open_ms), median(verify_ms));
+    let mib = bytes as f64 / (1 << 20) as f64;
+    if json_out {
+        return json(&serde_json::json!({ "file_mib": mib, "open_ms": o, "open_mib_per_s": mib / (o / 1e3), "verify_all_sprites_ms": v }));
+    }
+    println!("{}: {mib:.1} MiB; open (read and validate) {o:.1} ms = {:.0} MiB/s; every sprite's checksum {v:.1} ms (median of {})", path.display(), mib / (o / 1e3), repeat.max(1));
     Ok(())
 }
 

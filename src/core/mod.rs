@@ -3,7 +3,7 @@
 //!
 //! - [`graph`]: the 2D motion graph model (video sprites as nodes; sequential and crossover edges
 //!   carrying a displacement *d* and a scale ratio *s*, Sec. III of Kobayashi et al.).
-//! - [`format`]: the `.sgraph` file format (versioned, checksummed, bounds-checked, lazily mapped).
+//! - [`format`]: the `.sgraph` file format (versioned, checksummed, bounds-checked; sprites checked lazily).
 //! - [`mirror`]: the one left-right flip of sprites, boxes, points and displacements.
 //! - [`point_map`]: Eq. (5)'s nearest-point mapping and carrying points across an edge.
 //! - [`traversal`]: the feature-point-driven search (Eq. 6, look-ahead L, Sec. IV-B).

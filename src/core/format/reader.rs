@@ -88,7 +88,7 @@ impl GraphFile {
         Ok(GraphFile { bytes, meta, nodes, edges, pixels, crcs, verified, points, matches, landmarks, version })
     }
 
-    /// Reads a whole file into memory and opens it (use the memory-mapped opener in front ends).
+    /// Reads a whole file into memory and opens it (front ends use [`crate::storage::open_graph`]).
     ///
     /// # Errors
     /// [`FormatError::Io`] if it cannot be read, else as [`GraphFile::from_bytes`].
