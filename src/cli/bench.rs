@@ -20,6 +20,15 @@ pub enum Bench {
     /// Segmentation per clip: ms per frame, frames with a figure, box height stability, IoU on the
     /// synthetic actor.
     Segment(SegmentArgs),
+    /// The moving-least-squares warp of Sec. V: 300×600 sprite, 40 control points, one thread.
+    Morph {
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Repetitions (medians are printed).
+        #[arg(long, default_value_t = 30)]
+        repeat: usize,
+    },
     /// Opening a graph file as the plugin opens it (read into memory and validated): ms and MiB/s.
     Open {
         /// The graph file.
@@ -150,6 +159,14 @@ pub fn run(which: Bench) -> Result<()> {
         Bench::Segment(a) => segment(&a),
         Bench::Render { json, repeat } => render(json, repeat),
         Bench::Open { graph, repeat, json: j } => open(&graph, repeat, j),
+        Bench::Morph { json: j, repeat } => {
+            let b = spritegraph::tools::bench::morph::run(repeat);
+            if j {
+                return json(&b);
+            }
+            println!("MLS warp (rigid), {}x{} sprite, {} control points, grid {} px, one thread, median of {}: plan {:.2} ms, warp {:.2} ms, both {:.2} ms", b.sprite_width, b.sprite_height, b.control_points, b.grid_step, b.repeat, b.plan_ms, b.warp_ms, b.plan_and_warp_ms);
+            Ok(())
+        }
     }
 }
 

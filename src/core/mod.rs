@@ -9,6 +9,8 @@
 //! - [`traversal`]: the feature-point-driven search (Eq. 6, look-ahead L, Sec. IV-B).
 //! - [`handles`]: the handles file of the host-free render.
 //! - [`performance`]: frame *t* of a solved path, placed by Sec. III-C, rendered host-free.
+//! - [`mls`]: moving-least-squares image deformation (Schaefer et al. 2006), the warp of Sec. V's
+//!   morphs: rigid, similarity or affine, evaluated on a grid.
 //! - [`composite`]: placing a sprite by position and scale and compositing it over a background.
 //! - [`colour`]: sRGB ↔ linear transfer functions.
 //! - [`pixels`]: strided image views in 8-bit, 16-bit and float, the currency between front ends
@@ -29,6 +31,7 @@ pub mod format;
 pub mod graph;
 pub mod handles;
 pub mod mirror;
+pub mod mls;
 pub mod overlay;
 pub mod params;
 pub mod performance;

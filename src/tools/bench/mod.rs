@@ -8,8 +8,10 @@
 //! - [`search`]: handle-driven search on the actor's graph (handle error, reversals, solve time).
 //! - [`render`]: the cost of a composited 1920×1080 float frame against a plain copy.
 //! - [`segment`]: the segmentation stage per clip (time, frames with a figure, box stability, IoU).
+//! - [`morph`]: the moving-least-squares warp of Sec. V (plan and warp time).
 
 pub mod actor;
+pub mod morph;
 pub mod render;
 pub mod search;
 pub mod segment;
