@@ -98,7 +98,8 @@ fn joints_follow_the_skeleton(g: &spritegraph::GraphFile, truth: &spritegraph::t
     use spritegraph::core::traversal::screen;
     let mid = |a: [f32; 2], b: [f32; 2]| [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
     // (name, landmark position, true position), sprite pixels of node `n` (mirrors flipped).
-    let joints = |n: &spritegraph::Node| -> Option<[(&str, [f32; 2], [f32; 2]); 3]> {
+    type Joints = [(&'static str, [f32; 2], [f32; 2]); 3];
+    let joints = |n: &spritegraph::Node| -> Option<Joints> {
         let l = g.landmarks(n.id);
         if l.len() != spritegraph::core::graph::LANDMARKS {
             return None;

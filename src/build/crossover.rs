@@ -473,7 +473,7 @@ mod tests {
         assert!((loose.thresholds.colour / cal.thresholds.colour - loose.loosened).abs() < 1e-9 && (loose.thresholds.aspect / cal.thresholds.aspect - loose.loosened).abs() < 1e-9, "all calibrated thresholds scale together");
         assert!(pairs.iter().all(|p| p.b == p.a + 20 && p.dt <= loose.thresholds.colour), "{pairs:?}");
         // The least factor that reaches the target: one step less keeps none.
-        if let Some(k) = LOOSEN_STEPS.iter().copied().filter(|&k| k < loose.loosened).last() {
+        if let Some(k) = LOOSEN_STEPS.iter().copied().rfind(|&k| k < loose.loosened) {
             let (p, _, _) = find_pairs(&shapes, &MatchOptions { max_loosen: k, ..want.clone() });
             assert!(p.is_empty(), "×{k} already gives {p:?}");
         }

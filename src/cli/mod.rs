@@ -31,7 +31,7 @@ enum Command {
     /// Render the synthetic actor (frames, true masks, part maps, truth.json) into a folder.
     Synth(synth::SynthArgs),
     /// Build a motion graph from a video or an image sequence (`dir/frame_%04d.png`).
-    Build(build::BuildArgs),
+    Build(Box<build::BuildArgs>),
     /// Print a graph file's statistics (frames, sprites, edges, strongly connected share).
     Info(info::InfoArgs),
     /// Write the whole graph (nodes and edges) as JSON for other tools.
@@ -55,7 +55,7 @@ enum Command {
 pub fn run() -> Result<()> {
     match Cli::parse().command {
         Command::Synth(a) => synth::run(a),
-        Command::Build(a) => build::run(a),
+        Command::Build(a) => build::run(*a),
         Command::Info(a) => info::run(a),
         Command::Export(a) => export::run(a),
         Command::Sheet(a) => sheet::run(a),

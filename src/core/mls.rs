@@ -301,7 +301,7 @@ mod tests {
         // Output control points p; the source ones q are p rotated by 30° about (30, 40) and
         // shifted: every kind reproduces that motion exactly, everywhere.
         let p = square(Vec2::new(30.0, 40.0), 15.0);
-        let rot = Mat2::from_angle(0.5236);
+        let rot = Mat2::from_angle(std::f32::consts::FRAC_PI_6);
         let motion = |v: Vec2| rot * (v - Vec2::new(30.0, 40.0)) + Vec2::new(35.0, 38.0);
         let q: Vec<Vec2> = p.iter().map(|&v| motion(v)).collect();
         for kind in [Kind::Affine, Kind::Similarity, Kind::Rigid] {

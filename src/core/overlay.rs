@@ -6,7 +6,7 @@
 
 use crate::core::composite::Placement;
 use crate::core::format::GraphFile;
-use crate::core::traversal::{reachable, screen, Adjacency, HandleMode};
+use crate::core::traversal::{reachable, reachable_joint, screen, Adjacency, HandleMode};
 
 /// Green: feature points.
 pub const POINT: [f32; 4] = [0.1, 0.95, 0.2, 1.0];
@@ -111,8 +111,14 @@ pub fn shapes(g: &GraphFile, adj: &Adjacency, node: u32, pos: [f64; 2], scale: f
     }
     for h in handles.iter().filter(|h| h.mode != HandleMode::Off) {
         let colour = if h.mode == HandleMode::Fix { FIXED } else { MOVED };
-        if let Some(l) = h.joint.and_then(|j| lm.get(j)) {
-            out.push(Shape::Dot { at: screen(nd, [l[0], l[1]], pos, scale), radius: 4.0 * o.pixel, colour });
+        if let Some((j, l)) = h.joint.and_then(|j| lm.get(j).map(|l| (j, l))) {
+            let at = screen(nd, [l[0], l[1]], pos, scale);
+            out.push(Shape::Dot { at, radius: 4.0 * o.pixel, colour });
+            if o.show_transitions {
+                for to in reachable_joint(g, adj, node, Placement { position: pos, scale }, j, o.look_ahead, 24) {
+                    arrow(&mut out, at, to, TRANSITION, 5.0 * o.pixel);
+                }
+            }
         } else if let Some(p) = h.point.and_then(|k| pts.get(usize::from(k))) {
             let at = screen(nd, *p, pos, scale);
             out.push(Shape::Dot { at, radius: 4.0 * o.pixel, colour });
@@ -140,7 +146,8 @@ mod tests {
             g.nodes.push(Node { id: i, source_frame: i, mirrored: false, bbox: BBox { x: 0, y: 0, w: 10, h: 40 }, anchor: [5.0, 40.0] });
             g.sprites.push(SpriteImage { width: 10, height: 40, rgba: vec![255; 10 * 40 * 4] });
             let mut l: Vec<[f32; 3]> = (0..LANDMARKS).map(|j| [5.0, j as f32, 0.9]).collect();
-            l[15] = [2.0, 20.0, 0.9];
+            // The left wrist: at (2, 20) in sprite 0, raised to (2, 12) in sprite 1.
+            l[15] = [2.0, 20.0 - 8.0 * i as f32, 0.9];
             g.landmarks.push(l);
         }
         g.edges.push(Edge { from: 0, to: 1, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
@@ -157,5 +164,9 @@ mod tests {
         // Without show_points, no skeleton.
         let quiet = shapes(&file, &adj, 0, [50.0, 10.0], 2.0, &h, &OverlayOptions { show_points: false, ..o });
         assert!(!quiet.iter().any(|x| matches!(x, Shape::Line { .. })));
+        // With transitions shown, an arrow from the joint to where it is in the sprite reached.
+        let arrows = shapes(&file, &adj, 0, [50.0, 10.0], 2.0, &h, &OverlayOptions { show_transitions: true, ..o });
+        let to = screen(&file.nodes()[1], [2.0, 12.0], [50.0, 10.0], 2.0);
+        assert!(arrows.iter().any(|x| matches!(x, Shape::Line { from, to: t, colour } if *from == want && *t == to && *colour == TRANSITION)), "the joint's look-ahead arrow: {arrows:?}");
     }
 }

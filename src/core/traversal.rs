@@ -663,9 +663,26 @@ pub fn reversal_rate(path: &[Step]) -> f64 {
 /// 1. If `node` is not a node of `g`, or `adj` was not built from a graph of `g`'s size.
 #[must_use]
 pub fn reachable(g: &GraphFile, adj: &Adjacency, node: u32, at: Placement, id: u16, depth: usize, limit: usize) -> Vec<[f64; 2]> {
+    reach(g, adj, node, at, Some(id), depth, limit, &|n, s| s.ids[0].and_then(|k| g.points(n).get(usize::from(k)).copied()))
+}
+
+/// [`reachable`] for a handle bound to body landmark `joint`: where that joint is in each sprite
+/// reached (landmarks seen with presence above one half only).
+///
+/// # Panics
+/// As [`reachable`].
+#[must_use]
+pub fn reachable_joint(g: &GraphFile, adj: &Adjacency, node: u32, at: Placement, joint: usize, depth: usize, limit: usize) -> Vec<[f64; 2]> {
+    reach(g, adj, node, at, None, depth, limit, &|n, _| g.landmarks(n).get(joint).filter(|l| l[2] > 0.5).map(|l| [l[0], l[1]]))
+}
+
+/// Breadth-first over the edges from `node`, up to `depth` edges and `limit` positions: `at_node`
+/// says where the bound point or joint is (sprite pixels) in each newly reached node.
+#[allow(clippy::too_many_arguments)]
+fn reach(g: &GraphFile, adj: &Adjacency, node: u32, at: Placement, id: Option<u16>, depth: usize, limit: usize, at_node: &dyn Fn(u32, &State) -> Option<[f32; 2]>) -> Vec<[f64; 2]> {
     assert!(adj.fits(g), "the adjacency is not this graph's");
     let mut out = Vec::new();
-    let mut frontier = vec![State { node, prev: None, pos: at.position, scale: at.scale, ids: vec![Some(id)], cost: 0.0, jump: 0.0, since_turn: u32::MAX }];
+    let mut frontier = vec![State { node, prev: None, pos: at.position, scale: at.scale, ids: vec![id], cost: 0.0, jump: 0.0, since_turn: u32::MAX }];
     let mut seen = std::collections::HashSet::new();
     seen.insert(node);
     for _ in 0..depth {
@@ -676,12 +693,10 @@ pub fn reachable(g: &GraphFile, adj: &Adjacency, node: u32, at: Placement, id: u
                 if !seen.insert(n.node) {
                     continue;
                 }
-                if let Some(k) = n.ids[0] {
-                    if let Some(p) = g.points(n.node).get(usize::from(k)) {
-                        out.push(screen(&g.nodes()[n.node as usize], *p, n.pos, n.scale));
-                        if out.len() >= limit {
-                            return out;
-                        }
+                if let Some(p) = at_node(n.node, &n) {
+                    out.push(screen(&g.nodes()[n.node as usize], p, n.pos, n.scale));
+                    if out.len() >= limit {
+                        return out;
                     }
                 }
                 next.push(n);

@@ -255,7 +255,7 @@ impl Style {
         let compressed = pick(0.0, 1.0) < 0.5;
         // Acts between walks, in a random order; walks carry the actor to the other side and
         // back (both ways), and a pause now and then.
-        let mut acts = vec![Act::RaiseArm { right: pick(0.0, 1.0) < 0.5 }, Act::RaiseBoth, Act::Squat, Act::Punch, Act::Kick, Act::Pause];
+        let mut acts = [Act::RaiseArm { right: pick(0.0, 1.0) < 0.5 }, Act::RaiseBoth, Act::Squat, Act::Punch, Act::Kick, Act::Pause];
         for i in (1..acts.len()).rev() {
             let j = (pick(0.0, 1.0) * (i + 1) as f32) as usize;
             acts.swap(i, j.min(i));
@@ -727,7 +727,7 @@ mod tests {
         st.blur = 1.2;
         st.noise = 2.0;
         let soft = Actor::with_style(160, 120, 3, st).frame(10).rgb;
-        let grad = |v: &[u8]| v.windows(4).map(|w| (i32::from(w[3]) - i32::from(w[0])).abs() as u64).sum::<u64>();
+        let grad = |v: &[u8]| v.windows(4).map(|w| u64::from((i32::from(w[3]) - i32::from(w[0])).unsigned_abs())).sum::<u64>();
         assert!(grad(&soft) < grad(&sharp), "{} vs {}", grad(&soft), grad(&sharp));
     }
 
