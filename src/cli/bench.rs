@@ -28,6 +28,10 @@ pub enum Bench {
         /// Repetitions (medians are printed).
         #[arg(long, default_value_t = 30)]
         repeat: usize,
+        /// Also the temporal-jump figures of this graph: the source played back and a random
+        /// 300-frame route through it (crossovers cut, not morphed).
+        #[arg(long)]
+        graph: Option<PathBuf>,
     },
     /// Opening a graph file as the plugin opens it (read into memory and validated): ms and MiB/s.
     Open {
@@ -159,12 +163,19 @@ pub fn run(which: Bench) -> Result<()> {
         Bench::Segment(a) => segment(&a),
         Bench::Render { json, repeat } => render(json, repeat),
         Bench::Open { graph, repeat, json: j } => open(&graph, repeat, j),
-        Bench::Morph { json: j, repeat } => {
-            let b = spritegraph::tools::bench::morph::run(repeat);
+        Bench::Morph { json: j, repeat, graph } => {
+            let mut b = spritegraph::tools::bench::morph::run(repeat);
+            if let Some(p) = &graph {
+                b = spritegraph::tools::bench::morph::with_jumps(b, &spritegraph::storage::open_graph(p)?, 300);
+            }
             if j {
                 return json(&b);
             }
             println!("MLS warp (rigid), {}x{} sprite, {} control points, grid {} px, one thread, median of {}: plan {:.2} ms, warp {:.2} ms, both {:.2} ms", b.sprite_width, b.sprite_height, b.control_points, b.grid_step, b.repeat, b.plan_ms, b.warp_ms, b.plan_and_warp_ms);
+            let f = |v: Option<[f64; 2]>| v.map_or_else(|| "-".to_string(), |v| format!("colour {:.4}, silhouette change {:.4}", v[0], v[1]));
+            if graph.is_some() {
+                println!("temporal jump: source {}; route with cuts {}; at its crossovers {}", f(b.jump_source), f(b.jump_cut), f(b.jump_cut_at_crossovers));
+            }
             Ok(())
         }
     }

@@ -1,9 +1,81 @@
 //! `bench morph`: the cost of the moving-least-squares warp ([`crate::core::mls`]) on a
 //! 300×600 sprite with 40 control points, one thread (issue 13's `warp_ms`, goal ≤ 5 ms).
 
+use crate::core::format::GraphFile;
+use crate::core::graph::EdgeKind;
 use crate::core::mls::{grid_step, warp_rgba, Kind, Plan};
+use crate::core::traversal::{Path as Route, Step};
 use glam::Vec2;
 use serde::Serialize;
+
+/// The temporal jump between two consecutive output frames (defined in the README): the sprites
+/// `a` and `b` as placed on screen, compared pixel by pixel on a canvas of canonical units: the
+/// mean colour difference over the union of their silhouettes, Eq. (4)'s way (RGB in 0..1, a
+/// pixel outside one sprite counting as black, divided by `|A| + |B|`), and the silhouette change
+/// `1 − IoU`.
+#[must_use]
+pub fn jump(g: &GraphFile, a: &Step, b: &Step) -> Option<(f64, f64)> {
+    let px = |s: &Step, x: f64, y: f64| -> Option<[f32; 3]> {
+        let n = &g.nodes()[s.node as usize];
+        let sp = g.sprite(s.node).ok()?;
+        // Canonical (x right, y up) to sprite pixels: the inverse of `traversal::screen`.
+        let u = f64::from(n.anchor[0]) + (x - s.position[0]) / s.scale;
+        let v = f64::from(n.anchor[1]) - (y - s.position[1]) / s.scale;
+        if u < 0.0 || v < 0.0 || u >= f64::from(sp.width) || v >= f64::from(sp.height) {
+            return None;
+        }
+        let i = (v as usize * sp.width as usize + u as usize) * 4;
+        (sp.rgba[i + 3] >= 128).then(|| [f32::from(sp.rgba[i]) / 255.0, f32::from(sp.rgba[i + 1]) / 255.0, f32::from(sp.rgba[i + 2]) / 255.0])
+    };
+    let bounds = |s: &Step| {
+        let n = &g.nodes()[s.node as usize];
+        let (w, h) = (f64::from(n.bbox.w) * s.scale, f64::from(n.bbox.h) * s.scale);
+        let x0 = s.position[0] - f64::from(n.anchor[0]) * s.scale;
+        let y1 = s.position[1] + f64::from(n.anchor[1]) * s.scale;
+        [x0, y1 - h, x0 + w, y1]
+    };
+    let (ba, bb) = (bounds(a), bounds(b));
+    let (x0, y0, x1, y1) = (ba[0].min(bb[0]).floor(), ba[1].min(bb[1]).floor(), ba[2].max(bb[2]).ceil(), ba[3].max(bb[3]).ceil());
+    if !(x1 > x0 && y1 > y0) || (x1 - x0) * (y1 - y0) > 1e8 {
+        return None;
+    }
+    let (mut sum, mut na, mut nb, mut both) = (0.0f64, 0usize, 0usize, 0usize);
+    let mut y = y0 + 0.5;
+    while y < y1 {
+        let mut x = x0 + 0.5;
+        while x < x1 {
+            let (pa, pb) = (px(a, x, y), px(b, x, y));
+            if pa.is_some() || pb.is_some() {
+                let (p, q) = (pa.unwrap_or([0.0; 3]), pb.unwrap_or([0.0; 3]));
+                sum += f64::from(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt());
+                na += usize::from(pa.is_some());
+                nb += usize::from(pb.is_some());
+                both += usize::from(pa.is_some() && pb.is_some());
+            }
+            x += 1.0;
+        }
+        y += 1.0;
+    }
+    let union = (na + nb - both).max(1) as f64;
+    Some((sum / (na + nb).max(1) as f64, 1.0 - both as f64 / union))
+}
+
+/// The mean [`jump`] over a route's consecutive frames, and over those that cross a crossover
+/// edge only (`None` when it takes none).
+#[must_use]
+pub fn route_jump(g: &GraphFile, route: &Route) -> ((f64, f64), Option<(f64, f64)>) {
+    let (mut all, mut cross) = (Vec::new(), Vec::new());
+    for w in route.windows(2) {
+        if let Some(j) = jump(g, &w[0], &w[1]) {
+            all.push(j);
+            if w[1].edge.is_some_and(|e| g.edges()[e as usize].kind == EdgeKind::Crossover) {
+                cross.push(j);
+            }
+        }
+    }
+    let mean = |v: &[(f64, f64)]| (v.iter().map(|j| j.0).sum::<f64>() / v.len().max(1) as f64, v.iter().map(|j| j.1).sum::<f64>() / v.len().max(1) as f64);
+    (mean(&all), (!cross.is_empty()).then(|| mean(&cross)))
+}
 
 /// `bench morph --json`.
 #[derive(Debug, Clone, Serialize)]
@@ -26,6 +98,48 @@ pub struct MorphBench {
     pub plan_and_warp_ms: f64,
     /// Repetitions.
     pub repeat: usize,
+    /// With `--graph`: the temporal jump (colour, silhouette change) of the source played back.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jump_source: Option<[f64; 2]>,
+    /// The same over a performance without morphing (a random route with crossovers, as
+    /// `bench search --reachable` draws it), all frames.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jump_cut: Option<[f64; 2]>,
+    /// The same at its crossover frames only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jump_cut_at_crossovers: Option<[f64; 2]>,
+}
+
+/// Adds the temporal-jump figures of `g` to `b`: the source (its original sprites in frame order,
+/// placed along their sequential edges) and a random route of `frames` frames from the first
+/// original sprite with points.
+#[must_use]
+pub fn with_jumps(mut b: MorphBench, g: &GraphFile, frames: usize) -> MorphBench {
+    use crate::core::traversal::{replay, Adjacency, Start};
+    let adj = Adjacency::new(g);
+    let Some(first) = g.nodes().iter().filter(|n| !n.mirrored).min_by_key(|n| n.source_frame) else { return b };
+    let start = Start { node: first.id, position: [0.0, 0.0], scale: 1.0 };
+    // The source: forward sequential edges from the first sprite as far as they go.
+    let mut edges = Vec::new();
+    let mut node = first.id;
+    while let Some(&e) = adj.out(node).iter().find(|&&e| {
+        let ed = g.edges()[e as usize];
+        let (a, c) = (&g.nodes()[ed.from as usize], &g.nodes()[ed.to as usize]);
+        ed.kind == EdgeKind::Sequential && c.source_frame == a.source_frame + 1 && !c.mirrored
+    }) {
+        edges.push(e);
+        node = g.edges()[e as usize].to;
+    }
+    if let Some(src) = replay(g, &adj, &start, &[], &edges) {
+        let (j, _) = route_jump(g, &src);
+        b.jump_source = Some([j.0, j.1]);
+    }
+    if let Some(route) = crate::tools::bench::search::random_route(g, &adj, first.id, frames, 0x7EAC).and_then(|r| replay(g, &adj, &start, &[], &r)) {
+        let (j, x) = route_jump(g, &route);
+        b.jump_cut = Some([j.0, j.1]);
+        b.jump_cut_at_crossovers = x.map(|x| [x.0, x.1]);
+    }
+    b
 }
 
 /// Runs the benchmark `repeat` times and reports medians.
@@ -56,5 +170,24 @@ pub fn run(repeat: usize) -> MorphBench {
     let plan = Plan::new(Kind::Rigid, &p, w, h, step);
     let plan_ms = median((0..repeat.max(1)).map(|_| time(&|| drop(std::hint::black_box(Plan::new(Kind::Rigid, &p, w, h, step))))).collect());
     let warp_ms = median((0..repeat.max(1)).map(|_| time(&|| drop(std::hint::black_box(warp_rgba(&src, w, h, &plan, &q))))).collect());
-    MorphBench { sprite_width: w, sprite_height: h, control_points: n, grid_step: step, plan_ms, warp_ms, plan_and_warp_ms: plan_ms + warp_ms, repeat: repeat.max(1) }
+    MorphBench { sprite_width: w, sprite_height: h, control_points: n, grid_step: step, plan_ms, warp_ms, plan_and_warp_ms: plan_ms + warp_ms, repeat: repeat.max(1), jump_source: None, jump_cut: None, jump_cut_at_crossovers: None }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    #[test]
+    fn the_jump_is_zero_for_the_same_placement_and_grows_with_a_shift() {
+        let g = GraphFile::from_bytes(Arc::new(crate::core::format::to_bytes(&crate::core::format::tests::sample(4)).unwrap())).unwrap();
+        let at = |node: u32, x: f64| Step { node, position: [x, 0.0], scale: 1.0, edge: None };
+        let (c, s) = jump(&g, &at(1, 0.0), &at(1, 0.0)).unwrap();
+        assert!(c.abs() < 1e-12 && s.abs() < 1e-12, "{c} {s}");
+        let (c1, s1) = jump(&g, &at(1, 0.0), &at(1, 2.0)).unwrap();
+        let (c2, s2) = jump(&g, &at(1, 0.0), &at(1, 6.0)).unwrap();
+        assert!(s1 > 0.0 && s2 > s1 && c2 >= c1, "{s1} {s2} {c1} {c2}");
+        // Far apart: no overlap at all, silhouette change 1.
+        assert!((jump(&g, &at(1, 0.0), &at(1, 1000.0)).unwrap().1 - 1.0).abs() < 1e-12);
+    }
 }

@@ -72,13 +72,18 @@ pub struct Reachable {
 pub const REACHABLE_FRAMES: usize = 100;
 
 /// A random route from `start`: mostly playing the source on, taking a crossover edge where one
-/// leaves (one in five times), never turning straight back. `None` if it gets stuck.
-fn random_route(g: &GraphFile, adj: &Adjacency, start: u32, frames: usize, seed: u64) -> Option<Vec<u32>> {
+/// leaves (one in five times), turning straight back only at a dead end. `None` if a node has no
+/// edge out at all.
+pub fn random_route(g: &GraphFile, adj: &Adjacency, start: u32, frames: usize, seed: u64) -> Option<Vec<u32>> {
     let mut rng = crate::tools::synth::Rng::new(seed);
     let (mut node, mut prev) = (start, None);
     let mut route = Vec::with_capacity(frames);
     for _ in 1..frames {
-        let out: Vec<u32> = adj.out(node).iter().copied().filter(|&e| Some(g.edges()[e as usize].to) != prev).collect();
+        let mut out: Vec<u32> = adj.out(node).iter().copied().filter(|&e| Some(g.edges()[e as usize].to) != prev).collect();
+        if out.is_empty() {
+            // A dead end but for the way back (the clip's last frame): turn round.
+            out = adj.out(node).to_vec();
+        }
         let on = |e: &u32| {
             let ed = g.edges()[*e as usize];
             let (a, b) = (&g.nodes()[ed.from as usize], &g.nodes()[ed.to as usize]);
