@@ -41,6 +41,7 @@ fn handles(graph: &std::path::Path) -> HandlesFile {
         frames: 40,
         look_ahead: 7,
         search: spritegraph::core::handles::SearchSpec::Greedy,
+        morph_frames: 3,
         handles: hs.iter().map(|h| spritegraph::core::handles::HandleSpec { mode: spritegraph::core::handles::ModeSpec::Move, point: h.point, joint: None, keys: keys(h) }).collect(),
     }
 }
@@ -55,6 +56,7 @@ fn setup(hf: &HandlesFile, graph: &std::path::Path, burn_in: bool) -> (ofx_testh
     p.set_param(&inst, "startScale", None, PValue::Num(vec![hf.start_scale]));
     p.set_param(&inst, "spriteColour", None, PValue::Num(vec![1.0]));
     p.set_param(&inst, "burnIn", None, PValue::Num(vec![f64::from(u8::from(burn_in))]));
+    p.set_param(&inst, "morphFrames", None, PValue::Num(vec![hf.morph_frames as f64]));
     for (i, h) in hf.handles.iter().enumerate() {
         let n = i + 1;
         p.set_param(&inst, &format!("handle{n}Mode"), None, PValue::Num(vec![1.0]));
@@ -77,11 +79,12 @@ fn built_graph() -> std::path::PathBuf {
 fn describes_the_synthesis_parameters_on_pages() {
     let (_h, p) = loaded(HostConfig::default(), CTX);
     let names = p.param_names(CTX);
-    for n in ["startFrame", "lookAhead", "search", "showPoints", "showTransitions", "burnIn", "handle1Mode", "handle1Point", "handle1Position", "handle4Position"] {
+    for n in ["startFrame", "lookAhead", "morphFrames", "search", "showPoints", "showTransitions", "burnIn", "handle1Mode", "handle1Point", "handle1Position", "handle4Position"] {
         assert!(names.iter().any(|x| x == n), "{n} missing");
     }
     let la = p.param_props(CTX, "lookAhead").unwrap();
     assert_eq!(la.get_int("OfxParamPropDefault", 0), Some(7));
+    assert_eq!(p.param_props(CTX, "morphFrames").unwrap().get_int("OfxParamPropDefault", 0), Some(0));
     assert_eq!(p.param_props(CTX, "search").unwrap().get_strs("OfxParamPropChoiceOption"), ["greedy", "global"]);
     assert_eq!(p.param_props(CTX, "handle2Mode").unwrap().get_strs("OfxParamPropChoiceOption"), ["Off", "Move", "Fix"]);
     let pos = p.param_props(CTX, "handle3Position").unwrap();
@@ -152,15 +155,45 @@ fn random_order_on_eight_threads_is_bit_identical_and_matches_the_host_free_rend
     // The host-free renderer (same core) gives the same pixels.
     let g = spritegraph::storage::open_graph(&graph).unwrap();
     let (start, hs, search, n) = hf.traversal();
-    let path = spritegraph::core::traversal::solve(&g, &spritegraph::core::traversal::Adjacency::new(&g), &start, &hs, n, &search);
+    let adj = spritegraph::core::traversal::Adjacency::new(&g);
+    let path = spritegraph::core::traversal::solve(&g, &adj, &start, &hs, n, &search);
     let bg: Vec<u8> = [GREY[0], GREY[1], GREY[2]].map(|v| (v * 255.0).round() as u8).repeat((W * H) as usize);
     for t in [0i64, 7, 19, 33] {
         let (node, placement) = spritegraph::core::performance::step_at(&path, &start, 0, t);
-        let top_down = spritegraph::core::performance::render_rgb(&g, node, placement, &bg, W as usize, H as usize, None).unwrap();
+        let morph = spritegraph::core::performance::morph_at(&g, &adj, &path, 0, t, hf.morph_frames).unwrap();
+        let top_down = spritegraph::core::performance::render_rgb(&g, node, placement, morph.as_ref(), &bg, W as usize, H as usize, None).unwrap();
         let row = (W * 3) as usize;
         let y_up: Vec<u8> = top_down.chunks(row).rev().flatten().copied().collect();
         assert!(y_up == sequential[t as usize], "frame {t}: plugin and host-free render differ");
     }
+}
+
+#[test]
+fn morph_frames_change_exactly_the_frames_after_a_crossover() {
+    // The same performance with morphFrames 0 (cut) and 3: the frames that differ are the three
+    // after each crossover the solved path takes, no others (global search, which crosses over on
+    // this track).
+    let graph = built_graph();
+    let mut hf = handles(&graph);
+    hf.search = spritegraph::core::handles::SearchSpec::Global;
+    let (_h, p, inst) = setup(&hf, &graph, false);
+    p.set_param(&inst, "search", None, PValue::Num(vec![1.0]));
+    let frames = |morph: f64| -> Vec<Vec<u8>> {
+        p.set_param(&inst, "morphFrames", None, PValue::Num(vec![morph]));
+        (0..40).map(|t| p.render(&inst, &RenderRequest::full(f64::from(t), W, H, Depth::Byte, Comps::Rgb)).1.data).collect()
+    };
+    let (cut, morphed) = (frames(0.0), frames(3.0));
+    let differ: Vec<usize> = (0..40).filter(|&t| cut[t] != morphed[t]).collect();
+    let g = spritegraph::storage::open_graph(&graph).unwrap();
+    let (start, hs, search, n) = hf.traversal();
+    let adj = spritegraph::core::traversal::Adjacency::new(&g);
+    let path = spritegraph::core::traversal::solve(&g, &adj, &start, &hs, n, &search);
+    let crossings: Vec<usize> = (1..path.len()).filter(|&k| path[k].edge.is_some_and(|e| g.edges()[e as usize].kind == spritegraph::EdgeKind::Crossover)).collect();
+    let window: Vec<usize> = (0..40).filter(|&t| (0..path.len()).contains(&t) && spritegraph::core::morph::morphed(&g, &adj, &path, t, 3).unwrap().is_some()).collect();
+    eprintln!("crossovers at {crossings:?}; morphed frames {window:?}; frames that differ {differ:?}");
+    assert!(!crossings.is_empty(), "the track crosses over");
+    assert_eq!(differ, window);
+    assert!(window.iter().all(|&t| crossings.iter().any(|&c| t >= c && t < c + 3)));
 }
 
 #[test]

@@ -174,7 +174,9 @@ pub fn run(which: Bench) -> Result<()> {
             println!("MLS warp (rigid), {}x{} sprite, {} control points, grid {} px, one thread, median of {}: plan {:.2} ms, warp {:.2} ms, both {:.2} ms", b.sprite_width, b.sprite_height, b.control_points, b.grid_step, b.repeat, b.plan_ms, b.warp_ms, b.plan_and_warp_ms);
             let f = |v: Option<[f64; 2]>| v.map_or_else(|| "-".to_string(), |v| format!("colour {:.4}, silhouette change {:.4}", v[0], v[1]));
             if graph.is_some() {
-                println!("temporal jump: source {}; route with cuts {}; at its crossovers {}", f(b.jump_source), f(b.jump_cut), f(b.jump_cut_at_crossovers));
+                println!("temporal jump: source {}", f(b.jump_source));
+                println!("  route, cut:           {}; the 3 frames after its crossovers {}", f(b.jump_cut), f(b.jump_cut_at_crossovers));
+                println!("  route, morphFrames 3: {}; the 3 frames after its crossovers {}", f(b.jump_morph), f(b.jump_morph_at_crossovers));
             }
             Ok(())
         }

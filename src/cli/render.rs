@@ -84,7 +84,8 @@ pub fn run(a: RenderArgs) -> Result<()> {
         // A still colour background has one frame; its frame number is the output's.
         let back_frame = if backgrounds.len() == 1 { t } else { back as i64 };
         let lines = spritegraph::core::burnin::lines(nd.source_frame, nd.mirrored, back_frame);
-        let frame = spritegraph::core::performance::render_rgb(&g, node, placement, &backgrounds[back], w, h, a.burn_in.then_some(&lines[..]))?;
+        let morph = spritegraph::core::performance::morph_at(&g, &adjacency, &path, i64::from(hf.start_frame), t, hf.morph_frames.min(12))?;
+        let frame = spritegraph::core::performance::render_rgb(&g, node, placement, morph.as_ref(), &backgrounds[back], w, h, a.burn_in.then_some(&lines[..]))?;
         if let Some(d) = &a.frames {
             let img = image::RgbImage::from_raw(w as u32, h as u32, frame.clone()).context("frame size")?;
             img.save(d.join(format!("frame_{t:04}.png")))?;

@@ -73,6 +73,11 @@ fn default_look_ahead() -> usize {
     7
 }
 
+/// The plugin's `morphFrames` default (cut: see the README's temporal-jump figures).
+fn default_morph_frames() -> usize {
+    0
+}
+
 /// The whole file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HandlesFile {
@@ -94,6 +99,10 @@ pub struct HandlesFile {
     /// Greedy or global.
     #[serde(default)]
     pub search: SearchSpec,
+    /// Frames after each crossover that morph the sprite left into the sprite entered (0 cuts),
+    /// as the plugin's `morphFrames`.
+    #[serde(default = "default_morph_frames")]
+    pub morph_frames: usize,
     /// Up to any number of handles.
     #[serde(default)]
     pub handles: Vec<HandleSpec>,

@@ -11,6 +11,8 @@
 //! - [`performance`]: frame *t* of a solved path, placed by Sec. III-C, rendered host-free.
 //! - [`mls`]: moving-least-squares image deformation (Schaefer et al. 2006), the warp of Sec. V's
 //!   morphs: rigid, similarity or affine, evaluated on a grid.
+//! - [`morph`]: the frames after a crossover blended from the sprite left to the sprite entered,
+//!   both MLS-warped towards interpolated correspondences (`morphFrames`).
 //! - [`composite`]: placing a sprite by position and scale and compositing it over a background.
 //! - [`colour`]: sRGB ↔ linear transfer functions.
 //! - [`pixels`]: strided image views in 8-bit, 16-bit and float, the currency between front ends
@@ -32,6 +34,7 @@ pub mod graph;
 pub mod handles;
 pub mod mirror;
 pub mod mls;
+pub mod morph;
 pub mod overlay;
 pub mod params;
 pub mod performance;

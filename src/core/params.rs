@@ -87,6 +87,9 @@ pub const SPRITE_COLOUR: &str = "spriteColour";
 pub const START_FRAME: &str = "startFrame";
 /// `lookAhead`: the paper's L.
 pub const LOOK_AHEAD: &str = "lookAhead";
+/// `morphFrames`: frames after each crossover on the path that blend the sprite left into the
+/// sprite entered (MLS-warped, Sec. V); 0 cuts.
+pub const MORPH_FRAMES: &str = "morphFrames";
 /// `search`: greedy (Eq. 6) or global.
 pub const SEARCH: &str = "search";
 /// `showPoints`: draw feature points in the viewer.
@@ -134,6 +137,7 @@ pub const PARAMS: &[ParamSpec] = &[
     ParamSpec { name: SPRITE_COLOUR, label: "Sprite colour", hint: "sRGB to linear: decode the filmed colours for a linear working space (Natron). As filmed: pass them through (Resolve, display-referred hosts).", kind: ParamKindSpec::Choice { options: SPRITE_COLOUR_OPTIONS, default: 0 }, animates: false, page: CONTROLS },
     ParamSpec { name: START_FRAME, label: "Start frame", hint: "The frame the performance starts on; before it the start sprite is held.", kind: ParamKindSpec::Int { default: 0, range: (-100_000, 1_000_000), display: (0, 1000) }, animates: false, page: CONTROLS },
     ParamSpec { name: LOOK_AHEAD, label: "Look-ahead", hint: "Edges the greedy search judges ahead (the paper's L).", kind: ParamKindSpec::Int { default: 7, range: (1, 64), display: (1, 16) }, animates: false, page: CONTROLS },
+    ParamSpec { name: MORPH_FRAMES, label: "Morph frames", hint: "Frames after each crossover that blend the sprite left into the sprite entered, both warped by moving least squares towards their carried feature points (0: cut, the default).", kind: ParamKindSpec::Int { default: 0, range: (0, 12), display: (0, 8) }, animates: false, page: CONTROLS },
     ParamSpec { name: SEARCH, label: "Search", hint: "greedy: the paper's Eq. 6 walk, frame by frame. global: the whole handle track at once (better, slower).", kind: ParamKindSpec::Choice { options: SEARCH_OPTIONS, default: 0 }, animates: false, page: CONTROLS },
     ParamSpec { name: SHOW_POINTS, label: "Show points", hint: "Draw the current sprite's feature points in the viewer.", kind: ParamKindSpec::Bool { default: true }, animates: false, page: CONTROLS },
     ParamSpec { name: SHOW_TRANSITIONS, label: "Show transitions", hint: "Draw where each bound point goes in the sprites reachable within the look-ahead.", kind: ParamKindSpec::Bool { default: true }, animates: false, page: CONTROLS },

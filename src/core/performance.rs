@@ -21,6 +21,19 @@ pub fn step_at(path: &[Step], start: &Start, start_frame: i64, t: i64) -> (u32, 
     (s.node, Placement { position: s.position, scale: s.scale })
 }
 
+/// The morphed sprite of frame `t` (see [`crate::core::morph`]) of a path that starts on
+/// `start_frame`, with the same step index [`step_at`] takes; `None` where the plain sprite shows.
+///
+/// # Errors
+/// A damaged sprite.
+pub fn morph_at(g: &GraphFile, adj: &crate::core::traversal::Adjacency, path: &[Step], start_frame: i64, t: i64, frames: usize) -> Result<Option<crate::core::graph::SpriteImage>, FormatError> {
+    let k = t - start_frame;
+    if k < 0 || path.is_empty() {
+        return Ok(None);
+    }
+    crate::core::morph::morphed(g, adj, path, (k as usize).min(path.len() - 1), frames)
+}
+
 /// Why a frame could not be rendered.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
@@ -49,12 +62,14 @@ fn rgb_layout(w: usize, h: usize) -> Layout {
     Layout { x1: 0, y1: 0, width: w, height: h, channels: Channels::Rgb, depth: Depth::U8, row_stride: -((w * 3) as isize), origin: (h.saturating_sub(1)) * w * 3 }
 }
 
-/// Renders node `node` placed by `placement` over a top-down RGB8 `background` (`w × h`, as
-/// filmed), optionally with the burn-in lines; returns the top-down RGB8 frame.
+/// Renders node `node` placed by `placement` (its pixels replaced by `morph` when given, see
+/// [`morph_at`]) over a top-down RGB8 `background` (`w × h`, as filmed), optionally with the
+/// burn-in lines; returns the top-down RGB8 frame.
 ///
 /// # Errors
 /// [`RenderError`].
-pub fn render_rgb(g: &GraphFile, node: u32, placement: Placement, background: &[u8], w: usize, h: usize, burn_in: Option<&[String]>) -> Result<Vec<u8>, RenderError> {
+#[allow(clippy::too_many_arguments)]
+pub fn render_rgb(g: &GraphFile, node: u32, placement: Placement, morph: Option<&crate::core::graph::SpriteImage>, background: &[u8], w: usize, h: usize, burn_in: Option<&[String]>) -> Result<Vec<u8>, RenderError> {
     if background.len() != w * h * 3 {
         return Err(RenderError::Background { got: background.len(), want: w * h * 3, w, h });
     }
@@ -62,7 +77,10 @@ pub fn render_rgb(g: &GraphFile, node: u32, placement: Placement, background: &[
     let bg = ImageRef::new(l, background).map_err(|_| RenderError::Background { got: background.len(), want: w * h * 3, w, h })?;
     let mut out = vec![0u8; w * h * 3];
     let mut img = ImageMut::new(l, &mut out).map_err(|_| RenderError::Background { got: background.len(), want: w * h * 3, w, h })?;
-    let sprite = g.sprite(node)?;
+    let sprite = match morph {
+        Some(m) => crate::core::format::SpriteRef { width: m.width, height: m.height, rgba: &m.rgba },
+        None => g.sprite(node)?,
+    };
     let anchor = g.nodes()[node as usize].anchor;
     let job = Job { sprite: Some(PlacedSprite { sprite, anchor, placement }), geometry: Geometry::IDENTITY, colour: ColourMode::AsFilmed, background_premultiplied: true };
     composite(&job, Some(&bg), &mut img, PixelRect { x1: 0, y1: 0, x2: w as i32, y2: h as i32 })?;

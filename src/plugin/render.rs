@@ -263,10 +263,18 @@ pub(crate) fn action_render(args: ActionArgs) -> Result<()> {
     };
     let premultiplied = !matches!(&sl, Some((_, Some(p))) if p.as_str() == names::IMAGE_UN_PRE_MULTIPLIED.to_str().unwrap_or_default());
 
+    // Within `morphFrames` after a crossover on the path, the sprite shown is the morph (Sec. V).
+    let morph = match &scene {
+        Some(Scene { graph, values, path: Some((path, k)), .. }) if values.morph_frames > 0 => crate::core::morph::morphed(&graph.file, &graph.adjacency, path, *k, values.morph_frames.clamp(0, 12) as usize).map_err(|_| Status::FAILED)?,
+        _ => None,
+    };
     let placed = match &scene {
         Some(s) => {
             let node = s.graph.file.nodes()[s.node as usize];
-            let sprite = s.graph.file.sprite(s.node).map_err(|_| Status::FAILED)?;
+            let sprite = match &morph {
+                Some(m) => crate::core::format::SpriteRef { width: m.width, height: m.height, rgba: &m.rgba },
+                None => s.graph.file.sprite(s.node).map_err(|_| Status::FAILED)?,
+            };
             Some(PlacedSprite { sprite, anchor: node.anchor, placement: s.placement })
         }
         None => None,

@@ -15,9 +15,19 @@ use serde::Serialize;
 /// `1 − IoU`.
 #[must_use]
 pub fn jump(g: &GraphFile, a: &Step, b: &Step) -> Option<(f64, f64)> {
+    jump_shown(g, a, None, b, None)
+}
+
+/// [`jump`] with either sprite's pixels replaced (a morphed sprite, in its node's pixel grid).
+#[must_use]
+pub fn jump_shown(g: &GraphFile, a: &Step, a_img: Option<&crate::core::graph::SpriteImage>, b: &Step, b_img: Option<&crate::core::graph::SpriteImage>) -> Option<(f64, f64)> {
+    let (spa, spb) = (g.sprite(a.node).ok()?, g.sprite(b.node).ok()?);
+    let view = |plain: crate::core::format::SpriteRef<'_>, img: Option<&crate::core::graph::SpriteImage>| img.map_or((plain.width, plain.height, plain.rgba.to_vec()), |m| (m.width, m.height, m.rgba.clone()));
+    let (va, vb) = (view(spa, a_img), view(spb, b_img));
     let px = |s: &Step, x: f64, y: f64| -> Option<[f32; 3]> {
         let n = &g.nodes()[s.node as usize];
-        let sp = g.sprite(s.node).ok()?;
+        let v = if std::ptr::eq(s, a) { &va } else { &vb };
+        let sp = crate::core::format::SpriteRef { width: v.0, height: v.1, rgba: &v.2 };
         // Canonical (x right, y up) to sprite pixels: the inverse of `traversal::screen`.
         let u = f64::from(n.anchor[0]) + (x - s.position[0]) / s.scale;
         let v = f64::from(n.anchor[1]) - (y - s.position[1]) / s.scale;
@@ -60,15 +70,18 @@ pub fn jump(g: &GraphFile, a: &Step, b: &Step) -> Option<(f64, f64)> {
     Some((sum / (na + nb).max(1) as f64, 1.0 - both as f64 / union))
 }
 
-/// The mean [`jump`] over a route's consecutive frames, and over those that cross a crossover
-/// edge only (`None` when it takes none).
+/// The mean [`jump`] over a route's consecutive frames, and over the frames within three after a
+/// crossover edge only (`None` when it takes none); with `morph` frames, each frame shows what
+/// the plugin shows with `morphFrames` set to it ([`crate::core::morph`]).
 #[must_use]
-pub fn route_jump(g: &GraphFile, route: &Route) -> ((f64, f64), Option<(f64, f64)>) {
+pub fn route_jump(g: &GraphFile, adj: &crate::core::traversal::Adjacency, route: &Route, morph: usize) -> ((f64, f64), Option<(f64, f64)>) {
+    let shown: Vec<Option<crate::core::graph::SpriteImage>> = (0..route.len()).map(|k| crate::core::morph::morphed(g, adj, route, k, morph).ok().flatten()).collect();
+    let crossed = |k: usize| route[k].edge.is_some_and(|e| g.edges()[e as usize].kind == EdgeKind::Crossover);
     let (mut all, mut cross) = (Vec::new(), Vec::new());
-    for w in route.windows(2) {
-        if let Some(j) = jump(g, &w[0], &w[1]) {
+    for k in 1..route.len() {
+        if let Some(j) = jump_shown(g, &route[k - 1], shown[k - 1].as_ref(), &route[k], shown[k].as_ref()) {
             all.push(j);
-            if w[1].edge.is_some_and(|e| g.edges()[e as usize].kind == EdgeKind::Crossover) {
+            if (k.saturating_sub(2)..=k).any(|i| i >= 1 && crossed(i)) {
                 cross.push(j);
             }
         }
@@ -105,9 +118,15 @@ pub struct MorphBench {
     /// `bench search --reachable` draws it), all frames.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jump_cut: Option<[f64; 2]>,
-    /// The same at its crossover frames only.
+    /// The same over the three frames after each crossover only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jump_cut_at_crossovers: Option<[f64; 2]>,
+    /// The same route with `morphFrames` 3, all frames.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jump_morph: Option<[f64; 2]>,
+    /// The same over the three frames after each crossover only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jump_morph_at_crossovers: Option<[f64; 2]>,
 }
 
 /// Adds the temporal-jump figures of `g` to `b`: the source (its original sprites in frame order,
@@ -131,13 +150,16 @@ pub fn with_jumps(mut b: MorphBench, g: &GraphFile, frames: usize) -> MorphBench
         node = g.edges()[e as usize].to;
     }
     if let Some(src) = replay(g, &adj, &start, &[], &edges) {
-        let (j, _) = route_jump(g, &src);
+        let (j, _) = route_jump(g, &adj, &src, 0);
         b.jump_source = Some([j.0, j.1]);
     }
     if let Some(route) = crate::tools::bench::search::random_route(g, &adj, first.id, frames, 0x7EAC).and_then(|r| replay(g, &adj, &start, &[], &r)) {
-        let (j, x) = route_jump(g, &route);
+        let (j, x) = route_jump(g, &adj, &route, 0);
         b.jump_cut = Some([j.0, j.1]);
         b.jump_cut_at_crossovers = x.map(|x| [x.0, x.1]);
+        let (j, x) = route_jump(g, &adj, &route, 3);
+        b.jump_morph = Some([j.0, j.1]);
+        b.jump_morph_at_crossovers = x.map(|x| [x.0, x.1]);
     }
     b
 }
@@ -170,7 +192,7 @@ pub fn run(repeat: usize) -> MorphBench {
     let plan = Plan::new(Kind::Rigid, &p, w, h, step);
     let plan_ms = median((0..repeat.max(1)).map(|_| time(&|| drop(std::hint::black_box(Plan::new(Kind::Rigid, &p, w, h, step))))).collect());
     let warp_ms = median((0..repeat.max(1)).map(|_| time(&|| drop(std::hint::black_box(warp_rgba(&src, w, h, &plan, &q))))).collect());
-    MorphBench { sprite_width: w, sprite_height: h, control_points: n, grid_step: step, plan_ms, warp_ms, plan_and_warp_ms: plan_ms + warp_ms, repeat: repeat.max(1), jump_source: None, jump_cut: None, jump_cut_at_crossovers: None }
+    MorphBench { sprite_width: w, sprite_height: h, control_points: n, grid_step: step, plan_ms, warp_ms, plan_and_warp_ms: plan_ms + warp_ms, repeat: repeat.max(1), jump_source: None, jump_cut: None, jump_cut_at_crossovers: None, jump_morph: None, jump_morph_at_crossovers: None }
 }
 
 #[cfg(test)]
