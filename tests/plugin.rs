@@ -296,25 +296,36 @@ fn bad_graph_files_give_background_and_a_persistent_message_until_fixed() {
     assert!(out.data != background([0, 0, W, H], Depth::Byte, Comps::Rgba, 2.0).data, "sprite drawn");
 }
 
-#[test]
-fn rebuilt_file_is_picked_up_and_reload_rereads() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = write_graph(dir.path());
+/// An instance on the test graph written into `dir`, holding the start sprite (before
+/// `startFrame`, a static composite), and the request that renders it.
+fn holding_the_start_sprite(dir: &std::path::Path) -> (ofx_testhost::Host, ofx_testhost::Plugin, ofx_testhost::Instance, std::path::PathBuf, RenderRequest) {
+    let path = write_graph(dir);
     let (host, p) = loaded(HostConfig::default(), FILTER);
     let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
     p.set_param(&inst, "graphFile", None, path_value(&path));
-    // Before startFrame the start sprite is held at the start placement (a static composite).
     p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
     p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
-    let req = RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba);
-    let first = p.render(&inst, &req).1;
-    // Rewrite the file with other sprite colours (the writer renames a new file into place).
+    (host, p, inst, path, RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba))
+}
+
+/// The test graph with channel `c` of every sprite inverted.
+fn recoloured(c: usize) -> spritegraph::MotionGraph {
     let mut g = graph();
     for s in &mut g.sprites {
         for px in s.rgba.chunks_exact_mut(4) {
-            px[0] = 255 - px[0];
+            px[c] = 255 - px[c];
         }
     }
+    g
+}
+
+#[test]
+fn rebuilt_file_is_picked_up_and_reload_rereads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_host, p, inst, path, req) = holding_the_start_sprite(dir.path());
+    let first = p.render(&inst, &req).1;
+    // Rewrite the file with other sprite colours (the writer renames a new file into place).
+    let g = recoloured(0);
     spritegraph::core::format::write_file(&g, &path).unwrap();
     let second = p.render(&inst, &req).1;
     assert!(first.data != second.data, "a rebuilt file is noticed by its identity");
@@ -329,22 +340,11 @@ fn a_graph_file_rewritten_truncated_or_deleted_in_place_never_faults() {
     // plugin holds its own copy of what it read, so nothing can fault; a change of identity is
     // noticed and the file read again: new pixels, or the background with a message naming it.
     let dir = tempfile::tempdir().unwrap();
-    let path = write_graph(dir.path());
-    let (host, p) = loaded(HostConfig::default(), FILTER);
-    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
-    p.set_param(&inst, "graphFile", None, path_value(&path));
-    p.set_param(&inst, "startFrame", None, PValue::Num(vec![1000.0]));
-    p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
-    let req = RenderRequest::full(0.0, W, H, Depth::Byte, Comps::Rgba);
+    let (_host, p, inst, path, req) = holding_the_start_sprite(dir.path());
     let (st, first) = p.render(&inst, &req);
     assert_eq!(st, OK);
     // Rewritten in place: other sprite colours, the same inode.
-    let mut g = graph();
-    for s in &mut g.sprites {
-        for px in s.rgba.chunks_exact_mut(4) {
-            px[1] = 255 - px[1];
-        }
-    }
+    let g = recoloured(1);
     std::thread::sleep(std::time::Duration::from_millis(20));
     std::fs::OpenOptions::new().write(true).truncate(true).open(&path).unwrap();
     std::fs::write(&path, spritegraph::core::format::to_bytes(&g).unwrap()).unwrap();
