@@ -271,6 +271,9 @@ fn search(a: SearchArgs) -> Result<()> {
     println!("points lost          greedy {:.3}      global {:.3}", b.greedy_lost_share, b.global_lost_share);
     println!("solve {} frames, {} handles, L = 7: greedy {:.1} ms   global {:.1} ms", b.speed_frames, b.speed_handles, b.greedy_solve_ms, b.global_solve_ms);
     println!("adjacency and carry table, built once per graph: {:.1} ms", b.adjacency_ms);
+    if let Some(m) = b.global_solve_peak_mib {
+        println!("global solve of the long track: {m:.1} MiB added to the peak resident memory");
+    }
     for r in &b.reachable {
         println!("reachable track, a key every {:>2} frames: mean error greedy {:.2} px, global {:.2} px; sprite agreement greedy {:.3}, global {:.3}", r.key_every, r.greedy_mean_px, r.global_mean_px, r.greedy_node_agreement, r.global_node_agreement);
     }

@@ -27,6 +27,9 @@ pub struct SearchBench {
     pub adjacency_ms: f64,
     /// Solve time of the global search on the long track, ms.
     pub global_solve_ms: f64,
+    /// What the global search on the long track adds to the process's peak resident memory, MiB
+    /// (Linux; `None` elsewhere). Its bound: it keeps `frames × max(24 × beam, 32)` states.
+    pub global_solve_peak_mib: Option<f64>,
     /// Frames of the long track.
     pub speed_frames: usize,
     /// Handles of the long track.
@@ -218,7 +221,9 @@ pub fn run(graph: Option<PathBuf>, frames: usize, speed_frames: usize, with_reac
     let (bp, _) = run(true, &handles, frames);
     let long = long_track(&g, &start, &handles, speed_frames);
     let (_, greedy_solve_ms) = run(false, &long, speed_frames);
+    let before = (super::segment::reset_peak_memory().then(super::segment::resident_mib)).flatten();
     let (_, global_solve_ms) = run(true, &long, speed_frames);
+    let global_solve_peak_mib = before.and_then(|b| Some(super::segment::peak_memory_mib()? - b));
     let reach = if with_reachable { reachable(&g, &adjacency, &start, &[1, 5, 10]).context("no random route of 100 frames keeps a point from the start sprite")? } else { Vec::new() };
     let at5 = reach.iter().find(|r| r.key_every == 5);
     Ok(SearchBench {
@@ -233,6 +238,7 @@ pub fn run(graph: Option<PathBuf>, frames: usize, speed_frames: usize, with_reac
         greedy_solve_ms,
         adjacency_ms,
         global_solve_ms,
+        global_solve_peak_mib,
         speed_frames,
         speed_handles: long.len(),
         greedy_reversal_rate: reversal_rate(&gp),

@@ -59,14 +59,23 @@ pub fn box_height_stability(heights: &[u32]) -> f64 {
 
 /// Builds `input` with `segmenter` into a temporary file and reports the segmentation figures.
 /// Resets the process's peak resident memory (Linux `clear_refs` 5); false where unsupported.
-fn reset_peak_memory() -> bool {
+pub(crate) fn reset_peak_memory() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
 /// The process's peak resident memory since the last reset, MiB (Linux `VmHWM`).
-fn peak_memory_mib() -> Option<f64> {
+pub(crate) fn peak_memory_mib() -> Option<f64> {
+    status_mib("VmHWM:")
+}
+
+/// The process's resident memory now, MiB (Linux `VmRSS`).
+pub(crate) fn resident_mib() -> Option<f64> {
+    status_mib("VmRSS:")
+}
+
+fn status_mib(key: &str) -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let line = status.lines().find(|l| l.starts_with(key))?;
     let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kib / 1024.0)
 }
