@@ -56,12 +56,15 @@ static SHARED: LazyLock<Mutex<LruCache<GraphKey, Arc<LoadedGraph>>>> =
 pub(crate) struct LoadedGraph {
     pub file: GraphFile,
     pub adjacency: Adjacency,
+    /// The file's identity when it was read: the paths solved on this graph are cached under it,
+    /// whatever the instance has loaded since (a reload or purge on another thread).
+    key: GraphKey,
 }
 
 impl LoadedGraph {
-    fn new(file: GraphFile) -> LoadedGraph {
+    fn new(file: GraphFile, key: GraphKey) -> LoadedGraph {
         let adjacency = Adjacency::new(&file);
-        LoadedGraph { file, adjacency }
+        LoadedGraph { file, adjacency, key }
     }
 }
 
@@ -323,7 +326,7 @@ impl Instance {
             handles.push(Handle { mode, point: point.max(0) as usize, joint, positions });
         }
         let key = PathKey {
-            graph: self.graph.lock().as_ref().map(|(k, _)| k.clone()).ok_or("SpriteGraph: no graph loaded")?,
+            graph: loaded.key.clone(),
             start_node: node,
             start: [pos[0].to_bits(), pos[1].to_bits(), scale.to_bits()],
             start_frame: values.start_frame,
@@ -370,7 +373,7 @@ impl Instance {
             Some(g) => g,
             None => match crate::storage::open_graph(std::path::Path::new(path)) {
                 Ok(g) => {
-                    let g = Arc::new(LoadedGraph::new(g));
+                    let g = Arc::new(LoadedGraph::new(g, key.clone()));
                     SHARED.lock().put(key.clone(), Arc::clone(&g));
                     g
                 }

@@ -318,7 +318,7 @@ impl Plugin {
                 kind: p.kind.clone(),
                 value: parking_lot::Mutex::new(PValue::None),
                 keys: parking_lot::Mutex::new(vec![]),
-                string_out: parking_lot::Mutex::new(CString::default()),
+                string_out: parking_lot::Mutex::new(Default::default()),
                 plugin_sets: parking_lot::Mutex::new(vec![]),
             });
             q.props.copy_from(&p.props);
@@ -504,7 +504,8 @@ impl Plugin {
         suites::image_props(&img, &obj);
         // SAFETY: the clip lives with the instance.
         let clip = unsafe { &*out_clip };
-        clip.outputs.lock().insert(r.time.to_bits(), obj);
+        let key = (std::thread::current().id(), r.time.to_bits());
+        clip.outputs.lock().insert(key, obj);
         let a = PropSet::new();
         a.set_doubles("OfxPropTime", &[r.time]);
         a.set_str("OfxImageEffectPropFieldToRender", "OfxImageFieldNone");
@@ -516,7 +517,7 @@ impl Plugin {
         a.set_ints("OfxImageEffectPropInteractiveRenderStatus", &[0]);
         a.set_ints("OfxImageEffectPropRenderQualityDraft", &[0]);
         let st = self.call("OfxImageEffectActionRender", inst.handle(), Some(&a), None);
-        let obj = clip.outputs.lock().remove(&r.time.to_bits()).expect("inserted above");
+        let obj = clip.outputs.lock().remove(&key).expect("inserted above");
         img.fill_from_host_order(&obj.bytes.lock());
         (st, img)
     }
@@ -626,6 +627,11 @@ impl Instance {
     /// The persistent message, if any.
     pub fn persistent_message(&self) -> Option<Message> {
         self.effect.persistent.lock().clone()
+    }
+
+    /// Every persistent message set so far, cleared or not.
+    pub fn persistent_log(&self) -> Vec<Message> {
+        self.effect.persistent_log.lock().clone()
     }
 
     /// One-off messages so far.

@@ -48,6 +48,9 @@ pub struct EffectObj {
     pub messages: Mutex<Vec<Message>>,
     /// The persistent message shown, if any.
     pub persistent: Mutex<Option<Message>>,
+    /// Every persistent message ever set, in order (a message another action cleared since is
+    /// still here).
+    pub persistent_log: Mutex<Vec<Message>>,
     /// What `abort` answers.
     pub abort: AtomicBool,
 }
@@ -61,6 +64,7 @@ impl EffectObj {
             clips: Mutex::new(Vec::new()),
             messages: Mutex::new(Vec::new()),
             persistent: Mutex::new(None),
+            persistent_log: Mutex::new(Vec::new()),
             abort: AtomicBool::new(false),
         })
     }
@@ -115,8 +119,8 @@ pub struct ParamObj {
     pub value: Mutex<PValue>,
     /// Keyframes, sorted by time.
     pub keys: Mutex<Vec<(f64, PValue)>>,
-    /// Keeps the last string handed out alive.
-    pub string_out: Mutex<CString>,
+    /// Keeps the last string handed out to each thread alive.
+    pub string_out: Mutex<std::collections::HashMap<std::thread::ThreadId, CString>>,
     /// Every set the plugin made: (time if keyed, value).
     pub plugin_sets: Mutex<Vec<(Option<f64>, PValue)>>,
 }
@@ -133,8 +137,9 @@ pub struct ClipObj {
     pub name: String,
     /// Where input images come from (None: unconnected or output).
     pub source: Mutex<Option<ImageSource>>,
-    /// Output images being rendered, by time bits.
-    pub outputs: Mutex<HashMap<u64, Box<ImageObj>>>,
+    /// Output images being rendered, by the rendering thread and time bits (two threads may
+    /// render the same frame at once, as a busy host does).
+    pub outputs: Mutex<HashMap<(std::thread::ThreadId, u64), Box<ImageObj>>>,
     /// Images fetched and not yet released.
     pub outstanding: AtomicUsize,
     /// Canonical region of definition reported for the clip.

@@ -117,7 +117,7 @@ pub(crate) fn image_props(img: &crate::image::HostImage, obj: &ImageObj) {
 
 unsafe extern "C" fn clip_get_image(h: sys::OfxImageClipHandle, time: f64, _region: *const sys::OfxRectD, out: *mut sys::OfxPropertySetHandle) -> c_int {
     let Some(c) = clip(h) else { return ERR_BAD_HANDLE };
-    if let Some(img) = c.outputs.lock().get(&time.to_bits()) {
+    if let Some(img) = c.outputs.lock().get(&(std::thread::current().id(), time.to_bits())) {
         // SAFETY: out-pointer; the output image lives until the render returns.
         unsafe { *out = img.props.handle() };
         return OK;
@@ -241,7 +241,7 @@ unsafe extern "C" fn param_define(h: sys::OfxParamSetHandle, kind: *const c_char
         kind: kind.clone(),
         value: parking_lot::Mutex::new(PValue::None),
         keys: parking_lot::Mutex::new(Vec::new()),
-        string_out: parking_lot::Mutex::new(CString::default()),
+        string_out: parking_lot::Mutex::new(Default::default()),
         plugin_sets: parking_lot::Mutex::new(Vec::new()),
     });
     p.props.set_str("OfxParamPropType", &kind);
@@ -337,9 +337,11 @@ extern "C" fn sg_rust_param_get(h: *mut c_void, has_time: c_int, time: f64, d: *
             OK
         }
         PValue::Str(text) => {
-            let mut out = p.string_out.lock();
+            // Per calling thread, as a host keeps it: another thread's get must not free it.
+            let mut outs = p.string_out.lock();
+            let out = outs.entry(std::thread::current().id()).or_default();
             *out = CString::new(text).unwrap_or_default();
-            // SAFETY: out-pointer; the string lives in the param until the next get.
+            // SAFETY: out-pointer; the string lives in the param until this thread's next get.
             unsafe { *s = out.as_ptr() };
             OK
         }
@@ -504,6 +506,7 @@ extern "C" fn sg_rust_message(h: *mut c_void, kind: *const c_char, id: *const c_
     let Some(e) = effect(h as sys::OfxImageEffectHandle) else { return ERR_BAD_HANDLE };
     let m = Message { kind: cstr(kind).unwrap_or_default(), id: cstr(id).unwrap_or_default(), text: cstr(text).unwrap_or_default() };
     if persistent != 0 {
+        e.persistent_log.lock().push(m.clone());
         *e.persistent.lock() = Some(m);
     } else {
         e.messages.lock().push(m);
