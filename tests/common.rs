@@ -16,8 +16,10 @@ pub fn test_hooks_bundle() -> PathBuf {
     bundle_in("target/bundle-test-hooks", "bundle/build --test-hooks")
 }
 
+/// `SPRITEGRAPH_TEST_BUNDLES` replaces `target/` (the thread-sanitizer run's instrumented bundle).
 fn bundle_in(dir: &str, how: &str) -> PathBuf {
-    let b = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir).join("SpriteGraph.ofx.bundle");
+    let root = std::env::var_os("SPRITEGRAPH_TEST_BUNDLES").map(PathBuf::from).unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"));
+    let b = root.join(dir.trim_start_matches("target/")).join("SpriteGraph.ofx.bundle");
     assert!(b.join("Contents/Linux-x86-64/SpriteGraph.ofx").is_file(), "{} is missing: run {how} first", b.display());
     b
 }

@@ -4,6 +4,7 @@
 
 use crate::common::*;
 use ofx_testhost::{Comps, Depth, HostConfig, PValue, RenderRequest, FAILED, OK, REPLY_DEFAULT};
+use std::path::Path;
 use std::process::Command;
 
 const FILTER: &str = "OfxImageEffectContextFilter";
@@ -296,6 +297,69 @@ fn bad_graph_files_give_background_and_a_persistent_message_until_fixed() {
     assert!(out.data != background([0, 0, W, H], Depth::Byte, Comps::Rgba, 2.0).data, "sprite drawn");
 }
 
+/// The audit of what can abort a host, as far as the source can show it: nothing the plugin
+/// compiles (the core, the plugin module, the OpenFX crate) calls `process::exit` or `abort`, or
+/// has a `Drop` other than the two that hand host memory back (which call the host and cannot
+/// panic) and the test hook's; and the profile that builds the bundle unwinds, so the FFI edge's
+/// `catch_unwind` works.
+#[test]
+fn nothing_the_plugin_compiles_exits_or_aborts_the_process() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    let mut stack = vec![root.join("src/core"), root.join("src/plugin"), root.join("ofx/src")];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                files.push(p);
+            }
+        }
+    }
+    assert!(files.len() > 20, "the scan found too few files: {files:?}");
+    let mut drops = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        for bad in ["process::exit", "process::abort", "intrinsics::abort", "panic_nounwind", "always_abort"] {
+            assert!(!text.contains(bad), "{} contains {bad}", f.display());
+        }
+        for line in text.lines().filter(|l| l.contains("impl Drop for")) {
+            drops.push(format!("{}: {}", f.file_name().unwrap().to_string_lossy(), line.trim()));
+        }
+    }
+    // The test hook's panicking payload is compiled only into the test-hooks bundle.
+    drops.sort();
+    assert_eq!(drops, ["effect.rs: impl Drop for Image {", "memory.rs: impl Drop for HostBuffer {", "mod.rs: impl Drop for PanicsWhenDropped {"], "a new Drop in the plugin: audit it for panics (a panic in Drop while unwinding aborts)");
+    let cargo = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    assert!(!cargo.contains("panic = \"abort\""), "a profile aborts on panic");
+    let release = cargo.split("[profile.release]").nth(1).unwrap();
+    assert!(release.split("[profile").next().unwrap().contains("panic = \"unwind\""), "the release profile must unwind");
+}
+
+/// A host may give an effect a huge duration: the global search, whose memory grows with the
+/// frames it spans, refuses more than its limit with a message naming it (the background is
+/// kept), and the greedy search still renders.
+#[test]
+fn a_global_search_over_too_many_frames_is_refused_with_a_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_graph(dir.path());
+    let (host, p) = loaded(HostConfig::default(), FILTER);
+    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, W, H], Depth::Byte, Comps::Rgba))).unwrap();
+    inst.props().set_doubles("OfxImageEffectInstancePropEffectDuration", &[(spritegraph::core::traversal::GLOBAL_MAX_FRAMES + 20_000) as f64]);
+    p.set_param(&inst, "graphFile", None, path_value(&path));
+    p.set_param(&inst, "startPosition", None, PValue::Num(vec![20.0, 5.0]));
+    p.set_param(&inst, "search", None, PValue::Num(vec![1.0]));
+    assert_background(&p, &inst);
+    let m = inst.persistent_message().expect("a message");
+    assert!(m.text.contains(&format!("limited to {} frames", spritegraph::core::traversal::GLOBAL_MAX_FRAMES)) && m.text.contains("50000"), "{}", m.text);
+    p.set_param(&inst, "search", None, PValue::Num(vec![0.0]));
+    let (st, out) = p.render(&inst, &RenderRequest::full(2.0, W, H, Depth::Byte, Comps::Rgba));
+    assert_eq!(st, OK);
+    assert_eq!(inst.persistent_message(), None);
+    assert!(out.data != background([0, 0, W, H], Depth::Byte, Comps::Rgba, 2.0).data, "the greedy search draws the sprite");
+}
+
 /// An instance on the test graph written into `dir`, holding the start sprite (before
 /// `startFrame`, a static composite), and the request that renders it.
 fn holding_the_start_sprite(dir: &std::path::Path) -> (ofx_testhost::Host, ofx_testhost::Plugin, ofx_testhost::Instance, std::path::PathBuf, RenderRequest) {
@@ -408,19 +472,21 @@ fn missing_required_suite_is_refused_without_crashing() {
     assert!(err.contains("OfxSetHost = 4"), "{err}");
 }
 
-/// Runs `panic_child` in a child process with the hook's environment variable set (it is read
-/// once when the plugin loads), against the shipped bundle or the test-hooks one.
-fn run_panic_child(test_hooks: bool) -> String {
+/// Runs `panic_child` in a child process with the hook's environment variable set to `hook` (it
+/// is read once when the plugin loads), against the shipped bundle or the test-hooks one, logging
+/// to `log` (a fresh file when `None`). A child that aborts fails here.
+fn run_panic_child(test_hooks: bool, hook: &str, log: Option<&Path>) -> String {
     let exe = std::env::current_exe().unwrap();
+    let fresh = std::env::temp_dir().join(format!("sg-panic-{}.log", std::process::id()));
     let out = Command::new(exe)
         .args(["plugin::panic_child", "--exact", "--nocapture", "--test-threads=1"])
-        .env("SPRITEGRAPH_INJECT_PANIC", "Render")
+        .env("SPRITEGRAPH_INJECT_PANIC", hook)
         .env("SPRITEGRAPH_CHILD_BUNDLE", if test_hooks { "test-hooks" } else { "shipped" })
-        .env("SPRITEGRAPH_LOG", std::env::temp_dir().join(format!("sg-panic-{}.log", std::process::id())))
+        .env("SPRITEGRAPH_LOG", log.unwrap_or(&fresh))
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(out.status.success(), "child failed: {text}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "child failed ({:?}): {text}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     assert!(text.contains("1 passed"), "{text}");
     text
 }
@@ -430,8 +496,53 @@ fn injected_panic_comes_back_as_a_status() {
     if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
         return;
     }
-    let text = run_panic_child(true);
+    let text = run_panic_child(true, "Render", None);
     assert!(text.contains("render status 1"), "{text}");
+}
+
+/// A panic in the render after the Source and Output images are fetched: their `Drop` (which
+/// hands them back to the host) runs while unwinding, must not panic again, and must release them.
+#[test]
+fn a_panic_holding_host_images_releases_them_and_does_not_abort() {
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
+        return;
+    }
+    let text = run_panic_child(true, "Render:images", None);
+    assert!(text.contains("render status 1"), "{text}");
+    assert!(text.contains("outstanding source images 0"), "{text}");
+}
+
+/// A panic whose payload panics again when the catcher drops it: without the second guard that
+/// payload's panic would unwind into the host and abort it (seen: the child dies by SIGABRT).
+#[test]
+fn a_panic_payload_that_panics_when_dropped_does_not_abort() {
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
+        return;
+    }
+    let text = run_panic_child(true, "Render:payload", None);
+    assert!(text.contains("render status 1"), "{text}");
+}
+
+/// The panic hook logs; with a log path that cannot be opened (a folder) the panic is still
+/// answered with a status, not a second panic.
+#[test]
+fn a_panic_with_an_unwritable_log_does_not_abort() {
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let text = run_panic_child(true, "Render", Some(dir.path()));
+    assert!(text.contains("render status 1"), "{text}");
+}
+
+/// A panic while the host creates the instance: the host gets kOfxStatFailed and can go on.
+#[test]
+fn a_panic_in_create_instance_is_a_status() {
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
+        return;
+    }
+    let text = run_panic_child(true, "CreateInstance", None);
+    assert!(text.contains("create status 1"), "{text}");
 }
 
 #[test]
@@ -440,8 +551,10 @@ fn the_shipped_bundle_has_no_panic_hook() {
         return;
     }
     // The variable does nothing to the shipped plugin: the render succeeds.
-    let text = run_panic_child(false);
-    assert!(text.contains("render status 0"), "{text}");
+    for hook in ["Render", "Render:images", "Render:payload"] {
+        let text = run_panic_child(false, hook, None);
+        assert!(text.contains("render status 0"), "{hook}: {text}");
+    }
     // And the hook's name is nowhere in its binary.
     let so = std::fs::read(bundle().join("Contents/Linux-x86-64/SpriteGraph.ofx")).unwrap();
     let needle = b"SPRITEGRAPH_INJECT_PANIC";
@@ -453,11 +566,22 @@ fn the_shipped_bundle_has_no_panic_hook() {
 #[test]
 fn panic_child() {
     let Ok(which) = std::env::var("SPRITEGRAPH_CHILD_BUNDLE") else { return };
+    let hook = std::env::var("SPRITEGRAPH_INJECT_PANIC").unwrap_or_default();
     let b = if which == "test-hooks" { test_hooks_bundle() } else { bundle() };
     let (host, p) = loaded_from(&b, HostConfig::default(), FILTER);
-    let inst = p.create_instance(&host, FILTER, Some(source([0, 0, 8, 8], Depth::Byte, Comps::Rgba))).unwrap();
+    let inst = match p.create_instance(&host, FILTER, Some(source([0, 0, 8, 8], Depth::Byte, Comps::Rgba))) {
+        Ok(i) => i,
+        Err(st) => {
+            println!("create status {st}");
+            assert_eq!(hook, "CreateInstance");
+            // The plugin still answers.
+            assert_eq!(p.call("OfxActionLoad", std::ptr::null(), None, None), OK);
+            return;
+        }
+    };
     let (st, _) = p.render(&inst, &RenderRequest::full(0.0, 8, 8, Depth::Byte, Comps::Rgba));
     println!("render status {st}");
+    println!("outstanding source images {}", inst.outstanding_source_images());
     assert_eq!(st, if which == "test-hooks" { FAILED } else { OK });
     // The plugin still answers afterwards.
     assert_eq!(p.region_of_definition(&inst, 0.0, [1.0, 1.0]).0, OK);

@@ -6,7 +6,7 @@
 use crate::status::{Result, Status};
 use crate::suites::Suites;
 use std::ffi::{c_uint, c_void};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use crate::plugin::guard;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 struct Job<'a> {
@@ -17,7 +17,10 @@ struct Job<'a> {
 unsafe extern "C" fn trampoline(index: c_uint, max: c_uint, arg: *mut c_void) {
     // SAFETY: `arg` is the `Job` that `run` keeps alive until multiThread returns.
     let job = unsafe { &*(arg as *const Job<'_>) };
-    if catch_unwind(AssertUnwindSafe(|| (job.f)(index, max))).is_err() {
+    if !guard(false, || {
+        (job.f)(index, max);
+        true
+    }) {
         job.panicked.store(true, Ordering::SeqCst);
     }
 }
@@ -45,7 +48,10 @@ pub fn run(suites: &Suites, threads: u32, f: &(dyn Fn(u32, u32) + Sync)) -> Resu
         }
         _ => {
             for i in 0..threads.max(1) {
-                if catch_unwind(AssertUnwindSafe(|| f(i, threads.max(1)))).is_err() {
+                if !guard(false, || {
+                    f(i, threads.max(1));
+                    true
+                }) {
                     job.panicked.store(true, Ordering::SeqCst);
                 }
             }

@@ -2,9 +2,9 @@
 //! string becomes, and [`export_plugin!`](crate::export_plugin), which exports
 //! `OfxGetNumberOfPlugins`, `OfxGetPlugin` and `OfxSetHost`.
 //!
-//! Every `extern "C"` function here is a thin shim: `catch_unwind` around a safe inner function
-//! that returns a [`Status`]. A panic is logged (through the hook installed on first contact) and
-//! answered with kOfxStatFailed, so it never unwinds into the host.
+//! Every `extern "C"` function here is a thin shim: [`guard`] around a safe inner function that
+//! returns a [`Status`]. A panic is logged (through the hook installed on first contact) and
+//! answered with kOfxStatFailed, so it never unwinds into the host (where Rust aborts the process).
 //!
 //! Spec: <https://openfx.readthedocs.io/en/main/Reference/ofxCoreAPI.html>,
 //! <https://openfx.readthedocs.io/en/main/Reference/ofxActionsGeneral.html>
@@ -149,12 +149,41 @@ unsafe impl Send for PluginStruct {}
 // SAFETY: as above.
 unsafe impl Sync for PluginStruct {}
 
-/// Appends one line to the plugin's log file (best effort; logging never fails an action).
+thread_local! {
+    /// Set while this thread is inside [`log`], so a panic there cannot re-enter it from the panic
+    /// hook and deadlock on [`LOG_LOCK`].
+    static IN_LOG: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Appends one line to the plugin's log file (best effort; logging never fails an action, and a
+/// call from inside a call on the same thread is dropped).
 pub fn log(line: &str) {
     let Some(p) = PLUGIN.get() else { return };
-    let _guard = LOG_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(p.log_file()) {
-        let _ = writeln!(f, "{line}");
+    // `try_with`: during thread teardown the flag may be gone; then skip rather than panic.
+    if IN_LOG.try_with(|f| f.replace(true)).unwrap_or(true) {
+        return;
+    }
+    {
+        let _guard = LOG_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+        if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(p.log_file()) {
+            let _ = writeln!(f, "{line}");
+        }
+    }
+    let _ = IN_LOG.try_with(|f| f.set(false));
+}
+
+/// Runs `f` for the host and gives `on_panic` if it panics, so no panic unwinds into C. The
+/// panic's payload is dropped under a second `catch_unwind` and leaked if its own `Drop` panics
+/// too: a payload dropped here unguarded could otherwise still unwind into the host.
+pub fn guard<T>(on_panic: T, f: impl FnOnce() -> T) -> T {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(v) => v,
+        Err(payload) => {
+            if let Err(again) = catch_unwind(AssertUnwindSafe(move || drop(payload))) {
+                std::mem::forget(again);
+            }
+            on_panic
+        }
     }
 }
 
@@ -177,7 +206,7 @@ pub fn register(make: fn() -> &'static dyn Plugin) -> &'static dyn Plugin {
 }
 
 unsafe extern "C" fn set_host_entry(host: *mut sys::OfxHost) {
-    let _ = catch_unwind(|| {
+    guard((), || {
         // SAFETY: the host passes a valid OfxHost that lives until unload (or null, refused).
         if let Some(h) = unsafe { host.as_ref() } {
             match Suites::fetch(h) {
@@ -222,10 +251,7 @@ fn main_entry_inner(action: *const c_char, handle: *const c_void, in_args: sys::
 }
 
 unsafe extern "C" fn main_entry(action: *const c_char, handle: *const c_void, in_args: sys::OfxPropertySetHandle, out_args: sys::OfxPropertySetHandle) -> c_int {
-    match catch_unwind(AssertUnwindSafe(|| main_entry_inner(action, handle, in_args, out_args))) {
-        Ok(st) => st.code(),
-        Err(_) => Status::FAILED.code(),
-    }
+    guard(Status::FAILED, || main_entry_inner(action, handle, in_args, out_args)).code()
 }
 
 fn overlay_inner(action: *const c_char, handle: *const c_void, in_args: sys::OfxPropertySetHandle, out_args: sys::OfxPropertySetHandle) -> Status {
@@ -246,20 +272,17 @@ fn overlay_inner(action: *const c_char, handle: *const c_void, in_args: sys::Ofx
 }
 
 /// The overlay interact's entry point (the value of kOfxImageEffectPluginPropOverlayInteractV1),
-/// behind `catch_unwind` like the main entry.
+/// behind [`guard`] like the main entry.
 ///
 /// # Safety
 /// Called by the host with its own handles and NUL-terminated action names.
 pub unsafe extern "C" fn overlay_entry(action: *const c_char, handle: *const c_void, in_args: sys::OfxPropertySetHandle, out_args: sys::OfxPropertySetHandle) -> c_int {
-    match catch_unwind(AssertUnwindSafe(|| overlay_inner(action, handle, in_args, out_args))) {
-        Ok(st) => st.code(),
-        Err(_) => Status::FAILED.code(),
-    }
+    guard(Status::FAILED, || overlay_inner(action, handle, in_args, out_args)).code()
 }
 
 /// Body of `OfxGetPlugin`: the plugin struct for index 0, null otherwise.
 pub fn get_plugin(nth: c_int, make: fn() -> &'static dyn Plugin) -> *mut sys::OfxPlugin {
-    catch_unwind(|| {
+    guard(std::ptr::null_mut(), || {
         let p = register(make);
         if nth != 0 {
             return std::ptr::null_mut();
@@ -278,12 +301,11 @@ pub fn get_plugin(nth: c_int, make: fn() -> &'static dyn Plugin) -> *mut sys::Of
         });
         &s.0 as *const sys::OfxPlugin as *mut sys::OfxPlugin
     })
-    .unwrap_or(std::ptr::null_mut())
 }
 
 /// Body of `OfxSetHost` (OpenFX 1.4): the same as the struct's setHost.
 pub fn set_host(host: *const sys::OfxHost, make: fn() -> &'static dyn Plugin) -> c_int {
-    catch_unwind(|| {
+    guard(Status::FAILED.code(), || {
         register(make);
         // SAFETY: forwarded host pointer; checked for null inside.
         unsafe { set_host_entry(host as *mut sys::OfxHost) };
@@ -293,7 +315,6 @@ pub fn set_host(host: *const sys::OfxHost, make: fn() -> &'static dyn Plugin) ->
             Status::ERR_MISSING_HOST_FEATURE.code()
         }
     })
-    .unwrap_or(Status::FAILED.code())
 }
 
 /// Exports the three OpenFX entry points for one plugin. `$make` is a `fn() -> &'static dyn Plugin`.

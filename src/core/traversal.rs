@@ -51,6 +51,12 @@ pub struct Handle {
     pub positions: Vec<[f64; 2]>,
 }
 
+/// The longest track the global search solves. It keeps at most `frames × max(24·beam, 32)`
+/// states (about 27 KiB a frame with 4 handles at the default beam), so this many frames stay
+/// under about 0.8 GiB; [`solve`] walks a longer track greedily, and the plugin refuses it with a
+/// message instead.
+pub const GLOBAL_MAX_FRAMES: usize = 30_000;
+
 /// Search settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Search {
@@ -493,7 +499,8 @@ pub fn replay(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle],
 
 /// Solves `frames` frames from the start (frame 0 shows the start sprite), with the greedy Eq. (6)
 /// walk judged [`Search::look_ahead`] edges ahead or the global search, placing each sprite by
-/// Sec. III-C. `adj` is `g`'s [`Adjacency`], built once per loaded graph.
+/// Sec. III-C. `adj` is `g`'s [`Adjacency`], built once per loaded graph. A global search over
+/// more than [`GLOBAL_MAX_FRAMES`] frames is walked greedily (its memory bound).
 ///
 /// # Panics
 /// 1. If `start.node` is not a node of `g` (callers validate it).
@@ -504,7 +511,7 @@ pub fn solve(g: &GraphFile, adj: &Adjacency, start: &Start, handles: &[Handle], 
     assert!(adj.fits(g), "the adjacency is not this graph's");
     let states = if frames == 0 {
         Vec::new()
-    } else if opt.global {
+    } else if opt.global && frames <= GLOBAL_MAX_FRAMES {
         solve_global(g, adj, start, handles, frames, opt)
     } else {
         solve_greedy(g, adj, start, handles, frames, opt)
@@ -717,6 +724,11 @@ mod tests {
     /// moving along the chain moves the point down on screen), sequential edges both ways, plus a
     /// crossover from the end back to the start.
     fn chain(n: u32) -> GraphFile {
+        GraphFile::from_bytes(Arc::new(crate::core::format::to_bytes(&chain_graph(n)).unwrap())).unwrap()
+    }
+
+    /// [`chain`] before it is written.
+    fn chain_graph(n: u32) -> MotionGraph {
         let mut g = MotionGraph::default();
         for i in 0..n {
             g.nodes.push(Node { id: i, source_frame: i, mirrored: false, bbox: BBox { x: 0, y: 0, w: 4, h: 40 }, anchor: [2.0, 40.0] });
@@ -729,7 +741,44 @@ mod tests {
         }
         g.edges.push(Edge { from: n - 1, to: 0, kind: EdgeKind::Crossover, d: [0.0, 0.0], s: 1.0 });
         g.matches = g.edges.iter().map(|_| vec![[0, 0]]).collect();
-        GraphFile::from_bytes(Arc::new(crate::core::format::to_bytes(&g).unwrap())).unwrap()
+        g
+    }
+
+    /// No search, adjacency or graph read recurses with the graph's size or the track's length:
+    /// a 20,000-sprite chain read, solved both ways over 3,000 frames (a handle pulling the walk
+    /// 3,000 sprites deep) and explored for the overlay, all on a thread with a 256 KiB stack, as a
+    /// host's worker thread may have. Recursion would overflow it, and a stack overflow aborts a
+    /// host instead of unwinding.
+    #[test]
+    fn deep_graphs_and_long_tracks_fit_a_small_stack() {
+        let bytes = crate::core::format::to_bytes(&chain_graph(20_000)).unwrap();
+        let worker = std::thread::Builder::new().stack_size(256 * 1024).spawn(move || {
+            let g = GraphFile::from_bytes(Arc::new(bytes)).unwrap();
+            let adj = Adjacency::new(&g);
+            let start = Start { node: 0, position: [0.0, 0.0], scale: 1.0 };
+            let positions: Vec<[f64; 2]> = (0..3000).map(|t| [0.0, point_y(0) - f64::from(t)]).collect();
+            let handles = [Handle { mode: HandleMode::Move, point: 0, joint: None, positions }];
+            let deepest: Vec<u32> = [false, true].iter().map(|&global| solve(&g, &adj, &start, &handles, 3000, &Search { global, ..Search::default() }).iter().map(|s| s.node).max().unwrap()).collect();
+            let reach = reachable(&g, &adj, 0, Placement { position: [0.0, 0.0], scale: 1.0 }, 0, 20_000, usize::MAX);
+            (deepest, reach.len())
+        });
+        let (deepest, reached) = worker.unwrap().join().expect("the small-stack thread died");
+        assert!(deepest.iter().all(|&d| d > 2500), "the walks did not go deep: {deepest:?}");
+        assert!(reached > 10_000, "the overlay's exploration stopped early: {reached}");
+    }
+
+    /// Past [`GLOBAL_MAX_FRAMES`] the global search is not run (its memory bound): the track is
+    /// walked greedily.
+    #[test]
+    fn a_global_search_past_its_frame_limit_walks_greedily() {
+        let g = chain(30);
+        let adj = Adjacency::new(&g);
+        let start = Start { node: 5, position: [0.0, 0.0], scale: 1.0 };
+        let frames = GLOBAL_MAX_FRAMES + 1;
+        let positions: Vec<[f64; 2]> = (0..frames).map(|t| [0.0, point_y(5) - (t % 40) as f64 * 0.5]).collect();
+        let handles = [Handle { mode: HandleMode::Move, point: 0, joint: None, positions }];
+        let nodes = |global| solve(&g, &adj, &start, &handles, frames, &Search { global, ..Search::default() }).iter().map(|s| s.node).collect::<Vec<_>>();
+        assert_eq!(nodes(true), nodes(false));
     }
 
     fn point_y(node: u32) -> f64 {

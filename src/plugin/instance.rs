@@ -6,6 +6,12 @@
 //! time), so a rebuilt file is picked up; `reload` forces a fresh read. A miss is opened outside
 //! every lock and inserted afterwards: a rare double open beats holding a lock during I/O. A cached
 //! graph carries its adjacency, built once when the file is read, for every solve and redraw.
+//!
+//! The host's instance-data property holds a number, not a pointer: the instance lives in
+//! [`INSTANCES`] behind an `Arc`, and each action takes its own reference. A render still running
+//! when the host destroys the instance (a host bug, but one seen under stress) finishes on its own
+//! reference; an action that starts afterwards finds no instance (kOfxStatErrBadHandle) instead of
+//! freed memory.
 
 use super::{clear_error, show_error};
 use crate::core::colour::ColourMode;
@@ -20,7 +26,13 @@ use ofx::{names, Param, Result, Status};
 use parking_lot::Mutex;
 use std::num::NonZeroUsize;
 use std::path::PathBuf;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, LazyLock};
+
+/// Live instances by the number stored as the host's instance data (never 0, never reused).
+static INSTANCES: LazyLock<Mutex<HashMap<usize, Arc<Instance>>>> = LazyLock::new(|| Mutex::new(HashMap::new()));
+static NEXT_INSTANCE: AtomicUsize = AtomicUsize::new(1);
 
 /// Identity of a graph file on disk.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -180,8 +192,13 @@ pub(crate) fn action_create_instance(args: ActionArgs) -> Result<()> {
         handles,
     };
     let paths = Mutex::new(LruCache::new(NonZeroUsize::new(PATH_CACHE).expect("capacity is not zero")));
-    let inst = Box::new(Instance { params, graph: Mutex::new(None), shown_message: Mutex::new(None), paths });
-    args.effect.set_instance_data(Box::into_raw(inst).cast())?;
+    let inst = Arc::new(Instance { params, graph: Mutex::new(None), shown_message: Mutex::new(None), paths });
+    let id = NEXT_INSTANCE.fetch_add(1, Ordering::Relaxed);
+    INSTANCES.lock().insert(id, inst);
+    if let Err(e) = args.effect.set_instance_data(id as *mut std::ffi::c_void) {
+        INSTANCES.lock().remove(&id);
+        return Err(e);
+    }
     if let Ok(inst) = instance(&args) {
         let values = inst.values_at(0.0);
         if let Ok(v) = values {
@@ -192,26 +209,23 @@ pub(crate) fn action_create_instance(args: ActionArgs) -> Result<()> {
 }
 
 pub(crate) fn action_destroy_instance(args: ActionArgs) -> Result<()> {
-    // Natron was seen calling DestroyInstance twice on one handle: free once, then clear the
-    // pointer so the second call finds nothing.
-    let ptr = args.effect.instance_data().unwrap_or(std::ptr::null_mut());
-    if !ptr.is_null() {
+    // Natron was seen calling DestroyInstance twice on one handle: the first call removes the
+    // instance, the second finds nothing. Renders in flight keep their own reference.
+    let id = args.effect.instance_data().unwrap_or(std::ptr::null_mut()) as usize;
+    if id != 0 {
         args.effect.set_instance_data(std::ptr::null_mut())?;
-        // SAFETY: the pointer is the Box we leaked in CreateInstance, and it was just cleared, so
-        // this is the only free.
-        drop(unsafe { Box::from_raw(ptr.cast::<Instance>()) });
+        let gone = INSTANCES.lock().remove(&id);
+        drop(gone);
         evict_unused();
     }
     Ok(())
 }
 
-/// The instance behind an action's effect handle.
-pub(crate) fn instance(args: &ActionArgs) -> Result<&Instance> {
-    let ptr = args.effect.instance_data()?;
-    // SAFETY: the pointer is either null or the Instance leaked in CreateInstance, which lives
-    // until DestroyInstance; hosts do not run DestroyInstance concurrently with other actions on
-    // the same instance.
-    unsafe { ptr.cast::<Instance>().as_ref() }.ok_or(Status::ERR_BAD_HANDLE)
+/// The instance behind an action's effect handle: a reference of the action's own, so that the
+/// instance outlives the action even if the host destroys it meanwhile.
+pub(crate) fn instance(args: &ActionArgs) -> Result<Arc<Instance>> {
+    let id = args.effect.instance_data()? as usize;
+    INSTANCES.lock().get(&id).cloned().ok_or(Status::ERR_BAD_HANDLE)
 }
 
 fn evict_unused() {
@@ -291,6 +305,9 @@ impl Instance {
         use crate::core::traversal::{solve, Handle, HandleMode, Search};
         let graph = &loaded.file;
         let read = |e: Status| format!("SpriteGraph: cannot read a parameter ({e:?})");
+        if values.global && frames > crate::core::traversal::GLOBAL_MAX_FRAMES {
+            return Err(format!("SpriteGraph: the global search is limited to {} frames (its memory bound) but this effect spans {frames}; use the greedy search, or a shorter range", crate::core::traversal::GLOBAL_MAX_FRAMES));
+        }
         let t0 = f64::from(values.start_frame);
         let node = values.start_node as u32;
         let pos = self.params.start_position.double2_at(t0).map_err(read)?;

@@ -92,7 +92,7 @@ pub(crate) fn action(name: &CStr, interact: Interact, in_args: PropertySet, out_
     let inst = instance(&args)?;
     let time = in_args.get_double(names::PROP_TIME, 0).unwrap_or(0.0);
     let pixel = in_args.get_doubles::<2>(ni::PROP_PIXEL_SCALE).map(|p| p[0].abs().max(1e-6)).unwrap_or(1.0);
-    let Some(sc) = scene(&args, inst, time)? else { return Ok(Status::REPLY_DEFAULT) };
+    let Some(sc) = scene(&args, &inst, time)? else { return Ok(Status::REPLY_DEFAULT) };
     let v = View::new(interact, inst.handles(), sc, time, pixel);
     if name == ni::ACTION_DRAW {
         return draw(&v, in_args);

@@ -27,11 +27,43 @@ use std::path::PathBuf;
 pub const IDENTIFIER: &CStr = c"org.spritegraph.SpriteGraph";
 /// Name of the background clip.
 pub const SOURCE_CLIP: &CStr = c"Source";
-/// Environment variable naming an action in which the plugin panics on purpose: a test hook that
-/// proves no panic crosses into the host, compiled only with the `test-hooks` feature (the bundle
-/// `bundle/build --test-hooks` makes for the tests), never into the shipped plugin.
+/// Environment variable naming where the plugin panics on purpose: a test hook that proves no
+/// panic crosses into the host, compiled only with the `test-hooks` feature (the bundle
+/// `bundle/build --test-hooks` makes for the tests), never into the shipped plugin. Its value is
+/// an action name (`Render`, `CreateInstance`, …: a panic when the action starts), that name with
+/// `:payload` (a panic whose payload's own `Drop` panics when the catcher drops it), or
+/// `Render:images` (a panic in the render after the Source and Output images are fetched, so their
+/// `Drop`, which releases them to the host, runs while unwinding).
 #[cfg(feature = "test-hooks")]
 pub const INJECT_PANIC_ENV: &str = "SPRITEGRAPH_INJECT_PANIC";
+
+/// The test hook's injection points (see [`INJECT_PANIC_ENV`]); nothing in the shipped plugin.
+pub(crate) mod hooks {
+    /// Panics if the hook's variable names `point` (`test-hooks` builds only).
+    #[cfg(feature = "test-hooks")]
+    pub(crate) fn at(point: &str) {
+        /// A panic payload whose `Drop` panics too.
+        struct PanicsWhenDropped;
+        impl Drop for PanicsWhenDropped {
+            fn drop(&mut self) {
+                panic!("the payload's Drop panics");
+            }
+        }
+        static TARGET: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+        let Some(target) = TARGET.get_or_init(|| std::env::var(super::INJECT_PANIC_ENV).ok().filter(|s| !s.is_empty())) else { return };
+        if target == point {
+            panic!("{} asked for a panic in {point}", super::INJECT_PANIC_ENV);
+        }
+        if target.strip_suffix(":payload") == Some(point) {
+            std::panic::panic_any(PanicsWhenDropped);
+        }
+    }
+
+    /// Nothing: the shipped plugin has no hook.
+    #[cfg(not(feature = "test-hooks"))]
+    #[inline(always)]
+    pub(crate) fn at(_point: &str) {}
+}
 /// Environment variable overriding the log file path.
 pub const LOG_ENV: &str = "SPRITEGRAPH_LOG";
 
@@ -48,9 +80,6 @@ pub(crate) struct ParamStrings {
 #[derive(Debug)]
 pub(crate) struct SpriteGraphPlugin {
     pub params: Vec<ParamStrings>,
-    /// The action to panic in (`test-hooks` builds only).
-    #[cfg(feature = "test-hooks")]
-    inject_panic: Option<String>,
 }
 
 fn make() -> &'static dyn Plugin {
@@ -65,11 +94,7 @@ fn make() -> &'static dyn Plugin {
             ParamStrings { name: c(&p.name), label: c(&p.label), hint: c(&p.hint), options }
         })
         .collect();
-    Box::leak(Box::new(SpriteGraphPlugin {
-        params,
-        #[cfg(feature = "test-hooks")]
-        inject_panic: std::env::var(INJECT_PANIC_ENV).ok().filter(|s| !s.is_empty()),
-    }))
+    Box::leak(Box::new(SpriteGraphPlugin { params }))
 }
 
 ofx::export_plugin!(make);
@@ -96,7 +121,10 @@ impl Plugin for SpriteGraphPlugin {
 
     fn action(&self, action: Action, args: ActionArgs) -> Result<Status> {
         #[cfg(feature = "test-hooks")]
-        self.maybe_inject_panic(&action);
+        hooks::at(&match &action {
+            Action::Other(s) => s.clone(),
+            a => format!("{a:?}"),
+        });
         match action {
             Action::Load | Action::Unload => Ok(Status::OK),
             Action::Describe => describe::action_describe(args).map(|()| Status::OK),
@@ -117,22 +145,6 @@ impl Plugin for SpriteGraphPlugin {
 
     fn overlay(&self, action: &CStr, interact: ofx::interact::Interact, in_args: ofx::PropertySet, out_args: ofx::PropertySet) -> Result<Status> {
         interact::action(action, interact, in_args, out_args)
-    }
-}
-
-#[cfg(feature = "test-hooks")]
-impl SpriteGraphPlugin {
-    /// Panics when [`INJECT_PANIC_ENV`] names `action` (the test hook).
-    fn maybe_inject_panic(&self, action: &Action) {
-        if let Some(target) = &self.inject_panic {
-            let name = match action {
-                Action::Other(s) => s.clone(),
-                a => format!("{a:?}"),
-            };
-            if *target == name {
-                panic!("{INJECT_PANIC_ENV} asked for a panic in {name}");
-            }
-        }
     }
 }
 

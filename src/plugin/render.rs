@@ -131,7 +131,7 @@ pub(crate) fn action_get_clip_preferences(args: ActionArgs) -> Result<Status> {
 pub(crate) fn action_is_identity(args: ActionArgs) -> Result<Status> {
     let inst = instance(&args)?;
     let time = super::time_of(&args);
-    if scene(&args, inst, time)?.is_none() {
+    if scene(&args, &inst, time)?.is_none() {
         args.out_args.set_string(names::PROP_NAME, 0, SOURCE_CLIP)?;
         args.out_args.set_double(names::PROP_TIME, 0, time)?;
         return Ok(Status::OK);
@@ -239,6 +239,7 @@ pub(crate) fn action_render(args: ActionArgs) -> Result<()> {
         }
         None => None,
     };
+    super::hooks::at("Render:images");
 
     let bounds = PixelRect { x1: ol.bounds.x1, y1: ol.bounds.y1, x2: ol.bounds.x2, y2: ol.bounds.y2 };
     let window = PixelRect { x1: w[0], y1: w[1], x2: w[2], y2: w[3] }.intersect(&bounds);
@@ -246,7 +247,7 @@ pub(crate) fn action_render(args: ActionArgs) -> Result<()> {
         return Ok(());
     }
 
-    let scene = scene(&args, inst, time)?;
+    let scene = scene(&args, &inst, time)?;
     if args.effect.aborted() {
         return Ok(());
     }

@@ -356,24 +356,7 @@ impl Plugin {
             k.props.set_str("OfxImageClipPropFieldOrder", "OfxImageFieldNone");
             k.props.set_ints("OfxImageClipPropContinuousSamples", &[0]);
             if cl.name == "Source" {
-                match &background {
-                    Some((src, rod, depth, comps)) => {
-                        *k.source.lock() = Some(Arc::clone(src));
-                        *k.rod.lock() = *rod;
-                        k.props.set_ints("OfxImageClipPropConnected", &[1]);
-                        k.props.set_str("OfxImageEffectPropPixelDepth", depth.name());
-                        k.props.set_str("OfxImageEffectPropComponents", comps.name());
-                        k.props.set_str("OfxImageClipPropUnmappedPixelDepth", depth.name());
-                        k.props.set_str("OfxImageClipPropUnmappedComponents", comps.name());
-                        k.props.set_str("OfxImageEffectPropPreMultiplication", if *comps == Comps::Rgb { "OfxImageOpaque" } else { "OfxImageAlphaPremultiplied" });
-                    }
-                    None => {
-                        k.props.set_ints("OfxImageClipPropConnected", &[0]);
-                        *k.rod.lock() = [0.0; 4];
-                        k.props.set_str("OfxImageEffectPropPixelDepth", "OfxBitDepthNone");
-                        k.props.set_str("OfxImageEffectPropComponents", "OfxImageComponentNone");
-                    }
-                }
+                connect_source(&k, background.as_ref());
             } else {
                 k.props.set_ints("OfxImageClipPropConnected", &[1]);
                 let (d, c) = background.as_ref().map_or((Depth::Float, Comps::Rgba), |b| (b.2, b.3));
@@ -613,7 +596,39 @@ fn self_par(inst: &Instance) -> f64 {
     inst.effect.props.get_double("OfxImageEffectPropProjectPixelAspectRatio", 0).unwrap_or(1.0)
 }
 
+/// Connects the Source clip to `background` (its image, RoD, depth and components) or, with
+/// `None`, disconnects it.
+fn connect_source(k: &ClipObj, background: Option<&BackgroundSource>) {
+    match background {
+        Some((src, rod, depth, comps)) => {
+            *k.source.lock() = Some(Arc::clone(src));
+            *k.rod.lock() = *rod;
+            k.props.set_ints("OfxImageClipPropConnected", &[1]);
+            k.props.set_str("OfxImageEffectPropPixelDepth", depth.name());
+            k.props.set_str("OfxImageEffectPropComponents", comps.name());
+            k.props.set_str("OfxImageClipPropUnmappedPixelDepth", depth.name());
+            k.props.set_str("OfxImageClipPropUnmappedComponents", comps.name());
+            k.props.set_str("OfxImageEffectPropPreMultiplication", if *comps == Comps::Rgb { "OfxImageOpaque" } else { "OfxImageAlphaPremultiplied" });
+        }
+        None => {
+            k.props.set_ints("OfxImageClipPropConnected", &[0]);
+            *k.rod.lock() = [0.0; 4];
+            k.props.set_str("OfxImageEffectPropPixelDepth", "OfxBitDepthNone");
+            k.props.set_str("OfxImageEffectPropComponents", "OfxImageComponentNone");
+        }
+    }
+}
+
 impl Instance {
+    /// Reconnects the Source clip between renders, as a host does when the user rewires the
+    /// node graph: another image, depth or component count, or nothing (`None`).
+    pub fn set_source(&self, background: Option<BackgroundSource>) {
+        if let Some(c) = self.effect.clip("Source") {
+            // SAFETY: the clip lives with the instance; its fields are internally locked.
+            connect_source(unsafe { &*c }, background.as_ref());
+        }
+    }
+
     /// The effect handle.
     pub fn handle(&self) -> *const c_void {
         &*self.effect as *const EffectObj as *const c_void

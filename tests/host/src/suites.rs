@@ -575,12 +575,19 @@ unsafe extern "C" fn multi_thread(f: sys::OfxThreadFunctionV1, n: c_uint, arg: *
     let Some(f) = f else { return ERR_BAD_HANDLE };
     let arg = arg as usize;
     std::thread::scope(|s| {
-        for i in 0..n {
-            s.spawn(move || {
-                THREAD_INDEX.with(|t| t.set(Some(i)));
-                // SAFETY: the plugin's thread function with its own argument.
-                unsafe { f(i, n, arg as *mut c_void) };
-            });
+        let workers: Vec<_> = (0..n)
+            .map(|i| {
+                s.spawn(move || {
+                    THREAD_INDEX.with(|t| t.set(Some(i)));
+                    // SAFETY: the plugin's thread function with its own argument.
+                    unsafe { f(i, n, arg as *mut c_void) };
+                })
+            })
+            .collect();
+        // Joined one by one (pthread_join), not only by the scope's end: ThreadSanitizer sees
+        // the join, so it knows the workers' writes happen before the caller reads them.
+        for w in workers {
+            let _ = w.join();
         }
     });
     OK
