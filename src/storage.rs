@@ -30,6 +30,13 @@ pub fn open_graph(path: &Path) -> Result<GraphFile, FormatError> {
     if meta.len() > MAX_GRAPH_BYTES {
         return Err(io("read", std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{} bytes is larger than any graph file ({MAX_GRAPH_BYTES} at most)", meta.len()))));
     }
+    // A file the machine cannot hold is refused before it is read: reading it would end in the
+    // kernel's out-of-memory killer taking the host, not in an error.
+    if let Some(free) = available_memory() {
+        if meta.len() > free {
+            return Err(io("read", std::io::Error::new(std::io::ErrorKind::OutOfMemory, format!("{} MiB is more than the {} MiB of memory available", meta.len() >> 20, free >> 20))));
+        }
+    }
     // The size is a hint only: the file may change while it is read; what was read is validated.
     let mut bytes = Vec::new();
     bytes.try_reserve_exact(meta.len() as usize).map_err(|e| io("read", std::io::Error::new(std::io::ErrorKind::OutOfMemory, e.to_string())))?;
@@ -37,9 +44,34 @@ pub fn open_graph(path: &Path) -> Result<GraphFile, FormatError> {
     GraphFile::from_bytes(Arc::new(bytes))
 }
 
+/// Memory the kernel says is available for new allocations (`MemAvailable`), bytes; `None` where
+/// it does not say.
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 = info.lines().find_map(|l| l.strip_prefix("MemAvailable:"))?.trim().trim_end_matches("kB").trim().parse().ok()?;
+    Some(kib << 10)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_larger_than_the_memory_available_is_refused_unread() {
+        // A sparse file (no disk used) just past what the machine can hold: refused with the
+        // sizes named, without trying to read it (which would end in the out-of-memory killer).
+        let Some(free) = available_memory() else { return };
+        let len = free + (1 << 30);
+        if len > MAX_GRAPH_BYTES {
+            eprintln!("skipped: {free} bytes available, more than a graph file may be");
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("huge.sgraph");
+        std::fs::File::create(&path).unwrap().set_len(len).unwrap();
+        let text = open_graph(&path).unwrap_err().to_string();
+        assert!(text.contains("huge.sgraph") && text.contains("of memory available"), "{text}");
+    }
 
     #[test]
     fn a_file_changed_underneath_an_open_graph_changes_nothing() {

@@ -523,6 +523,17 @@ fn a_panic_payload_that_panics_when_dropped_does_not_abort() {
     assert!(text.contains("render status 1"), "{text}");
 }
 
+/// A panic on one of the host's threads (a band of the render, called back from C through the
+/// multithread suite) is caught on that thread and the render answers kOfxStatFailed.
+#[test]
+fn a_panic_on_a_host_thread_is_a_status() {
+    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
+        return;
+    }
+    let text = run_panic_child(true, "Render:band", None);
+    assert!(text.contains("render status 1"), "{text}");
+}
+
 /// The panic hook logs; with a log path that cannot be opened (a folder) the panic is still
 /// answered with a status, not a second panic.
 #[test]
@@ -551,7 +562,7 @@ fn the_shipped_bundle_has_no_panic_hook() {
         return;
     }
     // The variable does nothing to the shipped plugin: the render succeeds.
-    for hook in ["Render", "Render:images", "Render:payload"] {
+    for hook in ["Render", "Render:images", "Render:payload", "Render:band"] {
         let text = run_panic_child(false, hook, None);
         assert!(text.contains("render status 0"), "{hook}: {text}");
     }
@@ -569,7 +580,8 @@ fn panic_child() {
     let hook = std::env::var("SPRITEGRAPH_INJECT_PANIC").unwrap_or_default();
     let b = if which == "test-hooks" { test_hooks_bundle() } else { bundle() };
     let (host, p) = loaded_from(&b, HostConfig::default(), FILTER);
-    let inst = match p.create_instance(&host, FILTER, Some(source([0, 0, 8, 8], Depth::Byte, Comps::Rgba))) {
+    // 40 rows: the render splits into bands on the host's threads.
+    let inst = match p.create_instance(&host, FILTER, Some(source([0, 0, 8, 40], Depth::Byte, Comps::Rgba))) {
         Ok(i) => i,
         Err(st) => {
             println!("create status {st}");
@@ -579,7 +591,7 @@ fn panic_child() {
             return;
         }
     };
-    let (st, _) = p.render(&inst, &RenderRequest::full(0.0, 8, 8, Depth::Byte, Comps::Rgba));
+    let (st, _) = p.render(&inst, &RenderRequest::full(0.0, 8, 40, Depth::Byte, Comps::Rgba));
     println!("render status {st}");
     println!("outstanding source images {}", inst.outstanding_source_images());
     assert_eq!(st, if which == "test-hooks" { FAILED } else { OK });

@@ -33,7 +33,8 @@ pub const SOURCE_CLIP: &CStr = c"Source";
 /// an action name (`Render`, `CreateInstance`, …: a panic when the action starts), that name with
 /// `:payload` (a panic whose payload's own `Drop` panics when the catcher drops it), or
 /// `Render:images` (a panic in the render after the Source and Output images are fetched, so their
-/// `Drop`, which releases them to the host, runs while unwinding).
+/// `Drop`, which releases them to the host, runs while unwinding), or `Render:band` (a panic in a
+/// band of the render, on a thread of the host's multithread suite).
 #[cfg(feature = "test-hooks")]
 pub const INJECT_PANIC_ENV: &str = "SPRITEGRAPH_INJECT_PANIC";
 

@@ -193,6 +193,7 @@ struct Shared<'a> {
 unsafe impl Sync for Shared<'_> {}
 
 fn render_band(s: &Shared<'_>, index: u32) -> std::result::Result<(), Status> {
+    super::hooks::at("Render:band");
     let rows_total = s.window.y2 - s.window.y1;
     let per = (rows_total + s.bands as i32 - 1) / s.bands as i32;
     let y1 = s.window.y1 + per * index as i32;
