@@ -444,6 +444,23 @@ mod tests {
         assert!(matches!(open(b), Err(FormatError::Layout { section: Section::Meta, .. })));
     }
 
+    /// Absurd sizes in a damaged file are refused before anything is allocated for them (an
+    /// allocation that fails aborts the process, a plugin's host with it): a sprite box of
+    /// 60,000 × 60,000 (14 GB of pixels the file does not hold) and a feature-point list of 2³² − 1
+    /// points.
+    #[test]
+    fn absurd_sizes_are_refused_before_allocating() {
+        let b = with_section_edit(1, |n| {
+            n[24..28].copy_from_slice(&60_000u32.to_le_bytes());
+            n[28..32].copy_from_slice(&60_000u32.to_le_bytes());
+        });
+        let r = open(b);
+        assert!(matches!(r, Err(FormatError::Graph(GraphError::BadBox { index: 0, w: 60_000, h: 60_000 }))), "{r:?}");
+        let b = with_section_edit(3, |p| p[0..4].copy_from_slice(&u32::MAX.to_le_bytes()));
+        let r = open(b);
+        assert!(matches!(r, Err(FormatError::Limit { value, .. }) if value == u64::from(u32::MAX)), "{r:?}");
+    }
+
     #[test]
     fn structural_errors_in_records() {
         let b = with_section_edit(1, |n| n[0..4].copy_from_slice(&9u32.to_le_bytes()));
