@@ -51,7 +51,15 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
         report.seconds.segment * 1e3 / f64::from(frames)
     );
     assert_eq!(report.cut_frames, frames as usize, "every frame has a figure");
-    assert!(mean >= 0.93, "learned mean IoU {mean}");
+    // Issue 9's goal (mean ≥ 0.95, worst ≥ 0.85), reached with the background model: without it
+    // the actor's plain-disk head and, face on, his shins are lost.
+    assert!(mean >= 0.95 && worst >= 0.85, "learned IoU mean {mean} worst {worst}");
+    let completed = report.learned.expect("the learned segmenter's counts").background_completed;
+    assert!(completed * 2 >= frames as usize, "the background model completed only {completed} frames");
+    let (_, nreport) = build(&input, &root.join("plain.sgraph"), &BuildOptions { background_model: false, ..learned() }).unwrap();
+    let (nmean, nworst) = scores(root, &nreport.masks);
+    eprintln!("without the background model: mean {nmean:.4} worst {nworst:.4}");
+    assert!(mean > nmean + 0.005, "the background model does not help: {mean} against {nmean} without");
 
     // The pose model's 33 landmarks are stored with each sprite it saw (format version 3): the
     // upright actor's nose above his ankles, his hips inside the sprite, and a mirror's landmark j

@@ -20,10 +20,13 @@
 //! - [`learned`]: MediaPipe's TFLite person models, prepared for tract and run.
 //! - [`person`]: the learned segmenter: the person found, tracked and cut with those models,
 //!   refined by GrabCut.
+//! - [`backdrop`]: its background model: the parts of the figure the models missed, found where
+//!   the frame differs from a low-resolution clip median (still cameras only).
 //!
 //! [`pipeline`] runs the stages in order (`spritegraph build`).
 
 pub mod align;
+pub mod backdrop;
 pub mod assemble;
 pub mod crossover;
 pub mod grabcut;

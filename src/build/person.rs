@@ -325,6 +325,9 @@ pub struct TrackCounts {
     /// Frames whose short matte neither model could make whole, given the previous frame's matte
     /// as a probable-foreground prior.
     pub carried: usize,
+    /// Frames where the background model ([`super::backdrop`]) offered GrabCut parts of the figure
+    /// the models missed (set by the pipeline).
+    pub background_completed: usize,
 }
 
 /// Follows one person through a clip, frame by frame (see the module documentation).
@@ -450,7 +453,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0 }
     }
 
     /// The next frame's person probability (damped), or `None` when it has no person.
@@ -518,7 +521,7 @@ impl PersonTracker {
 pub const GRABCUT_PIXELS: usize = 512 * 512;
 
 /// The RGB8 `region` (x, y, w, h) of `frame` reduced `f` times by box averaging.
-fn shrink_region(frame: &[u8], width: usize, region: [usize; 4], f: usize) -> Vec<u8> {
+pub(crate) fn shrink_region(frame: &[u8], width: usize, region: [usize; 4], f: usize) -> Vec<u8> {
     let [rx, ry, rw, rh] = region;
     let (sw, sh) = (rw.div_ceil(f), rh.div_ceil(f));
     let mut out = vec![0u8; sw * sh * 3];
@@ -574,12 +577,22 @@ fn prior_of(p: u8) -> Prior {
 
 /// Refines a frame's person probability into the figure's mask inside its region (0/255,
 /// region-sized): GrabCut with the probability as its prior (`iterations` of it; 0 = the
-/// probability above one half).
+/// probability above one half). `missed` (region-sized) marks pixels the background model says
+/// belong to the figure although the model missed them ([`super::backdrop`]): they enter the prior
+/// as probable foreground.
 ///
 /// # Errors
 /// [`BuildError::Segment`] if OpenCV fails.
-pub fn refine(frame: &[u8], w: usize, p: &PersonProb, iterations: i32) -> Result<Vec<u8>, BuildError> {
-    let prior: Vec<Prior> = p.prob.iter().map(|v| prior_of(*v)).collect();
+pub fn refine(frame: &[u8], w: usize, p: &PersonProb, missed: Option<&[bool]>, iterations: i32) -> Result<Vec<u8>, BuildError> {
+    let mut prior: Vec<Prior> = p.prob.iter().map(|v| prior_of(*v)).collect();
+    if let Some(m) = missed.filter(|m| m.len() == prior.len()) {
+        for (q, &missed) in prior.iter_mut().zip(m) {
+            if missed && matches!(q, Prior::Background | Prior::ProbableBackground) {
+                *q = Prior::ProbableForeground;
+            }
+        }
+    }
+    let iterations = if missed.is_some() { iterations.max(1) } else { iterations };
     let fg = prior.iter().any(|q| matches!(q, Prior::Foreground | Prior::ProbableForeground));
     let bg = prior.iter().any(|q| matches!(q, Prior::Background | Prior::ProbableBackground));
     if iterations > 0 && fg && bg {

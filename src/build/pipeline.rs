@@ -7,7 +7,7 @@
 //! fine, [`super::crossover`]), **attributes** and graph assembly ([`super::assemble`]), **points**
 //! ([`super::tracking`]), **write** (atomic, [`crate::core::format::write_file`]).
 
-use super::{grabcut, tracking as points, video};
+use super::{backdrop, grabcut, tracking as points, video};
 use crate::build::assemble::{assemble, assemble_moving_pixels, AssembleReport, SpriteCut};
 use crate::build::crossover::MatchOptions;
 use crate::core::graph::{BBox, GraphMeta, MotionGraph};
@@ -16,6 +16,7 @@ use crate::build::segment;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Everything that can stop a build.
@@ -151,13 +152,17 @@ pub struct BuildOptions {
     /// this folder as `matte_NNNNN.png`, NNNNN counting the frames read from 0: the folder is then
     /// `--mattes` input for the same read options, for a user to correct a few mattes and rebuild.
     pub write_mattes: Option<PathBuf>,
+    /// The learned segmenter also consults a background model (a low-resolution clip median, read
+    /// in a first pass over the video) for the parts of the figure the models missed, where the
+    /// camera holds still ([`super::backdrop`]).
+    pub background_model: bool,
     /// Show progress bars.
     pub progress: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
     }
 }
 
@@ -230,22 +235,44 @@ pub const CHUNK_FRAMES: usize = 16;
 /// The learned segmenter on one chunk: the person tracked through it in order (sequential, the
 /// tracker carries over between chunks), then each frame's probability refined by GrabCut
 /// (parallel).
-fn learned_chunk(tracker: &mut person::PersonTracker, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
-    let mut probs = frames.iter().map(|f| tracker.next(f, w, h)).collect::<Result<Vec<_>, _>>()?;
-    let landmarks = probs.iter_mut().map(|p| p.as_mut().and_then(|p| p.landmarks.take())).collect();
+fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
+    let probs = frames.iter().map(|f| tracker.next(f, w, h)).collect::<Result<Vec<_>, _>>()?;
+    let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
     let out = probs
         .into_par_iter()
         .zip(frames.par_iter())
         .map(|(p, f)| match p {
             None => Ok(None),
             Some(p) => {
-                let mask = person::refine(f, w, &p, opts.grabcut_iterations)?;
+                let missed = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold).inspect(|_| {
+                    n.fetch_add(1, Ordering::Relaxed);
+                }));
+                let mask = person::refine(f, w, &p, missed.as_deref(), opts.grabcut_iterations)?;
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })
         .collect::<Result<Vec<_>, BuildError>>();
     pb.inc(frames.len() as u64);
     Ok((out?, landmarks))
+}
+
+/// The learned segmenter's background model: a first pass over the video keeping every frame
+/// reduced to about [`backdrop::WIDTH`] pixels wide (a few tens of KiB each), their median.
+fn learned_backdrop(input: &Path, read: &video::ReadOptions) -> Result<Option<backdrop::Backdrop>, BuildError> {
+    let mut reader = video::Reader::open(input, read)?;
+    let mut reduced = Vec::new();
+    loop {
+        let chunk = reader.next_chunk(CHUNK_FRAMES)?;
+        let Some((w, h)) = reader.size() else { return Ok(None) };
+        if chunk.is_empty() {
+            break;
+        }
+        let (w, h) = (w as usize, h as usize);
+        let f = backdrop::factor(w);
+        reduced.extend(chunk.par_iter().map(|c| backdrop::reduce(c, w, h, f)).collect::<Vec<_>>());
+    }
+    let Some((w, h)) = reader.size() else { return Ok(None) };
+    Ok(backdrop::Backdrop::new(&reduced, w as usize, h as usize, backdrop::factor(w as usize)))
 }
 
 /// The main figure of a region's mask (0/255, region-sized), holes filled, with a soft edge,
@@ -477,8 +504,15 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let mut tracker: Option<points::PointTracker> = None;
     let mut person_tracker = None;
     let matte_files = opts.mattes.as_deref().map(matte_files).transpose()?;
+    let mut backdrop = None;
+    let completed = AtomicUsize::new(0);
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
+        if opts.background_model {
+            let t = Instant::now();
+            backdrop = learned_backdrop(input, &opts.read)?;
+            seconds.decode += t.elapsed().as_secs_f64();
+        }
     }
     if opts.plate.is_some() && (opts.mattes.is_some() || opts.segmenter != Segmenter::Classic) {
         return Err(BuildError::BadOption("a clean plate (--plate) is the classic segmenter's background; pass --segmenter classic with it".into()));
@@ -520,7 +554,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 (chunk, m, Vec::new())
             }
             (None, Some(pt)) => {
-                let (m, l) = learned_chunk(pt, &chunk, w, h, opts, &pb)?;
+                let (m, l) = learned_chunk(pt, backdrop.as_ref().map(|b| (b, &completed)), &chunk, w, h, opts, &pb)?;
                 (chunk, m, l)
             }
             (None, None) => {
@@ -552,7 +586,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
     }
     pb.finish();
-    let learned = person_tracker.as_ref().map(person::PersonTracker::counts);
+    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), ..t.counts() });
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
     let frames_read = reader.frames_read();
     let CutFrames { mut cuts, masks, cut_off: cut_off_frames, found } = cut;

@@ -45,6 +45,11 @@ pub struct BuildArgs {
     /// where no figure): correct a few and pass the folder back with `--mattes DIR`.
     #[arg(long, value_name = "DIR")]
     write_mattes: Option<PathBuf>,
+    /// The learned segmenter without its background model (by default, where the camera holds
+    /// still, what differs from the clip's median and joins the person found is offered to GrabCut
+    /// as probable figure: a head or feet the pose model missed).
+    #[arg(long)]
+    no_background_model: bool,
     /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation
     /// (the same as `--segmenter mattes`).
     #[arg(long)]
@@ -220,6 +225,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         keep_cut_off: a.keep_cut_off,
         keep_masks: false,
         write_mattes: a.write_mattes.clone(),
+        background_model: !a.no_background_model,
         plate: a.plate.clone(),
         key_mattes: a.key_mattes.clone(),
         ..BuildOptions::default()
@@ -321,7 +327,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
         println!("skipped (cut off)     {} frames where the figure touches the frame's edge: {} (--keep-cut-off keeps them)", report.cut_off_frames.len(), ranges(&report.cut_off_frames));
     }
     if let Some(c) = report.learned {
-        println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model alone", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames);
+        println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model alone, {} completed by the background model", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames, c.background_completed);
     }
     let sec = report.seconds;
     println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  points {:.2}  write {:.2}", sec.decode, sec.segment, sec.matching, sec.points, sec.write);

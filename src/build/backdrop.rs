@@ -1,0 +1,260 @@
+//! The learned segmenter's background model (Sec. III-A cuts the figure by graph cut *with a
+//! background model*): a clip median at low resolution, and, per frame, the parts of the figure
+//! the pose model missed (a head it took for background, feet below a face-on stance) found as
+//! what differs from that background and is joined to what the model did find. Those pixels become
+//! probable foreground in GrabCut's prior; GrabCut's colour models still decide them.
+//!
+//! Used only where the camera holds still: a frame whose surroundings (outside the person's
+//! region) differ from the median in more than [`MOVED_SHARE`] of their textured pixels (edges
+//! of the median: a moving camera shifts them, while a plain court or lawn stays the same under a
+//! pan) says the camera moved, or the median is wrong there, and gets no evidence. A person who
+//! stays put is absorbed by the median and simply gets none either. What is offered stays within
+//! [`REACH`] of the figure's height from what the model found, so a line or a shadow that runs
+//! away from the figure is not carried along, and inside the box of the body's landmarks (with a
+//! margin for the top of the head), so a burned-in counter beside the figure is not either; and
+//! the difference is opened first, which removes such thin strokes where they do touch it.
+
+use super::person::{shrink_region, PersonProb};
+use super::segment;
+
+/// Width the median is kept at (frames are reduced by a whole factor to about this).
+pub const WIDTH: usize = 160;
+/// Largest share of the surroundings' pixels that may differ from the median in a frame whose
+/// camera is taken to hold still.
+pub const MOVED_SHARE: f64 = 0.08;
+/// Frames the median is taken over, spread evenly through the clip.
+pub const SAMPLES: usize = 41;
+/// How far from the model's figure offered pixels may lie, as a share of the figure's height.
+pub const REACH: f64 = 0.2;
+/// Margins around the landmarks' box, as shares of its height: sideways, and above (the top of
+/// the head lies above the eyes and ears; set on the synthetic actor, whose head is a plain disk
+/// the model's landmarks place low: 0.3 lost most of it). Below there is none: feet the model missed
+/// often lie below the ankles it placed too high, and [`REACH`] bounds what is offered there.
+const MARGIN: [f64; 2] = [0.06, 0.5];
+/// Grey-level step between neighbours of the median that makes a pixel textured.
+const EDGE: u8 = 24;
+
+/// The clip's median background at 1/`f` of the frame size.
+#[derive(Debug, Clone)]
+pub struct Backdrop {
+    /// Reduction factor.
+    f: usize,
+    /// Reduced size.
+    sw: usize,
+    sh: usize,
+    /// Reduced RGB8 median.
+    rgb: Vec<u8>,
+    /// Its textured pixels (see [`EDGE`]).
+    textured: Vec<bool>,
+}
+
+/// The factor that brings a `w`-wide frame to about [`WIDTH`].
+#[must_use]
+pub fn factor(w: usize) -> usize {
+    (w / WIDTH).max(1)
+}
+
+/// A `w`×`h` RGB8 frame reduced by `f` (box average), as the backdrop keeps its samples.
+#[must_use]
+pub fn reduce(frame: &[u8], w: usize, h: usize, f: usize) -> Vec<u8> {
+    shrink_region(frame, w, [0, 0, w, h], f)
+}
+
+impl Backdrop {
+    /// The median of `reduced` frames (each from [`reduce`] with `f` of a `w`×`h` frame); `None`
+    /// without frames.
+    #[must_use]
+    pub fn new(reduced: &[Vec<u8>], w: usize, h: usize, f: usize) -> Option<Backdrop> {
+        let (sw, sh) = (w.div_ceil(f), h.div_ceil(f));
+        let step = (reduced.len() / SAMPLES).max(1);
+        let picked: Vec<&[u8]> = reduced.iter().step_by(step).map(Vec::as_slice).filter(|r| r.len() == sw * sh * 3).collect();
+        if picked.is_empty() {
+            return None;
+        }
+        let rgb = segment::median_background(&picked, sw, sh);
+        let grey: Vec<u8> = rgb.chunks_exact(3).map(|p| ((u16::from(p[0]) + 2 * u16::from(p[1]) + u16::from(p[2])) / 4) as u8).collect();
+        let textured = (0..sw * sh).map(|i| {
+            let (x, y) = (i % sw, i / sw);
+            (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
+        }).collect();
+        Some(Backdrop { f, sw, sh, rgb, textured })
+    }
+
+    /// The pixels of `p`'s region (region-sized, row-major) that differ from the background by
+    /// more than `threshold`, lie in a connected part of that difference which holds the model's
+    /// figure (probability ≥ ½), and that the model itself gave less than ½: the parts it missed.
+    /// `None` when the frame's surroundings say the camera moved (or the region is the frame), or
+    /// without the pose model's landmarks.
+    #[must_use]
+    pub fn missed(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Vec<bool>> {
+        let body = body_box(p.landmarks.as_deref()?)?;
+        let f = self.f;
+        if w.div_ceil(f) != self.sw || h.div_ceil(f) != self.sh {
+            return None;
+        }
+        let small = reduce(frame, w, h, f);
+        let diff = segment::difference_mask(&small, &self.rgb, threshold);
+        let [rx, ry, rw, rh] = p.region;
+        // The region in reduced pixels, rounded outwards.
+        let (x0, y0, x1, y1) = (rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh));
+        let inside = |x: usize, y: usize| x >= x0 && x < x1 && y >= y0 && y < y1;
+        // The surroundings' textured pixels, or all of them where the scene has next to no texture.
+        let count = |textured_only: bool| {
+            let (mut around, mut moved) = (0usize, 0usize);
+            for y in 0..self.sh {
+                for x in 0..self.sw {
+                    let i = y * self.sw + x;
+                    if !inside(x, y) && (!textured_only || self.textured[i]) {
+                        around += 1;
+                        moved += usize::from(diff[i] != 0);
+                    }
+                }
+            }
+            (around, moved)
+        };
+        let (mut around, mut moved) = count(true);
+        if around < 50 {
+            (around, moved) = count(false);
+        }
+        if around < 50 || moved as f64 > MOVED_SHARE * around as f64 {
+            return None;
+        }
+        // The difference inside the region, and the model's figure there.
+        let (bw, bh) = (x1 - x0, y1 - y0);
+        let mut local = vec![0u8; bw * bh];
+        let mut figure = vec![false; bw * bh];
+        for y in 0..bh {
+            for x in 0..bw {
+                local[y * bw + x] = diff[(y0 + y) * self.sw + x0 + x];
+                // The model's probability at the block's centre (frame pixels).
+                let (fx, fy) = (((x0 + x) * f + f / 2).min(w - 1), ((y0 + y) * f + f / 2).min(h - 1));
+                figure[y * bw + x] = fx >= rx && fy >= ry && fx < rx + rw && fy < ry + rh && p.prob[(fy - ry) * rw + fx - rx] >= 128;
+            }
+        }
+        // Within reach of the model's figure only.
+        let rows: Vec<usize> = (0..bh).filter(|&y| (0..bw).any(|x| figure[y * bw + x])).collect();
+        let (Some(top), Some(bottom)) = (rows.first(), rows.last()) else { return None };
+        let reach = ((bottom + 1 - top) as f64 * REACH).ceil() as usize;
+        let near = segment::dilate(&figure.iter().map(|&v| u8::from(v) * 255).collect::<Vec<_>>(), bw, bh, reach);
+        for (l, n) in local.iter_mut().zip(&near) {
+            if *n == 0 {
+                *l = 0;
+            }
+        }
+        // Opened (3×3, reduced pixels): thin strokes such as a burned-in counter's digits, or the
+        // one-pixel seams a slight sway leaves along edges, are not parts of a figure.
+        let local = segment::open(&local, bw, bh);
+        let (labels, comps) = segment::components(&local, bw, bh);
+        let mut holds = vec![false; comps.len() + 1];
+        for (i, &l) in labels.iter().enumerate() {
+            if l != 0 && figure[i] {
+                holds[l as usize] = true;
+            }
+        }
+        let mut out = vec![false; rw * rh];
+        let mut any = false;
+        for y in 0..rh {
+            for x in 0..rw {
+                let (sx, sy) = ((rx + x) / f, (ry + y) / f);
+                if !inside(sx, sy) {
+                    continue;
+                }
+                let l = labels[(sy - y0) * bw + sx - x0] as usize;
+                let (fx, fy) = ((rx + x) as f64, (ry + y) as f64);
+                let in_body = fx >= body[0] && fx <= body[2] && fy >= body[1] && fy <= body[3];
+                if l != 0 && holds[l] && in_body && p.prob[y * rw + x] < 128 {
+                    out[y * rw + x] = true;
+                    any = true;
+                }
+            }
+        }
+        any.then_some(out)
+    }
+}
+
+/// The landmarks' box `[x0, y0, x1, y1]` (frame pixels) grown by [`MARGIN`], open below; `None`
+/// without a usable landmark.
+fn body_box(landmarks: &[[f32; 3]]) -> Option<[f64; 4]> {
+    let pts: Vec<[f64; 2]> = landmarks.iter().filter(|l| l[0].is_finite() && l[1].is_finite()).map(|l| [f64::from(l[0]), f64::from(l[1])]).collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let (mut b0, mut b1) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for p in &pts {
+        for k in 0..2 {
+            b0[k] = b0[k].min(p[k]);
+            b1[k] = b1[k].max(p[k]);
+        }
+    }
+    let hgt = (b1[1] - b0[1]).max(1.0);
+    Some([b0[0] - MARGIN[0] * hgt, b0[1] - MARGIN[1] * hgt, b1[0] + MARGIN[0] * hgt, f64::INFINITY])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grey 64×48 scene; the figure is a 10×30 red bar whose top 6 rows (a "head") the model
+    /// missed, a blue blob apart from it that is not the figure, and a new dark line across the
+    /// floor that touches the figure's feet (a court line a slight pan moved).
+    fn scene(with_blob: bool) -> Vec<u8> {
+        let (w, h) = (64, 48);
+        let mut f = vec![120u8; w * h * 3];
+        for y in 0..h {
+            for x in 0..w {
+                let i = (y * w + x) * 3;
+                if (27..37).contains(&x) && (8..38).contains(&y) {
+                    f[i..i + 3].copy_from_slice(&[220, 30, 30]);
+                }
+                if with_blob && (50..56).contains(&x) && (20..26).contains(&y) {
+                    f[i..i + 3].copy_from_slice(&[30, 30, 220]);
+                }
+                if with_blob && (35..38).contains(&y) && !(27..37).contains(&x) {
+                    f[i..i + 3].copy_from_slice(&[40, 40, 40]);
+                }
+            }
+        }
+        f
+    }
+
+    fn model_found_the_body() -> PersonProb {
+        // Region 16..56 × 4..44; the model's probability covers rows 14..38 of the bar only.
+        let region = [16, 4, 40, 40];
+        let prob = (0..40 * 40).map(|i| { let (x, y) = (16 + i % 40, 4 + i / 40); if (27..37).contains(&x) && (14..38).contains(&y) { 255 } else { 0 } }).collect();
+        // Landmarks from the head's middle to the feet, the bar's width.
+        let landmarks = vec![[27.0, 11.0, 1.0], [36.0, 37.0, 1.0]];
+        PersonProb { region, prob, landmarks: Some(landmarks) }
+    }
+
+    #[test]
+    fn the_missed_head_is_found_and_what_is_apart_from_the_figure_or_far_from_it_is_not() {
+        let (w, h) = (64, 48);
+        let empty = vec![120u8; w * h * 3];
+        let b = Backdrop::new(&[reduce(&empty, w, h, 1)], w, h, 1).unwrap();
+        let p = model_found_the_body();
+        let m = b.missed(&scene(true), w, h, &p, 28).expect("a still camera");
+        let at = |x: usize, y: usize| m[(y - 4) * 40 + x - 16];
+        assert!(at(30, 10) && at(35, 12), "the head's pixels are missed parts");
+        assert!(at(26, 37), "the line where it touches the feet is offered (GrabCut decides it)");
+        assert!(!at(18, 37), "the line beyond reach of the figure is not");
+        // Without landmarks there is no body to bound what is offered: nothing is.
+        assert!(b.missed(&scene(true), w, h, &PersonProb { landmarks: None, ..p.clone() }, 28).is_none());
+        assert!(!at(30, 25), "what the model found is not repeated");
+        assert!(!at(52, 22), "the blob apart from the figure is not the figure");
+        assert!(!at(20, 10), "unchanged background is not");
+    }
+
+    #[test]
+    fn a_moved_camera_gives_no_evidence() {
+        let (w, h) = (64, 48);
+        let b = Backdrop::new(&[reduce(&vec![120u8; w * h * 3], w, h, 1)], w, h, 1).unwrap();
+        let mut moved = scene(false);
+        // The surroundings change everywhere (a pan over a textured scene).
+        for (i, v) in moved.iter_mut().enumerate() {
+            if (i / 3) % 64 < 16 || (i / 3) % 64 >= 56 {
+                *v = 200;
+            }
+        }
+        assert!(b.missed(&moved, w, h, &model_found_the_body(), 28).is_none());
+    }
+}
