@@ -56,10 +56,23 @@ pub struct MatchOptions {
     /// The most the calibrated thresholds may be loosened to reach
     /// [`MatchOptions::min_crossovers_per_sprite`], as a factor (1 never loosens them).
     pub max_loosen: f64,
+    /// Beyond the paper: each sprite keeps at most this many of its crossover pairs, its most
+    /// similar ones (see [`cap_per_sprite`]); a pair stays if either of its sprites keeps it. 0 (the
+    /// default) keeps every local minimum; see [`SUGGESTED_CROSSOVERS_PER_SPRITE`].
+    pub max_crossovers_per_sprite: usize,
 }
 
 /// Default [`MatchOptions::min_crossovers_per_sprite`]: one crossover per ten source frames.
 pub const MIN_CROSSOVERS_PER_SPRITE: f64 = 0.1;
+
+/// Sprites (in frame order) within which two of one sprite's capped crossovers count as the same
+/// moment ([`cap_per_sprite`]).
+pub const DISTINCT_SPRITES: usize = 3;
+
+/// The [`MatchOptions::max_crossovers_per_sprite`] measured on the held-out synthetic actors
+/// (`bench quality --seeds 10..19 --max-crossovers-per-sprite 3`); the default is 0 (all) until the
+/// figures measured on default builds are taken again with it.
+pub const SUGGESTED_CROSSOVERS_PER_SPRITE: usize = 3;
 
 /// Default [`MatchOptions::max_loosen`].
 pub const MAX_LOOSEN: f64 = 2.0;
@@ -76,7 +89,7 @@ impl Default for MatchOptions {
     /// against exhaustive matching falls below 0.95 at 48 with calibrated thresholds), gap 12
     /// frames, radius 6.
     fn default() -> Self {
-        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None }
+        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None, max_crossovers_per_sprite: 0 }
     }
 }
 
@@ -173,6 +186,8 @@ pub struct StageCounts {
     pub colour: usize,
     /// Local minima kept.
     pub minima: usize,
+    /// Kept by the per-sprite cap ([`MatchOptions::max_crossovers_per_sprite`]).
+    pub capped: usize,
 }
 
 fn l2(a: &[f32; BINS], b: &[f32; BINS]) -> f32 {
@@ -224,6 +239,54 @@ pub fn calibrate(shapes: &[SpriteShape], opts: &MatchOptions) -> Calibration {
 /// matching at the loosest factor says which, and a last matching at that factor gives the pairs.
 #[must_use]
 pub fn find_pairs(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, StageCounts, Calibration) {
+    let (pairs, mut counts, calibration) = find_uncapped(shapes, opts);
+    let pairs = cap_per_sprite(&pairs, calibration.thresholds, opts.max_crossovers_per_sprite);
+    counts.capped = pairs.len();
+    (pairs, counts, calibration)
+}
+
+/// Each sprite's `k` most similar pairs (0: all): pairs ranked by their three dissimilarities as
+/// shares of the thresholds they passed, summed; a pair stays if it is among the `k` best of
+/// either of its sprites (an original and its mirror image count as one sprite). The `k` go to
+/// different moments: a pair whose other sprite lies within [`DISTINCT_SPRITES`] of one already
+/// kept (same mirror family) is passed over, so a sprite's crossovers reach several returns of its
+/// pose rather than neighbouring frames of one. Order kept.
+#[must_use]
+pub fn cap_per_sprite(pairs: &[Pair], t: Thresholds, k: usize) -> Vec<Pair> {
+    if k == 0 {
+        return pairs.to_vec();
+    }
+    let cost = |p: &Pair| p.da / t.aspect.max(1e-12) + p.dc / t.shape.max(1e-12) + p.dt / t.colour.max(1e-12);
+    let mut by_sprite: std::collections::HashMap<usize, Vec<(f64, usize)>> = std::collections::HashMap::new();
+    let other = |p: &Pair, s: usize| (if p.a == s { p.b } else { p.a }, p.mirror);
+    for (i, p) in pairs.iter().enumerate() {
+        let c = cost(p);
+        by_sprite.entry(p.a).or_default().push((c, i));
+        if p.b != p.a {
+            by_sprite.entry(p.b).or_default().push((c, i));
+        }
+    }
+    let mut keep = vec![false; pairs.len()];
+    for (&s, list) in &mut by_sprite {
+        list.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        let mut chosen: Vec<(usize, bool)> = Vec::with_capacity(k);
+        for &(_, i) in list.iter() {
+            if chosen.len() == k {
+                break;
+            }
+            let (o, m) = other(&pairs[i], s);
+            if chosen.iter().any(|&(c, cm)| cm == m && c.abs_diff(o) <= DISTINCT_SPRITES) {
+                continue;
+            }
+            chosen.push((o, m));
+            keep[i] = true;
+        }
+    }
+    pairs.iter().zip(keep).filter(|(_, k)| *k).map(|(p, _)| *p).collect()
+}
+
+/// [`find_pairs`] before the per-sprite cap.
+fn find_uncapped(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, StageCounts, Calibration) {
     let mut calibration = calibrate(shapes, opts);
     let (pairs, counts, _) = match_at(shapes, opts, calibration.thresholds);
     let want = opts.min_crossovers_per_sprite * shapes.len() as f64;
@@ -407,6 +470,24 @@ pub fn local_minima(pairs: &[Pair]) -> Vec<Pair> {
 
 #[cfg(test)]
 mod tests {
+    /// The cap keeps each sprite's most similar pairs, at different moments, and every pair that
+    /// either of its sprites keeps.
+    #[test]
+    fn the_per_sprite_cap_keeps_the_best_pairs_at_different_moments() {
+        let t = Thresholds { aspect: 1.0, shape: 1.0, colour: 1.0 };
+        let p = |a: usize, b: usize, dt: f64| Pair { a, b, mirror: false, da: 0.0, dc: 0.0, dt, d: [0.0; 2], s: 1.0 };
+        // Sprite 0's pairs: 40 and 41 are one moment (41 the better), 80 and 120 two others, 160
+        // the worst; the others' only pairs are with 0 (so they keep them, and keep 160 alive).
+        let pairs = [p(0, 40, 0.30), p(0, 41, 0.20), p(0, 80, 0.25), p(0, 120, 0.40), p(0, 160, 0.90)];
+        let kept = cap_per_sprite(&pairs, t, 2);
+        assert_eq!(kept.len(), 5, "every pair is the best of its other sprite: {kept:?}");
+        // Sprite 0 alone: its two best at different moments are 41 and 80 (40 is 41's moment).
+        let others_busy: Vec<Pair> = pairs.iter().copied().chain((1..=3).flat_map(|k| [40, 41, 80, 120, 160].map(|b| p(b, b + 200 + 10 * k, 0.01)))).collect();
+        let kept: Vec<usize> = cap_per_sprite(&others_busy, t, 2).iter().filter(|q| q.a == 0).map(|q| q.b).collect();
+        assert_eq!(kept, [41, 80]);
+        assert_eq!(cap_per_sprite(&pairs, t, 0).len(), pairs.len(), "0 keeps all");
+    }
+
     use super::*;
     use crate::build::shape::describe;
 

@@ -123,6 +123,10 @@ pub struct BenchArgs {
     /// the builder was tuned on, every other seed an actor nothing was tuned on.
     #[arg(long, value_parser = parse_seeds)]
     seeds: Option<SeedList>,
+    /// Build with `spritegraph build --max-crossovers-per-sprite N` (each sprite keeps at most N
+    /// crossover pairs; 0, the default, keeps all).
+    #[arg(long, default_value_t = 0)]
+    max_crossovers_per_sprite: usize,
 }
 
 /// The seeds of `--seeds`.
@@ -191,9 +195,16 @@ fn bench_segmenter(a: &BenchArgs) -> Result<spritegraph::build::Segmenter> {
     })
 }
 
+/// The build options the benchmark's actors are built with.
+fn base_options(a: &BenchArgs) -> Result<spritegraph::build::BuildOptions> {
+    let mut o = spritegraph::build::BuildOptions { segmenter: bench_segmenter(a)?, ..Default::default() };
+    o.matching.max_crossovers_per_sprite = a.max_crossovers_per_sprite;
+    Ok(o)
+}
+
 fn built(a: &BenchArgs) -> Result<actor::BuiltActor> {
     anyhow::ensure!(a.seeds.is_none(), "--seeds is for `bench quality` only");
-    actor::build_actor(a.frames, a.width, a.keep.as_deref(), super::show_progress(a.json), bench_segmenter(a)?)
+    actor::build_actor(a.frames, a.width, a.keep.as_deref(), super::show_progress(a.json), &base_options(a)?)
 }
 
 fn quality(a: &BenchArgs) -> Result<()> {
@@ -226,7 +237,7 @@ fn family(a: &BenchArgs, seeds: &[u64]) -> Result<()> {
             println!("{:>5} {:>6.2} {:>3} {:>5.1} {:>4.1} {:>4} {:>7.3} {:>7.3} {:>9.3} {:>7.3} {:>9.3} {:>9.3} {:>7.3}", s.seed, s.scale, s.background, s.noise, s.blur, if s.compressed { "yes" } else { "no" }, s.iou, s.iou_worst, s.crossover_precision, s.crossover_recall, s.crossovers_per_node, s.shortlist_recall, s.loosened);
         }
     };
-    let f = actor::family(seeds, a.frames, a.width, bench_segmenter(a)?, &show)?;
+    let f = actor::family(seeds, a.frames, a.width, &base_options(a)?, &show)?;
     if a.json {
         return json(&f);
     }

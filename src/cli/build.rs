@@ -98,6 +98,12 @@ pub struct BuildArgs {
     /// factor (1 to 2).
     #[arg(long, default_value_t = spritegraph::build::crossover::MAX_LOOSEN)]
     max_loosen: f64,
+    /// Beyond the paper: each source sprite keeps at most this many crossover pairs, its most
+    /// similar ones, each reaching a different return of its pose (a pair stays if either of its
+    /// sprites keeps it). 0, the default, keeps every pair that passes Eq. 1–4 and is a local
+    /// minimum; 3 raised precision most on held-out synthetic actors (README).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=1000))]
+    max_crossovers_per_sprite: u32,
     /// Beyond the paper, off unless given: reject a crossover pair whose body landmarks, once one
     /// sprite is placed on the other by the pair's d and s, lie further apart than this share of
     /// the sprite's height on average (learned segmenter only; pairs without landmarks pass).
@@ -246,6 +252,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
     }
     o.matching.min_crossovers_per_sprite = a.crossovers_per_node;
     o.matching.max_loosen = a.max_loosen;
+    o.matching.max_crossovers_per_sprite = a.max_crossovers_per_sprite as usize;
     if let Some(v) = a.max_landmark_distance {
         if !(v.is_finite() && v > 0.0 && v <= 1.0) {
             bail!("--max-landmark-distance must be a share of the sprite's height in (0, 1], not {v}");
@@ -314,7 +321,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
             "frames_with_figure": report.cut_frames,
             "frames_cut_off": report.cut_off_frames,
             "stage_seconds": report.seconds,
-            "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima },
+            "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima, "capped": c.capped },
             "pruned_nodes": report.assemble.pruned_nodes,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -333,7 +340,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
     println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  points {:.2}  write {:.2}", sec.decode, sec.segment, sec.matching, sec.points, sec.write);
     println!("ms per frame          {:.1}", (sec.decode + sec.segment + sec.matching + sec.points + sec.write) * 1000.0 / f);
     let c = report.assemble.counts;
-    println!("pairs                 considered {}  Eq.1 {}  shortlist {}  Eq.2 {}  Eq.4 {}  local minima {}", c.considered, c.aspect, c.shortlisted, c.shape, c.colour, c.minima);
+    println!("pairs                 considered {}  Eq.1 {}  shortlist {}  Eq.2 {}  Eq.4 {}  local minima {}  per-sprite cap {}", c.considered, c.aspect, c.shortlisted, c.shape, c.colour, c.minima, c.capped);
     println!("pruned (not in SCC)   {} nodes, {} edges", report.assemble.pruned_nodes, report.assemble.pruned_edges);
     Ok(())
 }

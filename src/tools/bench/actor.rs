@@ -36,8 +36,8 @@ pub struct BuiltActor {
 ///
 /// # Errors
 /// Synthesis, build and I/O failures.
-pub fn build_actor(frames: u32, width: u32, keep: Option<&Path>, progress: bool, segmenter: crate::build::Segmenter) -> Result<BuiltActor> {
-    build_seed(1, frames, width, keep, progress, segmenter)
+pub fn build_actor(frames: u32, width: u32, keep: Option<&Path>, progress: bool, base: &BuildOptions) -> Result<BuiltActor> {
+    build_seed(1, frames, width, keep, progress, base)
 }
 
 /// [`build_actor`] for the actor of `seed`; an actor whose style is compressed is built from the
@@ -45,13 +45,13 @@ pub fn build_actor(frames: u32, width: u32, keep: Option<&Path>, progress: bool,
 ///
 /// # Errors
 /// Synthesis, build and I/O failures.
-pub fn build_seed(seed: u64, frames: u32, width: u32, keep: Option<&Path>, progress: bool, segmenter: crate::build::Segmenter) -> Result<BuiltActor> {
+pub fn build_seed(seed: u64, frames: u32, width: u32, keep: Option<&Path>, progress: bool, base: &BuildOptions) -> Result<BuiltActor> {
     let tmp = if keep.is_none() { Some(tempfile::tempdir()?) } else { None };
     let dir = keep.map_or_else(|| tmp.as_ref().map(|t| t.path().to_path_buf()).unwrap_or_default(), Path::to_path_buf);
     std::fs::create_dir_all(&dir)?;
     let compressed = crate::tools::synth::Style::from_seed(seed).compressed;
     let truth = crate::tools::synth::write_clip(&dir, frames, width, seed, compressed)?;
-    let opts = BuildOptions { progress, segmenter, ..Default::default() };
+    let opts = BuildOptions { progress, ..base.clone() };
     let input = if compressed { dir.join("video.mp4") } else { dir.join("frames/frame_%04d.png") };
     let t = std::time::Instant::now();
     let (graph, report) = crate::build::build(&input, &dir.join("bench.sgraph"), &opts)?;
@@ -224,10 +224,10 @@ pub struct FamilyQuality {
 ///
 /// # Errors
 /// The first actor that fails to synthesise or build.
-pub fn family(seeds: &[u64], frames: u32, width: u32, segmenter: crate::build::Segmenter, done: &dyn Fn(&SeedQuality)) -> Result<FamilyQuality> {
+pub fn family(seeds: &[u64], frames: u32, width: u32, base: &BuildOptions, done: &dyn Fn(&SeedQuality)) -> Result<FamilyQuality> {
     let mut out = Vec::new();
     for &seed in seeds {
-        let b = build_seed(seed, frames, width, None, false, segmenter)?;
+        let b = build_seed(seed, frames, width, None, false, base)?;
         let q = quality(&b)?;
         let sp = speed(&b);
         let st = crate::tools::synth::Style::from_seed(seed);
