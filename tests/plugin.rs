@@ -491,69 +491,56 @@ fn run_panic_child(test_hooks: bool, hook: &str, log: Option<&Path>) -> String {
     text
 }
 
-#[test]
-fn injected_panic_comes_back_as_a_status() {
+/// In the parent test process only (the child runs `panic_child`): the test-hooks bundle with
+/// `hook`, whose output must hold every line of `expect`.
+fn injected_panic_answers(hook: &str, log: Option<&Path>, expect: &[&str]) {
     if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
         return;
     }
-    let text = run_panic_child(true, "Render", None);
-    assert!(text.contains("render status 1"), "{text}");
+    let text = run_panic_child(true, hook, log);
+    for e in expect {
+        assert!(text.contains(e), "{hook}: no {e:?} in {text}");
+    }
+}
+
+#[test]
+fn injected_panic_comes_back_as_a_status() {
+    injected_panic_answers("Render", None, &["render status 1"]);
 }
 
 /// A panic in the render after the Source and Output images are fetched: their `Drop` (which
 /// hands them back to the host) runs while unwinding, must not panic again, and must release them.
 #[test]
 fn a_panic_holding_host_images_releases_them_and_does_not_abort() {
-    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
-        return;
-    }
-    let text = run_panic_child(true, "Render:images", None);
-    assert!(text.contains("render status 1"), "{text}");
-    assert!(text.contains("outstanding source images 0"), "{text}");
+    injected_panic_answers("Render:images", None, &["render status 1", "outstanding source images 0"]);
 }
 
 /// A panic whose payload panics again when the catcher drops it: without the second guard that
 /// payload's panic would unwind into the host and abort it (seen: the child dies by SIGABRT).
 #[test]
 fn a_panic_payload_that_panics_when_dropped_does_not_abort() {
-    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
-        return;
-    }
-    let text = run_panic_child(true, "Render:payload", None);
-    assert!(text.contains("render status 1"), "{text}");
+    injected_panic_answers("Render:payload", None, &["render status 1"]);
 }
 
 /// A panic on one of the host's threads (a band of the render, called back from C through the
 /// multithread suite) is caught on that thread and the render answers kOfxStatFailed.
 #[test]
 fn a_panic_on_a_host_thread_is_a_status() {
-    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
-        return;
-    }
-    let text = run_panic_child(true, "Render:band", None);
-    assert!(text.contains("render status 1"), "{text}");
+    injected_panic_answers("Render:band", None, &["render status 1"]);
 }
 
 /// The panic hook logs; with a log path that cannot be opened (a folder) the panic is still
 /// answered with a status, not a second panic.
 #[test]
 fn a_panic_with_an_unwritable_log_does_not_abort() {
-    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
-    let text = run_panic_child(true, "Render", Some(dir.path()));
-    assert!(text.contains("render status 1"), "{text}");
+    injected_panic_answers("Render", Some(dir.path()), &["render status 1"]);
 }
 
 /// A panic while the host creates the instance: the host gets kOfxStatFailed and can go on.
 #[test]
 fn a_panic_in_create_instance_is_a_status() {
-    if std::env::var("SPRITEGRAPH_INJECT_PANIC").is_ok() {
-        return;
-    }
-    let text = run_panic_child(true, "CreateInstance", None);
-    assert!(text.contains("create status 1"), "{text}");
+    injected_panic_answers("CreateInstance", None, &["create status 1"]);
 }
 
 #[test]
