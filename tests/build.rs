@@ -473,6 +473,27 @@ fn mattes_iou(dir: &std::path::Path, truth: &std::path::Path, first: u32, n: u32
 }
 
 #[test]
+fn least_motion_background_cuts_the_walking_actor_as_the_median_does() {
+    // On a clip where the actor keeps walking, both classic backgrounds are the scene, so both
+    // cut him as well; an unknown background name is refused.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(cli().args(["synth", "--frames", "90", "-o"]).arg(d).status().unwrap().success());
+    let frames = d.join("frames/frame_%04d.png");
+    let mut iou = Vec::new();
+    for bg in ["median", "least-motion"] {
+        let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join(format!("{bg}.sgraph"))).args(["-q", "--no-mirrors", "--segmenter", "classic", "--classic-background", bg, "--write-mattes"]).arg(d.join(bg)).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        iou.push(mattes_iou(&d.join(bg), d, 0, 90));
+    }
+    eprintln!("walking, frames 0-89: classic IoU median {:.3} / {:.3}, least motion {:.3} / {:.3}", iou[0].0, iou[0].1, iou[1].0, iou[1].1);
+    assert!(iou[1].0 >= 0.97 && iou[1].1 >= 0.9 && (iou[1].0 - iou[0].0).abs() < 0.01, "{iou:?}");
+    let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("x.sgraph")).args(["--segmenter", "classic", "--classic-background", "mode"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!d.join("x.sgraph").exists());
+}
+
+#[test]
 fn key_mattes_carry_a_person_who_stays_put() {
     // Frames 120–179: the actor stands in one place raising his arm, so the clip's median
     // background holds his body and the classic segmenter loses it. Three key mattes (the true

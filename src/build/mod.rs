@@ -41,4 +41,4 @@ pub mod tracking;
 pub mod video;
 
 pub use person::PoseModel;
-pub use pipeline::{build, BuildError, BuildOptions, BuildReport, Segmenter, StageSeconds};
+pub use pipeline::{build, BuildError, BuildOptions, BuildReport, ClassicBackground, Segmenter, StageSeconds};

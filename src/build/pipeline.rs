@@ -104,6 +104,19 @@ pub enum Segmenter {
     Mattes,
 }
 
+/// The classic segmenter's background model (without a clean plate).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ClassicBackground {
+    /// The per-pixel median of the samples with the least motion around the pixel
+    /// ([`segment::least_motion_background`]): survives a person who stays put and keeps moving,
+    /// but a shaking camera makes it pick the few still moments, which can leave strips of
+    /// background in the figure (measured on the held-out clips; README, "Classic segmenter").
+    LeastMotion,
+    /// The plain per-pixel median of the samples ([`segment::median_background`]).
+    #[default]
+    Median,
+}
+
 /// Build options (validated from the command line).
 #[derive(Debug, Clone)]
 pub struct BuildOptions {
@@ -115,8 +128,10 @@ pub struct BuildOptions {
     pub min_area: usize,
     /// GrabCut iterations (0 = background model only).
     pub grabcut_iterations: i32,
-    /// Frames sampled for the median background.
+    /// Frames sampled for the classic segmenter's background.
     pub background_samples: usize,
+    /// How the classic segmenter makes its background from the samples (without a plate).
+    pub classic_background: ClassicBackground,
     /// A clean plate (the scene without the person, an RGB image of the frames' size after the
     /// region of interest and downscale) to use as the classic segmenter's background instead of
     /// the clip median, which absorbs a person who stays put.
@@ -162,7 +177,7 @@ pub struct BuildOptions {
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
     }
 }
 
@@ -311,8 +326,16 @@ fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
         Some(p) => read_plate(p, w, h)?,
         None => {
             let step = (frames.rgb.len() / opts.background_samples.max(1)).max(1);
-            let sampled: Vec<&[u8]> = frames.rgb.iter().step_by(step).map(|f| &f[..]).collect();
-            segment::median_background(&sampled, w, h)
+            match opts.classic_background {
+                ClassicBackground::Median => {
+                    let sampled: Vec<&[u8]> = frames.rgb.iter().step_by(step).map(|f| &f[..]).collect();
+                    segment::median_background(&sampled, w, h)
+                }
+                ClassicBackground::LeastMotion => {
+                    let samples: Vec<usize> = (0..frames.rgb.len()).step_by(step).collect();
+                    segment::least_motion_background(&frames.rgb, &samples, w, h, opts.threshold, h / 8)
+                }
+            }
         }
     };
     if let Some(dir) = &opts.key_mattes {

@@ -34,6 +34,90 @@ pub fn median_background(frames: &[&[u8]], w: usize, h: usize) -> Vec<u8> {
     out
 }
 
+/// A background that survives a person who stays put (Sec. III-A's background model, made robust
+/// as in Laugraud et al. 2017, "LaBGen-P"): per pixel, the median over only the sampled frames
+/// with the least motion around that pixel.
+///
+/// A plain median takes the figure for background where it stands in more than half the samples.
+/// But a person who stays in one place keeps moving (arms, knees, balance) while the scene behind
+/// him is still whenever he is elsewhere. So for sample `k`, the motion around a pixel is the
+/// number of pixels within `radius` (a square window, counted on 8-pixel cells) that change by more
+/// than `threshold` between `frames[samples[k]]` and the frame `gap` later (or earlier, at the
+/// end); each pixel takes the median of the samples whose motion is no more than the `keep`-th
+/// smallest (all ties kept, so a scene that never moves gives the plain median).
+///
+/// # Panics
+/// 1. If `samples` is empty, an index is out of range, or a frame has the wrong length.
+#[must_use]
+pub fn least_motion_background(frames: &[Vec<u8>], samples: &[usize], w: usize, h: usize, threshold: u8, radius: usize) -> Vec<u8> {
+    const CELL: usize = 8;
+    const GAP: usize = 2;
+    assert!(!samples.is_empty() && samples.iter().all(|&t| t < frames.len()), "bad samples");
+    assert!(frames.iter().all(|f| f.len() == w * h * 3), "frame sizes differ");
+    let (cw, ch) = (w.div_ceil(CELL), h.div_ceil(CELL));
+    let rc = radius.div_ceil(CELL);
+    // Motion per cell and sample, then summed over the window of cells (an integral image).
+    let motion: Vec<Vec<u32>> = samples
+        .par_iter()
+        .map(|&t| {
+            let other = if t + GAP < frames.len() { t + GAP } else { t.saturating_sub(GAP) };
+            let (a, b) = (&frames[t], &frames[other]);
+            let mut cells = vec![0u32; cw * ch];
+            for y in 0..h {
+                for x in 0..w {
+                    let i = (y * w + x) * 3;
+                    if (0..3).any(|c| a[i + c].abs_diff(b[i + c]) > threshold) {
+                        cells[(y / CELL) * cw + x / CELL] += 1;
+                    }
+                }
+            }
+            let mut sum = vec![0u32; (cw + 1) * (ch + 1)];
+            for y in 0..ch {
+                for x in 0..cw {
+                    sum[(y + 1) * (cw + 1) + x + 1] = cells[y * cw + x] + sum[y * (cw + 1) + x + 1] + sum[(y + 1) * (cw + 1) + x] - sum[y * (cw + 1) + x];
+                }
+            }
+            let mut out = vec![0u32; cw * ch];
+            for y in 0..ch {
+                for x in 0..cw {
+                    let (x0, x1, y0, y1) = (x.saturating_sub(rc), (x + rc + 1).min(cw), y.saturating_sub(rc), (y + rc + 1).min(ch));
+                    out[y * cw + x] = sum[y1 * (cw + 1) + x1] + sum[y0 * (cw + 1) + x0] - sum[y0 * (cw + 1) + x1] - sum[y1 * (cw + 1) + x0];
+                }
+            }
+            out
+        })
+        .collect();
+    let n = samples.len();
+    let keep = (n * 3).div_ceil(10).clamp(1, n);
+    let mut out = vec![0u8; w * h * 3];
+    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
+        let mut q = vec![0u32; n];
+        let mut chosen: Vec<usize> = Vec::with_capacity(n);
+        let mut v: Vec<u8> = Vec::with_capacity(n);
+        let mut last_cell = usize::MAX;
+        for x in 0..w {
+            let cell = (y / CELL) * cw + x / CELL;
+            if cell != last_cell {
+                last_cell = cell;
+                for (k, m) in motion.iter().enumerate() {
+                    q[k] = m[cell];
+                }
+                let mut sorted = q.clone();
+                let bound = *sorted.select_nth_unstable(keep - 1).1;
+                chosen.clear();
+                chosen.extend((0..n).filter(|&k| q[k] <= bound));
+            }
+            for c in 0..3 {
+                v.clear();
+                v.extend(chosen.iter().map(|&k| frames[samples[k]][(y * w + x) * 3 + c]));
+                v.sort_unstable();
+                row[x * 3 + c] = v[v.len() / 2];
+            }
+        }
+    });
+    out
+}
+
 /// 255 where any channel differs from the background by more than `threshold`.
 #[must_use]
 pub fn difference_mask(frame: &[u8], background: &[u8], threshold: u8) -> Vec<u8> {
@@ -262,6 +346,41 @@ pub fn iou(a: &[u8], b: &[u8]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn least_motion_background_survives_a_figure_that_stays_put() {
+        // A 10x10 figure stands at (10, 10) in 13 of 20 frames, its texture changing every frame
+        // (a person in place keeps moving); then it is gone and the scene is still.
+        let (w, h) = (32, 32);
+        let bg: Vec<u8> = (0..w * h * 3).map(|i| (i % 97) as u8).collect();
+        let mut seed = 7u32;
+        let frames: Vec<Vec<u8>> = (0..20)
+            .map(|t| {
+                let mut f = bg.clone();
+                if t < 13 {
+                    for y in 10..20 {
+                        for x in 10..20 {
+                            for c in 0..3 {
+                                seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                                f[(y * w + x) * 3 + c] = 150 + (seed >> 26) as u8;
+                            }
+                        }
+                    }
+                }
+                f
+            })
+            .collect();
+        let samples: Vec<usize> = (0..20).collect();
+        let refs: Vec<&[u8]> = frames.iter().map(|f| &f[..]).collect();
+        let at = (15 * w + 15) * 3;
+        assert_ne!(median_background(&refs, w, h)[at], bg[at], "the plain median takes the figure for background");
+        let lm = least_motion_background(&frames, &samples, w, h, 28, 8);
+        assert_eq!(lm, bg);
+        // A scene where nothing moves gives the plain median.
+        let still: Vec<Vec<u8>> = (0..5).map(|t| bg.iter().map(|&v| v.saturating_add(t)).collect()).collect();
+        let refs: Vec<&[u8]> = still.iter().map(|f| &f[..]).collect();
+        assert_eq!(least_motion_background(&still, &[0, 1, 2, 3, 4], w, h, 28, 8), median_background(&refs, w, h));
+    }
 
     #[test]
     fn median_ignores_a_passing_object() {

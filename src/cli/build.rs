@@ -71,6 +71,12 @@ pub struct BuildArgs {
     /// (which absorbs a person who stays put).
     #[arg(long)]
     plate: Option<PathBuf>,
+    /// The classic segmenter's background without a plate: `median` (the plain clip median) or
+    /// `least-motion` (per pixel, the median of the sampled frames with the least motion around
+    /// it: survives a person who stays put but keeps moving, but on a shaking camera can leave
+    /// strips of background in the figure).
+    #[arg(long, value_enum, default_value_t = BackgroundArg::Median)]
+    classic_background: BackgroundArg,
     /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too).
     #[arg(long, value_parser = super::parse_rect)]
     seed_box: Option<[u32; 4]>,
@@ -157,6 +163,15 @@ enum SegmenterArg {
     Mattes,
 }
 
+/// `--classic-background`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum BackgroundArg {
+    /// The median of the samples with the least motion around each pixel.
+    LeastMotion,
+    /// The plain clip median.
+    Median,
+}
+
 /// `--model`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub(crate) enum ModelArg {
@@ -208,7 +223,7 @@ fn choose_segmenter(a: &BuildArgs, models: &std::path::Path, model: spritegraph:
 
 /// Validates the arguments into the pipeline's options.
 fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
-    use spritegraph::build::{video::ReadOptions, BuildOptions};
+    use spritegraph::build::{video::ReadOptions, BuildOptions, ClassicBackground};
     if let Some(l) = a.last {
         if l < a.first {
             bail!("--last {l} is before --first {}", a.first);
@@ -232,6 +247,10 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         keep_masks: false,
         write_mattes: a.write_mattes.clone(),
         background_model: !a.no_background_model,
+        classic_background: match a.classic_background {
+            BackgroundArg::LeastMotion => ClassicBackground::LeastMotion,
+            BackgroundArg::Median => ClassicBackground::Median,
+        },
         plate: a.plate.clone(),
         key_mattes: a.key_mattes.clone(),
         ..BuildOptions::default()
