@@ -273,7 +273,7 @@ fn feature_points_meet_the_thresholds() {
     assert!(o.iter().zip(m).all(|(p, q)| (p[0] - (w - q[0])).abs() < 1e-4 && p[1] == q[1]));
     // The file holds them, and info reports them.
     let file = spritegraph::storage::open_graph(&b.root.join("actor.sgraph")).unwrap();
-    assert_eq!(file.version(), 3);
+    assert_eq!(file.version(), spritegraph::core::format::VERSION);
     assert_eq!(file.points(7), &g.points[7][..]);
     let out = cli().args(["info", "--json"]).arg(b.root.join("actor.sgraph")).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -540,4 +540,86 @@ fn the_searches_recover_a_reachable_route() {
     for k in ["reachable_greedy_mean_px", "reachable_node_agreement"] {
         assert!(v[k].as_f64().is_some(), "{k}: {v}");
     }
+}
+
+#[test]
+fn in_between_sprites_join_close_pairs_and_lie_between_them() {
+    // Sec. V: with the looser band, pairs just over the thresholds get chains of in-between
+    // sprites. Each in-between's feature points lie, on screen, between the matching points of
+    // its two ends (placed along the chain's edges), as far along as its step says.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(cli().args(["synth", "--frames", "240", "-o"]).arg(d).status().unwrap().success());
+    let graph = d.join("ib.sgraph");
+    let out = cli().arg("build").arg(d.join("frames/frame_%04d.png")).arg("-o").arg(&graph).args(["-q", "--segmenter", "classic", "--inbetween-band", "1.5"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = cli().args(["info", "--json"]).arg(&graph).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let g = spritegraph::storage::open_graph(&graph).unwrap();
+    let records = &g.meta().inbetweens;
+    let chains: std::collections::HashSet<(u32, u32)> = records.iter().map(|r| (r.from, r.to)).collect();
+    assert!(chains.len() >= 5, "{} chains", chains.len());
+    assert_eq!(v["inbetween_sprites"].as_u64(), Some(records.len() as u64));
+    assert_eq!(v["transitions_gained"].as_u64(), Some(2 * chains.len() as u64));
+    assert_eq!(v["largest_scc_fraction"].as_f64(), Some(1.0));
+    use spritegraph::core::graph::EdgeKind;
+    use spritegraph::core::traversal::screen;
+    let mut checked = 0;
+    for &(from, to) in &chains {
+        // Walk the chain, placing each node; carry the correspondences along it.
+        let (mut at, mut pos, mut scale) = (from, [0.0f64, 0.0], 1.0f64);
+        let mut ids: Vec<(u16, u16)> = Vec::new();
+        let mut placed = vec![(from, pos, scale)];
+        loop {
+            let step = g.inbetween(at).map_or(0, |r| r.step) + 1;
+            let (ei, e) = g.edges().iter().enumerate().find(|(_, e)| e.from == at && e.kind == EdgeKind::Inbetween && g.inbetween(e.to).map_or(e.to == to, |r| r.from == from && r.to == to && r.step == step)).expect("the chain goes on");
+            let m = g.matches(ei);
+            ids = if ids.is_empty() { m.iter().map(|c| (c[0], c[1])).collect() } else { ids.iter().filter_map(|&(k0, k)| m.iter().find(|c| c[0] == k).map(|c| (k0, c[1]))).collect() };
+            pos = [pos[0] + scale * f64::from(e.d[0]), pos[1] - scale * f64::from(e.d[1])];
+            scale *= f64::from(e.s);
+            at = e.to;
+            placed.push((at, pos, scale));
+            if at == to {
+                break;
+            }
+        }
+        let k = placed.len() - 2;
+        assert_eq!(usize::from(g.inbetween(placed[1].0).unwrap().steps), k);
+        assert!(ids.len() >= 4, "{} correspondences survive the chain", ids.len());
+        let end = |n: u32, p: [f64; 2], s: f64, k: u16| screen(&g.nodes()[n as usize], g.points(n)[usize::from(k)], p, s);
+        for (m, &(n, p, s)) in placed.iter().enumerate().take(k + 1).skip(1) {
+            let alpha = m as f64 / (k + 1) as f64;
+            for (j, &(k0, k1)) in ids.iter().enumerate() {
+                let a = end(from, placed[0].1, placed[0].2, k0);
+                let b = end(to, placed[k + 1].1, placed[k + 1].2, k1);
+                let want = [a[0] + alpha * (b[0] - a[0]), a[1] + alpha * (b[1] - a[1])];
+                // The in-between's own points are the interpolated targets; one lies there.
+                let best = g.points(n).iter().map(|q| { let h = screen(&g.nodes()[n as usize], *q, p, s); ((h[0] - want[0]).powi(2) + (h[1] - want[1]).powi(2)).sqrt() }).fold(f64::INFINITY, f64::min);
+                assert!(best < 1.0, "chain {from}->{to}, step {m}: point {j} is {best:.2} px from where it belongs");
+                checked += 1;
+            }
+        }
+        // The matte stays solid: as large a share of the in-between's covered pixels is opaque
+        // as of its ends' (their soft edges aside), so no limb is a half-transparent ghost.
+        let solid = |n: u32| {
+            let s = g.sprite(n).unwrap();
+            let covered = s.rgba.chunks_exact(4).filter(|p| p[3] > 0).count();
+            s.rgba.chunks_exact(4).filter(|p| p[3] == 255).count() as f64 / covered.max(1) as f64
+        };
+        for &(n, _, _) in &placed[1..=k] {
+            assert!(solid(n) >= 0.9 * solid(from).min(solid(to)), "in-between {n}: {:.2} opaque, ends {:.2} and {:.2}", solid(n), solid(from), solid(to));
+        }
+    }
+    assert!(checked > 0);
+    // The Fig. 10 picture, and a clear refusal on a graph without in-betweens.
+    let png = d.join("inbetweens.png");
+    assert!(cli().args(["sheet", "--inbetweens"]).arg(&graph).arg("-o").arg(&png).status().unwrap().success());
+    assert!(image::open(&png).unwrap().width() >= 3 * 96);
+    let plain = d.join("plain.sgraph");
+    assert!(cli().arg("build").arg(d.join("frames/frame_%04d.png")).arg("-o").arg(&plain).args(["-q", "--segmenter", "classic", "--last", "100"]).status().unwrap().success());
+    let out = cli().args(["sheet", "--inbetweens"]).arg(&plain).arg("-o").arg(d.join("none.png")).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no in-between sprites"));
+    let out = cli().arg("build").arg(d.join("frames/frame_%04d.png")).arg("-o").arg(d.join("x.sgraph")).args(["--inbetween-band", "0.5"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--inbetween-band"), "{}", String::from_utf8_lossy(&out.stderr));
 }

@@ -66,7 +66,7 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
     // its original's left-right partner, flipped.
     use spritegraph::core::graph::{LANDMARKS, LANDMARK_MIRROR};
     let g = spritegraph::storage::open_graph(&root.join("learned.sgraph")).unwrap();
-    assert_eq!(g.version(), 3);
+    assert_eq!(g.version(), spritegraph::core::format::VERSION);
     assert!(g.has_landmarks());
     let with: Vec<&spritegraph::Node> = g.nodes().iter().filter(|n| !n.mirrored && g.landmarks(n.id).len() == LANDMARKS).collect();
     assert!(with.len() * 2 >= g.nodes().iter().filter(|n| !n.mirrored).count(), "{} of the sprites have landmarks", with.len());

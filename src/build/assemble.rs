@@ -7,7 +7,7 @@
 //! `s_{i,j} = h_i / h_j` (Sec. III-C).
 
 use crate::build::align::MatchSprite;
-use crate::build::crossover::{find_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
+use crate::build::crossover::{find_pairs, near_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
 use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage, LANDMARKS, LANDMARK_MIRROR};
 use crate::build::shape::describe;
 use crate::build::stats::scc_sizes;
@@ -51,6 +51,10 @@ pub struct AssembleReport {
     pub calibration: Calibration,
     /// The similar pairs kept (original indices).
     pub pairs: Vec<Pair>,
+    /// The pairs of the looser band (original indices) that in-between sprites may join
+    /// ([`crate::build::crossover::near_pairs`]; empty unless
+    /// [`MatchOptions::inbetween_band`] is set).
+    pub near_pairs: Vec<Pair>,
     /// Nodes before pruning.
     pub nodes_before_prune: usize,
     /// Nodes removed by the largest-SCC prune.
@@ -144,6 +148,7 @@ fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, o
     // Crossover edges.
     let shp: Vec<SpriteShape> = cuts.par_iter().zip(&sprites[..n]).map(|(c, s)| shape_of(c, &s.rgba)).collect();
     let (pairs, counts, calibration) = find_pairs(&shp, opts);
+    let near_pairs = near_pairs(&shp, opts, calibration.thresholds, &pairs);
     record_thresholds(&mut meta, opts, &calibration);
     let mut joins: Vec<(u32, u32, [f32; 2], f32)> = Vec::new();
     for p in &pairs {
@@ -170,7 +175,7 @@ fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, o
         }
     }
 
-    let mut report = AssembleReport { counts, calibration, pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0 };
+    let mut report = AssembleReport { counts, calibration, pairs, near_pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0 };
     let landmarks = node_landmarks(cuts, opts.mirrors);
     let graph = MotionGraph { meta, nodes, edges, sprites, landmarks, ..MotionGraph::default() };
     let graph = prune_to_largest_scc(graph, &mut report);

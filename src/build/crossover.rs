@@ -60,6 +60,10 @@ pub struct MatchOptions {
     /// similar ones (see [`cap_per_sprite`]); a pair stays if either of its sprites keeps it. 0 (the
     /// default) keeps every local minimum; see [`SUGGESTED_CROSSOVERS_PER_SPRITE`].
     pub max_crossovers_per_sprite: usize,
+    /// The second, looser band of Sec. V: pairs within this factor of every threshold but not
+    /// within the thresholds themselves get in-between sprites instead of a crossover (see
+    /// [`near_pairs`]). 0 (the default) looks for none.
+    pub inbetween_band: f64,
 }
 
 /// Default [`MatchOptions::min_crossovers_per_sprite`]: one crossover per ten source frames.
@@ -89,7 +93,7 @@ impl Default for MatchOptions {
     /// against exhaustive matching falls below 0.95 at 48 with calibrated thresholds), gap 12
     /// frames, radius 6.
     fn default() -> Self {
-        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None, max_crossovers_per_sprite: 0 }
+        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None, max_crossovers_per_sprite: 0, inbetween_band: 0.0 }
     }
 }
 
@@ -243,6 +247,27 @@ pub fn find_pairs(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, St
     let pairs = cap_per_sprite(&pairs, calibration.thresholds, opts.max_crossovers_per_sprite);
     counts.capped = pairs.len();
     (pairs, counts, calibration)
+}
+
+/// The pairs of Sec. V's looser band: local minima within [`MatchOptions::inbetween_band`] times
+/// each of the thresholds `t` the crossovers used, but not within `t` on all three, nor at the
+/// moment of one of the `crossovers` (both sprites within [`DISTINCT_SPRITES`] of its two); each
+/// sprite keeps its best one ([`cap_per_sprite`] with 1). Shapes close enough to morph between,
+/// not to cut between.
+#[must_use]
+pub fn near_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, crossovers: &[Pair]) -> Vec<Pair> {
+    let band = opts.inbetween_band;
+    if band <= 1.0 {
+        return Vec::new();
+    }
+    let loose = MatchOptions { max_aspect: Threshold::Fixed(t.aspect * band), max_shape: Threshold::Fixed(t.shape * band), max_colour: Threshold::Fixed(t.colour * band), min_crossovers_per_sprite: 0.0, max_crossovers_per_sprite: 1, inbetween_band: 0.0, ..opts.clone() };
+    let near = |x: usize, y: usize| x.abs_diff(y) <= DISTINCT_SPRITES;
+    let (pairs, _, _) = find_pairs(shapes, &loose);
+    pairs
+        .into_iter()
+        .filter(|p| !(p.da <= t.aspect && p.dc <= t.shape && p.dt <= t.colour))
+        .filter(|p| !crossovers.iter().any(|c| c.mirror == p.mirror && ((near(c.a, p.a) && near(c.b, p.b)) || (near(c.a, p.b) && near(c.b, p.a)))))
+        .collect()
 }
 
 /// Each sprite's `k` most similar pairs (0: all): pairs ranked by their three dissimilarities as

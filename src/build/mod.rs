@@ -30,6 +30,7 @@ pub mod backdrop;
 pub mod assemble;
 pub mod crossover;
 pub mod grabcut;
+pub mod inbetween;
 pub mod key_mattes;
 pub mod learned;
 pub mod person;

@@ -155,6 +155,8 @@ pub struct BuildOptions {
     pub matching: MatchOptions,
     /// Feature points (Sec. IV-A).
     pub points: points::PointOptions,
+    /// In-between sprites (Sec. V) for the pairs of [`MatchOptions::inbetween_band`].
+    pub inbetweens: super::inbetween::InbetweenOptions,
     /// Keep figures that touch the frame's edge (by default such a frame is skipped: the figure
     /// is cut off by the frame, and a fragment must not pass for the figure).
     pub keep_cut_off: bool,
@@ -177,7 +179,7 @@ pub struct BuildOptions {
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
     }
 }
 
@@ -209,6 +211,8 @@ pub struct BuildReport {
     pub seconds: StageSeconds,
     /// Matching report.
     pub assemble: AssembleReport,
+    /// What inserting in-between sprites did (Sec. V).
+    pub inbetweens: super::inbetween::InbetweenReport,
     /// The cut-out masks, full frame, per frame (for quality checks).
     pub masks: Vec<Option<Vec<u8>>>,
     /// The cut sprites (originals), in frame order.
@@ -496,12 +500,14 @@ fn graph_meta(input: &Path, size: (u32, u32), frames: usize, fps: f64, opts: &Bu
         ("shortlist", opts.matching.shortlist.to_string()),
         ("min_gap", opts.matching.min_gap.to_string()),
         ("mirrors", opts.matching.mirrors.to_string()),
+        ("inbetween_band", opts.matching.inbetween_band.to_string()),
+        ("inbetween_max_steps", opts.inbetweens.max_steps.to_string()),
         ("anchor", "bottom-centre".to_string()),
         ("point_convention", "continuous".to_string()),
     ] {
         params.insert(k.to_string(), v);
     }
-    GraphMeta { writer: format!("spritegraph {}", env!("CARGO_PKG_VERSION")), width: size.0, height: size.1, frames: frames as u32, fps, build_seconds: 0.0, source: input.display().to_string(), params }
+    GraphMeta { writer: format!("spritegraph {}", env!("CARGO_PKG_VERSION")), width: size.0, height: size.1, frames: frames as u32, fps, build_seconds: 0.0, source: input.display().to_string(), params, inbetweens: Vec::new() }
 }
 
 /// Runs the whole build and writes `output` atomically.
@@ -641,12 +647,17 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     pb.finish();
     seconds.points += t.elapsed().as_secs_f64();
 
+    let frames_of_cuts: Vec<u32> = cuts.iter().map(|c| c.frame).collect();
+    let a = &assemble_report;
+    let inbetweens = super::inbetween::add_inbetweens(&mut graph, &a.near_pairs, &frames_of_cuts, a.calibration.thresholds, opts.matching.inbetween_band, opts.matching.mirrors, &opts.inbetweens, &opts.points)?;
+    seconds.points += inbetweens.seconds;
+
     let t = Instant::now();
     let pb = bar(opts.progress, 1, "write");
     graph.meta.build_seconds = t0.elapsed().as_secs_f64();
     crate::core::format::write_file(&graph, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned };
+    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens };
     Ok((graph, report))
 }

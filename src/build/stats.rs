@@ -12,12 +12,19 @@ pub struct GraphStats {
     pub frames: u32,
     /// Nodes (sprites, mirrors included).
     pub sprites: usize,
-    /// Of which mirrored.
+    /// Of the source's sprites, how many are mirrored (in-betweens not counted).
     pub mirrored_sprites: usize,
     /// Sequential edges.
     pub sequential_edges: usize,
     /// Crossover edges.
     pub crossover_edges: usize,
+    /// In-between sprites (Sec. V), counted in `sprites`.
+    pub inbetween_sprites: usize,
+    /// Edges along the chains of in-between sprites.
+    pub inbetween_edges: usize,
+    /// Transitions between sprites of the source that the in-between chains add: two per chain
+    /// (`S_i → … → S_j` and back).
+    pub transitions_gained: usize,
     /// Nodes in the largest strongly connected component, as a share of all nodes (0 for none).
     pub largest_scc_fraction: f64,
     /// Build wall time in seconds.
@@ -105,12 +112,16 @@ pub fn scc_sizes(nodes: usize, edges: &[Edge]) -> Vec<usize> {
 #[must_use]
 pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
     let largest = scc_sizes(nodes.len(), edges).first().copied().unwrap_or(0);
+    let inbetween: std::collections::HashSet<u32> = meta.inbetweens.iter().map(|r| r.node).collect();
     GraphStats {
         frames: meta.frames,
         sprites: nodes.len(),
-        mirrored_sprites: nodes.iter().filter(|n| n.mirrored).count(),
+        mirrored_sprites: nodes.iter().filter(|n| n.mirrored && !inbetween.contains(&n.id)).count(),
         sequential_edges: edges.iter().filter(|e| e.kind == EdgeKind::Sequential).count(),
         crossover_edges: edges.iter().filter(|e| e.kind == EdgeKind::Crossover).count(),
+        inbetween_sprites: meta.inbetweens.len(),
+        inbetween_edges: edges.iter().filter(|e| e.kind == EdgeKind::Inbetween).count(),
+        transitions_gained: 2 * meta.inbetweens.iter().map(|r| (r.from, r.to)).collect::<std::collections::HashSet<_>>().len(),
         largest_scc_fraction: if nodes.is_empty() { 0.0 } else { largest as f64 / nodes.len() as f64 },
         build_seconds: meta.build_seconds,
         width: meta.width,

@@ -228,6 +228,37 @@ impl PointTracker {
     }
 }
 
+/// The correspondences between the feature points of nodes `a` and `b` when `S_b` is placed on
+/// `S_a` by `(d, s)` (Sec. III-C): `S_a`'s points carried into `S_b` by the placement, refined by
+/// pyramidal Lucas–Kanade between `S_a` drawn in `S_b`'s frame and `S_b` (`ga`, `gb` their grey
+/// images), then mapped to `S_b`'s nearest point within the gate by Eq. (5): pairs `[k, k′]`.
+///
+/// # Errors
+/// OpenCV failures.
+#[allow(clippy::too_many_arguments)]
+pub fn across(graph: &MotionGraph, a: usize, b: usize, d: [f32; 2], s: f32, ga: &Mat, gb: &Mat, o: &PointOptions) -> Result<Vec<[u16; 2]>, BuildError> {
+    let (na, nb) = (&graph.nodes[a], &graph.nodes[b]);
+    // LK works at pixel centres: carry in continuous coordinates, then convert.
+    let carried: Vec<[f32; 2]> = graph.points[a].iter().map(|&p| to_pixel_centres(carry(p, na.anchor, d, s, nb.anchor))).collect();
+    // S_a drawn in S_b's frame: p′ = p / s + t with t = A_b − (A_a + d) / s (continuous
+    // coordinates); at pixel centres (p = c + ½) the offset gains ½ / s − ½.
+    let t = [nb.anchor[0] - (na.anchor[0] + d[0]) / s + 0.5 / s - 0.5, nb.anchor[1] - (na.anchor[1] + d[1]) / s + 0.5 / s - 0.5];
+    let m = Mat::from_slice_2d(&[[1.0 / f64::from(s), 0.0, f64::from(t[0])], [0.0, 1.0 / f64::from(s), f64::from(t[1])]]).map_err(cv)?;
+    let mut warped = Mat::default();
+    imgproc::warp_affine(ga, &mut warped, &m, Size::new(nb.bbox.w as i32, nb.bbox.h as i32), imgproc::INTER_LINEAR, opencv::core::BORDER_CONSTANT, opencv::core::Scalar::all(0.0)).map_err(cv)?;
+    let refined = track(&warped, gb, &carried, o)?;
+    let targets = &graph.points[b];
+    Ok(refined.iter().enumerate().filter_map(|(k, p)| p.and_then(|p| nearest(targets, from_pixel_centres(p), o.map_gate)).map(|k2| [k as u16, k2 as u16])).collect())
+}
+
+/// A sprite's grey image for [`across`].
+///
+/// # Errors
+/// OpenCV failures.
+pub fn grey(sprite: &crate::core::graph::SpriteImage) -> Result<Mat, BuildError> {
+    sprite_gray(&sprite.rgba, sprite.width as usize, sprite.height as usize)
+}
+
 /// Fills `graph.points` and `graph.matches` from the tracked frame points: sequential edges take
 /// the tracking correspondences (mirrored nodes the same, with mirrored points); crossover edges
 /// carry the source sprite's points by the edge's `(d, s)`, refine them by optical flow from the
@@ -265,22 +296,7 @@ pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: 
                 let m = if cb == ca + 1 { fp.forward[ca].clone() } else if ca == cb + 1 { fp.backward[cb].clone() } else { Vec::new() };
                 return Ok(m);
             }
-            let (na, nb) = (&graph.nodes[a], &graph.nodes[b]);
-            // LK works at pixel centres: carry in continuous coordinates, then convert.
-            let carried: Vec<[f32; 2]> = graph.points[a].iter().map(|&p| to_pixel_centres(carry(p, na.anchor, e.d, e.s, nb.anchor))).collect();
-            // S_a drawn in S_b's frame: p′ = p / s + t with t = A_b − (A_a + d) / s (continuous
-            // coordinates); at pixel centres (p = c + ½) the offset gains ½ / s − ½.
-            let t = [nb.anchor[0] - (na.anchor[0] + e.d[0]) / e.s + 0.5 / e.s - 0.5, nb.anchor[1] - (na.anchor[1] + e.d[1]) / e.s + 0.5 / e.s - 0.5];
-            let m = Mat::from_slice_2d(&[[1.0 / f64::from(e.s), 0.0, f64::from(t[0])], [0.0, 1.0 / f64::from(e.s), f64::from(t[1])]]).map_err(cv)?;
-            let mut warped = Mat::default();
-            imgproc::warp_affine(&grays[a], &mut warped, &m, Size::new(nb.bbox.w as i32, nb.bbox.h as i32), imgproc::INTER_LINEAR, opencv::core::BORDER_CONSTANT, opencv::core::Scalar::all(0.0)).map_err(cv)?;
-            let refined = track(&warped, &grays[b], &carried, o)?;
-            let targets = &graph.points[b];
-            Ok(refined
-                .iter()
-                .enumerate()
-                .filter_map(|(k, p)| p.and_then(|p| nearest(targets, from_pixel_centres(p), o.map_gate)).map(|k2| [k as u16, k2 as u16]))
-                .collect())
+            across(graph, a, b, e.d, e.s, &grays[a], &grays[b], o)
         })
         .collect::<Result<_, BuildError>>()?;
     graph.matches = matches;

@@ -110,6 +110,16 @@ pub struct BuildArgs {
     /// minimum; 3 raised precision most on held-out synthetic actors (README).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=1000))]
     max_crossovers_per_sprite: u32,
+    /// Sec. V's in-between sprites: pairs within this factor of every Eq. 1/2/4 threshold, but
+    /// not within the thresholds, are joined by a chain of morphed sprites (MLS warps of both ends
+    /// onto their interpolated feature points) instead of getting no transition. 0 (the default)
+    /// makes none; 1.5 is the band measured in the README.
+    #[arg(long, default_value_t = 0.0, value_name = "FACTOR")]
+    inbetween_band: f64,
+    /// Most in-between sprites per chain (a pair at the band's edge gets this many, one just over
+    /// the thresholds one).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=8))]
+    inbetween_steps: u32,
     /// Beyond the paper, off unless given: reject a crossover pair whose body landmarks, once one
     /// sprite is placed on the other by the pair's d and s, lie further apart than this share of
     /// the sprite's height on average (learned segmenter only; pairs without landmarks pass).
@@ -272,6 +282,11 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
     o.matching.min_crossovers_per_sprite = a.crossovers_per_node;
     o.matching.max_loosen = a.max_loosen;
     o.matching.max_crossovers_per_sprite = a.max_crossovers_per_sprite as usize;
+    if !(a.inbetween_band == 0.0 || (a.inbetween_band.is_finite() && (1.0..=4.0).contains(&a.inbetween_band) && a.inbetween_band > 1.0)) {
+        bail!("--inbetween-band must be 0 (no in-betweens) or a factor in (1, 4], not {}", a.inbetween_band);
+    }
+    o.matching.inbetween_band = a.inbetween_band;
+    o.inbetweens.max_steps = a.inbetween_steps as usize;
     if let Some(v) = a.max_landmark_distance {
         if !(v.is_finite() && v > 0.0 && v <= 1.0) {
             bail!("--max-landmark-distance must be a share of the sprite's height in (0, 1], not {v}");
@@ -361,5 +376,9 @@ pub fn run(a: BuildArgs) -> Result<()> {
     let c = report.assemble.counts;
     println!("pairs                 considered {}  Eq.1 {}  shortlist {}  Eq.2 {}  Eq.4 {}  local minima {}  per-sprite cap {}", c.considered, c.aspect, c.shortlisted, c.shape, c.colour, c.minima, c.capped);
     println!("pruned (not in SCC)   {} nodes, {} edges", report.assemble.pruned_nodes, report.assemble.pruned_edges);
+    let ib = &report.inbetweens;
+    if ib.candidates > 0 {
+        println!("in-betweens           {} pairs in the band: {} chains, {} sprites, {} left out for too few correspondences, {:.1} s", ib.candidates, ib.chains, ib.sprites, ib.too_few_points, ib.seconds);
+    }
     Ok(())
 }

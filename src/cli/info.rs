@@ -36,9 +36,16 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
     println!("file                  {}", file.display());
     println!("frames                {}", s.frames);
     println!("preprocessing (s)     {:.1}", s.build_seconds);
-    println!("sprites               {} ({} mirrored)", s.sprites, s.mirrored_sprites);
+    if s.inbetween_sprites > 0 {
+        println!("sprites               {} ({} mirrored, {} in-between)", s.sprites, s.mirrored_sprites, s.inbetween_sprites);
+    } else {
+        println!("sprites               {} ({} mirrored)", s.sprites, s.mirrored_sprites);
+    }
     println!("sequential edges      {}", s.sequential_edges);
     println!("crossover edges       {}", s.crossover_edges);
+    if s.inbetween_sprites > 0 {
+        println!("in-between edges      {} ({} transitions gained)", s.inbetween_edges, s.transitions_gained);
+    }
     println!("largest SCC           {:.1}%", s.largest_scc_fraction * 100.0);
     println!("source size           {}x{}", s.width, s.height);
     println!("points per sprite     {:.1} ({:.1}% of edges carry correspondences)", s.points_per_sprite, s.edges_with_correspondences * 100.0);

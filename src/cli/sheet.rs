@@ -26,6 +26,10 @@ pub struct SheetArgs {
     /// side cyan).
     #[arg(long, conflicts_with = "crossovers")]
     landmarks: bool,
+    /// Show the chains of in-between sprites instead (Fig. 10): S_i, its in-betweens (labels
+    /// marked green) and S_j in a row, each at its place along the chain.
+    #[arg(long, conflicts_with_all = ["points", "crossovers", "landmarks"])]
+    inbetweens: bool,
 }
 
 /// Runs `sheet`.
@@ -33,6 +37,17 @@ pub fn run(a: SheetArgs) -> Result<()> {
     let g = super::open(&a.file)?;
     if a.points && !g.has_points() {
         bail!("{} has no feature points (built before format version 2?)", a.file.display());
+    }
+    if a.inbetweens {
+        let chains = g.meta().inbetweens.iter().map(|r| (r.from, r.to)).collect::<std::collections::HashSet<_>>().len();
+        if chains == 0 {
+            bail!("{} has no in-between sprites to show (build with --inbetween-band)", a.file.display());
+        }
+        // `--every n`: every n-th chain; by default at most 24 chains.
+        let img = spritegraph::tools::pictures::inbetween_sheet(&g, a.every.map_or(24, |e| chains.div_ceil(e.max(1))), 96)?;
+        let mut png = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+        return super::write_atomic(&a.output, &png);
     }
     if a.crossovers {
         let crossovers = g.edges().iter().filter(|e| e.kind == spritegraph::core::graph::EdgeKind::Crossover).count();

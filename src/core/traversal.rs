@@ -321,7 +321,13 @@ fn handle_error(g: &GraphFile, s: &State, handles: &[Handle], f: usize, lost: f6
 /// Cost of taking `edge` from `s` to `next` (the state `step_state` gave for it).
 fn transition_cost(g: &GraphFile, s: &State, next: &State, edge: u32, opt: &Search) -> f64 {
     let e = g.edges()[edge as usize];
-    let mut c = if e.kind == EdgeKind::Crossover { opt.crossover_cost } else { 0.0 };
+    // A transition costs the same whether it cuts (a crossover) or morphs (entering a chain of
+    // in-between sprites from a sprite of the source; the rest of the chain is free).
+    let mut c = match e.kind {
+        EdgeKind::Crossover => opt.crossover_cost,
+        EdgeKind::Inbetween if g.inbetween(e.from).is_none() => opt.crossover_cost,
+        _ => 0.0,
+    };
     c += next.jump;
     if e.to == s.node {
         c += opt.reversal_cost;
@@ -335,6 +341,14 @@ fn transition_cost(g: &GraphFile, s: &State, next: &State, edge: u32, opt: &Sear
 
 /// The edge that plays the source on from `node`: the forward sequential edge, if any.
 fn play_on(g: &GraphFile, adj: &Adjacency, node: u32) -> Option<u32> {
+    // Inside a chain of in-between sprites: on towards the sprite it morphs into.
+    if let Some(r) = g.inbetween(node) {
+        let (from, to, step) = (r.from, r.to, r.step);
+        return adj.out(node).iter().copied().find(|&e| {
+            let t = g.edges()[e as usize].to;
+            g.inbetween(t).map_or(t == to, |q| q.from == from && q.to == to && q.step == step + 1)
+        });
+    }
     let n = &g.nodes()[node as usize];
     adj.out(node).iter().copied().find(|&e| {
         let ed = g.edges()[e as usize];

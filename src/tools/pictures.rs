@@ -40,11 +40,13 @@ fn draw_text(img: &mut image::RgbImage, x: u32, y: u32, text: &str, scale: u32, 
                     }
                 }
             }
-        } else if ch == 'm' {
+        } else if ch == 'm' || ch == 'i' {
+            // "m" (mirrored) a red bar, "i" (in-between) a green one.
+            let c = if ch == 'm' { [200, 40, 40] } else { [40, 200, 80] };
             for dx in 0..3 * scale {
                 let (px, py) = (cx + dx, y + 2 * scale);
                 if px < img.width() && py < img.height() {
-                    img.put_pixel(px, py, image::Rgb([200, 40, 40]));
+                    img.put_pixel(px, py, image::Rgb(c));
                 }
             }
         }
@@ -152,8 +154,55 @@ pub fn contact_sheet_marks(g: &GraphFile, every: usize, columns: u32, cell: u32,
                 }
             }
         }
-        let label = format!("{id}{}", if g.nodes()[id].mirrored { "m" } else { "" });
+        let label = format!("{id}{}{}", if g.nodes()[id].mirrored { "m" } else { "" }, if g.inbetween(id as u32).is_some() { "i" } else { "" });
         draw_text(&mut img, ox + 2, oy + ch + 3, &label, 1, [235, 235, 235]);
+    }
+    Ok(img)
+}
+
+/// A sheet of in-between chains, as the paper's Fig. 10: one row per chain, `S_i`, its in-between
+/// sprites `I_1 … I_k` (labels marked green) and `S_j`, each in a cell of its own with its anchor
+/// at the cell's foot and drawn at its scale along the chain (Sec. III-C). At most `limit` chains,
+/// evenly spread.
+///
+/// # Errors
+/// A damaged sprite.
+pub fn inbetween_sheet(g: &GraphFile, limit: usize, cell: u32) -> Result<image::RgbImage, crate::core::format::FormatError> {
+    let mut chains: Vec<(u32, u32, u16)> = g.meta().inbetweens.iter().map(|r| (r.from, r.to, r.steps)).collect();
+    chains.sort_unstable();
+    chains.dedup();
+    let step = chains.len().div_ceil(limit.max(1)).max(1);
+    let shown: Vec<_> = chains.iter().step_by(step).collect();
+    let most = shown.iter().map(|c| u32::from(c.2)).max().unwrap_or(1) + 2;
+    let ch = cell * 4 / 3;
+    let th = ch + 12;
+    let mut img = image::RgbImage::new(most * cell, (shown.len() as u32).max(1) * th);
+    for (row, &&(from, to, steps)) in shown.iter().enumerate() {
+        let oy = row as u32 * th;
+        for y in 0..ch {
+            for x in 0..most * cell {
+                let c = if ((x / 8) + (y / 8)) % 2 == 0 { 70 } else { 95 };
+                img.put_pixel(x, oy + y, image::Rgb([c, c, c]));
+            }
+        }
+        // Walk the chain from S_i: each node's place (S_i's pixels) and scale.
+        let mut nodes = vec![(from, [0.0f64, 0.0], 1.0f64)];
+        for m in 1..=u32::from(steps) + 1 {
+            let (at, pos, scale) = *nodes.last().unwrap_or(&(from, [0.0, 0.0], 1.0));
+            let next = g.edges().iter().find(|e| e.from == at && e.kind == EdgeKind::Inbetween && g.inbetween(e.to).map_or(m == u32::from(steps) + 1 && e.to == to, |r| r.from == from && r.to == to && u32::from(r.step) == m));
+            let Some(e) = next else { break };
+            nodes.push((e.to, [pos[0] + scale * f64::from(e.d[0]), pos[1] + scale * f64::from(e.d[1])], scale * f64::from(e.s)));
+        }
+        // One scale for the row: every node fits its cell.
+        let k0 = nodes.iter().map(|&(id, _, sc)| { let n = &g.nodes()[id as usize]; (f64::from(cell - 6) / (f64::from(n.bbox.w) * sc)).min(f64::from(ch - 6) / (f64::from(n.bbox.h) * sc)) }).fold(f64::INFINITY, f64::min);
+        for (col, &(id, _, sc)) in nodes.iter().enumerate() {
+            let ox = col as u32 * cell;
+            let foot = [f64::from(ox) + f64::from(cell) / 2.0, f64::from(oy + ch) - 3.0];
+            blit(&mut img, g, id, foot, k0 * sc, [ox, oy, cell, ch], [1.0; 3])?;
+            let n = &g.nodes()[id as usize];
+            let label = format!("{id}{}{}", if n.mirrored { "m" } else { "" }, if g.inbetween(id).is_some() { "i" } else { "" });
+            draw_text(&mut img, ox + 2, oy + ch + 3, &label, 1, [235, 235, 235]);
+        }
     }
     Ok(img)
 }
@@ -258,17 +307,18 @@ pub fn plot_svg(g: &GraphFile) -> String {
     let mut s = String::new();
     let _ = writeln!(s, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}">"#);
     let _ = writeln!(s, r##"<rect width="100%" height="100%" fill="#fbfbf8"/>"##);
-    let _ = writeln!(s, r##"<text x="40" y="30" font-family="sans-serif" font-size="16">{} nodes: originals (top) and mirrors (bottom) by source frame; sequential edges blue, crossover edges red</text>"##, nodes.len());
+    let _ = writeln!(s, r##"<text x="40" y="30" font-family="sans-serif" font-size="16">{} nodes: originals (top) and mirrors (bottom) by source frame; sequential edges blue, crossover edges red, in-between chains green</text>"##, nodes.len());
     for e in g.edges() {
         let (a, b) = (pos(e.from as usize), pos(e.to as usize));
         match e.kind {
             EdgeKind::Sequential => {
                 let _ = writeln!(s, r##"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#2f6fdb" stroke-width="2"/>"##, a.0, a.1, b.0, b.1);
             }
-            EdgeKind::Crossover => {
+            EdgeKind::Crossover | EdgeKind::Inbetween => {
+                let colour = if e.kind == EdgeKind::Crossover { "#d8362f" } else { "#1a9a4a" };
                 let lift = if (a.1 - b.1).abs() < 1.0 { -(a.0 - b.0).abs().min(300.0) * 0.35 } else { 0.0 };
                 let (mx, my) = ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0 + if a.1 > 200.0 && b.1 > 200.0 { -lift } else { lift });
-                let _ = writeln!(s, r##"<path d="M{:.1},{:.1} Q{:.1},{:.1} {:.1},{:.1}" fill="none" stroke="#d8362f" stroke-opacity="0.35" stroke-width="1"/>"##, a.0, a.1, mx, my, b.0, b.1);
+                let _ = writeln!(s, r##"<path d="M{:.1},{:.1} Q{:.1},{:.1} {:.1},{:.1}" fill="none" stroke="{colour}" stroke-opacity="0.35" stroke-width="1"/>"##, a.0, a.1, mx, my, b.0, b.1);
             }
         }
     }

@@ -1,4 +1,4 @@
-//! The `.sgraph` file format, version 2 (version 1 still read): one file holding a whole 2D motion
+//! The `.sgraph` file format, version 4 (versions 1–3 still read): one file holding a whole 2D motion
 //! graph. Plain Rust over byte slices: no I/O but the atomic `write_file`, no `unsafe`.
 //!
 //! # Layout
@@ -21,14 +21,16 @@
 //! Sections follow in the order META (kind 1), NODES (2), EDGES (3), then from version 2 POINTS
 //! (5) and MATCHES (6), in version 3 LANDMARKS (7), then PIXELS (4); each starts at the previous
 //! end rounded up to 8 (zero padding), and PIXELS ends at the file's end. A version-1 file is
-//! still read, with no feature points; a version-2 file with no landmarks.
+//! still read, with no feature points; a version-2 file with no landmarks. Version 4 has version
+//! 3's sections and adds in-between sprites (Sec. V): edge kind 2 and META's `inbetweens` records
+//! (node, from, to, step, steps), checked at open.
 //!
 //! - **META**: UTF-8 JSON of [`GraphMeta`] (writer, source size, frames, fps, build seconds, build
 //!   parameters), at most [`MAX_META_BYTES`].
 //! - **NODES**: one 64-byte record per node: id u32, source frame u32, flags u32 (bit 0 = mirrored),
 //!   reserved u32, box x i32, y i32, w u32, h u32, anchor x f32, y f32, pixel offset u64 (from the
 //!   start of PIXELS), pixel length u64, pixel CRC-32 u32, reserved u32.
-//! - **EDGES**: one 32-byte record per edge: from u32, to u32, kind u8 (0 sequential, 1 crossover),
+//! - **EDGES**: one 32-byte record per edge: from u32, to u32, kind u8 (0 sequential, 1 crossover, 2 in-between from v4),
 //!   3 reserved bytes, reserved u32, d.x f32, d.y f32, s f32, reserved f32.
 //! - **POINTS** (v2): per node in order, a u32 count then that many feature points as (x f32, y f32)
 //!   in sprite pixels (Sec. IV-A). All counts zero means the graph carries no points.
@@ -76,11 +78,11 @@ use std::sync::{Arc, OnceLock};
 
 /// The 8 bytes every `.sgraph` file starts with.
 pub const MAGIC: [u8; 8] = [0x89, b'S', b'G', b'R', b'A', b'P', b'H', b'\n'];
-/// The format version this writer produces (3: body landmarks; 2 added feature points and
-/// correspondences).
-pub const VERSION: u32 = 3;
+/// The format version this writer produces (4: in-between sprites, edge kind 2 and their records
+/// in META; 3 added body landmarks; 2 feature points and correspondences).
+pub const VERSION: u32 = 4;
 /// The versions this reader accepts.
-pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 1..=3;
+pub const SUPPORTED_VERSIONS: std::ops::RangeInclusive<u32> = 1..=4;
 /// Largest META section accepted.
 pub const MAX_META_BYTES: u64 = 1 << 20;
 /// Most nodes accepted.
@@ -220,6 +222,9 @@ pub struct GraphFile {
     matches: Vec<Vec<[u16; 2]>>,
     landmarks: Vec<Vec<[f32; 3]>>,
     version: u32,
+    /// Per node, its index in `meta.inbetweens` (`u32::MAX`: not an in-between); empty when the
+    /// graph has none.
+    inbetween_of: Vec<u32>,
 }
 
 impl std::fmt::Debug for GraphFile {
@@ -263,6 +268,13 @@ impl GraphFile {
     #[must_use]
     pub fn landmarks(&self, id: u32) -> &[[f32; 3]] {
         self.landmarks.get(id as usize).map_or(&[], Vec::as_slice)
+    }
+
+    /// Where node `id` comes from if it is an in-between sprite (Sec. V).
+    #[must_use]
+    pub fn inbetween(&self, id: u32) -> Option<&graph::Inbetween> {
+        let k = *self.inbetween_of.get(id as usize)?;
+        self.meta.inbetweens.get(k as usize)
     }
 
     /// Whether the graph carries body landmarks (format version 3 files built with them).

@@ -80,12 +80,14 @@ impl GraphFile {
         let nodes = read_nodes(&b[ranges[1].clone()], pix.clone())?;
         check_pixels_owned(&nodes, pix.len())?;
         let n_nodes = nodes.nodes.len();
-        let edges = read_edges(&b[ranges[2].clone()], n_nodes)?;
+        let edges = read_edges(&b[ranges[2].clone()], n_nodes, version)?;
+        graph::check_inbetweens(&meta.inbetweens, &edges, n_nodes)?;
+        let inbetween_of = inbetween_index(&meta.inbetweens, n_nodes);
         let (points, matches) = if version >= 2 { read_points(&b[ranges[3].clone()], &b[ranges[4].clone()], n_nodes, &edges)? } else { (Vec::new(), Vec::new()) };
         let landmarks = if version >= 3 { read_landmarks(&b[ranges[5].clone()], n_nodes)? } else { Vec::new() };
         let verified = (0..n_nodes).map(|_| OnceLock::new()).collect();
         let Nodes { nodes, pixels, crcs, .. } = nodes;
-        Ok(GraphFile { bytes, meta, nodes, edges, pixels, crcs, verified, points, matches, landmarks, version })
+        Ok(GraphFile { bytes, meta, nodes, edges, pixels, crcs, verified, points, matches, landmarks, version, inbetween_of })
     }
 
     /// Reads a whole file into memory and opens it (front ends use [`crate::storage::open_graph`]).
@@ -254,9 +256,22 @@ fn check_pixels_owned(nodes: &Nodes, pixels_len: usize) -> Result<(), FormatErro
     Ok(())
 }
 
+/// Each node's position in the in-between records ([`u32::MAX`] for a node that is not one); empty
+/// when there are none. The records are checked first.
+pub(super) fn inbetween_index(records: &[graph::Inbetween], n_nodes: usize) -> Vec<u32> {
+    if records.is_empty() {
+        return Vec::new();
+    }
+    let mut index = vec![u32::MAX; n_nodes];
+    for (k, r) in records.iter().enumerate() {
+        index[r.node as usize] = k as u32;
+    }
+    index
+}
+
 /// Step 5, EDGES: whole records, the count limit, then each edge's kind and rules (endpoints
 /// among the `n_nodes` nodes).
-fn read_edges(edge_bytes: &[u8], n_nodes: usize) -> Result<Vec<Edge>, FormatError> {
+fn read_edges(edge_bytes: &[u8], n_nodes: usize, version: u32) -> Result<Vec<Edge>, FormatError> {
     if !edge_bytes.len().is_multiple_of(EDGE_LEN) {
         return Err(FormatError::Layout { section: Section::Edges, why: "length is not a whole number of records" });
     }
@@ -267,7 +282,7 @@ fn read_edges(edge_bytes: &[u8], n_nodes: usize) -> Result<Vec<Edge>, FormatErro
     let mut edges = Vec::with_capacity(n_edges);
     let mut c = Cursor::new(edge_bytes);
     for index in 0..n_edges {
-        let e = decode_edge(&mut c, index)?;
+        let e = decode_edge(&mut c, index, version)?;
         graph::check_edge(index, &e, n_nodes)?;
         edges.push(e);
     }
@@ -364,6 +379,69 @@ mod tests {
         assert!(!f.has_landmarks() && f.landmarks(0).is_empty());
         assert_eq!(f.nodes().len(), 4);
         assert!(f.to_graph().unwrap().landmarks.is_empty());
+    }
+
+    /// `sample(4)` with node 3 made an in-between of nodes 0 → 2 and its edges in-between edges.
+    fn with_inbetween() -> crate::core::graph::MotionGraph {
+        use crate::core::graph::{Edge, EdgeKind, Inbetween};
+        let mut g = sample(4);
+        g.edges.push(Edge { from: 0, to: 3, kind: EdgeKind::Inbetween, d: [1.0, 0.0], s: 1.0 });
+        g.edges.push(Edge { from: 3, to: 2, kind: EdgeKind::Inbetween, d: [1.0, 0.0], s: 1.0 });
+        g.meta.inbetweens.push(Inbetween { node: 3, from: 0, to: 2, step: 1, steps: 1 });
+        g
+    }
+
+    #[test]
+    fn in_between_sprites_round_trip_and_bad_records_are_refused() {
+        let f = open(to_bytes(&with_inbetween()).unwrap()).unwrap();
+        assert_eq!(f.version(), crate::core::format::VERSION);
+        assert_eq!(f.inbetween(3).map(|r| (r.from, r.to, r.step)), Some((0, 2, 1)));
+        assert!(f.inbetween(0).is_none() && f.inbetween(99).is_none());
+        assert_eq!(f.edges().iter().filter(|e| e.kind == crate::core::graph::EdgeKind::Inbetween).count(), 2);
+        assert_eq!(f.to_graph().unwrap(), with_inbetween());
+        for (edit, says) in [
+            (Box::new(|g: &mut crate::core::graph::MotionGraph| g.meta.inbetweens[0].step = 0) as Box<dyn Fn(&mut crate::core::graph::MotionGraph)>, "step 0 of 1"),
+            (Box::new(|g: &mut crate::core::graph::MotionGraph| g.meta.inbetweens[0].to = 40), "among 4 nodes"),
+            (Box::new(|g: &mut crate::core::graph::MotionGraph| { let r = g.meta.inbetweens[0]; g.meta.inbetweens.push(r); }), "two records"),
+            (Box::new(|g: &mut crate::core::graph::MotionGraph| g.meta.inbetweens.clear()), "not in-betweens"),
+        ] {
+            let mut g = with_inbetween();
+            edit(&mut g);
+            // The writer refuses it, and so does the reader when the bytes come from elsewhere.
+            assert!(to_bytes(&g).unwrap_err().to_string().contains(says), "{says}");
+            let mut ok = with_inbetween();
+            let mut bytes = to_bytes(&ok).unwrap();
+            ok.meta = g.meta.clone();
+            let meta = serde_json::to_vec(&ok.meta).unwrap();
+            let e = entry_offset(0);
+            let (off, len) = (u64::from_le_bytes(bytes[e + 8..e + 16].try_into().unwrap()) as usize, u64::from_le_bytes(bytes[e + 16..e + 24].try_into().unwrap()) as usize);
+            if meta.len() <= len {
+                let mut padded = meta.clone();
+                padded.resize(len, b' ');
+                bytes[off..off + len].copy_from_slice(&padded);
+                let crc = crc32fast::hash(&bytes[off..off + len]);
+                bytes[e + 24..e + 28].copy_from_slice(&crc.to_le_bytes());
+                reseal(&mut bytes);
+                let err = open(bytes).unwrap_err().to_string();
+                assert!(err.contains(says), "{err}");
+            }
+        }
+    }
+
+    #[test]
+    fn version_3_files_are_read_and_may_not_hold_in_between_edges() {
+        // A version-4 file without in-betweens has version 3's layout: labelled 3, it still opens.
+        let mut b = to_bytes(&sample(4)).unwrap();
+        b[8..12].copy_from_slice(&3u32.to_le_bytes());
+        reseal(&mut b);
+        let f = open(b).unwrap();
+        assert_eq!(f.version(), 3);
+        assert!(f.inbetween(3).is_none());
+        // Edge kind 2 came with version 4.
+        let mut b = to_bytes(&with_inbetween()).unwrap();
+        b[8..12].copy_from_slice(&3u32.to_le_bytes());
+        reseal(&mut b);
+        assert!(matches!(open(b), Err(FormatError::EdgeKind { kind: 2, .. })));
     }
 
     #[test]

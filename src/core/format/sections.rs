@@ -230,6 +230,7 @@ pub(super) fn put_edge(out: &mut Vec<u8>, e: &Edge) {
     out.push(match e.kind {
         EdgeKind::Sequential => 0,
         EdgeKind::Crossover => 1,
+        EdgeKind::Inbetween => 2,
     });
     out.extend_from_slice(&[0, 0, 0]);
     put_u32(out, 0);
@@ -243,8 +244,8 @@ pub(super) fn put_edge(out: &mut Vec<u8>, e: &Edge) {
 /// edge in the error.
 ///
 /// # Errors
-/// [`FormatError::EdgeKind`] for a kind byte other than 0 or 1.
-pub(super) fn decode_edge(c: &mut Cursor<'_>, index: usize) -> Result<Edge, FormatError> {
+/// [`FormatError::EdgeKind`] for a kind byte other than 0 or 1 (or 2, in-between, from version 4).
+pub(super) fn decode_edge(c: &mut Cursor<'_>, index: usize, version: u32) -> Result<Edge, FormatError> {
     let from = c.u32();
     let to = c.u32();
     let kind_byte = c.u8();
@@ -256,6 +257,7 @@ pub(super) fn decode_edge(c: &mut Cursor<'_>, index: usize) -> Result<Edge, Form
     let kind = match kind_byte {
         0 => EdgeKind::Sequential,
         1 => EdgeKind::Crossover,
+        2 if version >= 4 => EdgeKind::Inbetween,
         k => return Err(FormatError::EdgeKind { index, kind: k }),
     };
     Ok(Edge { from, to, kind, d, s })
@@ -327,7 +329,7 @@ mod tests {
         let mut edge = Vec::new();
         put_edge(&mut edge, &g.edges[2]);
         assert_eq!(edge.len(), EDGE_LEN);
-        assert_eq!(decode_edge(&mut Cursor::new(&edge), 2).unwrap(), g.edges[2]);
+        assert_eq!(decode_edge(&mut Cursor::new(&edge), 2, super::super::VERSION).unwrap(), g.edges[2]);
         let mut point = Vec::new();
         put_point(&mut point, [1.5, -2.25]);
         assert_eq!((point.len(), decode_point(&point)), (POINT_LEN, [1.5, -2.25]));

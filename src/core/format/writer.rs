@@ -243,7 +243,7 @@ mod tests {
         let mut g = sample(3);
         g.landmarks = vec![(0..33).map(|j| [j as f32, 2.0 * j as f32, 0.5]).collect(), Vec::new(), (0..33).map(|j| [1.0, j as f32, 1.0]).collect()];
         let f = open(to_bytes(&g).unwrap()).unwrap();
-        assert_eq!(f.version(), 3);
+        assert_eq!(f.version(), super::VERSION);
         assert!(f.has_landmarks());
         assert_eq!(f.landmarks(0)[15], [15.0, 30.0, 0.5]);
         assert!(f.landmarks(1).is_empty());
@@ -271,7 +271,7 @@ mod tests {
         g.points = (0..4).map(|i| (0..i + 1).map(|k| [k as f32 + 0.5, i as f32 * 2.0]).collect()).collect();
         g.matches = g.edges.iter().map(|e| if e.from < e.to { vec![[0, 0]] } else { vec![] }).collect();
         let f = open(to_bytes(&g).unwrap()).unwrap();
-        assert_eq!(f.version(), 3);
+        assert_eq!(f.version(), super::VERSION);
         assert!(f.has_points());
         assert_eq!(f.points(3).len(), 4);
         assert_eq!(f.to_graph().unwrap(), g);
