@@ -181,6 +181,10 @@ pub fn run(which: Bench) -> Result<()> {
                 println!("temporal jump: source {}", f(b.jump_source));
                 println!("  route, cut:           {}; the 3 frames after its crossovers {}", f(b.jump_cut), f(b.jump_cut_at_crossovers));
                 println!("  route, morphFrames 3: {}; the 3 frames after its crossovers {}", f(b.jump_morph), f(b.jump_morph_at_crossovers));
+                if let (Some(n), Some(t)) = (b.inbetween_sprites, b.transitions_gained) {
+                    println!("in-between sprites {n}, transitions gained {t}; source sprites with a crossover {:.3}, with a crossover or a chain {:.3}", b.share_nodes_with_crossover_before.unwrap_or(0.0), b.share_nodes_with_crossover_after.unwrap_or(0.0));
+                    println!("  along the chains:     {}; cutting S_i -> S_j instead {}; remaking one chain {:.2} ms", f(b.jump_inbetween), f(b.jump_inbetween_cut), b.inbetween_per_pair_ms.unwrap_or(f64::NAN));
+                }
             }
             Ok(())
         }

@@ -127,6 +127,110 @@ pub struct MorphBench {
     /// The same over the three frames after each crossover only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jump_morph_at_crossovers: Option<[f64; 2]>,
+    /// With `--graph` holding in-between sprites (Sec. V): how many.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inbetween_sprites: Option<usize>,
+    /// Transitions between the source's sprites their chains add (two per chain).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transitions_gained: Option<usize>,
+    /// Share of the source's sprites with a crossover edge out.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub share_nodes_with_crossover_before: Option<f64>,
+    /// Share of the source's sprites with a crossover edge or an in-between chain out.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub share_nodes_with_crossover_after: Option<f64>,
+    /// Making one chain's in-between sprites again from its ends and correspondences (the MLS
+    /// warps and the blend, one thread), ms, median over up to 20 chains.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inbetween_per_pair_ms: Option<f64>,
+    /// The temporal jump per frame along the chains, `S_i → I_1 → … → S_j`, mean over chains.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jump_inbetween: Option<[f64; 2]>,
+    /// The jump of cutting straight from `S_i` to `S_j` (placed as the chain's end) instead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jump_inbetween_cut: Option<[f64; 2]>,
+}
+
+/// One chain of in-between sprites walked from `S_i`: each node placed (position, scale) as the
+/// search places it, and the edges taken.
+fn walk_chain(g: &GraphFile, from: u32, to: u32) -> Option<(Vec<Step>, Vec<u32>)> {
+    let mut steps = vec![Step { node: from, position: [0.0, 0.0], scale: 1.0, edge: None }];
+    let mut edges = Vec::new();
+    for _ in 0..64 {
+        let at = *steps.last()?;
+        let step = g.inbetween(at.node).map_or(0, |r| r.step) + 1;
+        let (ei, e) = g.edges().iter().enumerate().find(|(_, e)| e.from == at.node && e.kind == EdgeKind::Inbetween && g.inbetween(e.to).map_or(e.to == to, |r| r.from == from && r.to == to && r.step == step))?;
+        steps.push(Step { node: e.to, position: [at.position[0] + at.scale * f64::from(e.d[0]), at.position[1] - at.scale * f64::from(e.d[1])], scale: at.scale * f64::from(e.s), edge: Some(ei as u32) });
+        edges.push(ei as u32);
+        if e.to == to {
+            return Some((steps, edges));
+        }
+    }
+    None
+}
+
+/// Adds the in-between figures of `g` to `b` (nothing when it has none).
+fn with_inbetweens(mut b: MorphBench, g: &GraphFile) -> MorphBench {
+    let records = &g.meta().inbetweens;
+    if records.is_empty() {
+        return b;
+    }
+    let mut chains: Vec<(u32, u32)> = records.iter().map(|r| (r.from, r.to)).collect();
+    chains.sort_unstable();
+    chains.dedup();
+    let source: Vec<u32> = g.nodes().iter().filter(|n| g.inbetween(n.id).is_none()).map(|n| n.id).collect();
+    let with = |kinds: &[EdgeKind]| source.iter().filter(|&&n| g.edges().iter().any(|e| e.from == n && kinds.contains(&e.kind))).count() as f64 / source.len().max(1) as f64;
+    b.inbetween_sprites = Some(records.len());
+    b.transitions_gained = Some(2 * chains.len());
+    b.share_nodes_with_crossover_before = Some(with(&[EdgeKind::Crossover]));
+    b.share_nodes_with_crossover_after = Some(with(&[EdgeKind::Crossover, EdgeKind::Inbetween]));
+    let (mut along, mut cut, mut ms) = (Vec::new(), Vec::new(), Vec::new());
+    for &(from, to) in &chains {
+        let Some((steps, edges)) = walk_chain(g, from, to) else { continue };
+        let js: Vec<(f64, f64)> = steps.windows(2).filter_map(|w| jump(g, &w[0], &w[1])).collect();
+        if !js.is_empty() {
+            along.push((js.iter().map(|j| j.0).sum::<f64>() / js.len() as f64, js.iter().map(|j| j.1).sum::<f64>() / js.len() as f64));
+        }
+        if let (Some(first), Some(last)) = (steps.first(), steps.last()) {
+            cut.extend(jump(g, first, last));
+        }
+        if ms.len() < 20 {
+            ms.extend(remake_ms(g, &steps, &edges));
+        }
+    }
+    let mean = |v: &[(f64, f64)]| (!v.is_empty()).then(|| [v.iter().map(|j| j.0).sum::<f64>() / v.len() as f64, v.iter().map(|j| j.1).sum::<f64>() / v.len() as f64]);
+    b.jump_inbetween = mean(&along);
+    b.jump_inbetween_cut = mean(&cut);
+    ms.sort_by(f64::total_cmp);
+    b.inbetween_per_pair_ms = ms.get(ms.len() / 2).copied();
+    b
+}
+
+/// Times making a chain's in-betweens again from its two ends and the correspondences its
+/// first and last edges carry.
+fn remake_ms(g: &GraphFile, steps: &[Step], edges: &[u32]) -> Option<f64> {
+    let (from, to) = (steps.first()?.node, steps.last()?.node);
+    let (first, last) = (*edges.first()?, *edges.last()?);
+    let (mi, mj) = (g.matches(first as usize), g.matches(last as usize));
+    // Point k of the in-betweens: S_i's point mi[k][0], S_j's point mj[k][1].
+    let qi: Vec<[f32; 2]> = mi.iter().map(|m| g.points(from).get(usize::from(m[0])).copied()).collect::<Option<_>>()?;
+    let qj: Vec<[f32; 2]> = mj.iter().map(|m| g.points(to).get(usize::from(m[1])).copied()).collect::<Option<_>>()?;
+    if qi.len() != qj.len() {
+        return None;
+    }
+    let (ni, nj) = (&g.nodes()[from as usize], &g.nodes()[to as usize]);
+    let img = |n: u32| g.sprite(n).ok().map(|s| crate::core::graph::SpriteImage { width: s.width, height: s.height, rgba: s.rgba.to_vec() });
+    let (si, sj) = (img(from)?, img(to)?);
+    // The pair's placement: the end's position and scale along the chain, back in S_i's pixels.
+    let end = steps.last()?;
+    let d = [end.position[0] as f32, -end.position[1] as f32];
+    let k = steps.len() - 2;
+    let t = std::time::Instant::now();
+    for m in 1..=k {
+        let alpha = m as f32 / (k + 1) as f32;
+        std::hint::black_box(crate::build::inbetween::interpolate(&si, ni.anchor, &sj, nj.anchor, d, end.scale as f32, &qi, &qj, &[], &[], alpha));
+    }
+    Some(t.elapsed().as_secs_f64() * 1e3)
 }
 
 /// Adds the temporal-jump figures of `g` to `b`: the source (its original sprites in frame order,
@@ -161,7 +265,7 @@ pub fn with_jumps(mut b: MorphBench, g: &GraphFile, frames: usize) -> MorphBench
         b.jump_morph = Some([j.0, j.1]);
         b.jump_morph_at_crossovers = x.map(|x| [x.0, x.1]);
     }
-    b
+    with_inbetweens(b, g)
 }
 
 /// Runs the benchmark `repeat` times and reports medians.
@@ -192,7 +296,7 @@ pub fn run(repeat: usize) -> MorphBench {
     let plan = Plan::new(Kind::Rigid, &p, w, h, step);
     let plan_ms = median((0..repeat.max(1)).map(|_| time(&|| drop(std::hint::black_box(Plan::new(Kind::Rigid, &p, w, h, step))))).collect());
     let warp_ms = median((0..repeat.max(1)).map(|_| time(&|| drop(std::hint::black_box(warp_rgba(&src, w, h, &plan, &q))))).collect());
-    MorphBench { sprite_width: w, sprite_height: h, control_points: n, grid_step: step, plan_ms, warp_ms, plan_and_warp_ms: plan_ms + warp_ms, repeat: repeat.max(1), jump_source: None, jump_cut: None, jump_cut_at_crossovers: None, jump_morph: None, jump_morph_at_crossovers: None }
+    MorphBench { sprite_width: w, sprite_height: h, control_points: n, grid_step: step, plan_ms, warp_ms, plan_and_warp_ms: plan_ms + warp_ms, repeat: repeat.max(1), jump_source: None, jump_cut: None, jump_cut_at_crossovers: None, jump_morph: None, jump_morph_at_crossovers: None, inbetween_sprites: None, transitions_gained: None, share_nodes_with_crossover_before: None, share_nodes_with_crossover_after: None, inbetween_per_pair_ms: None, jump_inbetween: None, jump_inbetween_cut: None }
 }
 
 #[cfg(test)]
