@@ -781,6 +781,48 @@ mod tests {
         assert!(reached > 10_000, "the overlay's exploration stopped early: {reached}");
     }
 
+    /// Two runs of the source, sprites 0–4 with the point high and 5–9 with it low, joined only
+    /// by a chain of two in-between sprites 2 → 10 → 11 → 7 (Sec. V): a handle that moves the
+    /// point down takes both searches through the in-betweens, in order, into the second run.
+    #[test]
+    fn the_searches_walk_a_chain_of_in_between_sprites() {
+        use crate::core::graph::Inbetween;
+        let mut g = MotionGraph::default();
+        for i in 0..12u32 {
+            let y = match i { 0..=4 => 10.0, 5..=9 => 30.0, 10 => 10.0 + 20.0 / 3.0, _ => 10.0 + 40.0 / 3.0 };
+            g.nodes.push(Node { id: i, source_frame: if i < 10 { i } else { 2 }, mirrored: false, bbox: BBox { x: 0, y: 0, w: 4, h: 40 }, anchor: [2.0, 40.0] });
+            g.sprites.push(SpriteImage { width: 4, height: 40, rgba: vec![255; 4 * 40 * 4] });
+            g.points.push(vec![[2.0, y]]);
+        }
+        for run in [0u32, 5] {
+            for i in run..run + 4 {
+                g.edges.push(Edge { from: i, to: i + 1, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+                g.edges.push(Edge { from: i + 1, to: i, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+            }
+        }
+        for (a, b) in [(2, 10), (10, 11), (11, 7)] {
+            g.edges.push(Edge { from: a, to: b, kind: EdgeKind::Inbetween, d: [0.0, 0.0], s: 1.0 });
+            g.edges.push(Edge { from: b, to: a, kind: EdgeKind::Inbetween, d: [0.0, 0.0], s: 1.0 });
+        }
+        g.matches = g.edges.iter().map(|_| vec![[0, 0]]).collect();
+        g.meta.inbetweens = vec![Inbetween { node: 10, from: 2, to: 7, step: 1, steps: 2 }, Inbetween { node: 11, from: 2, to: 7, step: 2, steps: 2 }];
+        let g = GraphFile::from_bytes(Arc::new(crate::core::format::to_bytes(&g).unwrap())).unwrap();
+        let adj = Adjacency::new(&g);
+        let start = Start { node: 2, position: [0.0, 0.0], scale: 1.0 };
+        // Screen y is up: the point 10 px below the top is 30 px above the anchor, and so on.
+        let positions: Vec<[f64; 2]> = (0..12).map(|t| [0.0, 30.0 - 20.0 * (f64::from(t.clamp(3, 6) - 3) / 3.0)]).collect();
+        let handles = [Handle { mode: HandleMode::Move, point: 0, joint: None, positions }];
+        for global in [false, true] {
+            let nodes: Vec<u32> = solve(&g, &adj, &start, &handles, 12, &Search { global, ..Search::default() }).iter().map(|s| s.node).collect();
+            let (i10, i11) = (nodes.iter().position(|&n| n == 10), nodes.iter().position(|&n| n == 11));
+            assert!(matches!((i10, i11), (Some(a), Some(b)) if a < b), "global {global}: {nodes:?}");
+            assert!((5..=9).contains(nodes.last().unwrap()), "global {global}: {nodes:?}");
+        }
+        // With the handles let go inside the chain, playing on goes on towards S_j.
+        assert_eq!(play_on(&g, &adj, 10).map(|e| g.edges()[e as usize].to), Some(11));
+        assert_eq!(play_on(&g, &adj, 11).map(|e| g.edges()[e as usize].to), Some(7));
+    }
+
     /// Past [`GLOBAL_MAX_FRAMES`] the global search is not run (its memory bound): the track is
     /// walked greedily.
     #[test]
