@@ -27,6 +27,10 @@ pub struct RenderArgs {
     /// Burn "Node n" and "Back f" into the frames (Fig. 11).
     #[arg(long)]
     burn_in: bool,
+    /// Frames after each crossover that morph into the sprite entered (the plugin's
+    /// `morphFrames`, 0–12), overriding the handles file's `morph_frames`.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=12))]
+    morph_frames: Option<u32>,
 }
 
 /// Parses `#rrggbb`.
@@ -47,7 +51,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
     }
     let g = super::open(&a.graph)?;
     let text = std::fs::read_to_string(&a.handles).with_context(|| format!("cannot read handles {}", a.handles.display()))?;
-    let hf = HandlesFile::parse(&text).with_context(|| format!("in {}", a.handles.display()))?;
+    let mut hf = HandlesFile::parse(&text).with_context(|| format!("in {}", a.handles.display()))?;
+    if let Some(m) = a.morph_frames {
+        hf.morph_frames = m as usize;
+    }
     if hf.start_node as usize >= g.nodes().len() {
         bail!("start_node {} is out of range: the graph has nodes 0..={}", hf.start_node, g.nodes().len().saturating_sub(1));
     }
