@@ -161,37 +161,7 @@ pub fn interpolate(si: &SpriteImage, ai: [f32; 2], sj: &SpriteImage, aj: [f32; 2
     let plan = Plan::new(Kind::Similarity, &targets, w, h, grid_step(w, h));
     let wa = warp_rgba(&si.rgba, si.width as usize, si.height as usize, &plan, &from_a);
     let wb = warp_rgba(&sj.rgba, sj.width as usize, sj.height as usize, &plan, &from_b);
-    // Weights with the tie at α = ½ going to S_i, so a part only one sprite has shows once.
-    let (ka, kb) = if (alpha - 0.5).abs() < 1e-6 { (0.52, 0.48) } else { (1.0 - alpha, alpha) };
-    let mut rgba = vec![0u8; w * h * 4];
-    for ((o, pa), pb) in rgba.chunks_exact_mut(4).zip(wa.chunks_exact(4)).zip(wb.chunks_exact(4)) {
-        let (ma, mb) = (f32::from(pa[3]) / 255.0, f32::from(pb[3]) / 255.0);
-        // Where only one sprite covers the pixel (a limb the other holds elsewhere), the pixel is
-        // that sprite's if its weight is the larger, else empty: one limb, solid, never a ghost.
-        let (wa_, wb_) = match (ma >= 0.5, mb >= 0.5) {
-            (true, false) if ka > kb => (1.0, 0.0),
-            (false, true) if kb > ka => (0.0, 1.0),
-            (true, false) | (false, true) => (0.0, 0.0),
-            _ => (ka, kb),
-        };
-        let (ca, cb) = (wa_ * ma, wb_ * mb);
-        let cover = ca + cb;
-        if cover <= 0.0 {
-            continue;
-        }
-        for c in 0..3 {
-            o[c] = ((ca * f32::from(pa[c]) + cb * f32::from(pb[c])) / cover).round().clamp(0.0, 255.0) as u8;
-        }
-        // Inside both shapes the figure is as solid as the more solid of the two; at the edge
-        // (outside both) the two soft edges blend.
-        let alpha = match (wa_, wb_) {
-            (x, 0.0) if x > 0.0 => ma,
-            (0.0, x) if x > 0.0 => mb,
-            _ if ma >= 0.5 && mb >= 0.5 => ma.max(mb),
-            _ => cover,
-        };
-        o[3] = (alpha.min(1.0) * 255.0).round() as u8;
-    }
+    let rgba = crate::core::morph::blend(&wa, &wb, alpha);
     let landmarks = if li.len() == LANDMARKS && lj.len() == LANDMARKS {
         li.iter().zip(lj).map(|(p, q)| { let t = anchor + to_i(a.in_i(Vec2::new(p[0], p[1]))) * (1.0 - alpha) + to_i(b.in_i(Vec2::new(q[0], q[1]))) * alpha; [t.x, t.y, p[2].min(q[2])] }).collect()
     } else {

@@ -4,7 +4,8 @@
 //! both warped by moving least squares ([`crate::core::mls`], rigid) towards control points
 //! interpolated between the two — the edge's feature-point correspondences carried along both
 //! sequences as the search carries them (Sec. IV-A). The blend weight of the sprite entered grows
-//! from `1 / (frames + 1)` to `frames / (frames + 1)`. A pure function of the graph and the path:
+//! from `1 / (frames + 1)` to `frames / (frames + 1)`, and [`blend`] keeps the matte solid (a limb
+//! the two hold in different places shows once, from the sprite of the larger weight). A pure function of the graph and the path:
 //! any frame, in any order, on any thread, gives the same pixels.
 
 use crate::core::format::{FormatError, GraphFile};
@@ -80,18 +81,41 @@ pub fn morphed(g: &GraphFile, adj: &Adjacency, path: &[Step], k: usize, frames: 
     let plan = Plan::new(Kind::Rigid, &targets, w, h, grid_step(w, h));
     let wa = warp_rgba(sa.rgba, sa.width as usize, sa.height as usize, &plan, &qa);
     let wb = warp_rgba(sb.rgba, w, h, &plan, &qb);
-    let mut rgba = vec![0u8; w * h * 4];
-    for ((o, pa), pb) in rgba.chunks_exact_mut(4).zip(wa.chunks_exact(4)).zip(wb.chunks_exact(4)) {
-        let (aa, ab) = ((1.0 - alpha) * f32::from(pa[3]), alpha * f32::from(pb[3]));
-        let al = aa + ab;
-        if al > 0.0 {
-            for c in 0..3 {
-                o[c] = ((aa * f32::from(pa[c]) + ab * f32::from(pb[c])) / al).round().clamp(0.0, 255.0) as u8;
-            }
-            o[3] = al.round().clamp(0.0, 255.0) as u8;
-        }
-    }
+    let rgba = blend(&wa, &wb, alpha);
     Ok(Some(SpriteImage { width: sb.width, height: sb.height, rgba }))
+}
+
+/// Blends two warped straight-alpha RGBA8 sprites of one size, `wb` with weight `alpha` and `wa`
+/// with `1 − alpha`, keeping the matte solid: where only one covers a pixel (its matte at least
+/// ½, the other's under), the pixel is that sprite's, with its own matte, if its weight is the
+/// larger (at `alpha = ½`, `wa`'s), else empty; inside both, the more solid matte of the two;
+/// at the edge (outside both), the two soft edges blended. A limb the two hold in different places
+/// is so seen once, never as two half-transparent ghosts. Colour is the weighted mean of what
+/// shows.
+#[must_use]
+pub fn blend(wa: &[u8], wb: &[u8], alpha: f32) -> Vec<u8> {
+    let (ka, kb) = if (alpha - 0.5).abs() < 1e-6 { (0.52, 0.48) } else { (1.0 - alpha, alpha) };
+    let mut rgba = vec![0u8; wa.len().min(wb.len())];
+    for ((o, pa), pb) in rgba.chunks_exact_mut(4).zip(wa.chunks_exact(4)).zip(wb.chunks_exact(4)) {
+        let (ma, mb) = (f32::from(pa[3]) / 255.0, f32::from(pb[3]) / 255.0);
+        let (va, vb) = match (ma >= 0.5, mb >= 0.5) {
+            (true, false) if ka > kb => (1.0, 0.0),
+            (false, true) if kb > ka => (0.0, 1.0),
+            (true, false) | (false, true) => (0.0, 0.0),
+            _ => (ka, kb),
+        };
+        let (ca, cb) = (va * ma, vb * mb);
+        let cover = ca + cb;
+        if cover <= 0.0 {
+            continue;
+        }
+        for c in 0..3 {
+            o[c] = ((ca * f32::from(pa[c]) + cb * f32::from(pb[c])) / cover).round().clamp(0.0, 255.0) as u8;
+        }
+        let matte = if vb == 0.0 { ma } else if va == 0.0 { mb } else if ma >= 0.5 && mb >= 0.5 { ma.max(mb) } else { cover };
+        o[3] = (matte.min(1.0) * 255.0).round() as u8;
+    }
+    rgba
 }
 
 #[cfg(test)]
