@@ -176,3 +176,26 @@ fn learned_segmenter_without_a_person_is_a_clear_error() {
     assert!(err.to_string().contains("no person"), "{err}");
     assert!(!out.exists(), "no file on failure");
 }
+
+/// Held-out synthetic actor 11: a small figure (about 115 px) walking over a cluttered, blurred
+/// backdrop that the selfie model takes for the person. With the background model, the detection
+/// passes the still backdrop over and looks where something moves.
+#[test]
+fn a_still_backdrop_taken_for_a_person_is_passed_over() {
+    if !models_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let actor = spritegraph::tools::synth::Actor::new(640, 480, 11);
+    spritegraph::tools::synth::write_dataset(root, &actor, 60, &|| {}).unwrap();
+    let input = root.join("frames/frame_%04d.png");
+    let (_, with) = build(&input, &root.join("with.sgraph"), &learned()).unwrap();
+    let (mean, _) = scores(root, &with.masks);
+    let moving = with.learned.expect("the learned segmenter's counts").moving_detections;
+    let without = build(&input, &root.join("without.sgraph"), &BuildOptions { background_model: false, ..learned() });
+    let plain = without.as_ref().map_or(0.0, |(_, r)| scores(root, &r.masks).0);
+    eprintln!("actor 11, 60 frames: learned IoU mean {mean:.3} with the background model ({moving} detections of what moves), {plain:.3} without");
+    assert!(moving >= 1, "no detection looked where the figure moves");
+    assert!(mean >= 0.6 && mean > plain + 0.3, "IoU {mean} with the background model, {plain} without");
+}

@@ -22,6 +22,9 @@ pub const WIDTH: usize = 160;
 /// Largest share of the surroundings' pixels that may differ from the median in a frame whose
 /// camera is taken to hold still.
 pub const MOVED_SHARE: f64 = 0.08;
+/// Most of the background's textured pixels that may differ, the figure's included, for
+/// [`Backdrop::moving`] to say what moves.
+pub const STILL_SHARE: f64 = 0.3;
 /// Frames the median is taken over, spread evenly through the clip.
 pub const SAMPLES: usize = 41;
 /// How far from the model's figure offered pixels may lie, as a share of the figure's height.
@@ -78,6 +81,28 @@ impl Backdrop {
             (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
         }).collect();
         Some(Backdrop { f, sw, sh, rgb, textured })
+    }
+
+    /// What of `frame` differs from the background by more than `threshold`, as a reduced mask
+    /// (1/`f` of the frame's size, row-major, opened 3×3), with the reduction factor and reduced
+    /// width; `None` when more than [`STILL_SHARE`] of the background's textured pixels differ
+    /// (the camera moved, or the light changed) or the frame is not the clip's size.
+    #[must_use]
+    pub fn moving(&self, frame: &[u8], w: usize, h: usize, threshold: u8) -> Option<(Vec<u8>, usize, usize)> {
+        if w.div_ceil(self.f) != self.sw || h.div_ceil(self.f) != self.sh {
+            return None;
+        }
+        let diff = segment::difference_mask(&reduce(frame, w, h, self.f), &self.rgb, threshold);
+        // The background's textured pixels, or all of them where it has next to no texture.
+        let mut textured = self.textured.iter().filter(|&&t| t).count();
+        let mut moved = self.textured.iter().zip(&diff).filter(|(&t, &d)| t && d != 0).count();
+        if textured < 50 {
+            (textured, moved) = (diff.len(), diff.iter().filter(|&&d| d != 0).count());
+        }
+        if moved as f64 > STILL_SHARE * textured as f64 {
+            return None;
+        }
+        Some((segment::open(&diff, self.sw, self.sh), self.f, self.sw))
     }
 
     /// The pixels of `p`'s region (region-sized, row-major) that differ from the background by

@@ -5,7 +5,11 @@
 //! Per frame, in order:
 //! 1. with no track (the first frame, or after the person was lost) the selfie model runs on the
 //!    whole frame; its largest blob above 0.5 (or the one overlapping the seed box, then the last
-//!    box seen) is the person's box;
+//!    box seen) is the person's box. With the clip's background model ([`super::backdrop`]) and a
+//!    camera that holds still, a blob of which under [`MOVING_SHARE`] differs from the background
+//!    is scenery and is passed over while another blob moves; when none moves but something does,
+//!    the box is what the background model sees move (a cluttered backdrop the selfie model took
+//!    for the person, on a held-out synthetic actor);
 //! 2. a square crop around the box (side 1.25 × its larger side, padded with black past the
 //!    frame) goes through the pose landmark model at 256×256; the sigmoid of its segmentation
 //!    logits is the person probability in the crop; a presence below 0.5 means lost: the selfie
@@ -328,6 +332,9 @@ pub struct TrackCounts {
     /// Frames where the background model ([`super::backdrop`]) offered GrabCut parts of the figure
     /// the models missed (set by the pipeline).
     pub background_completed: usize,
+    /// Detections where no blob of the selfie model moved and the figure the background model
+    /// saw move was looked at instead.
+    pub moving_detections: usize,
 }
 
 /// Follows one person through a clip, frame by frame (see the module documentation).
@@ -360,9 +367,26 @@ pub struct PersonTracker {
     pub redetections: usize,
     /// Frames cut by the selfie model's probability alone (the pose model saw nobody there).
     pub selfie_frames: usize,
+    /// The clip's background and the difference threshold, to tell the person from scenery the
+    /// selfie model takes for one ([`PersonTracker::set_backdrop`]).
+    backdrop: Option<(super::backdrop::Backdrop, u8)>,
+    /// Detections where the selfie model's blobs did not move and the moving figure was taken.
+    pub moving_detections: usize,
 }
 
+/// Least share of a selfie blob's pixels that differ from the background for it to count as
+/// moving, where the camera holds still.
+pub const MOVING_SHARE: f64 = 0.2;
+
 impl PersonTracker {
+    /// Gives the tracker the clip's background (read in a first pass): where the camera holds
+    /// still, a detection keeps only the selfie model's blobs that move, and when none does, it
+    /// looks where the background model sees a figure move. A person moves; a cluttered backdrop
+    /// the selfie model takes for a person does not.
+    pub fn set_backdrop(&mut self, backdrop: Option<super::backdrop::Backdrop>, threshold: u8) {
+        self.backdrop = backdrop.map(|b| (b, threshold));
+    }
+
     /// Loads the selfie model and the pose `model` from `dir`.
     ///
     /// # Errors
@@ -372,14 +396,41 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, track: None, prev: None, redetections: 0, selfie_frames: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, track: None, prev: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0 })
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
     /// selfie probability inside the crop around it.
-    fn detect(&self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
+    fn detect(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
         let p = self.selfie.mask(frame, w, h)?;
-        let mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
+        let mut mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
+        if let Some((moving, f, sw)) = self.backdrop.as_ref().and_then(|(b, t)| b.moving(frame, w, h, *t)) {
+            let (labels, comps) = segment::components(&mask, w, h);
+            let mut on = vec![(0usize, 0usize); comps.len() + 1];
+            for (i, &l) in labels.iter().enumerate() {
+                if l != 0 {
+                    on[l as usize].0 += 1;
+                    on[l as usize].1 += usize::from(moving[(i / w / f) * sw + (i % w) / f] != 0);
+                }
+            }
+            let moves = |c: &segment::Component| on[c.label as usize].1 as f64 >= MOVING_SHARE * on[c.label as usize].0 as f64;
+            let big: Vec<&segment::Component> = comps.iter().filter(|c| c.area >= self.min_area).collect();
+            if big.iter().any(|c| !moves(c)) {
+                if big.iter().any(|c| moves(c)) {
+                    // Leave the still blobs out.
+                    for (m, &l) in mask.iter_mut().zip(&labels) {
+                        if l != 0 && !moves(&comps[l as usize - 1]) {
+                            *m = 0;
+                        }
+                    }
+                } else if let Some((_, b)) = segment::main_figure(&moving, sw, moving.len() / sw, (self.min_area / (f * f)).max(4), None) {
+                    // No selfie blob moves, but something does: look there.
+                    self.moving_detections += 1;
+                    let bx = [(b[0] * f) as f32, (b[1] * f) as f32, ((b[0] + b[2]) * f).min(w) as f32, ((b[1] + b[3]) * f).min(h) as f32];
+                    return Ok(Some((bx, None)));
+                }
+            }
+        }
         let Some((keep, b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint) else { return Ok(None) };
         let bx = [b[0] as f32, b[1] as f32, (b[0] + b[2]) as f32, (b[1] + b[3]) as f32];
         let prob = Square::around(bx).region(w, h).map(|region| {
@@ -453,7 +504,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0 }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections }
     }
 
     /// The next frame's person probability (damped), or `None` when it has no person.

@@ -541,6 +541,9 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
             let t = Instant::now();
             backdrop = learned_backdrop(input, &opts.read)?;
             seconds.decode += t.elapsed().as_secs_f64();
+            if let Some(p) = person_tracker.as_mut() {
+                p.set_backdrop(backdrop.clone(), opts.threshold);
+            }
         }
     }
     if opts.plate.is_some() && (opts.mattes.is_some() || opts.segmenter != Segmenter::Classic) {
