@@ -347,6 +347,6 @@ fn render(json_out: bool, repeat: usize) -> Result<()> {
         return json(&b);
     }
     println!("1920x1080 float RGBA, sprite {}x{} at scale 3 (single thread, median of {})", b.sprite_width, b.sprite_height, b.repeat);
-    println!("plain copy {:.2} ms   render (copy + sprite) {:.2} ms   ratio {:.2}", b.copy_ms, b.render_ms, b.render_to_copy_ratio);
+    println!("plain copy {:.2} ms   render (copy + sprite) {:.2} ms   ratio {:.2}   render without a sprite {:.2} ms", b.copy_ms, b.render_ms, b.render_to_copy_ratio, b.background_only_ms);
     Ok(())
 }

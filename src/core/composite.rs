@@ -93,54 +93,61 @@ pub fn sprite_canonical_bounds(w: u32, h: u32, anchor: [f32; 2], p: &Placement) 
     ]
 }
 
-/// Sampler over one sprite in the compositor's colour space.
-struct Sampler<'a> {
-    rgba: &'a [u8],
+/// Sampler over one sprite in the compositor's colour space: the sprite decoded once into
+/// premultiplied floats, with a transparent border of one texel so a bilinear sample needs no
+/// test per texel (decoding each texel at each of the four taps cost more than the copy of the
+/// whole background).
+struct Sampler {
+    /// `(w + 2) × (h + 2)` premultiplied texels, the sprite at `(1, 1)`.
+    texels: Vec<[f32; 4]>,
     w: i64,
     h: i64,
-    table: [f32; 256],
+    /// Per texel row, its first and last columns with alpha (`None`: all transparent).
+    extent: Vec<Option<(i64, i64)>>,
 }
 
-impl Sampler<'_> {
-    /// Premultiplied texel, transparent outside the sprite.
-    fn texel(&self, x: i64, y: i64) -> [f32; 4] {
-        if x < 0 || y < 0 || x >= self.w || y >= self.h {
-            return [0.0; 4];
+impl Sampler {
+    /// Decodes `rgba` (`w × h`, straight alpha) with `table`.
+    fn new(rgba: &[u8], w: u32, h: u32, table: &[f32; 256]) -> Sampler {
+        let (w, h) = (i64::from(w), i64::from(h));
+        let stride = (w + 2) as usize;
+        let mut texels = vec![[0.0f32; 4]; stride * (h + 2) as usize];
+        for (i, px) in rgba.chunks_exact(4).enumerate().take((w * h) as usize) {
+            if px[3] == 0 {
+                continue;
+            }
+            let a = f32::from(px[3]) / 255.0;
+            let (x, y) = (i % w as usize, i / w as usize);
+            texels[(y + 1) * stride + x + 1] = [table[px[0] as usize] * a, table[px[1] as usize] * a, table[px[2] as usize] * a, a];
         }
-        let i = ((y * self.w + x) * 4) as usize;
-        let a8 = self.rgba[i + 3];
-        if a8 == 0 {
-            return [0.0; 4];
-        }
-        let a = f32::from(a8) / 255.0;
-        [
-            self.table[self.rgba[i] as usize] * a,
-            self.table[self.rgba[i + 1] as usize] * a,
-            self.table[self.rgba[i + 2] as usize] * a,
-            a,
-        ]
+        // Per texel row, the first and last columns with any alpha (rows ≥ 0 only).
+        let extent = (0..h as usize).map(|y| {
+            let row = &rgba[y * w as usize * 4..(y + 1) * w as usize * 4];
+            let first = row.chunks_exact(4).position(|p| p[3] != 0)?;
+            let last = row.chunks_exact(4).rposition(|p| p[3] != 0)?;
+            Some((first as i64, last as i64))
+        }).collect();
+        Sampler { texels, w, h, extent }
     }
 
-    /// Bilinear sample at sprite coordinates `(u, v)` (texel `i` spans `i..i+1`).
-    fn sample(&self, u: f64, v: f64) -> [f32; 4] {
-        let fx = u - 0.5;
-        let fy = v - 0.5;
-        let x0 = fx.floor();
-        let y0 = fy.floor();
-        let tx = (fx - x0) as f32;
-        let ty = (fy - y0) as f32;
-        let (x0, y0) = (x0 as i64, y0 as i64);
-        let a = self.texel(x0, y0);
-        let b = self.texel(x0 + 1, y0);
-        let c = self.texel(x0, y0 + 1);
-        let d = self.texel(x0 + 1, y0 + 1);
-        let mut out = [0.0; 4];
-        for k in 0..4 {
-            let top = a[k] + (b[k] - a[k]) * tx;
-            let bottom = c[k] + (d[k] - c[k]) * tx;
-            out[k] = top + (bottom - top) * ty;
+    /// The output columns of row `y` within `[x1, x2)` whose bilinear samples can touch a texel
+    /// with alpha (the two texel rows the row samples, their columns with alpha, one texel of
+    /// margin); `None` when none can.
+    fn covered(&self, s: &PlacedSprite<'_>, g: &Geometry, y: i32, x1: i32, x2: i32) -> Option<(i32, i32)> {
+        let p = s.placement;
+        let cy = (f64::from(y) + 0.5) / g.render_scale[1];
+        let v = f64::from(s.anchor[1]) - (cy - p.position[1]) / p.scale;
+        let y0 = (v - 0.5).floor() as i64;
+        let (lo, hi) = [y0, y0 + 1].iter().filter(|&&r| r >= 0 && r < self.h).filter_map(|&r| self.extent[r as usize]).fold((i64::MAX, i64::MIN), |(a, b), (f, l)| (a.min(f), b.max(l)));
+        if lo > hi {
+            return None;
         }
-        out
+        // Texel column c spans u in [c, c + 1); a sample at u touches c when |u − (c + ½)| < 1.
+        let kx = g.pixel_aspect / g.render_scale[0];
+        let to_x = |u: f64| ((p.position[0] + (u - f64::from(s.anchor[0])) * p.scale) / kx) - 0.5;
+        let (a, b) = (to_x(lo as f64 - 0.5).floor() as i64 - 1, to_x(hi as f64 + 1.5).ceil() as i64 + 1);
+        let (a, b) = (a.max(i64::from(x1)) as i32, b.min(i64::from(x2)) as i32);
+        (a < b).then_some((a, b))
     }
 }
 
@@ -194,6 +201,7 @@ pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut Ima
     }
     let sprite_px = sprite_pixels(job, &ol, window);
     let table = decode_table(job.colour);
+    let sampler = sprite_px.as_ref().filter(|(_, r)| !r.is_empty()).map(|(s, _)| Sampler::new(s.sprite.rgba, s.sprite.width, s.sprite.height, &table));
     let mut line = vec![[0.0f32; 4]; (window.x2 - window.x1) as usize];
     // Same encoding in and out: rows are copied as bytes and only the sprite's span is decoded,
     // composited and encoded again, so the cost stays close to a plain copy.
@@ -201,14 +209,32 @@ pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut Ima
         let bl = bg.layout();
         bl.depth == ol.depth && bl.channels == ol.channels && job.background_premultiplied
     });
+    // Where both images hold the window's rows packed, in the same order and the same columns,
+    // the background is copied in one run: a large copy streams (it need not read the output
+    // before writing it), a row at a time does not, and that alone cost a third more than a copy.
+    let block = same.is_some_and(|bg| {
+        let bl = bg.layout();
+        let (x_ok, sign_ok) = (bl.x1 == window.x1 && ol.x1 == window.x1 && bl.x2() == window.x2 && ol.x2() == window.x2, bl.row_stride.signum() == ol.row_stride.signum());
+        match (x_ok && sign_ok, bg.rows(window.y1, window.y2)) {
+            (true, Some(src)) => out.rows_mut(window.y1, window.y2).filter(|d| d.len() == src.len()).map(|d| d.copy_from_slice(src)).is_some(),
+            _ => false,
+        }
+    });
     for y in window.y1..window.y2 {
-        let span = sprite_px.as_ref().filter(|(_, r)| y >= r.y1 && y < r.y2 && !r.is_empty()).map(|(s, r)| (s, r.x1, r.x2));
+        let span = sprite_px.as_ref().filter(|(_, r)| y >= r.y1 && y < r.y2 && !r.is_empty()).and_then(|(s, r)| match (sampler.as_ref(), same) {
+            // With the background copied as bytes, only the columns the sprite's texels cover on
+            // this row need decoding, compositing and encoding.
+            (Some(sm), Some(_)) => sm.covered(s, &job.geometry, y, r.x1, r.x2).map(|(a, b)| (s, a, b)),
+            _ => Some((s, r.x1, r.x2)),
+        });
         let (from, to) = match span {
             Some((_, x1, x2)) if same.is_some() => (x1, x2),
             _ => (window.x1, window.x2),
         };
         if let Some(bg) = same {
-            copy_background_row(bg, out, y, window);
+            if !block {
+                copy_background_row(bg, out, y, window);
+            }
             if span.is_none() {
                 continue;
             }
@@ -218,9 +244,8 @@ pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut Ima
         if let Some(bg) = background {
             decode_background(bg, y, from, to, job.background_premultiplied, seg);
         }
-        if let Some((s, sx1, sx2)) = span {
-            let sampler = Sampler { rgba: s.sprite.rgba, w: i64::from(s.sprite.width), h: i64::from(s.sprite.height), table };
-            blend_sprite(&sampler, s, &job.geometry, y, sx1.max(from), sx2.min(to), from, seg);
+        if let (Some((s, sx1, sx2)), Some(sampler)) = (span, sampler.as_ref()) {
+            blend_sprite(sampler, s, &job.geometry, y, sx1.max(from), sx2.min(to), from, seg);
         }
         let row = out.row_mut(y).expect("window checked inside output");
         encode_row(row, &ol, (from - ol.x1) as usize, seg);
@@ -289,14 +314,42 @@ fn decode_background(bg: &ImageRef<'_>, y: i32, from: i32, to: i32, premultiplie
 /// `[x1, x2)` of row `y`: each output pixel centre is taken back to sprite coordinates by the
 /// placement (Sec. III-C) and sampled bilinearly, then laid over with premultiplied "over".
 #[allow(clippy::too_many_arguments)] // one row of the inner loop; the arguments are its state
-fn blend_sprite(sampler: &Sampler<'_>, s: &PlacedSprite<'_>, g: &Geometry, y: i32, x1: i32, x2: i32, from: i32, seg: &mut [[f32; 4]]) {
+fn blend_sprite(sampler: &Sampler, s: &PlacedSprite<'_>, g: &Geometry, y: i32, x1: i32, x2: i32, from: i32, seg: &mut [[f32; 4]]) {
     let p = s.placement;
+    let inv = 1.0 / p.scale;
     let cy = (f64::from(y) + 0.5) / g.render_scale[1];
-    let v = f64::from(s.anchor[1]) - (cy - p.position[1]) / p.scale;
+    let v = f64::from(s.anchor[1]) - (cy - p.position[1]) * inv;
+    // The row's two texel rows and vertical weight, once per row.
+    let fy = v - 0.5;
+    let y0f = fy.floor();
+    let ty = (fy - y0f) as f32;
+    let y0 = y0f as i64;
+    if y0 < -1 || y0 > sampler.h {
+        return;
+    }
+    let stride = sampler.w + 2;
+    let rows = [(y0 + 1) * stride, (y0 + 2).min(sampler.h + 1) * stride];
+    let bottom_in = y0 < sampler.h;
+    let kx = g.pixel_aspect / g.render_scale[0];
     for x in x1..x2 {
-        let cx = (f64::from(x) + 0.5) * g.pixel_aspect / g.render_scale[0];
-        let u = f64::from(s.anchor[0]) + (cx - p.position[0]) / p.scale;
-        let sp = sampler.sample(u, v);
+        let cx = (f64::from(x) + 0.5) * kx;
+        let u = f64::from(s.anchor[0]) + (cx - p.position[0]) * inv;
+        let fx = u - 0.5;
+        let x0f = fx.floor();
+        let x0 = x0f as i64;
+        if x0 < -1 || x0 > sampler.w {
+            continue;
+        }
+        let tx = (fx - x0f) as f32;
+        let at = |r: i64, c: i64| if c > sampler.w { [0.0; 4] } else { sampler.texels[(r + c + 1) as usize] };
+        let (a, b) = (at(rows[0], x0), at(rows[0], x0 + 1));
+        let (c, d) = if bottom_in { (at(rows[1], x0), at(rows[1], x0 + 1)) } else { ([0.0; 4], [0.0; 4]) };
+        let mut sp = [0.0f32; 4];
+        for k in 0..4 {
+            let top = a[k] + (b[k] - a[k]) * tx;
+            let bot = c[k] + (d[k] - c[k]) * tx;
+            sp[k] = top + (bot - top) * ty;
+        }
         if sp[3] <= 0.0 {
             continue;
         }

@@ -109,6 +109,17 @@ impl Layout {
         start..start + self.row_bytes()
     }
 
+    /// The bytes of rows `y1..y2` when they are packed (`|row_stride|` is exactly a row of
+    /// pixels) and inside the image: one run, in memory order (bottom row first for a positive
+    /// stride, top row first for a negative one).
+    fn rows_range(&self, y1: i32, y2: i32) -> Option<std::ops::Range<usize>> {
+        if y1 >= y2 || !self.has_row(y1) || !self.has_row(y2 - 1) || self.row_stride.unsigned_abs() != self.row_bytes() {
+            return None;
+        }
+        let (a, b) = (self.row_range(y1), self.row_range(y2 - 1));
+        Some(a.start.min(b.start)..a.end.max(b.end))
+    }
+
     /// Checks that every row lies in a buffer of `len` bytes.
     ///
     /// # Errors
@@ -189,6 +200,13 @@ impl<'a> ImageRef<'a> {
     pub fn row(&self, y: i32) -> Option<&'a [u8]> {
         self.layout.has_row(y).then(|| &self.bytes[self.layout.row_range(y)])
     }
+
+    /// Rows `y1..y2` as one run of bytes, when the rows are packed (no padding between them) and
+    /// all inside the image; `None` otherwise.
+    #[must_use]
+    pub fn rows(&self, y1: i32, y2: i32) -> Option<&'a [u8]> {
+        self.layout.rows_range(y1, y2).map(|r| &self.bytes[r])
+    }
 }
 
 impl<'a> ImageMut<'a> {
@@ -207,6 +225,11 @@ impl<'a> ImageMut<'a> {
         &self.layout
     }
 
+    /// Rows `y1..y2` as one run of bytes, writable (see [`ImageRef::rows`]).
+    pub fn rows_mut(&mut self, y1: i32, y2: i32) -> Option<&mut [u8]> {
+        self.layout.rows_range(y1, y2).map(|r| &mut self.bytes[r])
+    }
+
     /// Row `y`'s bytes, writable (`None` outside the bounds).
     pub fn row_mut(&mut self, y: i32) -> Option<&mut [u8]> {
         if self.layout.has_row(y) {
@@ -221,25 +244,48 @@ impl<'a> ImageMut<'a> {
 /// Decodes pixels `from..to` (indices within the row) of a row into premultiplied RGBA floats.
 /// RGB is opaque; Alpha-only puts the alpha in all four lanes' alpha (colour 0).
 pub(crate) fn decode_row(row: &[u8], layout: &Layout, from: usize, to: usize, premultiplied: bool, out: &mut [[f32; 4]]) {
+    // One loop per depth, the channel layout decided per pixel by a branch the loop hoists: this
+    // runs over every pixel a sprite touches, every frame.
     let n = layout.channels.count();
-    let get = |i: usize| -> f32 {
-        match layout.depth {
-            Depth::U8 => f32::from(row[i]) / 255.0,
-            Depth::U16 => f32::from(u16::from_ne_bytes([row[2 * i], row[2 * i + 1]])) / 65535.0,
-            Depth::F32 => f32::from_ne_bytes([row[4 * i], row[4 * i + 1], row[4 * i + 2], row[4 * i + 3]]),
+    let ch = layout.channels;
+    let px_of = |v: [f32; 4]| -> [f32; 4] {
+        match ch {
+            Channels::Rgba => {
+                let m = if premultiplied { 1.0 } else { v[3] };
+                [v[0] * m, v[1] * m, v[2] * m, v[3]]
+            }
+            Channels::Rgb => [v[0], v[1], v[2], 1.0],
+            Channels::Alpha => [0.0, 0.0, 0.0, v[0]],
         }
     };
-    for (k, px) in (from..to).zip(out.iter_mut()) {
-        let base = k * n;
-        *px = match layout.channels {
-            Channels::Rgba => {
-                let a = get(base + 3);
-                let m = if premultiplied { 1.0 } else { a };
-                [get(base) * m, get(base + 1) * m, get(base + 2) * m, a]
+    match layout.depth {
+        Depth::U8 => {
+            for (src, px) in row[from * n..to * n].chunks_exact(n).zip(out.iter_mut()) {
+                let mut v = [0.0f32; 4];
+                for (d, &b) in v.iter_mut().zip(src) {
+                    *d = f32::from(b) / 255.0;
+                }
+                *px = px_of(v);
             }
-            Channels::Rgb => [get(base), get(base + 1), get(base + 2), 1.0],
-            Channels::Alpha => [0.0, 0.0, 0.0, get(base)],
-        };
+        }
+        Depth::U16 => {
+            for (src, px) in row[2 * from * n..2 * to * n].chunks_exact(2 * n).zip(out.iter_mut()) {
+                let mut v = [0.0f32; 4];
+                for (d, b) in v.iter_mut().zip(src.chunks_exact(2)) {
+                    *d = f32::from(u16::from_ne_bytes([b[0], b[1]])) / 65535.0;
+                }
+                *px = px_of(v);
+            }
+        }
+        Depth::F32 => {
+            for (src, px) in row[4 * from * n..4 * to * n].chunks_exact(4 * n).zip(out.iter_mut()) {
+                let mut v = [0.0f32; 4];
+                for (d, b) in v.iter_mut().zip(src.chunks_exact(4)) {
+                    *d = f32::from_ne_bytes([b[0], b[1], b[2], b[3]]);
+                }
+                *px = px_of(v);
+            }
+        }
     }
 }
 
@@ -247,28 +293,40 @@ pub(crate) fn decode_row(row: &[u8], layout: &Layout, from: usize, to: usize, pr
 /// to [0, 1] and rounded to the nearest code.
 pub(crate) fn encode_row(row: &mut [u8], layout: &Layout, from: usize, px: &[[f32; 4]]) {
     let n = layout.channels.count();
-    let mut put = |i: usize, v: f32| match layout.depth {
-        Depth::U8 => row[i] = (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8,
-        Depth::U16 => {
-            let c = (v.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16;
-            row[2 * i..2 * i + 2].copy_from_slice(&c.to_ne_bytes());
-        }
-        Depth::F32 => row[4 * i..4 * i + 4].copy_from_slice(&v.to_ne_bytes()),
-    };
-    for (k, p) in px.iter().enumerate() {
-        let base = (from + k) * n;
+    // The channels a pixel stores, in order: all four, the colour, or the alpha alone.
+    let pick = |p: &[f32; 4]| -> ([f32; 4], usize) {
         match layout.channels {
-            Channels::Rgba => {
-                for (c, &v) in p.iter().enumerate() {
-                    put(base + c, v);
+            Channels::Rgba => (*p, 4),
+            Channels::Rgb => ([p[0], p[1], p[2], 0.0], 3),
+            Channels::Alpha => ([p[3], 0.0, 0.0, 0.0], 1),
+        }
+    };
+    let b = layout.depth.bytes();
+    let dst = &mut row[from * n * b..(from + px.len()) * n * b];
+    match layout.depth {
+        Depth::U8 => {
+            for (d, p) in dst.chunks_exact_mut(n).zip(px) {
+                let (v, k) = pick(p);
+                for (o, &c) in d.iter_mut().zip(&v[..k]) {
+                    *o = (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
                 }
             }
-            Channels::Rgb => {
-                for (c, &v) in p.iter().take(3).enumerate() {
-                    put(base + c, v);
+        }
+        Depth::U16 => {
+            for (d, p) in dst.chunks_exact_mut(2 * n).zip(px) {
+                let (v, k) = pick(p);
+                for (o, &c) in d.chunks_exact_mut(2).zip(&v[..k]) {
+                    o.copy_from_slice(&((c.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16).to_ne_bytes());
                 }
             }
-            Channels::Alpha => put(base, p[3]),
+        }
+        Depth::F32 => {
+            for (d, p) in dst.chunks_exact_mut(4 * n).zip(px) {
+                let (v, k) = pick(p);
+                for (o, &c) in d.chunks_exact_mut(4).zip(&v[..k]) {
+                    o.copy_from_slice(&c.to_ne_bytes());
+                }
+            }
         }
     }
 }

@@ -27,6 +27,9 @@ pub struct RenderBench {
     pub render_ms: f64,
     /// `render_ms / copy_ms`.
     pub render_to_copy_ratio: f64,
+    /// Median render with no sprite (the background passed through), ms: the composite's own
+    /// cost of moving the frame, without the sprite's.
+    pub background_only_ms: f64,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -51,7 +54,8 @@ pub fn run(repeat: usize) -> Result<RenderBench> {
     let job = Job { sprite: Some(PlacedSprite { sprite, anchor: g.nodes[1].anchor, placement: Placement { position: [960.0, 100.0], scale: 3.0 } }), geometry: Geometry::IDENTITY, colour: crate::core::colour::ColourMode::SrgbToLinear, background_premultiplied: true };
     let bgv = ImageRef::new(l, &bg)?;
     let window = PixelRect { x1: 0, y1: 0, x2: w as i32, y2: h as i32 };
-    let (mut copy, mut render) = (Vec::new(), Vec::new());
+    let (mut copy, mut render, mut bare) = (Vec::new(), Vec::new(), Vec::new());
+    let empty = Job { sprite: None, ..job };
     for _ in 0..repeat {
         let t = std::time::Instant::now();
         out.copy_from_slice(std::hint::black_box(&bg));
@@ -62,7 +66,12 @@ pub fn run(repeat: usize) -> Result<RenderBench> {
         composite(&job, Some(&bgv), &mut o, window)?;
         render.push(t.elapsed().as_secs_f64() * 1000.0);
         std::hint::black_box(&out);
+        let t = std::time::Instant::now();
+        let mut o = ImageMut::new(l, &mut out)?;
+        composite(&empty, Some(&bgv), &mut o, window)?;
+        bare.push(t.elapsed().as_secs_f64() * 1000.0);
+        std::hint::black_box(&out);
     }
     let (copy_ms, render_ms) = (median(&mut copy), median(&mut render));
-    Ok(RenderBench { width: w, height: h, sprite_pixels: u64::from(s.width * s.height) * 9, sprite_width: s.width, sprite_height: s.height, repeat, copy_ms, render_ms, render_to_copy_ratio: render_ms / copy_ms })
+    Ok(RenderBench { width: w, height: h, sprite_pixels: u64::from(s.width * s.height) * 9, sprite_width: s.width, sprite_height: s.height, repeat, copy_ms, render_ms, render_to_copy_ratio: render_ms / copy_ms, background_only_ms: median(&mut bare) })
 }
