@@ -433,6 +433,88 @@ mod tests {
         assert_eq!(px(&buf, 8, 1, 1)[3], 0.0);
     }
 
+    /// The compositor against a plain reference: each output pixel's centre taken back to sprite
+    /// coordinates and sampled bilinearly from the straight texels premultiplied on the spot,
+    /// then laid over the background. Random sprites with transparent columns and rows, random
+    /// placements, scales and render scales, 8-bit and float output, rows stored bottom-up and
+    /// top-down, windows that are the whole image and windows that are not.
+    #[test]
+    fn the_fast_paths_give_the_reference_pixels() {
+        let mut r = 0x5EEDu64;
+        let mut next = move || {
+            r = r.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (r >> 33) as u32
+        };
+        for case in 0..60 {
+            let (sw, sh) = (1 + next() % 12, 1 + next() % 12);
+            // A sprite with a transparent band on its left and rows of alpha 0 here and there.
+            let rgba: Vec<u8> = (0..sw * sh).flat_map(|i| { let (x, y) = (i % sw, i / sw); let a = if x < sw / 3 || y % 4 == 1 { 0 } else { 40 + (next() % 216) as u8 }; [(next() % 256) as u8, (next() % 256) as u8, (next() % 256) as u8, a] }).collect();
+            let (w, h) = (24usize, 20usize);
+            let depth = if case % 2 == 0 { Depth::F32 } else { Depth::U8 };
+            let pxb = 4 * depth.bytes();
+            let negative = case % 3 == 0;
+            let layout = Layout { x1: -2, y1: 3, width: w, height: h, channels: Channels::Rgba, depth, row_stride: if negative { -((w * pxb) as isize) } else { (w * pxb) as isize }, origin: if negative { (h - 1) * w * pxb } else { 0 } };
+            let bg_bytes: Vec<u8> = match depth {
+                Depth::F32 => (0..w * h).flat_map(|_| { let a = (next() % 1000) as f32 / 1000.0; [a * 0.5, a * 0.25, a, a].into_iter().flat_map(f32::to_ne_bytes).collect::<Vec<_>>() }).collect(),
+                _ => (0..w * h).flat_map(|_| { let a = (next() % 256) as u8; [a / 2, a / 4, a, a] }).collect(),
+            };
+            let scale = [0.5, 1.0, 1.7, 3.0][(next() % 4) as usize];
+            let rs = if case % 5 == 0 { [0.5, 0.5] } else { [1.0, 1.0] };
+            let placement = Placement { position: [f64::from(next() % 30) - 4.0 + f64::from(next() % 100) / 100.0, f64::from(next() % 30) + f64::from(next() % 100) / 100.0], scale };
+            let anchor = [sw as f32 / 2.0, sh as f32];
+            let sprite = PlacedSprite { sprite: SpriteRef { width: sw, height: sh, rgba: &rgba }, anchor, placement };
+            let job = Job { sprite: Some(sprite), geometry: Geometry { render_scale: rs, pixel_aspect: 1.0 }, colour: ColourMode::AsFilmed, background_premultiplied: true };
+            let window = if case % 4 == 0 { PixelRect { x1: 1, y1: 5, x2: 19, y2: 21 } } else { PixelRect { x1: -2, y1: 3, x2: 22, y2: 23 } };
+            let bg = ImageRef::new(layout, &bg_bytes).unwrap();
+            let mut got = vec![0u8; bg_bytes.len()];
+            composite(&job, Some(&bg), &mut ImageMut::new(layout, &mut got).unwrap(), window).unwrap();
+            // The reference, pixel by pixel.
+            let texel = |x: i64, y: i64| -> [f32; 4] {
+                if x < 0 || y < 0 || x >= i64::from(sw) || y >= i64::from(sh) {
+                    return [0.0; 4];
+                }
+                let i = ((y * i64::from(sw) + x) * 4) as usize;
+                let a = f32::from(rgba[i + 3]) / 255.0;
+                [f32::from(rgba[i]) / 255.0 * a, f32::from(rgba[i + 1]) / 255.0 * a, f32::from(rgba[i + 2]) / 255.0 * a, a]
+            };
+            let mut want = vec![0u8; bg_bytes.len()];
+            let mut o = ImageMut::new(layout, &mut want).unwrap();
+            for y in window.y1..window.y2 {
+                let mut line = vec![[0.0f32; 4]; (window.x2 - window.x1) as usize];
+                crate::core::pixels::decode_row(bg.row(y).unwrap(), &layout, (window.x1 - layout.x1) as usize, (window.x2 - layout.x1) as usize, true, &mut line);
+                for (k, px) in line.iter_mut().enumerate() {
+                    let x = window.x1 + k as i32;
+                    let cx = (f64::from(x) + 0.5) / rs[0];
+                    let cy = (f64::from(y) + 0.5) / rs[1];
+                    let u = f64::from(anchor[0]) + (cx - placement.position[0]) / scale - 0.5;
+                    let v = f64::from(anchor[1]) - (cy - placement.position[1]) / scale - 0.5;
+                    let (x0, y0) = (u.floor(), v.floor());
+                    let (tx, ty) = ((u - x0) as f32, (v - y0) as f32);
+                    let (x0, y0) = (x0 as i64, y0 as i64);
+                    let (a, b, c, d) = (texel(x0, y0), texel(x0 + 1, y0), texel(x0, y0 + 1), texel(x0 + 1, y0 + 1));
+                    let mut sp = [0.0f32; 4];
+                    for i in 0..4 {
+                        let top = a[i] + (b[i] - a[i]) * tx;
+                        let bot = c[i] + (d[i] - c[i]) * tx;
+                        sp[i] = top + (bot - top) * ty;
+                    }
+                    if sp[3] > 0.0 {
+                        for i in 0..4 {
+                            px[i] = sp[i] + px[i] * (1.0 - sp[3]);
+                        }
+                    }
+                }
+                crate::core::pixels::encode_row(o.row_mut(y).unwrap(), &layout, (window.x1 - layout.x1) as usize, &line);
+            }
+            // Outside the window neither writes anything.
+            let close = match depth {
+                Depth::F32 => got.chunks_exact(4).zip(want.chunks_exact(4)).all(|(g, w)| (f32::from_ne_bytes(g.try_into().unwrap()) - f32::from_ne_bytes(w.try_into().unwrap())).abs() < 1e-5),
+                _ => got.iter().zip(&want).all(|(g, w)| g.abs_diff(*w) <= 1),
+            };
+            assert!(close, "case {case}: {sw}x{sh} sprite at {placement:?}, render scale {rs:?}, {depth:?}, negative stride {negative}");
+        }
+    }
+
     #[test]
     fn window_outside_output_is_an_error() {
         let (l, mut buf) = rgba_f32(2, 2);
