@@ -36,6 +36,21 @@ pub fn built_graph_path() -> PathBuf {
     built().root.join("actor.sgraph")
 }
 
+/// The same actor built with in-between sprites (`--inbetween-band 1.5`), for the synthesis tests.
+pub fn inbetween_graph_path() -> PathBuf {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| {
+        let b = built();
+        let mut opts = BuildOptions { progress: false, ..BuildOptions::default() };
+        opts.matching.inbetween_band = 1.5;
+        let path = b.root.join("actor-inbetweens.sgraph");
+        let (g, _) = build(&b.root.join("frames/frame_%04d.png"), &path, &opts).unwrap();
+        assert!(!g.meta.inbetweens.is_empty(), "the band gives in-between sprites");
+        path
+    })
+    .clone()
+}
+
 #[test]
 fn synthetic_actor_meets_the_quality_thresholds() {
     let b = built();

@@ -115,7 +115,20 @@ fn a_joint_handle_on_a_graph_without_landmarks_is_named() {
 
 #[test]
 fn random_order_on_eight_threads_is_bit_identical_and_matches_the_host_free_render() {
-    let graph = built_graph();
+    same_pixels_in_any_order(&built_graph());
+}
+
+/// The same on a graph with in-between sprites (Sec. V, format version 4): the plugin reads it,
+/// and any frame, in any order, on any thread, gives the host-free render's pixels.
+#[test]
+fn a_graph_with_in_between_sprites_renders_the_same_in_any_order() {
+    same_pixels_in_any_order(&crate::build::inbetween_graph_path());
+}
+
+/// Renders the scenario's 40 frames in order, then on 8 threads in a scrambled order, and a few
+/// host-free: all the same pixels.
+fn same_pixels_in_any_order(graph: &std::path::Path) {
+    let graph = graph.to_path_buf();
     let hf = handles(&graph);
     let (_host, p, inst) = setup(&hf, &graph, false);
     let (st, prefs) = p.clip_preferences(&inst);
