@@ -30,10 +30,6 @@ use glam::Vec2;
 use rayon::prelude::*;
 use std::collections::HashMap;
 
-/// How far a correspondence may change its distances to its neighbours between the two sprites
-/// (as a factor either way) and still count as rigid.
-pub const RIGIDITY: f32 = 1.5;
-
 /// In-between options (the band itself is [`crate::build::crossover::MatchOptions::inbetween_band`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InbetweenOptions {
@@ -76,22 +72,7 @@ pub fn steps_for(p: &Pair, t: Thresholds, band: f64, max_steps: usize) -> usize 
     1 + (f * (max_steps.max(1) - 1) as f64).round() as usize
 }
 
-/// Correspondences `[k_i, k_j]` that pass the flow and rigidity tests (module docs); `pj_in_i`
-/// are `S_j`'s points placed in `S_i`'s pixels.
-#[must_use]
-pub fn rigid(pi: &[[f32; 2]], pj_in_i: &[[f32; 2]], m: &[[u16; 2]], max_flow: f32) -> Vec<[u16; 2]> {
-    let at = |c: &[u16; 2]| (Vec2::from(pi[usize::from(c[0])]), Vec2::from(pj_in_i[usize::from(c[1])]));
-    let kept: Vec<[u16; 2]> = m.iter().copied().filter(|c| usize::from(c[0]) < pi.len() && usize::from(c[1]) < pj_in_i.len()).filter(|c| { let (a, b) = at(c); (b - a).length() <= max_flow }).collect();
-    let ok = |i: usize| {
-        let (ai, bi) = at(&kept[i]);
-        let mut near: Vec<(f32, usize)> = (0..kept.len()).filter(|&j| j != i).map(|j| ((at(&kept[j]).0 - ai).length(), j)).filter(|(d, _)| *d > 2.0).collect();
-        near.sort_by(|x, y| x.0.total_cmp(&y.0));
-        near.truncate(4);
-        let broken = near.iter().filter(|&&(da, j)| { let r = (at(&kept[j]).1 - bi).length() / da; !(1.0 / RIGIDITY..=RIGIDITY).contains(&r) }).count();
-        broken * 2 <= near.len()
-    };
-    (0..kept.len()).filter(|&i| ok(i)).map(|i| kept[i]).collect()
-}
+pub use crate::core::morph::{rigid, RIGIDITY};
 
 /// One end of a morph: a sprite, its anchor, and where it stands relative to `S_i` (its anchor at
 /// `S_i`'s anchor plus `offset`, one of its pixels spanning `scale` of `S_i`'s).

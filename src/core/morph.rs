@@ -58,11 +58,21 @@ pub fn morphed(g: &GraphFile, adj: &Adjacency, path: &[Step], k: usize, frames: 
     let carried_b = in_path.carry_ids(&g.matches(cross as usize).iter().map(|m| Some(m[1])).collect::<Vec<_>>(), in_path.len() - 1);
     // Control points in the shown sprite's pixels (targets), and where each sprite has them.
     let to_b = |s: [f64; 2]| Vec2::new((f64::from(nb.anchor[0]) + (s[0] - b.position[0]) / b.scale) as f32, (f64::from(nb.anchor[1]) - (s[1] - b.position[1]) / b.scale) as f32);
+    // The carried pairs, on screen; those that break the local rigidity are dropped ([`rigid`]).
+    let pairs: Vec<([f32; 2], [f32; 2], [f64; 2], [f64; 2])> = carried_a
+        .iter()
+        .zip(&carried_b)
+        .filter_map(|(ia, ib)| {
+            let (pa, pb) = (*g.points(a.node).get(usize::from((*ia)?))?, *g.points(b.node).get(usize::from((*ib)?))?);
+            Some((pa, pb, screen(na, pa, a.position, a.scale), screen(nb, pb, b.position, b.scale)))
+        })
+        .collect();
+    let on_a: Vec<[f32; 2]> = pairs.iter().map(|p| [p.2[0] as f32, p.2[1] as f32]).collect();
+    let on_b: Vec<[f32; 2]> = pairs.iter().map(|p| [p.3[0] as f32, p.3[1] as f32]).collect();
+    let all: Vec<[u16; 2]> = (0..pairs.len().min(usize::from(u16::MAX)) as u16).map(|k| [k, k]).collect();
+    let kept = rigid(&on_a, &on_b, &all, f32::INFINITY);
     let (mut targets, mut qa, mut qb) = (Vec::new(), Vec::new(), Vec::new());
-    for (ia, ib) in carried_a.iter().zip(&carried_b) {
-        let (Some(ia), Some(ib)) = (ia, ib) else { continue };
-        let (Some(&pa), Some(&pb)) = (g.points(a.node).get(usize::from(*ia)), g.points(b.node).get(usize::from(*ib))) else { continue };
-        let (sa, sb) = (screen(na, pa, a.position, a.scale), screen(nb, pb, b.position, b.scale));
+    for &(pa, pb, sa, sb) in kept.iter().map(|k| &pairs[usize::from(k[0])]) {
         let mid = [sa[0] + f64::from(alpha) * (sb[0] - sa[0]), sa[1] + f64::from(alpha) * (sb[1] - sa[1])];
         let t = to_b(mid);
         // Two points carried onto one target would make the fit degenerate there: keep the first.
@@ -83,6 +93,29 @@ pub fn morphed(g: &GraphFile, adj: &Adjacency, path: &[Step], k: usize, frames: 
     let wb = warp_rgba(sb.rgba, w, h, &plan, &qb);
     let rgba = blend(&wa, &wb, alpha);
     Ok(Some(SpriteImage { width: sb.width, height: sb.height, rgba }))
+}
+
+/// How far a correspondence may change its distances to its neighbours between the two sprites
+/// (as a factor either way) and still count as rigid ([`rigid`]).
+pub const RIGIDITY: f32 = 1.5;
+
+/// Correspondences `[k_i, k_j]` between points `pi` of one sprite and `pj_in_i` of another (placed
+/// in the first's pixels, or both on screen) that pass the paper's flow test (a residual motion
+/// no longer than `max_flow`) and the local-rigidity test: a point whose distances to most of its
+/// four nearest neighbours change by more than a factor [`RIGIDITY`] between the two is dropped.
+#[must_use]
+pub fn rigid(pi: &[[f32; 2]], pj_in_i: &[[f32; 2]], m: &[[u16; 2]], max_flow: f32) -> Vec<[u16; 2]> {
+    let at = |c: &[u16; 2]| (Vec2::from(pi[usize::from(c[0])]), Vec2::from(pj_in_i[usize::from(c[1])]));
+    let kept: Vec<[u16; 2]> = m.iter().copied().filter(|c| usize::from(c[0]) < pi.len() && usize::from(c[1]) < pj_in_i.len()).filter(|c| { let (a, b) = at(c); (b - a).length() <= max_flow }).collect();
+    let ok = |i: usize| {
+        let (ai, bi) = at(&kept[i]);
+        let mut near: Vec<(f32, usize)> = (0..kept.len()).filter(|&j| j != i).map(|j| ((at(&kept[j]).0 - ai).length(), j)).filter(|(d, _)| *d > 2.0).collect();
+        near.sort_by(|x, y| x.0.total_cmp(&y.0));
+        near.truncate(4);
+        let broken = near.iter().filter(|&&(da, j)| { let r = (at(&kept[j]).1 - bi).length() / da; !(1.0 / RIGIDITY..=RIGIDITY).contains(&r) }).count();
+        broken * 2 <= near.len()
+    };
+    (0..kept.len()).filter(|&i| ok(i)).map(|i| kept[i]).collect()
 }
 
 /// Blends two warped straight-alpha RGBA8 sprites of one size, `wb` with weight `alpha` and `wa`
