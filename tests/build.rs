@@ -164,6 +164,13 @@ fn cli() -> Command {
     Command::new(env!("CARGO_BIN_EXE_spritegraph"))
 }
 
+/// A temporary folder holding `spritegraph synth --frames N` (the standard actor, with truth).
+fn synthesised(frames: u32) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    assert!(cli().args(["synth", "--frames", &frames.to_string(), "-o"]).arg(dir.path()).status().unwrap().success());
+    dir
+}
+
 #[test]
 fn info_and_export_print_the_documented_keys() {
     let b = built();
@@ -348,9 +355,8 @@ fn bench_segment_prints_the_documented_keys() {
 fn a_figure_cut_off_by_the_frame_is_skipped_and_reported() {
     // The actor walks right from x ≈ 70; a region of interest starting at x = 160 cuts him off
     // while he crosses its left edge, then holds all of him.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = synthesised(80);
     let d = dir.path();
-    assert!(cli().args(["synth", "--frames", "80", "-o"]).arg(d).status().unwrap().success());
     let frames = d.join("frames/frame_%04d.png");
     let build = |extra: &[&str]| cli().arg("build").arg(&frames).arg("-o").arg(d.join("g.sgraph")).args(["-q", "--json", "--segmenter", "classic", "--roi", "160,0,480,480", "--no-mirrors"]).args(extra).output().unwrap();
     let out = build(&[]);
@@ -384,9 +390,8 @@ fn a_figure_cut_off_by_the_frame_is_skipped_and_reported() {
 fn your_own_mattes_build_in_chunks_with_points_across_them() {
     // 40 frames with their true masks as the user's mattes: read 16 frames at a time, so the
     // point tracks must cross two chunk boundaries (frames 15→16 and 31→32).
-    let dir = tempfile::tempdir().unwrap();
+    let dir = synthesised(40);
     let d = dir.path();
-    assert!(cli().args(["synth", "--frames", "40", "-o"]).arg(d).status().unwrap().success());
     let out = cli().arg("build").arg(d.join("frames/frame_%04d.png")).arg("-o").arg(d.join("m.sgraph")).arg("--mattes").arg(d.join("masks")).args(["-q", "--json", "--no-mirrors"]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -413,9 +418,8 @@ fn your_own_mattes_build_in_chunks_with_points_across_them() {
 fn a_clean_plate_finds_a_person_who_stays_put() {
     // Twenty copies of one frame: the clip median is the person himself, so the classic
     // segmenter finds no figure; with the clean plate it cuts him out whole.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = synthesised(1);
     let d = dir.path();
-    assert!(cli().args(["synth", "--frames", "1", "-o"]).arg(d).status().unwrap().success());
     let still = d.join("still");
     std::fs::create_dir(&still).unwrap();
     for f in 0..20 {
@@ -451,9 +455,8 @@ fn written_mattes_build_the_same_sprites_when_read_back() {
     // `--write-mattes DIR` then `--mattes DIR`: the user's correct-and-rebuild loop. The second
     // build must cut the same sprites: the same frames, the same boxes (a user matte's box is that
     // of its pixels at half or more, so a soft rim below half may be trimmed: 2 px at most).
-    let dir = tempfile::tempdir().unwrap();
+    let dir = synthesised(24);
     let d = dir.path();
-    assert!(cli().args(["synth", "--frames", "24", "-o"]).arg(d).status().unwrap().success());
     let frames = d.join("frames/frame_%04d.png");
     let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("a.sgraph")).arg("--write-mattes").arg(d.join("mattes")).args(["-q", "--no-mirrors", "--segmenter", "classic"]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -491,9 +494,8 @@ fn mattes_iou(dir: &std::path::Path, truth: &std::path::Path, first: u32, n: u32
 fn least_motion_background_cuts_the_walking_actor_as_the_median_does() {
     // On a clip where the actor keeps walking, both classic backgrounds are the scene, so both
     // cut him as well; an unknown background name is refused.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = synthesised(90);
     let d = dir.path();
-    assert!(cli().args(["synth", "--frames", "90", "-o"]).arg(d).status().unwrap().success());
     let frames = d.join("frames/frame_%04d.png");
     let mut iou = Vec::new();
     for bg in ["median", "least-motion"] {
@@ -513,9 +515,8 @@ fn key_mattes_carry_a_person_who_stays_put() {
     // Frames 120–179: the actor stands in one place raising his arm, so the clip's median
     // background holds his body and the classic segmenter loses it. Three key mattes (the true
     // masks of frames 0, 30 and 59 of the range) carried by optical flow and GrabCut recover him.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = synthesised(180);
     let d = dir.path();
-    assert!(cli().args(["synth", "--frames", "180", "-o"]).arg(d).status().unwrap().success());
     let frames = d.join("frames/frame_%04d.png");
     let range = ["--first", "120", "--last", "179", "-q", "--no-mirrors"];
     let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join("plain.sgraph")).args(range).args(["--segmenter", "classic", "--write-mattes"]).arg(d.join("plain")).output().unwrap();
@@ -562,9 +563,8 @@ fn in_between_sprites_join_close_pairs_and_lie_between_them() {
     // Sec. V: with the looser band, pairs just over the thresholds get chains of in-between
     // sprites. Each in-between's feature points lie, on screen, between the matching points of
     // its two ends (placed along the chain's edges), as far along as its step says.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = synthesised(240);
     let d = dir.path();
-    assert!(cli().args(["synth", "--frames", "240", "-o"]).arg(d).status().unwrap().success());
     let graph = d.join("ib.sgraph");
     let out = cli().arg("build").arg(d.join("frames/frame_%04d.png")).arg("-o").arg(&graph).args(["-q", "--segmenter", "classic", "--inbetween-band", "1.5"]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
