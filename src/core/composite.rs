@@ -202,7 +202,8 @@ pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut Ima
     let sprite_px = sprite_pixels(job, &ol, window);
     let table = decode_table(job.colour);
     let sampler = sprite_px.as_ref().filter(|(_, r)| !r.is_empty()).map(|(s, _)| Sampler::new(s.sprite.rgba, s.sprite.width, s.sprite.height, &table));
-    let mut line = vec![[0.0f32; 4]; (window.x2 - window.x1) as usize];
+    // Twice the window: the sprite's samples and, behind them, the background they cover.
+    let mut line = vec![[0.0f32; 4]; 2 * (window.x2 - window.x1) as usize];
     // Same encoding in and out: rows are copied as bytes and only the sprite's span is decoded,
     // composited and encoded again, so the cost stays close to a plain copy.
     let same = background.filter(|bg| {
@@ -235,9 +236,37 @@ pub fn composite(job: &Job<'_>, background: Option<&ImageRef<'_>>, out: &mut Ima
             if !block {
                 copy_background_row(bg, out, y, window);
             }
-            if span.is_none() {
-                continue;
+            let (Some((s, sx1, sx2)), Some(sampler)) = (span, sampler.as_ref()) else { continue };
+            // The row already holds the background's bytes: sample the sprite across the span,
+            // then decode, lay over and encode only the runs of pixels it covers.
+            let n = (sx2 - sx1) as usize;
+            let half = line.len() / 2;
+            let (samples, under) = line.split_at_mut(half);
+            let samples = &mut samples[..n.min(half)];
+            let n = samples.len();
+            samples.iter_mut().for_each(|p| *p = [0.0; 4]);
+            sample_sprite(sampler, s, &job.geometry, y, sx1, sx2, samples);
+            let row = out.row_mut(y).expect("window checked inside output");
+            let mut k = 0;
+            while k < n {
+                if samples[k][3] <= 0.0 {
+                    k += 1;
+                    continue;
+                }
+                let run = samples[k..].iter().position(|p| p[3] <= 0.0).map_or(n - k, |e| e);
+                let (a, b) = ((sx1 - ol.x1) as usize + k, (sx1 - ol.x1) as usize + k + run);
+                let bgpx = &mut under[..run];
+                decode_row(row, &ol, a, b, true, bgpx);
+                for (px, sp) in bgpx.iter_mut().zip(&samples[k..k + run]) {
+                    let keep = 1.0 - sp[3];
+                    for c in 0..4 {
+                        px[c] = sp[c] + px[c] * keep;
+                    }
+                }
+                encode_row(row, &ol, a, bgpx);
+                k += run;
             }
+            continue;
         }
         let seg = &mut line[..(to - from) as usize];
         seg.iter_mut().for_each(|p| *p = [0.0; 4]);
@@ -311,10 +340,29 @@ fn decode_background(bg: &ImageRef<'_>, y: i32, from: i32, to: i32, premultiplie
 }
 
 /// Composites the sprite over `seg` (which starts at output column `from`) for columns
-/// `[x1, x2)` of row `y`: each output pixel centre is taken back to sprite coordinates by the
-/// placement (Sec. III-C) and sampled bilinearly, then laid over with premultiplied "over".
+/// `[x1, x2)` of row `y`, with premultiplied "over" ([`sample_sprite`] gives the samples).
 #[allow(clippy::too_many_arguments)] // one row of the inner loop; the arguments are its state
 fn blend_sprite(sampler: &Sampler, s: &PlacedSprite<'_>, g: &Geometry, y: i32, x1: i32, x2: i32, from: i32, seg: &mut [[f32; 4]]) {
+    if x1 >= x2 {
+        return;
+    }
+    let mut samples = vec![[0.0f32; 4]; (x2 - x1) as usize];
+    sample_sprite(sampler, s, g, y, x1, x2, &mut samples);
+    for (px, sp) in seg[(x1 - from) as usize..].iter_mut().zip(&samples) {
+        if sp[3] <= 0.0 {
+            continue;
+        }
+        let k = 1.0 - sp[3];
+        for c in 0..4 {
+            px[c] = sp[c] + px[c] * k;
+        }
+    }
+}
+
+/// The sprite's premultiplied samples for columns `[x1, x2)` of row `y` into `out` (one per
+/// column; left as they are where the sprite is transparent): each output pixel centre taken back
+/// to sprite coordinates by the placement (Sec. III-C) and sampled bilinearly.
+fn sample_sprite(sampler: &Sampler, s: &PlacedSprite<'_>, g: &Geometry, y: i32, x1: i32, x2: i32, out: &mut [[f32; 4]]) {
     let p = s.placement;
     let inv = 1.0 / p.scale;
     let cy = (f64::from(y) + 0.5) / g.render_scale[1];
@@ -331,7 +379,7 @@ fn blend_sprite(sampler: &Sampler, s: &PlacedSprite<'_>, g: &Geometry, y: i32, x
     let rows = [(y0 + 1) * stride, (y0 + 2).min(sampler.h + 1) * stride];
     let bottom_in = y0 < sampler.h;
     let kx = g.pixel_aspect / g.render_scale[0];
-    for x in x1..x2 {
+    for (x, o) in (x1..x2).zip(out.iter_mut()) {
         let cx = (f64::from(x) + 0.5) * kx;
         let u = f64::from(s.anchor[0]) + (cx - p.position[0]) * inv;
         let fx = u - 0.5;
@@ -344,19 +392,10 @@ fn blend_sprite(sampler: &Sampler, s: &PlacedSprite<'_>, g: &Geometry, y: i32, x
         let at = |r: i64, c: i64| if c > sampler.w { [0.0; 4] } else { sampler.texels[(r + c + 1) as usize] };
         let (a, b) = (at(rows[0], x0), at(rows[0], x0 + 1));
         let (c, d) = if bottom_in { (at(rows[1], x0), at(rows[1], x0 + 1)) } else { ([0.0; 4], [0.0; 4]) };
-        let mut sp = [0.0f32; 4];
         for k in 0..4 {
             let top = a[k] + (b[k] - a[k]) * tx;
             let bot = c[k] + (d[k] - c[k]) * tx;
-            sp[k] = top + (bot - top) * ty;
-        }
-        if sp[3] <= 0.0 {
-            continue;
-        }
-        let px = &mut seg[(x - from) as usize];
-        let k = 1.0 - sp[3];
-        for c in 0..4 {
-            px[c] = sp[c] + px[c] * k;
+            o[k] = top + (bot - top) * ty;
         }
     }
 }
