@@ -191,6 +191,10 @@ pub struct SeedQuality {
     pub shortlist_recall: f64,
     /// The factor the calibrated thresholds were loosened by (1: not).
     pub loosened: f64,
+    /// With landmarks (the learned segmenter), precision and recall with the landmark check on at
+    /// each of [`LANDMARK_SETTINGS`].
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub landmark_check: Vec<quality::LandmarkCheck>,
 }
 
 /// Mean and worst over the seeds of `bench quality --seeds`.
@@ -246,6 +250,7 @@ pub fn family(seeds: &[u64], frames: u32, width: u32, base: &BuildOptions, done:
             crossovers_per_node: crossovers as f64 / b.graph.nodes.len().max(1) as f64,
             shortlist_recall: sp.shortlist_recall,
             loosened: b.report.assemble.calibration.loosened,
+            landmark_check: q.landmark_check.clone(),
         };
         done(&s);
         out.push(s);
