@@ -669,7 +669,7 @@ fn panic_child() {
 /// The generated panned clip of `tools::panned` (pan 2 px a frame, slow zoom and roll) as the
 /// Source clip: top-down row `r` is host row `h − 1 − r`.
 fn panned_source(w: i32, h: i32) -> (ofx_testhost::BackgroundSource, spritegraph::tools::panned::PannedClip) {
-    let clip = spritegraph::tools::panned::PannedClip { width: w as usize, height: h as usize, frames: 40, seed: 3, figure: false, zoom: true };
+    let clip = spritegraph::tools::panned::PannedClip { width: w as usize, height: h as usize, frames: 40, seed: 3, figure: false, zoom: true, perspective: false };
     let c = clip;
     let f = move |t: f64| {
         let rgb = c.frame(t.max(0.0) as usize);

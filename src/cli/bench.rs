@@ -53,9 +53,13 @@ pub enum Bench {
         /// Frames.
         #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u32).range(2..=3000))]
         frames: u32,
-        /// `similarity` (default) or `translation`.
+        /// `similarity` (default), `translation` or `homography`.
         #[arg(long, value_enum, default_value = "similarity")]
         model: super::track::ModelArg,
+        /// The clip seen in perspective (the homography model's clip; its default), whatever the
+        /// model: `--model similarity --perspective` shows what a similarity misses.
+        #[arg(long)]
+        perspective: bool,
         /// Also print every frame's pair error and drift.
         #[arg(long)]
         per_frame: bool,
@@ -192,7 +196,7 @@ pub fn run(which: Bench) -> Result<()> {
         Bench::Search(a) => search(a),
         Bench::Segment(a) => segment(&a),
         Bench::Render { json, repeat } => render(json, repeat),
-        Bench::Camera { width, frames, model, per_frame, json: j } => camera(width as usize, frames as usize, model.into(), per_frame, j),
+        Bench::Camera { width, frames, model, perspective, per_frame, json: j } => camera(width as usize, frames as usize, model.into(), perspective, per_frame, j),
         Bench::Open { graph, repeat, json: j } => open(&graph, repeat, j),
         Bench::Morph { json: j, repeat, graph } => {
             let mut b = spritegraph::tools::bench::morph::run(repeat);
@@ -381,12 +385,12 @@ fn render(json_out: bool, repeat: usize) -> Result<()> {
     Ok(())
 }
 
-fn camera(width: usize, frames: usize, model: spritegraph::core::camera::Model, per_frame: bool, json_out: bool) -> Result<()> {
-    let b = spritegraph::tools::bench::camera::run(width, frames, model)?;
+fn camera(width: usize, frames: usize, model: spritegraph::core::camera::Model, perspective: bool, per_frame: bool, json_out: bool) -> Result<()> {
+    let b = spritegraph::tools::bench::camera::run(width, frames, model, perspective || model == spritegraph::core::camera::Model::Homography)?;
     if json_out {
         return json(&b);
     }
-    println!("camera tracking, {} model, {}x{}, {} frames, one thread", b.model, b.width, b.height, b.frames);
+    println!("camera tracking, {} model, {}x{}, {} frames{}, one thread", b.model, b.width, b.height, b.frames, if b.perspective { ", seen in perspective" } else { "" });
     for r in &b.runs {
         let e = &r.error;
         println!(

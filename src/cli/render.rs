@@ -33,8 +33,9 @@ pub struct RenderArgs {
     morph_frames: Option<u32>,
     /// Keep the sprite fixed to the scene of a video background: its placement (in the first
     /// frame's coordinates) follows the background's camera motion, tracked here (pan:
-    /// `translation`; pan, zoom and roll: `similarity`, the default when no value is given) or
-    /// read from `--motion`.
+    /// `translation`; pan, zoom and roll: `similarity`, the default when no value is given; a
+    /// plane in perspective: `homography`, where the sprite's scale follows the part of the
+    /// plane it stands on) or read from `--motion`.
     #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "similarity")]
     follow_camera: Option<super::track::ModelArg>,
     /// With `--follow-camera`: the motion.json of `track-background` instead of tracking again.
@@ -100,6 +101,14 @@ fn parse_colour(s: &str) -> Option<[u8; 3]> {
     Some([(v >> 16) as u8, (v >> 8) as u8, v as u8])
 }
 
+/// Per background frame, the map from its canonical coordinates to the first frame's.
+enum Scene {
+    /// Translation or similarity.
+    Affine(Vec<spritegraph::core::camera::Affine>),
+    /// Homography.
+    Projective(Vec<spritegraph::core::camera::Homography>),
+}
+
 /// Runs `render`.
 pub fn run(a: RenderArgs) -> Result<()> {
     use spritegraph::core::handles::HandlesFile;
@@ -144,8 +153,12 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 Some(p) => {
                     let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
                     let m: spritegraph::core::camera::MotionFile = serde_json::from_str(&text).with_context(|| format!("{} is not a motion.json", p.display()))?;
+                    m.check().with_context(|| format!("{} cannot be used", p.display()))?;
                     if (m.width, m.height) != (w, h) {
                         bail!("{} is for {}x{} frames, the background is {w}x{h}", p.display(), m.width, m.height);
+                    }
+                    if model == super::track::ModelArg::Homography && m.homographies.is_none() {
+                        bail!("{} holds {} motion, no homographies: track it with `spritegraph track-background --model homography`, or follow it with --follow-camera {}", p.display(), m.model, m.model);
                     }
                     m
                 }
@@ -158,7 +171,11 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 }
             };
             let geometry = spritegraph::core::camera::FrameGeometry::top_down(h);
-            Some(motion.motion().iter().map(|m| geometry.canonical(m, model.into())).collect::<Vec<_>>())
+            Some(if model == super::track::ModelArg::Homography {
+                Scene::Projective(motion.projective().iter().map(|m| geometry.canonical_projective(m)).collect())
+            } else {
+                Scene::Affine(motion.motion().iter().map(|m| geometry.canonical(m, model.into())).collect())
+            })
         }
     };
     let (start, handles, search, n) = hf.traversal();
@@ -195,7 +212,8 @@ pub fn run(a: RenderArgs) -> Result<()> {
         // The placement is the scene's (the first frame's); this frame sees the scene through its
         // camera motion.
         let placement = match &camera {
-            Some(c) => spritegraph::core::camera::follow(placement, &c[back.min(c.len().saturating_sub(1))]),
+            Some(Scene::Affine(c)) => spritegraph::core::camera::follow(placement, &c[back.min(c.len().saturating_sub(1))]),
+            Some(Scene::Projective(c)) => spritegraph::core::camera::follow_projective(placement, &c[back.min(c.len().saturating_sub(1))]),
             None => placement,
         };
         let nd = &g.nodes()[node as usize];

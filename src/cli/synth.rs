@@ -34,12 +34,16 @@ pub struct SynthArgs {
     /// With `--panned`: pan only, no zoom or roll.
     #[arg(long, requires = "panned")]
     pan_only: bool,
+    /// With `--panned`: the camera also tilts and swings, so the ground is seen in perspective
+    /// (the homography model's clip; `truth.json` then holds the true homographies).
+    #[arg(long, requires = "panned", conflicts_with = "pan_only")]
+    perspective: bool,
 }
 
 /// Runs `synth`.
 pub fn run(a: SynthArgs) -> Result<()> {
     if a.panned {
-        let clip = spritegraph::tools::panned::PannedClip { width: a.width as usize, height: a.width as usize * 3 / 4, frames: a.frames as usize, figure: a.figure, zoom: !a.pan_only, ..spritegraph::tools::panned::PannedClip::standard() };
+        let clip = spritegraph::tools::panned::PannedClip { width: a.width as usize, height: a.width as usize * 3 / 4, frames: a.frames as usize, figure: a.figure, zoom: !a.pan_only, perspective: a.perspective, ..spritegraph::tools::panned::PannedClip::standard() };
         spritegraph::tools::panned::write_clip(&clip, &a.output)?;
         eprintln!("wrote {} panned frames of {}x{} and truth.json to {}", clip.frames, clip.width, clip.height, a.output.display());
         return Ok(());

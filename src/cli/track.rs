@@ -13,6 +13,9 @@ pub enum ModelArg {
     Translation,
     /// Pan, zoom and roll.
     Similarity,
+    /// A plane in perspective (a wide pan, a tilt): eight parameters; motion.json then also holds
+    /// `homographies`.
+    Homography,
 }
 
 impl From<ModelArg> for Model {
@@ -20,6 +23,7 @@ impl From<ModelArg> for Model {
         match m {
             ModelArg::Translation => Model::Translation,
             ModelArg::Similarity => Model::Similarity,
+            ModelArg::Homography => Model::Homography,
         }
     }
 }

@@ -113,6 +113,124 @@ pub enum Model {
     /// Pan, zoom and roll.
     #[default]
     Similarity,
+    /// A plane seen in perspective, or a camera turning about its centre: the eight-parameter
+    /// projective map (a homography), which a wide pan or a tilted ground plane needs.
+    Homography,
+}
+
+/// A homography `x' = (m₀₀x + m₀₁y + m₀₂) / w`, `y' = (m₁₀x + m₁₁y + m₁₂) / w`,
+/// `w = m₂₀x + m₂₁y + m₂₂`, kept with `m₂₂ = 1`. A similarity is one with `m₂₀ = m₂₁ = 0` and a
+/// scaled rotation for its linear part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Homography {
+    /// Rows of the 3×3 matrix.
+    pub m: [[f64; 3]; 3],
+}
+
+impl Homography {
+    /// The identity.
+    pub const IDENTITY: Homography = Homography { m: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] };
+
+    /// The similarity as a homography.
+    #[must_use]
+    pub fn from_similarity(s: &Similarity) -> Homography {
+        Homography { m: [[s.a, -s.b, s.tx], [s.b, s.a, s.ty], [0.0, 0.0, 1.0]] }
+    }
+
+    /// The affine map as a homography.
+    #[must_use]
+    pub fn from_affine(a: &Affine) -> Homography {
+        Homography { m: [a.m[0], a.m[1], [0.0, 0.0, 1.0]] }
+    }
+
+    /// The image of `p` (not finite where `w = 0`, the line the map sends to infinity).
+    #[must_use]
+    pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
+        let m = &self.m;
+        let w = m[2][0] * p[0] + m[2][1] * p[1] + m[2][2];
+        [(m[0][0] * p[0] + m[0][1] * p[1] + m[0][2]) / w, (m[1][0] * p[0] + m[1][1] * p[1] + m[1][2]) / w]
+    }
+
+    /// `self ∘ other`: first `other`, then `self`; normalised to `m₂₂ = 1` where it can be.
+    #[must_use]
+    pub fn then_after(&self, other: &Homography) -> Homography {
+        let (a, b) = (&self.m, &other.m);
+        let mut m = [[0.0; 3]; 3];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
+            }
+        }
+        Homography { m }.normalised()
+    }
+
+    fn normalised(self) -> Homography {
+        let k = self.m[2][2];
+        if k.is_finite() && k.abs() > 1e-12 && k != 1.0 {
+            Homography { m: self.m.map(|r| r.map(|v| v / k)) }
+        } else {
+            self
+        }
+    }
+
+    /// The determinant of the 3×3 matrix.
+    #[must_use]
+    pub fn det(&self) -> f64 {
+        let m = &self.m;
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    }
+
+    /// The inverse map; `None` when singular or not finite.
+    #[must_use]
+    pub fn inverse(&self) -> Option<Homography> {
+        let d = self.det();
+        if !(d.is_finite() && d.abs() > 1e-12) {
+            return None;
+        }
+        let m = &self.m;
+        // The adjugate over the determinant.
+        let c = |i0: usize, i1: usize, j0: usize, j1: usize| (m[i0][j0] * m[i1][j1] - m[i0][j1] * m[i1][j0]) / d;
+        let inv = Homography { m: [[c(1, 2, 1, 2), -c(0, 2, 1, 2), c(0, 1, 1, 2)], [-c(1, 2, 0, 2), c(0, 2, 0, 2), -c(0, 1, 0, 2)], [c(1, 2, 0, 1), -c(0, 2, 0, 1), c(0, 1, 0, 1)]] };
+        Some(inv.normalised())
+    }
+
+    /// The determinant of the map's Jacobian at `p`, `det(M) / w(p)³`: how much it scales areas
+    /// there.
+    #[must_use]
+    pub fn area_scale(&self, p: [f64; 2]) -> f64 {
+        let m = &self.m;
+        let w = m[2][0] * p[0] + m[2][1] * p[1] + m[2][2];
+        self.det() / (w * w * w)
+    }
+
+    /// The similarity nearest this map in least squares over `points` (the frame, say).
+    #[must_use]
+    pub fn nearest_similarity(&self, points: &[[f64; 2]]) -> Similarity {
+        let q: Vec<[f64; 2]> = points.iter().map(|p| self.apply(*p)).collect();
+        let idx: Vec<usize> = (0..points.len()).collect();
+        fit(Model::Similarity, points, &q, &idx).unwrap_or(Similarity::IDENTITY)
+    }
+
+    /// The nine entries, row by row (the order of `motion.json`'s `homographies`).
+    #[must_use]
+    pub fn to_array(&self) -> [f64; 9] {
+        let m = &self.m;
+        [m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2]]
+    }
+
+    /// From nine entries, row by row.
+    #[must_use]
+    pub fn from_array(v: [f64; 9]) -> Homography {
+        Homography { m: [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]] }
+    }
+}
+
+/// A 5×5 grid of points over a `w × h` frame, corners included: where a homography is judged
+/// against a similarity.
+#[must_use]
+pub fn frame_grid(w: usize, h: usize) -> Vec<[f64; 2]> {
+    let (w, h) = (w.saturating_sub(1) as f64, h.saturating_sub(1) as f64);
+    (0..5).flat_map(|i| (0..5).map(move |j| [w * f64::from(i) / 4.0, h * f64::from(j) / 4.0])).collect()
 }
 
 /// A grey image, top-down rows, values about 0..1.
@@ -331,8 +449,11 @@ impl Pyramid {
 /// One pair's result.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairFit {
-    /// The map from the later frame's pixels to the earlier frame's.
+    /// The map from the later frame's pixels to the earlier frame's (for [`Model::Homography`],
+    /// the similarity nearest `projective` over the frame).
     pub motion: Similarity,
+    /// The same map as a homography: the fitted one for [`Model::Homography`], else `motion`.
+    pub projective: Homography,
     /// Features followed into the later frame.
     pub tracked: usize,
     /// Of those, the ones the motion explains within the threshold.
@@ -518,7 +639,7 @@ fn fit(model: Model, p: &[[f64; 2]], q: &[[f64; 2]], idx: &[usize]) -> Option<Si
     }
     let (a, b) = match model {
         Model::Translation => (1.0, 0.0),
-        Model::Similarity => {
+        Model::Similarity | Model::Homography => {
             let (mut dot, mut cross, mut norm) = (0.0, 0.0, 0.0);
             for &i in idx {
                 let (px, py) = (p[i][0] - pc[0], p[i][1] - pc[1]);
@@ -537,13 +658,94 @@ fn fit(model: Model, p: &[[f64; 2]], q: &[[f64; 2]], idx: &[usize]) -> Option<Si
     Some(Similarity { a, b, tx: qc[0] - lin[0], ty: qc[1] - lin[1] })
 }
 
-fn inliers(m: &Similarity, p: &[[f64; 2]], q: &[[f64; 2]], threshold: f64) -> (Vec<usize>, f64) {
+/// Least-squares homography taking `p[i]` to `q[i]` over `idx` (at least 4): the direct linear
+/// transform with `m₂₂ = 1`, solved by the normal equations in Hartley's normalised coordinates
+/// (R. I. Hartley, "In defense of the eight-point algorithm", IEEE TPAMI 19(6) 1997,
+/// doi:10.1109/34.601246): each set is moved to its centroid and scaled to a mean distance of √2.
+fn fit_homography(p: &[[f64; 2]], q: &[[f64; 2]], idx: &[usize]) -> Option<Homography> {
+    if idx.len() < 4 {
+        return None;
+    }
+    // The normalising similarity of a set of points: x ↦ k·(x − c).
+    let normaliser = |v: &[[f64; 2]]| {
+        let n = idx.len() as f64;
+        let c = idx.iter().fold([0.0; 2], |c, &i| [c[0] + v[i][0] / n, c[1] + v[i][1] / n]);
+        let d = idx.iter().map(|&i| (v[i][0] - c[0]).hypot(v[i][1] - c[1])).sum::<f64>() / n;
+        let k = if d > 1e-9 { std::f64::consts::SQRT_2 / d } else { 1.0 };
+        Homography { m: [[k, 0.0, -k * c[0]], [0.0, k, -k * c[1]], [0.0, 0.0, 1.0]] }
+    };
+    let (tp, tq) = (normaliser(p), normaliser(q));
+    // Two rows per match: h₀x + h₁y + h₂ − h₆xx' − h₇yx' = x', likewise y'.
+    let mut ata = [[0.0f64; 8]; 8];
+    let mut atb = [0.0f64; 8];
+    for &i in idx {
+        let ([x, y], [u, v]) = (tp.apply(p[i]), tq.apply(q[i]));
+        for (row, rhs) in [([x, y, 1.0, 0.0, 0.0, 0.0, -x * u, -y * u], u), ([0.0, 0.0, 0.0, x, y, 1.0, -x * v, -y * v], v)] {
+            for r in 0..8 {
+                atb[r] += row[r] * rhs;
+                for c in 0..8 {
+                    ata[r][c] += row[r] * row[c];
+                }
+            }
+        }
+    }
+    let h = solve8(ata, atb)?;
+    let hn = Homography { m: [[h[0], h[1], h[2]], [h[3], h[4], h[5]], [h[6], h[7], 1.0]] };
+    let out = tq.inverse()?.then_after(&hn).then_after(&tp);
+    out.m.iter().flatten().all(|v| v.is_finite()).then_some(out)
+}
+
+/// Gaussian elimination with partial pivoting; `None` when singular.
+fn solve8(mut a: [[f64; 8]; 8], mut b: [f64; 8]) -> Option<[f64; 8]> {
+    for col in 0..8 {
+        let pivot = (col..8).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[pivot][col].abs() < 1e-12 {
+            return None;
+        }
+        a.swap(col, pivot);
+        b.swap(col, pivot);
+        for r in col + 1..8 {
+            let f = a[r][col] / a[col][col];
+            for c in col..8 {
+                a[r][c] -= f * a[col][c];
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = [0.0f64; 8];
+    for r in (0..8).rev() {
+        let s: f64 = (r + 1..8).map(|c| a[r][c] * x[c]).sum();
+        x[r] = (b[r] - s) / a[r][r];
+    }
+    Some(x)
+}
+
+/// A model RANSAC can fit and score.
+trait Fitted: Copy {
+    fn map(&self, p: [f64; 2]) -> [f64; 2];
+}
+
+impl Fitted for Similarity {
+    fn map(&self, p: [f64; 2]) -> [f64; 2] {
+        self.apply(p)
+    }
+}
+
+impl Fitted for Homography {
+    fn map(&self, p: [f64; 2]) -> [f64; 2] {
+        self.apply(p)
+    }
+}
+
+fn inliers<M: Fitted>(m: &M, p: &[[f64; 2]], q: &[[f64; 2]], threshold: f64) -> (Vec<usize>, f64) {
     let t2 = threshold * threshold;
     let mut idx = Vec::new();
     let mut cost = 0.0;
     for (i, (pi, qi)) in p.iter().zip(q).enumerate() {
-        let r = m.apply(*pi);
+        let r = m.map(*pi);
         let e2 = (r[0] - qi[0]).powi(2) + (r[1] - qi[1]).powi(2);
+        // A point the map sends to infinity is an outlier.
+        let e2 = if e2.is_finite() { e2 } else { f64::INFINITY };
         cost += e2.min(t2);
         if e2 < t2 {
             idx.push(i);
@@ -552,50 +754,60 @@ fn inliers(m: &Similarity, p: &[[f64; 2]], q: &[[f64; 2]], threshold: f64) -> (V
     (idx, cost)
 }
 
-/// RANSAC (Fischler and Bolles 1981) for the map taking `p` to `q`, then two least-squares
-/// refits on the inliers. Returns the map and its inliers.
-fn ransac(p: &[[f64; 2]], q: &[[f64; 2]], opt: &Options) -> Option<(Similarity, Vec<usize>)> {
-    let m = match opt.model {
-        Model::Translation => 1,
-        Model::Similarity => 2,
-    };
+/// Whether a minimal sample pins its model down: every two matches at least 8 px apart, and for
+/// a homography no three of the four nearly on one line (twice the triangle's area under 64 px²).
+fn spread(p: &[[f64; 2]], sample: &[usize]) -> bool {
+    for (k, &i) in sample.iter().enumerate() {
+        for &j in &sample[k + 1..] {
+            if i == j || (p[i][0] - p[j][0]).powi(2) + (p[i][1] - p[j][1]).powi(2) < 64.0 {
+                return false;
+            }
+        }
+    }
+    if sample.len() < 4 {
+        return true;
+    }
+    let area2 = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).abs();
+    let s: Vec<[f64; 2]> = sample.iter().map(|&i| p[i]).collect();
+    [(0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)].iter().all(|&(a, b, c)| area2(s[a], s[b], s[c]) >= 64.0)
+}
+
+/// RANSAC (Fischler and Bolles 1981) for the map taking `p` to `q` from minimal samples of `m`
+/// matches, then least-squares refits on the inliers. Returns the map and its inliers.
+fn ransac_with<M: Fitted>(p: &[[f64; 2]], q: &[[f64; 2]], opt: &Options, m: usize, fit: impl Fn(&[usize]) -> Option<M>) -> Option<(M, Vec<usize>)> {
     if p.len() < m {
         return None;
     }
     let mut rng = SplitMix(opt.seed);
-    let mut best: Option<(usize, f64, Similarity)> = None;
+    let mut best: Option<(f64, M)> = None;
+    let mut sample = vec![0usize; m];
     for _ in 0..opt.iterations.max(1) {
-        let i = rng.below(p.len());
-        let sample = if m == 1 {
-            vec![i]
-        } else {
-            let j = rng.below(p.len());
-            let d2 = (p[i][0] - p[j][0]).powi(2) + (p[i][1] - p[j][1]).powi(2);
-            // Two matches closer than 8 px fix a rotation and scale poorly.
-            if i == j || d2 < 64.0 {
-                continue;
-            }
-            vec![i, j]
-        };
-        let Some(model) = fit(opt.model, p, q, &sample) else { continue };
-        let (idx, cost) = inliers(&model, p, q, opt.threshold);
+        for s in &mut sample {
+            *s = rng.below(p.len());
+        }
+        // Matches too close together fix a rotation, scale or perspective poorly.
+        if m > 1 && !spread(p, &sample) {
+            continue;
+        }
+        let Some(model) = fit(&sample) else { continue };
+        let (_, cost) = inliers(&model, p, q, opt.threshold);
         // MSAC's score (P. H. S. Torr, A. Zisserman, "MLESAC", CVIU 78(1) 2000): the truncated
         // squared residuals. Counting inliers instead favours a model halfway between the camera
         // and a figure moving less than two thresholds differently, which holds both groups.
-        if best.as_ref().is_none_or(|b| cost < b.1) {
-            best = Some((idx.len(), cost, model));
+        if best.as_ref().is_none_or(|b| cost < b.0) {
+            best = Some((cost, model));
         }
     }
-    let (_, _, mut model) = best?;
+    let (_, mut model) = best?;
     let mut idx = inliers(&model, p, q, opt.threshold).0;
-    model = fit(opt.model, p, q, &idx)?;
+    model = fit(&idx)?;
     // Then a threshold from the inliers' own spread (3 robust sigmas, 1.4826 × the median
     // residual, at least 0.02 px): matches with a small bias, such as windows touching a moving
     // figure, pass the fixed threshold but not this one.
     // Repeated, as each refit sheds some of the bias the first fit took from such matches.
     for _ in 0..4 {
         let mut e: Vec<f64> = idx.iter().map(|&i| {
-            let r = model.apply(p[i]);
+            let r = model.map(p[i]);
             (r[0] - q[i][0]).hypot(r[1] - q[i][1])
         }).collect();
         e.sort_by(f64::total_cmp);
@@ -605,10 +817,17 @@ fn ransac(p: &[[f64; 2]], q: &[[f64; 2]], opt: &Options) -> Option<(Similarity, 
             break;
         }
         idx = next;
-        model = fit(opt.model, p, q, &idx)?;
+        model = fit(&idx)?;
     }
     idx = inliers(&model, p, q, opt.threshold).0;
     Some((model, idx))
+}
+
+/// RANSAC for a translation or a similarity (a homography's similarity part for
+/// [`Model::Homography`]; see [`ransac_with`]).
+fn ransac(p: &[[f64; 2]], q: &[[f64; 2]], opt: &Options) -> Option<(Similarity, Vec<usize>)> {
+    let m = if opt.model == Model::Translation { 1 } else { 2 };
+    ransac_with(p, q, opt, m, |idx| fit(opt.model, p, q, idx))
 }
 
 /// Fewest agreeing matches for a pair to count.
@@ -654,11 +873,18 @@ pub fn estimate_pair(prev: &Pyramid, next: &Pyramid, opt: &Options) -> Result<Pa
     }
     let tracked = p.len();
     let fail = |inliers| CameraError::TooFewMatches { tracked, inliers, needed: MIN_INLIERS };
-    let (motion, idx) = ransac(&p, &q, opt).ok_or(fail(0))?;
+    let (motion, projective, idx) = if opt.model == Model::Homography {
+        let (h, idx) = ransac_with(&p, &q, opt, 4, |idx| fit_homography(&p, &q, idx)).ok_or(fail(0))?;
+        let (w, hh) = prev.size();
+        (h.nearest_similarity(&frame_grid(w, hh)), h, idx)
+    } else {
+        let (m, idx) = ransac(&p, &q, opt).ok_or(fail(0))?;
+        (m, Homography::from_similarity(&m), idx)
+    };
     if idx.len() < MIN_INLIERS {
         return Err(fail(idx.len()));
     }
-    Ok(PairFit { motion, tracked, inliers: idx.len() })
+    Ok(PairFit { motion, projective, tracked, inliers: idx.len() })
 }
 
 /// Accumulates the camera motion of a clip frame by frame from its first frame.
@@ -667,6 +893,7 @@ pub struct Tracker {
     opt: Options,
     last: Option<Pyramid>,
     motion: Vec<Similarity>,
+    projective: Vec<Homography>,
     fits: Vec<Option<PairFit>>,
 }
 
@@ -674,7 +901,7 @@ impl Tracker {
     /// A tracker with no frame yet.
     #[must_use]
     pub fn new(opt: Options) -> Tracker {
-        Tracker { opt, last: None, motion: Vec::new(), fits: Vec::new() }
+        Tracker { opt, last: None, motion: Vec::new(), projective: Vec::new(), fits: Vec::new() }
     }
 
     /// Adds the next frame and returns its map to the first frame (the identity for the first).
@@ -685,10 +912,10 @@ impl Tracker {
     /// [`CameraError::SizeChanged`] when the frame's size differs from the first frame's.
     pub fn push(&mut self, frame: Gray) -> Result<Similarity, CameraError> {
         let next = Pyramid::new(frame, self.opt.levels);
-        let m = match &self.last {
+        let (m, h) = match &self.last {
             None => {
                 self.fits.push(None);
-                Similarity::IDENTITY
+                (Similarity::IDENTITY, Homography::IDENTITY)
             }
             Some(prev) => {
                 if prev.size() != next.size() {
@@ -696,11 +923,20 @@ impl Tracker {
                 }
                 let fit = estimate_pair(prev, &next, &self.opt).ok();
                 self.fits.push(fit);
-                let pair = fit.map_or(Similarity::IDENTITY, |f| f.motion);
-                self.motion.last().copied().unwrap_or(Similarity::IDENTITY).then_after(&pair)
+                let h = self.projective.last().copied().unwrap_or(Homography::IDENTITY).then_after(&fit.map_or(Homography::IDENTITY, |f| f.projective));
+                let m = if self.opt.model == Model::Homography {
+                    // The accumulated homography's nearest similarity, not the product of the
+                    // pairs' nearest ones.
+                    let (w, hh) = next.size();
+                    h.nearest_similarity(&frame_grid(w, hh))
+                } else {
+                    self.motion.last().copied().unwrap_or(Similarity::IDENTITY).then_after(&fit.map_or(Similarity::IDENTITY, |f| f.motion))
+                };
+                (m, h)
             }
         };
         self.motion.push(m);
+        self.projective.push(h);
         self.last = Some(next);
         Ok(m)
     }
@@ -709,6 +945,13 @@ impl Tracker {
     #[must_use]
     pub fn motion(&self) -> &[Similarity] {
         &self.motion
+    }
+
+    /// The maps of the frames pushed so far as homographies (the fitted ones for
+    /// [`Model::Homography`], else [`Tracker::motion`]'s).
+    #[must_use]
+    pub fn projective(&self) -> &[Homography] {
+        &self.projective
     }
 
     /// Per frame, the fit of the pair ending on it (`None` for the first and for pairs that gave
@@ -727,7 +970,7 @@ pub struct MotionFile {
     pub width: usize,
     /// Frame height, pixels.
     pub height: usize,
-    /// `translation` or `similarity`: the family fitted.
+    /// `translation`, `similarity` or `homography`: the family fitted.
     pub model: String,
     /// Per frame `t`, `[a, b, tx, ty]`: the similarity `x' = a·x − b·y + tx`, `y' = b·x + a·y + ty`
     /// from frame `t`'s pixel coordinates (x right, y down, pixel centres at integers) to the first
@@ -736,6 +979,42 @@ pub struct MotionFile {
     /// Per frame, the inliers of the pair ending on it (`null` for frame 0 and for pairs that gave
     /// no motion and were taken as still).
     pub inliers: Vec<Option<usize>>,
+    /// For the `homography` model only, per frame the homography from frame `t`'s pixels to the
+    /// first frame's, its nine entries row by row (`m₂₂ = 1`); `frames` then holds each one's
+    /// nearest similarity over the frame, for readers that only follow a similarity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub homographies: Option<Vec<[f64; 9]>>,
+}
+
+/// A `motion.json` that cannot be trusted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MotionFileError {
+    /// No frames, or a frame size outside 1..=65536.
+    #[error("motion.json is for {width}×{height} frames with {frames} maps: it needs a size and at least one frame")]
+    Empty {
+        /// Width.
+        width: usize,
+        /// Height.
+        height: usize,
+        /// Frames.
+        frames: usize,
+    },
+    /// A model name nobody writes.
+    #[error("motion.json's model {0:?} is none of translation, similarity, homography")]
+    Model(String),
+    /// Arrays of different lengths.
+    #[error("motion.json has {frames} frames but {other} {what}")]
+    Lengths {
+        /// Frames.
+        frames: usize,
+        /// The other array's length.
+        other: usize,
+        /// Which array.
+        what: &'static str,
+    },
+    /// A map that is not finite or not invertible.
+    #[error("motion.json's map of frame {0} is not finite or not invertible")]
+    Map(usize),
 }
 
 impl MotionFile {
@@ -745,8 +1024,49 @@ impl MotionFile {
         let model = match tracker.opt.model {
             Model::Translation => "translation",
             Model::Similarity => "similarity",
+            Model::Homography => "homography",
         };
-        MotionFile { width, height, model: model.into(), frames: tracker.motion.iter().map(Similarity::to_array).collect(), inliers: tracker.fits.iter().map(|f| f.map(|f| f.inliers)).collect() }
+        let homographies = (tracker.opt.model == Model::Homography).then(|| tracker.projective.iter().map(Homography::to_array).collect());
+        MotionFile { width, height, model: model.into(), frames: tracker.motion.iter().map(Similarity::to_array).collect(), inliers: tracker.fits.iter().map(|f| f.map(|f| f.inliers)).collect(), homographies }
+    }
+
+    /// Checks what a reader relies on: a size, frames, as many inlier counts (and homographies,
+    /// if any) as frames, a known model, and finite invertible maps.
+    ///
+    /// # Errors
+    /// The first [`MotionFileError`] found.
+    pub fn check(&self) -> Result<(), MotionFileError> {
+        let n = self.frames.len();
+        if n == 0 || !(1..=65536).contains(&self.width) || !(1..=65536).contains(&self.height) {
+            return Err(MotionFileError::Empty { width: self.width, height: self.height, frames: n });
+        }
+        if !["translation", "similarity", "homography"].contains(&self.model.as_str()) {
+            return Err(MotionFileError::Model(self.model.clone()));
+        }
+        if self.inliers.len() != n {
+            return Err(MotionFileError::Lengths { frames: n, other: self.inliers.len(), what: "inlier counts" });
+        }
+        if let Some(t) = self.frames.iter().position(|v| !v.iter().all(|x| x.is_finite()) || Similarity::from_array(*v).inverse().is_none()) {
+            return Err(MotionFileError::Map(t));
+        }
+        if let Some(hs) = &self.homographies {
+            if hs.len() != n {
+                return Err(MotionFileError::Lengths { frames: n, other: hs.len(), what: "homographies" });
+            }
+            if let Some(t) = hs.iter().position(|v| !v.iter().all(|x| x.is_finite()) || Homography::from_array(*v).inverse().is_none()) {
+                return Err(MotionFileError::Map(t));
+            }
+        }
+        Ok(())
+    }
+
+    /// The frames' homographies: the fitted ones of a `homography` file, else the similarities.
+    #[must_use]
+    pub fn projective(&self) -> Vec<Homography> {
+        match &self.homographies {
+            Some(hs) => hs.iter().map(|v| Homography::from_array(*v)).collect(),
+            None => self.motion().iter().map(Homography::from_similarity).collect(),
+        }
     }
 
     /// The frames' maps.
@@ -820,7 +1140,7 @@ impl FrameGeometry {
     pub fn canonical(&self, m: &Similarity, model: Model) -> Affine {
         let m = match model {
             Model::Translation => Similarity::translation(m.tx, m.ty),
-            Model::Similarity => *m,
+            Model::Similarity | Model::Homography => *m,
         };
         // C(x, y) = ((x + ox)·sx, (oy − y)·sy); the map is C ∘ m ∘ C⁻¹.
         let [ox, oy] = self.origin;
@@ -832,6 +1152,38 @@ impl FrameGeometry {
         let z = m.apply([-ox, oy]);
         let t = [(z[0] + ox) * sx, (oy - z[1]) * sy];
         Affine { m: [[l[0][0], l[0][1], t[0]], [l[1][0], l[1][1], t[1]]] }
+    }
+}
+
+impl FrameGeometry {
+    /// `h` (pixels of frame t → pixels of the first frame) in canonical coordinates: `C ∘ h ∘ C⁻¹`
+    /// with `C(x, y) = ((x + ox)·sx, (oy − y)·sy)`.
+    #[must_use]
+    pub fn canonical_projective(&self, h: &Homography) -> Homography {
+        let [ox, oy] = self.origin;
+        let [sx, sy] = self.step;
+        let c = Homography { m: [[sx, 0.0, ox * sx], [0.0, -sy, oy * sy], [0.0, 0.0, 1.0]] };
+        let c_inv = Homography { m: [[1.0 / sx, 0.0, -ox], [0.0, -1.0 / sy, oy], [0.0, 0.0, 1.0]] };
+        c.then_after(h).then_after(&c_inv)
+    }
+}
+
+/// [`follow`] through a homography: the position mapped by `m⁻¹`, the scale divided by the square
+/// root of `m`'s area scale at the sprite's place on this frame, so a sprite on a plane seen in
+/// perspective grows and shrinks with the part of the plane it stands on.
+#[must_use]
+pub fn follow_projective(placement: Placement, m: &Homography) -> Placement {
+    match m.inverse() {
+        Some(inv) => {
+            let position = inv.apply(placement.position);
+            let zoom = m.area_scale(position).abs().sqrt();
+            if position.iter().all(|v| v.is_finite()) && zoom.is_finite() && zoom > 1e-9 {
+                Placement { position, scale: placement.scale / zoom }
+            } else {
+                placement
+            }
+        }
+        None => placement,
     }
 }
 
@@ -918,6 +1270,134 @@ mod tests {
         let (robust, idx) = ransac(&p, &q, &Options::default()).unwrap();
         assert!(err(&robust) < 1e-6, "{robust:?}");
         assert_eq!(idx.len(), 66);
+    }
+
+    fn perspective() -> Homography {
+        Homography { m: [[1.02, 0.03, 4.0], [-0.01, 0.98, -2.5], [2e-4, -1e-4, 1.0]] }
+    }
+
+    #[test]
+    fn homography_algebra_and_area_scale() {
+        let h = perspective();
+        let p = [37.0, 81.0];
+        let back = h.inverse().unwrap().apply(h.apply(p));
+        assert!((back[0] - p[0]).abs() < 1e-9 && (back[1] - p[1]).abs() < 1e-9);
+        let g = Homography::from_similarity(&Similarity { a: 0.9, b: 0.1, tx: 3.0, ty: 1.0 });
+        let (c, d) = (h.then_after(&g).apply(p), h.apply(g.apply(p)));
+        assert!((c[0] - d[0]).abs() < 1e-9 && (c[1] - d[1]).abs() < 1e-9);
+        // The area scale is the Jacobian's determinant, by central differences.
+        let e = 1e-3;
+        let (px, mx, py, my) = (h.apply([p[0] + e, p[1]]), h.apply([p[0] - e, p[1]]), h.apply([p[0], p[1] + e]), h.apply([p[0], p[1] - e]));
+        let j = [[(px[0] - mx[0]) / (2.0 * e), (py[0] - my[0]) / (2.0 * e)], [(px[1] - mx[1]) / (2.0 * e), (py[1] - my[1]) / (2.0 * e)]];
+        assert!((h.area_scale(p) - (j[0][0] * j[1][1] - j[0][1] * j[1][0])).abs() < 1e-6);
+        // A similarity's nearest similarity is itself.
+        let s = Similarity { a: 1.1, b: -0.2, tx: 5.0, ty: 7.0 };
+        let n = Homography::from_similarity(&s).nearest_similarity(&frame_grid(100, 80));
+        assert!((n.a - s.a).abs() < 1e-9 && (n.b - s.b).abs() < 1e-9 && (n.tx - s.tx).abs() < 1e-6 && (n.ty - s.ty).abs() < 1e-6);
+        assert_eq!(Homography::from_array(h.to_array()), h);
+        assert!(Homography { m: [[1.0, 2.0, 0.0], [2.0, 4.0, 0.0], [0.0, 0.0, 1.0]] }.inverse().is_none());
+    }
+
+    #[test]
+    fn ransac_fits_a_homography_through_a_moving_group() {
+        let truth = perspective();
+        let mut p = Vec::new();
+        let mut q = Vec::new();
+        for i in 0..120 {
+            let x = [f64::from(i % 12) * 27.0, f64::from(i / 12) * 24.0];
+            p.push(x);
+            let y = truth.apply(x);
+            q.push(if i % 4 == 0 { [y[0] - 5.0, y[1] + 2.0] } else { y });
+        }
+        let opt = Options { model: Model::Homography, ..Options::default() };
+        let (h, idx) = ransac_with(&p, &q, &opt, 4, |idx| fit_homography(&p, &q, idx)).unwrap();
+        assert_eq!(idx.len(), 90);
+        for x in &p {
+            let (a, b) = (h.apply(*x), truth.apply(*x));
+            assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 1e-6, "{h:?}");
+        }
+        // No similarity explains it: the best one is off by pixels at the corners.
+        let (s, _) = ransac(&p, &q, &Options::default()).unwrap();
+        let worst = p.iter().map(|x| { let (a, b) = (s.apply(*x), truth.apply(*x)); (a[0] - b[0]).hypot(a[1] - b[1]) }).fold(0.0f64, f64::max);
+        assert!(worst > 2.0, "{worst}");
+        // Four matches on a line pin nothing down.
+        assert!(!spread(&[[0.0, 0.0], [10.0, 0.0], [20.0, 0.0], [30.0, 30.0]], &[0, 1, 2, 3]));
+        assert!(spread(&[[0.0, 0.0], [30.0, 0.0], [0.0, 30.0], [30.0, 30.0]], &[0, 1, 2, 3]));
+    }
+
+    #[test]
+    fn recovers_a_homography_between_two_frames() {
+        let (w, h) = (200, 150);
+        let truth = perspective();
+        let frame_h = |m: &Homography| {
+            let mut d = Vec::with_capacity(w * h);
+            for y in 0..h {
+                for x in 0..w {
+                    let p = m.apply([x as f64, y as f64]);
+                    d.push(texture(p[0], p[1]));
+                }
+            }
+            Gray::new(w, h, d).unwrap()
+        };
+        let prev = Pyramid::new(frame_h(&Homography::IDENTITY), 4);
+        let next = Pyramid::new(frame_h(&truth), 4);
+        let fit = estimate_pair(&prev, &next, &Options { model: Model::Homography, ..Options::default() }).unwrap();
+        for p in frame_grid(w, h) {
+            let (a, b) = (fit.projective.apply(p), truth.apply(p));
+            assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 0.1, "{:?} vs {truth:?}", fit.projective);
+        }
+        let mut t = Tracker::new(Options { model: Model::Homography, ..Options::default() });
+        t.push(frame_h(&Homography::IDENTITY)).unwrap();
+        t.push(frame_h(&truth)).unwrap();
+        let file = MotionFile::of(&t, w, h);
+        assert_eq!(file.model, "homography");
+        assert_eq!(file.homographies.as_ref().map(Vec::len), Some(2));
+        file.check().unwrap();
+        assert_eq!(file.projective()[1], t.projective()[1]);
+    }
+
+    #[test]
+    fn motion_files_are_checked_before_they_are_trusted() {
+        let good = MotionFile { width: 64, height: 48, model: "similarity".into(), frames: vec![[1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 2.0, 0.0]], inliers: vec![None, Some(40)], homographies: None };
+        good.check().unwrap();
+        let bad = [
+            MotionFile { frames: vec![], inliers: vec![], ..good.clone() },
+            MotionFile { width: 0, ..good.clone() },
+            MotionFile { model: "affine".into(), ..good.clone() },
+            MotionFile { inliers: vec![None], ..good.clone() },
+            MotionFile { frames: vec![[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]], ..good.clone() },
+            MotionFile { frames: vec![[1.0, 0.0, 0.0, 0.0], [f64::NAN, 0.0, 0.0, 0.0]], ..good.clone() },
+            MotionFile { homographies: Some(vec![Homography::IDENTITY.to_array()]), ..good.clone() },
+            MotionFile { homographies: Some(vec![Homography::IDENTITY.to_array(), [0.0; 9]]), ..good.clone() },
+        ];
+        for b in bad {
+            assert!(b.check().is_err(), "{b:?} passed");
+        }
+    }
+
+    #[test]
+    fn canonical_homography_agrees_with_pixel_map_and_follow_scales_with_the_plane() {
+        let h = 100;
+        let g = FrameGeometry { origin: [0.5, h as f64 - 0.5], step: [1.0, 1.0] };
+        let m = perspective();
+        let c = g.canonical_projective(&m);
+        let to_can = |p: [f64; 2]| [p[0] + 0.5, h as f64 - 0.5 - p[1]];
+        for p in [[0.0, 0.0], [10.0, 70.0], [99.0, 3.0]] {
+            let (a, b) = (c.apply(to_can(p)), to_can(m.apply(p)));
+            assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
+        }
+        // A similarity followed through either map lands in the same place with the same scale.
+        let s = Similarity { a: 0.95, b: 0.03, tx: 5.0, ty: 2.0 };
+        let placement = Placement { position: [30.0, 40.0], scale: 1.5 };
+        let (a, b) = (follow(placement, &g.canonical(&s, Model::Similarity)), follow_projective(placement, &g.canonical_projective(&Homography::from_similarity(&s))));
+        assert!((a.position[0] - b.position[0]).abs() < 1e-9 && (a.position[1] - b.position[1]).abs() < 1e-9 && (a.scale - b.scale).abs() < 1e-12);
+        // Through the perspective map the position goes back exactly, and two places on the
+        // plane get different scales.
+        let f = follow_projective(placement, &c);
+        let back = c.apply(f.position);
+        assert!((back[0] - 30.0).abs() < 1e-9 && (back[1] - 40.0).abs() < 1e-9);
+        let far = follow_projective(Placement { position: [90.0, 40.0], scale: 1.5 }, &c);
+        assert!((far.scale - f.scale).abs() > 1e-3, "{} vs {}", far.scale, f.scale);
     }
 
     #[test]

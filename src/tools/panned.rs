@@ -4,9 +4,11 @@
 //! walking across the frame against the pan, which the tracker must reject as outliers.
 //!
 //! Frame `t`'s pixel `x` (top-down, x right, y down) shows the scene at `truth(t)(x)`, the first
-//! frame's pixel coordinates, so `truth(t)` is exactly the map `motion.json` should hold.
+//! frame's pixel coordinates, so `truth(t)` is exactly the map `motion.json` should hold. With
+//! `perspective` the camera also tilts and swings, so the plane is seen in perspective and the
+//! truth is the homography [`PannedClip::truth_projective`].
 
-use crate::core::camera::Similarity;
+use crate::core::camera::{Homography, Similarity};
 use serde::Serialize;
 
 /// The clip's settings.
@@ -24,13 +26,15 @@ pub struct PannedClip {
     pub figure: bool,
     /// Zoom and roll as well as pan (`false`: a pure pan, the translation model's clip).
     pub zoom: bool,
+    /// Perspective as well: the homography model's clip.
+    pub perspective: bool,
 }
 
 impl PannedClip {
     /// 640×480, 300 frames, no figure.
     #[must_use]
     pub fn standard() -> PannedClip {
-        PannedClip { width: 640, height: 480, frames: 300, seed: 7, figure: false, zoom: true }
+        PannedClip { width: 640, height: 480, frames: 300, seed: 7, figure: false, zoom: true, perspective: false }
     }
 
     /// The true map from frame `t`'s pixels to the first frame's: about a centre `c`, zoom
@@ -47,6 +51,27 @@ impl PannedClip {
         Similarity { a, b, tx: c[0] - lin[0] + pan[0], ty: c[1] - lin[1] + pan[1] }
     }
 
+    /// The true map as a homography: [`PannedClip::truth`] after a perspective term about the
+    /// frame's centre `c`, `x ↦ c + (x − c) / (1 + g(t)·(x − c))` with
+    /// `g(t) = (2·10⁻⁴·sin 2πt/300, 1.5·10⁻⁴·(1 − cos 2πt/150))` per pixel: at the frame's side,
+    /// 320 px from the centre at 640 wide, the plane is up to 6 % nearer or farther than at the
+    /// centre. Without `perspective`, the similarity.
+    #[must_use]
+    pub fn truth_projective(&self, t: usize) -> Homography {
+        let s = Homography::from_similarity(&self.truth(t));
+        if !self.perspective {
+            return s;
+        }
+        let u = std::f64::consts::TAU * t as f64 / 300.0;
+        let g = [2e-4 * u.sin(), 1.5e-4 * (1.0 - (2.0 * u).cos())];
+        let c = [0.5 * (self.width as f64 - 1.0), 0.5 * (self.height as f64 - 1.0)];
+        // T(c) · [[1, 0, 0], [0, 1, 0], [gx, gy, 1]] · T(−c).
+        let k = 1.0 - g[0] * c[0] - g[1] * c[1];
+        let p = Homography { m: [[1.0 + c[0] * g[0], c[0] * g[1], c[0] * k - c[0]], [c[1] * g[0], 1.0 + c[1] * g[1], c[1] * k - c[1]], [g[0], g[1], k]] };
+        // Normalised by composing with the identity.
+        s.then_after(&p).then_after(&Homography::IDENTITY)
+    }
+
     /// The figure's box on frame `t` (left, top, width, height; screen pixels): 160×240, walking
     /// left at 3 px a frame, bobbing, wrapping around.
     #[must_use]
@@ -61,7 +86,7 @@ impl PannedClip {
     /// Frame `t`, top-down RGB8.
     #[must_use]
     pub fn frame(&self, t: usize) -> Vec<u8> {
-        let m = self.truth(t);
+        let m = self.truth_projective(t);
         let (w, h) = (self.width, self.height);
         let fig = self.figure.then(|| self.figure_box(t));
         let mut out = Vec::with_capacity(w * h * 3);
@@ -107,12 +132,14 @@ pub fn write_clip(clip: &PannedClip, dir: &std::path::Path) -> anyhow::Result<cr
         let p = dir.join(format!("frame_{t:04}.png"));
         img.save(&p).with_context(|| format!("cannot write {}", p.display()))
     })?;
+    let grid = crate::core::camera::frame_grid(clip.width, clip.height);
     let truth = crate::core::camera::MotionFile {
         width: clip.width,
         height: clip.height,
-        model: "similarity".into(),
-        frames: (0..clip.frames).map(|t| clip.truth(t).to_array()).collect(),
+        model: if clip.perspective { "homography" } else { "similarity" }.into(),
+        frames: (0..clip.frames).map(|t| if clip.perspective { clip.truth_projective(t).nearest_similarity(&grid) } else { clip.truth(t) }.to_array()).collect(),
         inliers: vec![None; clip.frames],
+        homographies: clip.perspective.then(|| (0..clip.frames).map(|t| clip.truth_projective(t).to_array()).collect()),
     };
     let p = dir.join("truth.json");
     std::fs::write(&p, serde_json::to_string(&truth)?).with_context(|| format!("cannot write {}", p.display()))?;
@@ -175,23 +202,31 @@ pub struct MotionError {
 /// 1. When `estimate` is empty.
 #[must_use]
 pub fn score(clip: &PannedClip, estimate: &[Similarity]) -> MotionError {
+    score_projective(clip, &estimate.iter().map(Homography::from_similarity).collect::<Vec<_>>())
+}
+
+/// [`score`] for homographies, against [`PannedClip::truth_projective`].
+///
+/// # Panics
+/// 1. When `estimate` is empty.
+#[must_use]
+pub fn score_projective(clip: &PannedClip, estimate: &[Homography]) -> MotionError {
     assert!(!estimate.is_empty(), "no frames to score");
-    let (w, h) = ((clip.width - 1) as f64, (clip.height - 1) as f64);
-    let grid: Vec<[f64; 2]> = (0..5).flat_map(|i| (0..5).map(move |j| [w * i as f64 / 4.0, h * j as f64 / 4.0])).collect();
-    let err = |a: &Similarity, b: &Similarity| grid.iter().map(|p| {
+    let grid = crate::core::camera::frame_grid(clip.width, clip.height);
+    let err = |a: &Homography, b: &Homography| grid.iter().map(|p| {
         let (u, v) = (a.apply(*p), b.apply(*p));
         (u[0] - v[0]).hypot(u[1] - v[1])
     }).fold(0.0f64, f64::max);
     let mut e = MotionError { pair_mean_px: 0.0, pair_max_px: 0.0, drift_max_px: 0.0, drift_last_px: 0.0, pair_px: Vec::new(), drift_px: Vec::new() };
     for (t, m) in estimate.iter().enumerate() {
-        let truth = clip.truth(t);
+        let truth = clip.truth_projective(t);
         let d = err(m, &truth);
         e.drift_max_px = e.drift_max_px.max(d);
         e.drift_last_px = d;
         e.drift_px.push(d);
         if t > 0 {
-            let pair = |s: &Similarity, p: &Similarity| p.inverse().expect("motions are invertible").then_after(s);
-            let pe = err(&pair(m, &estimate[t - 1]), &pair(&truth, &clip.truth(t - 1)));
+            let pair = |s: &Homography, p: &Homography| p.inverse().expect("motions are invertible").then_after(s);
+            let pe = err(&pair(m, &estimate[t - 1]), &pair(&truth, &clip.truth_projective(t - 1)));
             e.pair_mean_px += pe / (estimate.len() - 1) as f64;
             e.pair_max_px = e.pair_max_px.max(pe);
             e.pair_px.push(pe);
@@ -206,7 +241,7 @@ mod tests {
 
     #[test]
     fn truth_starts_at_identity_and_frames_are_deterministic() {
-        let c = PannedClip { width: 64, height: 48, frames: 3, seed: 1, figure: true, zoom: true };
+        let c = PannedClip { width: 64, height: 48, frames: 3, seed: 1, figure: true, zoom: true, perspective: false };
         let m = c.truth(0);
         assert!((m.a - 1.0).abs() < 1e-12 && m.b.abs() < 1e-12 && m.tx.abs() < 1e-9 && m.ty.abs() < 1e-9);
         assert_eq!(c.frame(2), c.frame(2));
