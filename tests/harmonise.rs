@@ -23,7 +23,7 @@ fn lit(code: u8, c: usize) -> u8 {
 /// Mean 8-bit RGB error over the figure's pixels for frame `f` of the standard actor: plain,
 /// harmonised from the sprite's own statistics, and harmonised from the filmed light (the
 /// unlit plate's statistics).
-fn errors(f: u32, strength: f32) -> (f64, f64, f64, f64) {
+fn errors(f: u32, strength: f32) -> (f64, f64, f64, f64, f64) {
     let actor = Actor::new(320, 240, 1);
     let (w, h) = (actor.width as usize, actor.height as usize);
     let frame = actor.frame(f);
@@ -54,6 +54,7 @@ fn errors(f: u32, strength: f32) -> (f64, f64, f64, f64) {
     let own = run(Harmonise { mode: HarmoniseMode::ColourStatistics, strength, reference: None });
     let referenced = run(Harmonise { mode: HarmoniseMode::ColourStatistics, strength, reference: rgb8_stats(&filmed, w, h) });
     let blended = run(Harmonise { mode: HarmoniseMode::BoundaryBlending, strength, reference: rgb8_stats(&filmed, w, h) });
+    let balanced = run(Harmonise { mode: HarmoniseMode::Illuminant, strength, reference: rgb8_stats(&filmed, w, h) });
     let error = |out: &[u8]| {
         let (mut e, mut n) = (0.0f64, 0usize);
         for i in (0..w * h).filter(|&i| inside(i)) {
@@ -64,17 +65,18 @@ fn errors(f: u32, strength: f32) -> (f64, f64, f64, f64) {
         }
         e / n as f64
     };
-    (error(&plain), error(&own), error(&referenced), error(&blended))
+    (error(&plain), error(&own), error(&referenced), error(&blended), error(&balanced))
 }
 
 #[test]
 fn harmonising_halves_the_colour_error_of_a_lighting_change() {
     for f in [0, 40, 80] {
-        let (plain, own, harm, blended) = errors(f, 1.0);
-        eprintln!("frame {f}: mean 8-bit RGB error over the figure: plain {plain:.2}; colour statistics from the filmed light {harm:.2} (ratio {:.3}); from the sprite's own statistics {own:.2} (ratio {:.3}); boundary blending from the filmed light {blended:.2} (ratio {:.3})", harm / plain, own / plain, blended / plain);
+        let (plain, own, harm, blended, balanced) = errors(f, 1.0);
+        eprintln!("frame {f}: mean 8-bit RGB error over the figure: plain {plain:.2}; colour statistics from the filmed light {harm:.2} (ratio {:.3}); from the sprite's own statistics {own:.2} (ratio {:.3}); boundary blending from the filmed light {blended:.2} (ratio {:.3}); illuminant (grey edge, white patch) {balanced:.2} (ratio {:.3})", harm / plain, own / plain, blended / plain, balanced / plain);
         assert!(plain > 20.0, "the light should change the figure: {plain}");
         assert!(harm <= 0.5 * plain, "frame {f}: harmonised {harm:.2} vs plain {plain:.2}");
         assert!(blended <= 0.5 * plain, "frame {f}: boundary-blended {blended:.2} vs plain {plain:.2}");
+        assert!(balanced <= 0.5 * plain, "frame {f}: white-balanced {balanced:.2} vs plain {plain:.2}");
     }
 }
 
@@ -108,12 +110,14 @@ fn render_cli_harmonises_and_strength_zero_is_off() {
     let changed = off.chunks_exact(3).zip(on.chunks_exact(3)).filter(|(a, b)| a != b).count();
     assert!(changed > 100, "harmonise changes the sprite: {changed} pixels");
     assert!(zero == off, "strength 0 renders as off");
+    // A flat colour has no edges to tell its light by: the illuminant mode leaves the sprite.
+    assert!(render("balanced", &["--harmonise", "illuminant"]) == off, "no light estimate on a flat background");
     // Bad values are refused with a clear message; --help documents both options.
     let out = cli().arg("render").arg(&graph).args(["--background", "#503018", "--handles"]).arg(&handles).arg("--frames").arg(d.join("bad")).args(["--harmonise", "colour-statistics", "--harmonise-strength", "2"]).output().unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("outside 0..1"), "{}", String::from_utf8_lossy(&out.stderr));
     let out = cli().args(["render", "--help"]).output().unwrap();
     let help = String::from_utf8_lossy(&out.stdout);
-    assert!(help.contains("--harmonise <HARMONISE>") && help.contains("colour-statistics") && help.contains("--harmonise-strength"), "{help}");
+    assert!(help.contains("--harmonise <HARMONISE>") && help.contains("colour-statistics") && help.contains("illuminant") && help.contains("--harmonise-strength"), "{help}");
 }
 
 #[test]
@@ -127,6 +131,8 @@ fn bench_render_reports_the_harmonise_ratio_within_twice_the_plain_composite() {
     assert!(blending > 0.5 && blending <= 2.0, "boundary_blending_ratio {blending}");
     eprintln!("bench render: harmonised {:.2} ms vs plain {:.2} ms, harmonise_ratio {ratio:.3}", v["harmonised_ms"].as_f64().unwrap(), v["render_ms"].as_f64().unwrap());
     assert!(ratio > 0.5 && ratio <= 2.0, "harmonise_ratio {ratio}");
+    let illuminant = v["illuminant_ratio"].as_f64().expect("illuminant_ratio");
+    assert!(illuminant > 0.5 && illuminant <= 2.0, "illuminant_ratio {illuminant}");
 }
 
 /// `render --shadow`: the ground right of and behind the example figure darkens and nothing

@@ -215,7 +215,7 @@ fn harmonise_moves_the_sprite_colours_alike_in_every_tile_and_strength_zero_is_o
     let bounds = [-5, -3, W, H];
     let inst = p.create_instance(&host, GENERAL, Some(source(bounds, Depth::Float, Comps::Rgba))).unwrap();
     let props = p.param_props(GENERAL, "harmonise").unwrap();
-    assert_eq!((props.get_strs("OfxParamPropChoiceOption").len(), props.get_int("OfxParamPropDefault", 0)), (3, Some(0)));
+    assert_eq!((props.get_strs("OfxParamPropChoiceOption").len(), props.get_int("OfxParamPropDefault", 0)), (4, Some(0)));
     let strength = p.param_props(GENERAL, "harmoniseStrength").unwrap();
     assert_eq!((strength.get_double("OfxParamPropDefault", 0), strength.get_int("OfxParamPropAnimates", 0)), (Some(1.0), Some(1)));
     p.set_param(&inst, "graphFile", None, path_value(&gpath));
@@ -274,6 +274,13 @@ fn harmonise_moves_the_sprite_colours_alike_in_every_tile_and_strength_zero_is_o
     assert_tiles_match(&p, &inst, &req, &blended, &[[mx, my, W, H], [-5, -3, mx, my], [-5, my, mx, H], [mx, -3, W, my]], &|t| t[1] == my, "boundary blending");
     p.set_param(&inst, "harmoniseStrength", None, PValue::Num(vec![0.0]));
     assert!(render(&req).data == off.data, "strength 0 renders as off");
+    // Illuminant (grey edge): a white balance of its own, the same in every tile.
+    p.set_param(&inst, "harmoniseStrength", None, PValue::Num(vec![1.0]));
+    p.set_param(&inst, "harmonise", None, PValue::Num(vec![3.0]));
+    let balanced = render(&req);
+    assert_eq!(inst.persistent_message(), None);
+    assert!(balanced.data != off.data && balanced.data != blended.data && balanced.data != own.data, "the illuminant mode changes the sprite its own way");
+    assert_tiles_match(&p, &inst, &req, &balanced, &[[-5, -3, mx, my], [mx, my, W, H], [mx, -3, W, my], [-5, my, mx, H]], &|t| t[0] == -5, "illuminant");
 }
 
 #[test]
@@ -923,7 +930,7 @@ fn a_contact_shadow_darkens_the_ground_along_its_angle_and_tiles_agree() {
     assert!(!darker(12, 8) && !darker(25, 3), "nothing to the left or in front");
     // Two tiles give the full frame's pixels, plain and with the sprite harmonised over its
     // shadow (whose light is still read from the whole Source frame).
-    for harmonise in [0.0, 1.0, 2.0] {
+    for harmonise in [0.0, 1.0, 2.0, 3.0] {
         p.set_param(&inst, "harmonise", None, PValue::Num(vec![harmonise]));
         let (st, full) = p.render(&inst, &req);
         assert_eq!(st, OK);

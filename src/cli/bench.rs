@@ -381,7 +381,7 @@ fn render(json_out: bool, repeat: usize) -> Result<()> {
     }
     println!("1920x1080 float RGBA, sprite {}x{} at scale 3 (single thread, median of {})", b.sprite_width, b.sprite_height, b.repeat);
     println!("plain copy {:.2} ms   render (copy + sprite) {:.2} ms   ratio {:.2}   render without a sprite {:.2} ms", b.copy_ms, b.render_ms, b.render_to_copy_ratio, b.background_only_ms);
-    println!("harmonised render: colour statistics {:.2} ms (harmonise_ratio {:.2}), boundary blending {:.2} ms (ratio {:.2})", b.harmonised_ms, b.harmonise_ratio, b.boundary_blending_ms, b.boundary_blending_ratio);
+    println!("harmonised render: colour statistics {:.2} ms (harmonise_ratio {:.2}), boundary blending {:.2} ms (ratio {:.2}), illuminant {:.2} ms (ratio {:.2})", b.harmonised_ms, b.harmonise_ratio, b.boundary_blending_ms, b.boundary_blending_ratio, b.illuminant_ms, b.illuminant_ratio);
     Ok(())
 }
 

@@ -79,6 +79,9 @@ pub enum HarmoniseArg {
     /// Gradient-domain boundary blending: the change of light at the sprite's rim, interpolated
     /// smoothly across it (Poisson cloning).
     BoundaryBlending,
+    /// The change of the light's colour by the grey-edge estimate of the whole background and of
+    /// the footage the sprite was filmed in (brightness kept).
+    Illuminant,
 }
 
 /// Parses a strength in 0..=1.
@@ -189,6 +192,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
             HarmoniseArg::Off => spritegraph::core::harmonise::HarmoniseMode::Off,
             HarmoniseArg::ColourStatistics => spritegraph::core::harmonise::HarmoniseMode::ColourStatistics,
             HarmoniseArg::BoundaryBlending => spritegraph::core::harmonise::HarmoniseMode::BoundaryBlending,
+            HarmoniseArg::Illuminant => spritegraph::core::harmonise::HarmoniseMode::Illuminant,
         },
         strength: a.harmonise_strength,
         reference: g.meta().light,

@@ -294,7 +294,7 @@ pub enum GraphError {
 /// Checks the recorded light: finite means, finite spreads ≥ 0.
 pub(crate) fn check_light(light: Option<&crate::core::harmonise::Stats>) -> Result<(), GraphError> {
     match light {
-        Some(s) if !(s.mean.iter().all(|v| v.is_finite()) && s.sd.iter().all(|v| v.is_finite() && *v >= 0.0)) => Err(GraphError::Light),
+        Some(s) if !(s.mean.iter().all(|v| v.is_finite()) && s.sd.iter().all(|v| v.is_finite() && *v >= 0.0) && s.edge.is_none_or(|e| e.iter().all(|v| v.is_finite() && *v >= 0.0)) && s.bright.is_none_or(|b| b.is_finite() && b > 0.0)) => Err(GraphError::Light),
         _ => Ok(()),
     }
 }

@@ -49,6 +49,11 @@ pub enum HarmoniseMode {
     /// Gradient-domain boundary blending (Pérez et al.'s Poisson cloning, [`Membrane`]): the
     /// change of light at the sprite's rim, interpolated smoothly across the sprite.
     BoundaryBlending,
+    /// The change of the illuminant's colour, estimated by the grey-edge hypothesis on the whole
+    /// background and on the light the sprite was filmed in ([`edge_illuminant`]); brightness is
+    /// kept. A light estimate that a red floor or a green hedge sways far less than the scene's
+    /// mean colour ([`illuminant_for`]).
+    Illuminant,
 }
 
 /// Harmonisation settings of one composite.
@@ -96,6 +101,61 @@ pub struct Stats {
     pub mean: [f32; 3],
     /// Standard deviations of l, α, β.
     pub sd: [f32; 3],
+    /// The colour of the grey-edge illuminant ([`edge_illuminant`]) of the same pixels in linear
+    /// RGB, its largest channel 1, where it was measured (absent in graphs written before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edge: Option<[f32; 3]>,
+    /// The white-patch level of the same pixels ([`Brightest`]: the luminance of linear light
+    /// that [`BRIGHT_SHARE`] of them exceed), where it was measured (absent in older graphs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bright: Option<f32>,
+}
+
+/// Share of the pixels brighter than the white-patch level.
+pub const BRIGHT_SHARE: f64 = 0.02;
+
+/// A histogram of linear luminance in 1/16 stops from 2⁻¹⁶ to 2⁸, towards the white-patch level:
+/// the luminance that the brightest [`BRIGHT_SHARE`] of a scene exceed, the level of its whitest
+/// surfaces (the white-patch or max-RGB hypothesis, robust form), which the scene's dark or
+/// coloured content sways far less than its mean.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Brightest {
+    bins: Vec<f64>,
+}
+
+impl Default for Brightest {
+    fn default() -> Self {
+        Brightest { bins: vec![0.0; Self::BINS] }
+    }
+}
+
+impl Brightest {
+    const BINS: usize = 24 * 16;
+    const LOW: f32 = -16.0;
+
+    /// Adds a linear RGB colour with a weight.
+    pub fn add(&mut self, c: [f32; 3], w: f32) {
+        let y = (0..3).map(|k| LUMA[k] * c[k]).sum::<f32>().max(f32::MIN_POSITIVE);
+        let i = ((y.log2() - Self::LOW) * 16.0).floor().clamp(0.0, (Self::BINS - 1) as f32) as usize;
+        self.bins[i] += f64::from(w);
+    }
+
+    /// The level; `None` when nothing was added.
+    #[must_use]
+    pub fn level(&self) -> Option<f32> {
+        let total: f64 = self.bins.iter().sum();
+        if total <= 0.0 {
+            return None;
+        }
+        let mut above = 0.0;
+        for (i, b) in self.bins.iter().enumerate().rev() {
+            above += b;
+            if above >= BRIGHT_SHARE * total {
+                return Some(((i as f32 + 0.5) / 16.0 + Self::LOW).exp2());
+            }
+        }
+        None
+    }
 }
 
 /// Linear RGB to lαβ (Reinhard et al. Eqs. (2), (4), (6), natural logarithms).
@@ -143,7 +203,7 @@ impl Moments {
         (self.w > 0.0).then(|| {
             let mean = self.s.map(|s| s / self.w);
             let sd = [0, 1, 2].map(|k| (self.q[k] / self.w - mean[k] * mean[k]).max(0.0).sqrt() as f32);
-            Stats { mean: mean.map(|m| m as f32), sd }
+            Stats { mean: mean.map(|m| m as f32), sd, edge: None, bright: None }
         })
     }
 }
@@ -222,6 +282,7 @@ pub fn background_stats(bg: &ImageRef<'_>, rect: PixelRect, premultiplied: bool,
     }
     let first = |a: i32| a + (k - a.rem_euclid(k)) % k;
     let mut m = Moments::default();
+    let mut hist = Brightest::default();
     let mut px = [[0.0f32; 4]];
     for y in (first(r.y1)..r.y2).step_by(k as usize) {
         let Some(row) = bg.row(y) else { continue };
@@ -232,15 +293,17 @@ pub fn background_stats(bg: &ImageRef<'_>, rect: PixelRect, premultiplied: bool,
             if a <= 0.0 {
                 continue;
             }
-            m.add(rgb_to_lab([0, 1, 2].map(|c| to_linear(px[0][c] / a, mode))), a.min(1.0));
+            let lin = [0, 1, 2].map(|c| to_linear(px[0][c] / a, mode));
+            m.add(rgb_to_lab(lin), a.min(1.0));
+            hist.add(lin, a.min(1.0));
         }
     }
-    m.stats()
+    m.stats().map(|s| Stats { bright: hist.level(), ..s })
 }
 
 /// The lαβ statistics of a whole opaque RGB8 image of sRGB codes (rows in any order), e.g. the
-/// clean plate or a frame of the video a sprite was filmed in, for [`Harmonise::reference`].
-/// `None` when `rgb` is not `w × h × 3` bytes or is empty.
+/// clean plate or a frame of the video a sprite was filmed in, for [`Harmonise::reference`], with
+/// its grey-edge illuminant. `None` when `rgb` is not `w × h × 3` bytes or is empty.
 #[must_use]
 pub fn rgb8_stats(rgb: &[u8], w: usize, h: usize) -> Option<Stats> {
     let l = crate::core::pixels::Layout { x1: 0, y1: 0, width: w, height: h, channels: Channels::Rgb, depth: crate::core::pixels::Depth::U8, row_stride: (w * 3) as isize, origin: 0 };
@@ -248,18 +311,140 @@ pub fn rgb8_stats(rgb: &[u8], w: usize, h: usize) -> Option<Stats> {
         return None;
     }
     let img = ImageRef::new(l, rgb).ok()?;
-    background_stats(&img, PixelRect { x1: 0, y1: 0, x2: i32::try_from(w).ok()?, y2: i32::try_from(h).ok()? }, true, ColourMode::AsFilmed)
+    let rect = PixelRect { x1: 0, y1: 0, x2: i32::try_from(w).ok()?, y2: i32::try_from(h).ok()? };
+    let s = background_stats(&img, rect, true, ColourMode::AsFilmed)?;
+    Some(Stats { edge: edge_illuminant(&img, rect, true, ColourMode::AsFilmed), ..s })
+}
+
+/// The Minkowski norm of the grey-edge hypothesis, p.
+const EDGE_NORM: f64 = 6.0;
+/// About this many gradient (and white-patch) samples per image: a light over the whole frame
+/// needs fewer than a box's statistics.
+const EDGE_SAMPLES: f64 = 4096.0;
+
+/// The grey-edge estimate of the illuminant's colour over the pixels of `rect` (J. van de Weijer,
+/// T. Gevers, A. Gijsenij, "Edge-Based Color Constancy", IEEE TIP 16(9) 2007,
+/// doi:[10.1109/TIP.2007.901808](https://doi.org/10.1109/TIP.2007.901808)): the average
+/// reflectance *difference* in a scene is achromatic, so per channel the Minkowski p-norm (p = 6)
+/// of the first-order derivative, `e_c = (Σ |∇f_c|⁶ / N)^(1/6)`, is proportional to the light's
+/// colour. Derivatives are central differences of linear light box-filtered 3×3 (the estimate's
+/// smoothing), taken on a grid anchored at pixel (0, 0) whose step depends only on `rect`'s size;
+/// samples whose 5×5 neighbourhood is not wholly inside and opaque are passed over. Returns the
+/// estimate's colour in linear RGB, scaled so its largest channel is 1 (its brightness says
+/// nothing); `None` when nothing varies (a flat image) or no sample fits.
+#[must_use]
+pub fn edge_illuminant(bg: &ImageRef<'_>, rect: PixelRect, premultiplied: bool, mode: ColourMode) -> Option<[f32; 3]> {
+    let l = *bg.layout();
+    if l.channels == Channels::Alpha || rect.is_empty() {
+        return None;
+    }
+    let r = rect.intersect(&PixelRect { x1: l.x1, y1: l.y1, x2: l.x2(), y2: l.y2() });
+    if r.x2 - r.x1 < 5 || r.y2 - r.y1 < 5 {
+        return None;
+    }
+    let k = (((f64::from(rect.x2 - rect.x1) * f64::from(rect.y2 - rect.y1)) / EDGE_SAMPLES).sqrt().ceil() as i32).max(1);
+    let first = |a: i32| a + (k - a.rem_euclid(k)) % k;
+    let mut acc = [0.0f64; 3];
+    let mut n = 0usize;
+    let mut px = [[0.0f32; 4]; 5];
+    let mut block = [[[0.0f32; 3]; 5]; 5];
+    for y in (first(r.y1 + 2)..r.y2 - 2).step_by(k as usize) {
+        'sample: for x in (first(r.x1 + 2)..r.x2 - 2).step_by(k as usize) {
+            for (j, rowv) in block.iter_mut().enumerate() {
+                let Some(row) = bg.row(y - 2 + j as i32) else { continue 'sample };
+                let i = (x - 2 - l.x1) as usize;
+                decode_row(row, &l, i, i + 5, premultiplied, &mut px);
+                for (o, p) in rowv.iter_mut().zip(&px) {
+                    if p[3] < 0.999 {
+                        continue 'sample;
+                    }
+                    *o = [0, 1, 2].map(|c| to_linear(p[c] / p[3], mode));
+                }
+            }
+            edge_sample(&block, &mut acc);
+            n += 1;
+        }
+    }
+    edge_chroma(acc, n)
+}
+
+/// The white-patch level ([`Brightest`]) of the pixels of `rect`, sampled on the grid of
+/// [`edge_illuminant`], alpha-weighted; `None` when no sampled pixel has alpha.
+#[must_use]
+pub fn white_patch(bg: &ImageRef<'_>, rect: PixelRect, premultiplied: bool, mode: ColourMode) -> Option<f32> {
+    let l = *bg.layout();
+    if l.channels == Channels::Alpha || rect.is_empty() {
+        return None;
+    }
+    let r = rect.intersect(&PixelRect { x1: l.x1, y1: l.y1, x2: l.x2(), y2: l.y2() });
+    let k = (((f64::from(rect.x2 - rect.x1) * f64::from(rect.y2 - rect.y1)) / EDGE_SAMPLES).sqrt().ceil() as i32).max(1);
+    let first = |a: i32| a + (k - a.rem_euclid(k)) % k;
+    let mut hist = Brightest::default();
+    let mut px = [[0.0f32; 4]];
+    for y in (first(r.y1)..r.y2).step_by(k as usize) {
+        let Some(row) = bg.row(y) else { continue };
+        for x in (first(r.x1)..r.x2).step_by(k as usize) {
+            let i = (x - l.x1) as usize;
+            decode_row(row, &l, i, i + 1, premultiplied, &mut px);
+            let a = px[0][3];
+            if a > 0.0 {
+                hist.add([0, 1, 2].map(|c| to_linear(px[0][c] / a, mode)), a.min(1.0));
+            }
+        }
+    }
+    hist.level()
+}
+
+/// Adds one grey-edge sample to `acc`: per channel `|∇f|⁶` at the centre of a 5×5 block of linear
+/// colours, by central differences of its 3×3 box means.
+fn edge_sample(block: &[[[f32; 3]; 5]; 5], acc: &mut [f64; 3]) {
+    // The 3×3 box mean about (cx, cy) of the block (centre (2, 2)).
+    let boxed = |cx: usize, cy: usize| {
+        let mut s = [0.0f32; 3];
+        for row in &block[cy - 1..=cy + 1] {
+            for p in &row[cx - 1..=cx + 1] {
+                for c in 0..3 {
+                    s[c] += p[c] / 9.0;
+                }
+            }
+        }
+        s
+    };
+    let (left, right, up, down) = (boxed(1, 2), boxed(3, 2), boxed(2, 1), boxed(2, 3));
+    for c in 0..3 {
+        let (gx, gy) = (f64::from(right[c] - left[c]) * 0.5, f64::from(down[c] - up[c]) * 0.5);
+        acc[c] += (gx * gx + gy * gy).powf(EDGE_NORM / 2.0);
+    }
+}
+
+/// The illuminant `(acc / n)^(1/p)`, its largest channel 1; `None` when nothing varied.
+fn edge_chroma(acc: [f64; 3], n: usize) -> Option<[f32; 3]> {
+    if n == 0 {
+        return None;
+    }
+    let e = acc.map(|a| (a / n as f64).powf(1.0 / EDGE_NORM));
+    let top = e.iter().copied().fold(0.0f64, f64::max);
+    if !(top.is_finite() && top > 1e-6) {
+        return None;
+    }
+    (e.iter().all(|v| *v > 1e-3 * top)).then(|| e.map(|v| (v / top) as f32))
 }
 
 /// Pools the lαβ statistics of opaque RGB8 images of sRGB codes (e.g. a clip's frames), each
 /// sampled on a grid anchored at pixel (0, 0), optionally only where a mask is 0 (outside the
 /// figure): the light of a video without a background model.
 #[derive(Default)]
-pub struct Accumulator(Moments);
+pub struct Accumulator {
+    moments: Moments,
+    hist: Brightest,
+    /// Grey-edge sums ([`edge_sample`]) and their count.
+    edge: [f64; 3],
+    edge_n: usize,
+}
 
 impl std::fmt::Debug for Accumulator {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Accumulator").field("weight", &self.0.w).finish()
+        f.debug_struct("Accumulator").field("weight", &self.moments.w).field("edge_samples", &self.edge_n).finish()
     }
 }
 
@@ -277,16 +462,38 @@ impl Accumulator {
                 if mask.is_some_and(|m| m[i] != 0) {
                     continue;
                 }
-                self.0.add(rgb_to_lab([0, 1, 2].map(|c| srgb_to_linear(f32::from(rgb[3 * i + c]) / 255.0))), 1.0);
+                let lin = [0, 1, 2].map(|c| srgb_to_linear(f32::from(rgb[3 * i + c]) / 255.0));
+                self.moments.add(rgb_to_lab(lin), 1.0);
+                self.hist.add(lin, 1.0);
+            }
+        }
+        // Grey-edge samples on the grid of `edge_illuminant`, where the 5×5 neighbourhood is
+        // outside the mask.
+        let ke = (((w * h) as f64 / EDGE_SAMPLES).sqrt().ceil() as usize).max(1);
+        let mut block = [[[0.0f32; 3]; 5]; 5];
+        let start = |a: usize| a.div_ceil(ke) * ke;
+        for y in (start(2)..h.saturating_sub(2)).step_by(ke) {
+            'sample: for x in (start(2)..w.saturating_sub(2)).step_by(ke) {
+                for (j, row) in block.iter_mut().enumerate() {
+                    for (i, o) in row.iter_mut().enumerate() {
+                        let q = (y + j - 2) * w + x + i - 2;
+                        if mask.is_some_and(|m| m[q] != 0) {
+                            continue 'sample;
+                        }
+                        *o = [0, 1, 2].map(|c| srgb_to_linear(f32::from(rgb[3 * q + c]) / 255.0));
+                    }
+                }
+                edge_sample(&block, &mut self.edge);
+                self.edge_n += 1;
             }
         }
         true
     }
 
-    /// The pooled statistics; `None` when nothing was added.
+    /// The pooled statistics, with the grey-edge illuminant; `None` when nothing was added.
     #[must_use]
     pub fn stats(&self) -> Option<Stats> {
-        self.0.stats()
+        self.moments.stats().map(|s| Stats { edge: edge_chroma(self.edge, self.edge_n), bright: self.hist.level(), ..s })
     }
 }
 
@@ -331,6 +538,8 @@ impl Transfer {
 pub enum Correction {
     /// One transfer for every texel.
     Global(Transfer),
+    /// One gain per linear RGB channel for every texel.
+    Gain(Gain),
     /// A smooth field of lαβ offsets, one per texel.
     Field(Membrane),
 }
@@ -341,6 +550,7 @@ impl Correction {
     pub fn apply(&self, x: usize, y: usize, c: [f32; 3]) -> [f32; 3] {
         match self {
             Correction::Global(t) => t.apply(c),
+            Correction::Gain(g) => g.apply(c),
             Correction::Field(m) => m.apply(x, y, c),
         }
     }
@@ -354,7 +564,74 @@ pub fn correction_for(h: &Harmonise, s: &PlacedSprite<'_>, g: &Geometry, bg: Opt
         HarmoniseMode::Off => None,
         HarmoniseMode::ColourStatistics => transfer_for(h, s, g, bg, premultiplied, table, mode).map(Correction::Global),
         HarmoniseMode::BoundaryBlending => membrane_for(h, s, g, bg, premultiplied, table, mode).map(Correction::Field),
+        HarmoniseMode::Illuminant => illuminant_for(h, bg, premultiplied, mode).map(Correction::Gain),
     }
+}
+
+/// Largest gain (and smallest, its inverse) [`illuminant_for`] applies to a channel.
+const GAIN_LIMIT: f32 = 2.0;
+/// Rec. 709 luminance weights of linear RGB.
+const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
+
+/// A white balance: per linear RGB channel a gain, raised to a strength.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gain {
+    /// Gains at full strength.
+    g: [f32; 3],
+    /// Gains at the strength, `g^k`.
+    gk: [f32; 3],
+    mode: ColourMode,
+}
+
+impl Gain {
+    /// The balance taking light of colour `from` to light of colour `to` (linear RGB, any scale):
+    /// `g_c ∝ to_c / from_c`, scaled so the gains' luminance is `level` (a grey's brightness
+    /// times `level`, itself limited to ½–2), each limited to ½–2; `strength` blends in the log
+    /// domain (`g^strength`).
+    #[must_use]
+    pub fn new(from: [f32; 3], to: [f32; 3], level: f32, strength: f32, mode: ColourMode) -> Gain {
+        let raw = [0, 1, 2].map(|c| if from[c] > 0.0 && to[c] > 0.0 { to[c] / from[c] } else { 1.0 });
+        let y: f32 = (0..3).map(|c| LUMA[c] * raw[c]).sum();
+        let level = if level.is_finite() { level.clamp(1.0 / GAIN_LIMIT, GAIN_LIMIT) } else { 1.0 };
+        let g = raw.map(|v| (level * v / y.max(1e-6)).clamp(1.0 / GAIN_LIMIT, GAIN_LIMIT));
+        let k = strength.clamp(0.0, 1.0);
+        Gain { g, gk: g.map(|v| v.powf(k)), mode }
+    }
+
+    /// The balanced straight working colour.
+    #[must_use]
+    pub fn apply(&self, c: [f32; 3]) -> [f32; 3] {
+        [0, 1, 2].map(|i| from_linear(to_linear(c[i], self.mode) * self.gk[i], self.mode))
+    }
+
+    /// The gains at full strength.
+    #[must_use]
+    pub fn gains(&self) -> [f32; 3] {
+        self.g
+    }
+}
+
+/// The [`HarmoniseMode::Illuminant`] correction: a white balance ([`Gain`]) from the grey-edge
+/// illuminant ([`edge_illuminant`]) of the light the sprite was filmed in (its recorded `edge`;
+/// a neutral light without it) to that of the whole background, and a brightness from the ratio
+/// of their white-patch levels ([`Brightest`]; kept without a recorded level). Not the mean
+/// level [`HarmoniseMode::ColourStatistics`] takes: that brightens a figure filmed by a dark
+/// hedge ×2 over a bright court. `None` when the background is flat.
+#[must_use]
+pub fn illuminant_for(h: &Harmonise, bg: Option<&ImageRef<'_>>, premultiplied: bool, mode: ColourMode) -> Option<Gain> {
+    if !h.is_active() || h.mode != HarmoniseMode::Illuminant {
+        return None;
+    }
+    let bg = bg?;
+    let l = *bg.layout();
+    let whole = PixelRect { x1: l.x1, y1: l.y1, x2: l.x2(), y2: l.y2() };
+    let target = edge_illuminant(bg, whole, premultiplied, mode)?;
+    let source = h.reference.and_then(|r| r.edge).unwrap_or([1.0; 3]);
+    let level = match h.reference.and_then(|r| r.bright) {
+        Some(from) => white_patch(bg, whole, premultiplied, mode).map_or(1.0, |to| to / from),
+        None => 1.0,
+    };
+    Some(Gain::new(source, target, level, h.strength, mode))
 }
 
 /// Gradient-domain boundary blending's correction: per texel, the lαβ offset that Pérez et al.'s
@@ -598,6 +875,77 @@ mod tests {
         // Grey has no colour axes.
         let g = rgb_to_lab([0.4, 0.4, 0.4]);
         assert!(g[1].abs() < 1e-2 && g[2].abs() < 1e-2, "{g:?}");
+    }
+
+    /// A `w × h` RGB8 image of smooth texture, optionally with a flat patch of `patch` over its
+    /// left half.
+    fn textured(w: usize, h: usize, gain: [f32; 3], patch: Option<[u8; 3]>) -> Vec<u8> {
+        let mut out = Vec::with_capacity(w * h * 3);
+        for y in 0..h {
+            for x in 0..w {
+                let (xf, yf) = (x as f32, y as f32);
+                let v = [0.5 + 0.3 * (0.3 * xf).sin() * (0.2 * yf).cos(), 0.45 + 0.25 * (0.17 * xf + 0.4 * yf).sin(), 0.4 + 0.3 * (0.23 * yf - 0.11 * xf).cos()];
+                match patch {
+                    Some(p) if x < w / 2 => out.extend_from_slice(&p),
+                    _ => out.extend((0..3).map(|c| (linear_to_srgb(srgb_to_linear(v[c]) * gain[c]) * 255.0).round() as u8)),
+                }
+            }
+        }
+        out
+    }
+
+    fn rgb8_image(rgb: &[u8], w: usize, h: usize) -> (ImageRef<'_>, PixelRect) {
+        let l = Layout { x1: 0, y1: 0, width: w, height: h, channels: Channels::Rgb, depth: Depth::U8, row_stride: (w * 3) as isize, origin: 0 };
+        (ImageRef::new(l, rgb).unwrap(), PixelRect { x1: 0, y1: 0, x2: w as i32, y2: h as i32 })
+    }
+
+    #[test]
+    fn grey_edge_follows_the_light_not_a_flat_coloured_floor() {
+        let (w, h) = (160, 120);
+        let neutral = textured(w, h, [1.0; 3], None);
+        let gain = [0.9, 0.6, 0.3];
+        let warm = textured(w, h, gain, None);
+        let est = |rgb: &[u8]| {
+            let (img, r) = rgb8_image(rgb, w, h);
+            edge_illuminant(&img, r, true, ColourMode::AsFilmed).unwrap()
+        };
+        // A light's gain multiplies the estimate by the gain, up to 8-bit rounding; the balance
+        // between the two estimates is the light's colour at a grey's brightness.
+        let (e0, e1) = (est(&neutral), est(&warm));
+        let ratio = [0, 1, 2].map(|c| e1[c] / e0[c] / (e1[0] / e0[0]));
+        assert!((0..3).all(|c| (ratio[c] - gain[c] / gain[0]).abs() < 0.03), "{e0:?} → {e1:?}: ratios {ratio:?}, want {gain:?} / {}", gain[0]);
+        let b = Gain::new(e0, e1, 1.0, 1.0, ColourMode::SrgbToLinear).gains();
+        let y: f32 = (0..3).map(|c| LUMA[c] * gain[c]).sum();
+        assert!((0..3).all(|c| (b[c] - gain[c] / y).abs() < 0.05), "{b:?} vs {:?}", gain.map(|v| v / y));
+        assert!(Gain::new(e0, e1, 1.5, 0.0, ColourMode::SrgbToLinear).apply([0.3, 0.5, 0.7]) == [0.3, 0.5, 0.7]);
+        // The white-patch level follows the light's brightness, and a dark half does not move it.
+        let level = |rgb: &[u8]| rgb8_stats(rgb, w, h).unwrap().bright.unwrap();
+        let dim = textured(w, h, [0.5; 3], None);
+        assert!((level(&dim) / level(&neutral) - 0.5).abs() < 0.05, "{} vs {}", level(&dim), level(&neutral));
+        let shade = textured(w, h, [1.0; 3], Some([20, 20, 20]));
+        assert!((level(&shade) / level(&neutral) - 1.0).abs() < 0.1, "{} vs {}", level(&shade), level(&neutral));
+        assert!(rgb8_stats(&shade, w, h).unwrap().mean[0] < rgb8_stats(&neutral, w, h).unwrap().mean[0] - 0.5, "the mean falls");
+        // A flat red floor over half the frame moves the scene's mean colour far more than its
+        // grey-edge light (it has no edges but its border).
+        let floor = textured(w, h, [1.0; 3], Some([170, 60, 40]));
+        let ef = est(&floor);
+        let mean = |rgb: &[u8]| rgb8_stats(rgb, w, h).unwrap().mean;
+        let (m0, mf) = (mean(&neutral), mean(&floor));
+        let (l0, lf) = (rgb_to_lab(e0), rgb_to_lab(ef));
+        let moved = |a: [f32; 2], b: [f32; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        assert!(moved([l0[1], l0[2]], [lf[1], lf[2]]) < 0.5 * moved([m0[1], m0[2]], [mf[1], mf[2]]), "grey edge {e0:?} → {ef:?}, mean {m0:?} → {mf:?}");
+        // Flat: no estimate. rgb8_stats carries it; the accumulator without a mask agrees.
+        let flat = [90u8, 100, 110].repeat(w * h);
+        let (img, r) = rgb8_image(&flat, w, h);
+        assert_eq!(edge_illuminant(&img, r, true, ColourMode::AsFilmed), None);
+        assert_eq!(rgb8_stats(&warm, w, h).unwrap().edge, Some(e1));
+        let mut acc = Accumulator::default();
+        assert!(acc.add_rgb8(&warm, w, h, None));
+        assert_eq!(acc.stats().unwrap().edge, Some(e1));
+        // A mask over the whole frame leaves no edge sample.
+        let mut masked = Accumulator::default();
+        assert!(masked.add_rgb8(&warm, w, h, Some(&vec![1u8; w * h])));
+        assert_eq!(masked.stats(), None);
     }
 
     /// A small deterministic generator.

@@ -350,6 +350,7 @@ impl Instance {
                 mode: match self.params.harmonise.int_at(time)? {
                     1 => crate::core::harmonise::HarmoniseMode::ColourStatistics,
                     2 => crate::core::harmonise::HarmoniseMode::BoundaryBlending,
+                    3 => crate::core::harmonise::HarmoniseMode::Illuminant,
                     _ => crate::core::harmonise::HarmoniseMode::Off,
                 },
                 strength: self.params.harmonise_strength.double_at(time)?.clamp(0.0, 1.0) as f32,

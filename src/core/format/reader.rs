@@ -452,14 +452,14 @@ mod tests {
         let old = GraphFile::read(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/v2-example.sgraph")).unwrap();
         assert_eq!(old.meta().light, None);
         let mut g = sample(4);
-        g.meta.light = Some(Stats { mean: [-1.5, 0.25, -0.125], sd: [10.0, 0.5, 0.0] });
+        g.meta.light = Some(Stats { mean: [-1.5, 0.25, -0.125], sd: [10.0, 0.5, 0.0], edge: Some([1.0, 0.75, 0.5]), bright: Some(0.8) });
         let bytes = to_bytes(&g).unwrap();
         let f = open(bytes.clone()).unwrap();
         assert_eq!(f.meta().light, g.meta.light);
         assert_eq!(f.to_graph().unwrap(), g);
         // A negative spread: the writer refuses it, and so does the reader (same META length).
         let mut bad = g.clone();
-        bad.meta.light = Some(Stats { mean: [-1.5, 0.25, -0.125], sd: [-1.0, 0.5, 0.0] });
+        bad.meta.light = Some(Stats { mean: [-1.5, 0.25, -0.125], sd: [-1.0, 0.5, 0.0], edge: None, bright: None });
         assert!(matches!(to_bytes(&bad), Err(FormatError::Graph(GraphError::Light))));
         let meta = serde_json::to_vec(&bad.meta).unwrap();
         let mut b = bytes;
@@ -474,8 +474,11 @@ mod tests {
         reseal(&mut b);
         assert!(matches!(open(b), Err(FormatError::Graph(GraphError::Light))));
         // A non-finite mean cannot be written.
-        bad.meta.light = Some(Stats { mean: [f32::INFINITY, 0.0, 0.0], sd: [0.0; 3] });
+        bad.meta.light = Some(Stats { mean: [f32::INFINITY, 0.0, 0.0], sd: [0.0; 3], edge: None, bright: None });
         assert!(to_bytes(&bad).is_err());
+        // Nor a non-finite grey-edge illuminant.
+        bad.meta.light = Some(Stats { mean: [0.0; 3], sd: [0.0; 3], edge: Some([f32::NAN, 1.0, 1.0]), bright: None });
+        assert!(matches!(to_bytes(&bad), Err(FormatError::Graph(GraphError::Light))));
     }
 
     #[test]

@@ -40,6 +40,11 @@ pub struct RenderBench {
     pub boundary_blending_ms: f64,
     /// `boundary_blending_ms / render_ms`.
     pub boundary_blending_ratio: f64,
+    /// Median render with the illuminant mode (grey edge and white patch over the whole frame,
+    /// strength 1, a recorded light), ms.
+    pub illuminant_ms: f64,
+    /// `illuminant_ms / render_ms`.
+    pub illuminant_ratio: f64,
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -68,7 +73,9 @@ pub fn run(repeat: usize) -> Result<RenderBench> {
     let empty = Job { sprite: None, ..job };
     let harmonised = Job { harmonise: crate::core::harmonise::Harmonise { mode: crate::core::harmonise::HarmoniseMode::ColourStatistics, strength: 1.0, reference: None }, ..job };
     let blending = Job { harmonise: crate::core::harmonise::Harmonise { mode: crate::core::harmonise::HarmoniseMode::BoundaryBlending, ..harmonised.harmonise }, ..job };
-    let (mut harm, mut blend) = (Vec::new(), Vec::new());
+    let recorded = crate::core::harmonise::Stats { mean: [0.0; 3], sd: [0.0; 3], edge: Some([1.0; 3]), bright: Some(0.5) };
+    let balancing = Job { harmonise: crate::core::harmonise::Harmonise { mode: crate::core::harmonise::HarmoniseMode::Illuminant, strength: 1.0, reference: Some(recorded) }, ..job };
+    let (mut harm, mut blend, mut balance) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeat {
         let t = std::time::Instant::now();
         out.copy_from_slice(std::hint::black_box(&bg));
@@ -87,8 +94,10 @@ pub fn run(repeat: usize) -> Result<RenderBench> {
         timed(&empty, &mut bare)?;
         timed(&harmonised, &mut harm)?;
         timed(&blending, &mut blend)?;
+        timed(&balancing, &mut balance)?;
     }
     let (copy_ms, render_ms, harmonised_ms) = (median(&mut copy), median(&mut render), median(&mut harm));
     let boundary_blending_ms = median(&mut blend);
-    Ok(RenderBench { harmonised_ms, harmonise_ratio: harmonised_ms / render_ms, boundary_blending_ms, boundary_blending_ratio: boundary_blending_ms / render_ms, width: w, height: h, sprite_pixels: u64::from(s.width * s.height) * 9, sprite_width: s.width, sprite_height: s.height, repeat, copy_ms, render_ms, render_to_copy_ratio: render_ms / copy_ms, background_only_ms: median(&mut bare) })
+    let illuminant_ms = median(&mut balance);
+    Ok(RenderBench { illuminant_ms, illuminant_ratio: illuminant_ms / render_ms, harmonised_ms, harmonise_ratio: harmonised_ms / render_ms, boundary_blending_ms, boundary_blending_ratio: boundary_blending_ms / render_ms, width: w, height: h, sprite_pixels: u64::from(s.width * s.height) * 9, sprite_width: s.width, sprite_height: s.height, repeat, copy_ms, render_ms, render_to_copy_ratio: render_ms / copy_ms, background_only_ms: median(&mut bare) })
 }
