@@ -255,6 +255,8 @@ fn quality(a: &BenchArgs) -> Result<()> {
     }
     println!("frames                    {}", b.report.frames);
     println!("segmentation IoU          mean {:.4}  worst {:.4}", q.iou, q.iou_worst);
+    let fr = &q.framing;
+    println!("figure wholly in view     {} frames: IoU mean {:.4}  worst {:.4}, {} missed; at the frame's edge {} frames, {} skipped", fr.inside, fr.iou_inside, fr.iou_inside_worst, fr.missed_inside, fr.at_edge, fr.skipped_at_edge);
     println!("crossover precision       {:.3} ({} pairs joined, pose RMSE <= {} rad)", q.crossover_precision, q.pairs_found, spritegraph::tools::quality::POSE_RMSE_OK);
     println!("crossover recall          {:.3} ({} truly similar pairs)", q.crossover_recall, q.pairs_true);
     println!("sequential d error (px)   {:.3} vs true anchor motion, {:.3} vs true root motion", q.sequential_d_error_px, q.sequential_root_error_px);
@@ -267,11 +269,11 @@ fn quality(a: &BenchArgs) -> Result<()> {
 fn family(a: &BenchArgs, seeds: &[u64]) -> Result<()> {
     anyhow::ensure!(a.keep.is_none(), "--keep keeps one actor; it does not go with --seeds");
     if !a.json {
-        println!("{:>5} {:>6} {:>3} {:>5} {:>4} {:>4} {:>7} {:>7} {:>9} {:>7} {:>9} {:>9} {:>7} {:>7}", "seed", "scale", "bg", "noise", "blur", "mp4", "IoU", "worst", "precision", "recall", "xover/node", "shortlist", "nearby", "loosen");
+        println!("{:>5} {:>6} {:>3} {:>5} {:>4} {:>4} {:>7} {:>7} {:>7} {:>7} {:>6} {:>9} {:>7} {:>9} {:>9} {:>7} {:>7}", "seed", "scale", "bg", "noise", "blur", "mp4", "IoU", "worst", "in view", "worst", "edge", "precision", "recall", "xover/node", "shortlist", "nearby", "loosen");
     }
     let show = |s: &actor::SeedQuality| {
         if !a.json {
-            println!("{:>5} {:>6.2} {:>3} {:>5.1} {:>4.1} {:>4} {:>7.3} {:>7.3} {:>9.3} {:>7.3} {:>9.3} {:>9.3} {:>7.3} {:>7.3}", s.seed, s.scale, s.background, s.noise, s.blur, if s.compressed { "yes" } else { "no" }, s.iou, s.iou_worst, s.crossover_precision, s.crossover_recall, s.crossovers_per_node, s.shortlist_recall, s.shortlist_recall_nearby, s.loosened);
+            println!("{:>5} {:>6.2} {:>3} {:>5.1} {:>4.1} {:>4} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>6} {:>9.3} {:>7.3} {:>9.3} {:>9.3} {:>7.3} {:>7.3}", s.seed, s.scale, s.background, s.noise, s.blur, if s.compressed { "yes" } else { "no" }, s.iou, s.iou_worst, s.framing.iou_inside, s.framing.iou_inside_worst, format!("{}/{}", s.framing.skipped_at_edge, s.framing.at_edge), s.crossover_precision, s.crossover_recall, s.crossovers_per_node, s.shortlist_recall, s.shortlist_recall_nearby, s.loosened);
         }
     };
     let f = actor::family(seeds, a.frames, a.width, &base_options(a)?, &show)?;
@@ -279,7 +281,7 @@ fn family(a: &BenchArgs, seeds: &[u64]) -> Result<()> {
         return json(&f);
     }
     for (name, v) in [("mean", &f.mean), ("worst", &f.worst)] {
-        println!("{name:>5}: IoU {:.3}, precision {:.3}, recall {:.3}, crossovers per node {:.3}, shortlist recall {:.3} ({:.3} a few frames off)", v.iou, v.crossover_precision, v.crossover_recall, v.crossovers_per_node, v.shortlist_recall, v.shortlist_recall_nearby);
+        println!("{name:>5}: IoU {:.3} (figure in view {:.3}), precision {:.3}, recall {:.3}, crossovers per node {:.3}, shortlist recall {:.3} ({:.3} a few frames off)", v.iou, v.iou_inside, v.crossover_precision, v.crossover_recall, v.crossovers_per_node, v.shortlist_recall, v.shortlist_recall_nearby);
     }
     Ok(())
 }

@@ -31,6 +31,9 @@ pub struct Quality {
     pub iou: f64,
     /// Worst frame IoU.
     pub iou_worst: f64,
+    /// The frames whose whole figure is in view ([`Framing`]): IoU there, and what the skip rule
+    /// did elsewhere.
+    pub framing: Framing,
     /// Crossover precision.
     pub crossover_precision: f64,
     /// Crossover recall.
@@ -60,6 +63,58 @@ pub struct LandmarkCheck {
     pub crossover_recall: f64,
     /// Pairs joined.
     pub pairs_found: usize,
+}
+
+/// Segmentation split by whether the true figure is wholly in view. A figure within
+/// [`EDGE_MARGIN`] pixels of the frame's edge is leaving it (or entering), and the learned
+/// segmenter skips such frames on purpose (issue 9: a person leaving the frame is skipped and
+/// reported, never passed off as a fragment), so the all-frames IoU counts those skips as 0.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Framing {
+    /// Frames whose true figure is wholly in view.
+    pub inside: usize,
+    /// Mean IoU over them (a frame with no cut scores 0).
+    pub iou_inside: f64,
+    /// Worst of them.
+    pub iou_inside_worst: f64,
+    /// Of them, frames with no cut: figures missed.
+    pub missed_inside: usize,
+    /// Frames whose true figure touches the edge (or is out of view).
+    pub at_edge: usize,
+    /// Of them, frames with no cut (skipped as the rule asks).
+    pub skipped_at_edge: usize,
+}
+
+/// Pixels from the frame's edge within which a true figure counts as leaving the frame.
+pub const EDGE_MARGIN: usize = 2;
+
+/// [`Framing`] of cut masks against true `w × h` masks.
+#[must_use]
+pub fn framing(cut: &[Option<Vec<u8>>], truth: &[Vec<u8>], w: usize, h: usize) -> Framing {
+    let scores = frame_iou(cut, truth);
+    let mut f = Framing { iou_inside_worst: 1.0, ..Framing::default() };
+    let mut sum = 0.0;
+    for ((c, t), s) in cut.iter().zip(truth).zip(scores) {
+        let any = t.iter().any(|&v| v > 127);
+        let at_edge = !any || t.iter().enumerate().any(|(i, &v)| {
+            let (x, y) = (i % w.max(1), i / w.max(1));
+            v > 127 && (x < EDGE_MARGIN || y < EDGE_MARGIN || x + EDGE_MARGIN >= w || y + EDGE_MARGIN >= h)
+        });
+        if at_edge {
+            f.at_edge += 1;
+            f.skipped_at_edge += usize::from(c.is_none());
+        } else {
+            f.inside += 1;
+            f.missed_inside += usize::from(c.is_none());
+            sum += s;
+            f.iou_inside_worst = f.iou_inside_worst.min(s);
+        }
+    }
+    f.iou_inside = sum / f.inside.max(1) as f64;
+    if f.inside == 0 {
+        f.iou_inside_worst = 0.0;
+    }
+    f
 }
 
 /// Mean and worst IoU of cut masks against true masks (a frame with no cut scores 0).
@@ -299,4 +354,28 @@ pub fn point_quality(truth: &Truth, parts: &[Vec<u8>], cut_frames: &[u32], cut_p
     }
     let pps = if graph.points.is_empty() { 0.0 } else { graph.points.iter().map(Vec::len).sum::<usize>() as f64 / graph.points.len() as f64 };
     PointQuality { median_track_error_px: median, crossover_same_part: if total == 0 { 0.0 } else { same as f64 / total as f64 }, points_per_sprite: pps, track_samples: errors.len(), crossover_samples: total }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 10×8 mask with the box `x0..x1 × y0..y1` set.
+    fn mask(x0: usize, x1: usize, y0: usize, y1: usize) -> Vec<u8> {
+        (0..80).map(|i| if (x0..x1).contains(&(i % 10)) && (y0..y1).contains(&(i / 10)) { 255 } else { 0 }).collect()
+    }
+
+    #[test]
+    fn framing_counts_skips_at_the_edge_apart_from_misses_in_view() {
+        let inside = mask(3, 6, 2, 6);
+        let edge = mask(0, 4, 2, 6);
+        let truth = vec![inside.clone(), inside.clone(), edge.clone(), edge, vec![0; 80]];
+        // Cut well, missed in view, skipped at the edge, cut at the edge, nothing to cut.
+        let cut = vec![Some(inside.clone()), None, None, Some(mask(0, 4, 2, 6)), None];
+        let f = framing(&cut, &truth, 10, 8);
+        assert_eq!((f.inside, f.missed_inside, f.at_edge, f.skipped_at_edge), (2, 1, 3, 2));
+        assert!((f.iou_inside - 0.5).abs() < 1e-12 && f.iou_inside_worst == 0.0, "{f:?}");
+        // The all-frames mean counts every skip as 0.
+        assert!((segmentation_iou(&cut, &truth).0 - 0.4).abs() < 1e-12);
+    }
 }

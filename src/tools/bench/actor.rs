@@ -75,6 +75,7 @@ pub const LANDMARK_SETTINGS: [f64; 3] = [0.05, 0.08, 0.12];
 pub fn quality(b: &BuiltActor) -> Result<Quality> {
     let masks = grey_images(b, "masks", "mask")?;
     let (iou, iou_worst) = quality::segmentation_iou(&b.report.masks, &masks);
+    let framing = quality::framing(&b.report.masks, &masks, b.width as usize, masks.first().map_or(0, |m| m.len() / (b.width as usize).max(1)));
     let frame_of: Vec<u32> = b.report.cuts.iter().map(|c| c.frame).collect();
     let (crossover_precision, crossover_recall, pairs_true) = quality::crossover_scores(&b.report.assemble.pairs, &frame_of, &b.truth, b.opts.matching.min_gap);
     let (sequential_d_error_px, sequential_root_error_px) = quality::sequential_errors(&b.graph, &b.truth);
@@ -92,7 +93,7 @@ pub fn quality(b: &BuiltActor) -> Result<Quality> {
     } else {
         Vec::new()
     };
-    Ok(Quality { iou, iou_worst, crossover_precision, crossover_recall, pairs_found: b.report.assemble.pairs.len(), pairs_true, sequential_d_error_px, sequential_root_error_px, landmark_check })
+    Ok(Quality { iou, iou_worst, framing, crossover_precision, crossover_recall, pairs_found: b.report.assemble.pairs.len(), pairs_true, sequential_d_error_px, sequential_root_error_px, landmark_check })
 }
 
 /// Feature points: tracking error against the truth, crossover correspondences on the same part.
@@ -190,6 +191,8 @@ pub struct SeedQuality {
     pub iou: f64,
     /// Worst frame's IoU.
     pub iou_worst: f64,
+    /// IoU where the whole figure is in view, and the frames skipped at the edge.
+    pub framing: quality::Framing,
     /// Crossover precision.
     pub crossover_precision: f64,
     /// Crossover recall (one representative per truly similar stretch).
@@ -213,6 +216,8 @@ pub struct SeedQuality {
 pub struct FamilySummary {
     /// Segmentation IoU.
     pub iou: f64,
+    /// Segmentation IoU where the whole figure is in view.
+    pub iou_inside: f64,
     /// Crossover precision.
     pub crossover_precision: f64,
     /// Crossover recall.
@@ -258,6 +263,7 @@ pub fn family(seeds: &[u64], frames: u32, width: u32, base: &BuildOptions, done:
             compressed: st.compressed,
             iou: q.iou,
             iou_worst: q.iou_worst,
+            framing: q.framing.clone(),
             crossover_precision: q.crossover_precision,
             crossover_recall: q.crossover_recall,
             crossovers_per_node: crossovers as f64 / b.graph.nodes.len().max(1) as f64,
@@ -271,10 +277,11 @@ pub fn family(seeds: &[u64], frames: u32, width: u32, base: &BuildOptions, done:
     }
     let n = out.len().max(1) as f64;
     let fold = |f: &dyn Fn(&SeedQuality) -> f64| (out.iter().map(f).sum::<f64>() / n, out.iter().map(f).fold(f64::INFINITY, f64::min));
+    let inside = fold(&|s| s.framing.iou_inside);
     let (iou, crossover_precision, crossover_recall, crossovers_per_node, shortlist_recall, nearby) = (fold(&|s| s.iou), fold(&|s| s.crossover_precision), fold(&|s| s.crossover_recall), fold(&|s| s.crossovers_per_node), fold(&|s| s.shortlist_recall), fold(&|s| s.shortlist_recall_nearby));
     Ok(FamilyQuality {
-        mean: FamilySummary { iou: iou.0, crossover_precision: crossover_precision.0, crossover_recall: crossover_recall.0, crossovers_per_node: crossovers_per_node.0, shortlist_recall: shortlist_recall.0, shortlist_recall_nearby: nearby.0 },
-        worst: FamilySummary { iou: iou.1, crossover_precision: crossover_precision.1, crossover_recall: crossover_recall.1, crossovers_per_node: crossovers_per_node.1, shortlist_recall: shortlist_recall.1, shortlist_recall_nearby: nearby.1 },
+        mean: FamilySummary { iou_inside: inside.0, iou: iou.0, crossover_precision: crossover_precision.0, crossover_recall: crossover_recall.0, crossovers_per_node: crossovers_per_node.0, shortlist_recall: shortlist_recall.0, shortlist_recall_nearby: nearby.0 },
+        worst: FamilySummary { iou_inside: inside.1, iou: iou.1, crossover_precision: crossover_precision.1, crossover_recall: crossover_recall.1, crossovers_per_node: crossovers_per_node.1, shortlist_recall: shortlist_recall.1, shortlist_recall_nearby: nearby.1 },
         seeds: out,
     })
 }
