@@ -663,3 +663,91 @@ fn in_between_sprites_join_close_pairs_and_lie_between_them() {
     let out = cli().arg("build").arg(d.join("frames/frame_%04d.png")).arg("-o").arg(d.join("x.sgraph")).args(["--inbetween-band", "0.5"]).output().unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("--inbetween-band"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn a_burned_in_counter_beside_the_actor_is_left_out_of_the_classic_sprites() {
+    // The standard actor's first 90 frames with a caption burned in at a fixed place just right
+    // of where he is at frame 45, shown from frame 20 to 69: a "10" in his shirt's colour with a
+    // dark outline, as UCF101's g24 counter is drawn in white beside the boy's white shirt. The
+    // classic segmenter cuts it out with him, joined as a fragment near his box and kept by
+    // GrabCut for its colour; dropped as pinned to the screen, it leaves his sprites, and the rest
+    // of the cut is what it was.
+    let dir = synthesised(90);
+    let d = dir.path();
+    let truth = image::open(d.join("masks/mask_0045.png")).unwrap().to_luma8();
+    let (w, h) = (truth.width(), truth.height());
+    let xs: Vec<u32> = truth.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.0).collect();
+    let ys: Vec<u32> = truth.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.1).collect();
+    let (right, top, bottom) = (*xs.iter().max().unwrap(), *ys.iter().min().unwrap(), *ys.iter().max().unwrap());
+    let caption = [right + 6, top + (bottom - top) / 3, 22, 24];
+    // The shirt: the figure's pixel a third of the way down its middle column.
+    let frame45 = image::open(d.join("frames/frame_0045.png")).unwrap().to_rgb8();
+    let mid = (xs.iter().min().unwrap() + right) / 2;
+    let shirt = *frame45.get_pixel(mid, top + (bottom - top) / 3);
+    assert!(caption[0] + caption[2] < w && caption[1] + caption[3] < h);
+    // Strokes 4 px wide: a "1" and a "0", inside a dark 2 px outline.
+    let stroke = |x: u32, y: u32| {
+        let (u, v) = (x - caption[0], y - caption[1]);
+        let one = (2..6).contains(&u) && (2..22).contains(&v);
+        let zero = (10..20).contains(&u) && (2..22).contains(&v) && !((14..16).contains(&u) && (6..18).contains(&v));
+        one || zero
+    };
+    let inside = |x: u32, y: u32| x >= caption[0] && y >= caption[1] && x < caption[0] + caption[2] && y < caption[1] + caption[3];
+    let stamped = d.join("stamped");
+    std::fs::create_dir_all(&stamped).unwrap();
+    for t in 0..90 {
+        let mut img = image::open(d.join(format!("frames/frame_{t:04}.png"))).unwrap().to_rgb8();
+        if (20..70).contains(&t) {
+            for y in caption[1]..caption[1] + caption[3] {
+                for x in caption[0]..caption[0] + caption[2] {
+                    let near = (x.saturating_sub(2)..=x + 2).any(|a| (y.saturating_sub(2)..=y + 2).any(|b| inside(a, b) && stroke(a, b)));
+                    if stroke(x, y) {
+                        img.put_pixel(x, y, shirt);
+                    } else if near {
+                        img.put_pixel(x, y, image::Rgb([20, 20, 20]));
+                    }
+                }
+            }
+        }
+        img.save(stamped.join(format!("frame_{t:04}.png"))).unwrap();
+    }
+    let frames = stamped.join("frame_%04d.png");
+    // Per frame, the share of the caption's strokes in the matte.
+    let run = |name: &str, extra: &[&str]| {
+        let out = cli().arg("build").arg(&frames).arg("-o").arg(d.join(format!("{name}.sgraph"))).args(["-q", "--no-mirrors", "--segmenter", "classic", "--write-mattes"]).arg(d.join(name)).args(extra).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        (20..70).map(|t| {
+            let m = image::open(d.join(name).join(format!("matte_{t:05}.png"))).unwrap().to_luma8();
+            let (mut hit, mut all) = (0usize, 0usize);
+            for y in caption[1]..caption[1] + caption[3] {
+                for x in caption[0]..caption[0] + caption[2] {
+                    if stroke(x, y) {
+                        all += 1;
+                        hit += usize::from(m.get_pixel(x, y)[0] >= 128);
+                    }
+                }
+            }
+            hit as f64 / all as f64
+        }).collect::<Vec<f64>>()
+    };
+    let kept = run("kept", &["--keep-overlays"]);
+    let dropped = run("dropped", &[]);
+    let (iou_kept, iou_dropped) = (mattes_iou(&d.join("kept"), d, 0, 90), mattes_iou(&d.join("dropped"), d, 0, 90));
+    // The frames where, kept, most of the caption joins the figure, and the actor does not pass
+    // under it (burned in over him, it is in his pixels whatever is cut): no true figure pixel
+    // on a stroke or next to one.
+    let clear = |t: usize| {
+        let m = image::open(d.join(format!("masks/mask_{t:04}.png"))).unwrap().to_luma8();
+        !m.enumerate_pixels().any(|(x, y, p)| p[0] > 127 && (x.saturating_sub(1)..=x + 1).any(|a| (y.saturating_sub(1)..=y + 1).any(|b| inside(a, b) && stroke(a, b))))
+    };
+    let joined: Vec<usize> = (0..kept.len()).filter(|&k| kept[k] > 0.5 && clear(20 + k)).collect();
+    let left = joined.iter().map(|&k| dropped[k]).sum::<f64>() / joined.len().max(1) as f64;
+    eprintln!("caption joins the figure, clear of him, in {} of frames 20-69 kept (share {:.3}); dropped, {left:.3} of it stays there; IoU {iou_kept:?} -> {iou_dropped:?}", joined.len(), joined.iter().map(|&k| kept[k]).sum::<f64>() / joined.len().max(1) as f64);
+    assert!(joined.len() >= 3, "the test's caption must join the figure without the rejection: {kept:?}");
+    assert!(left < 0.1, "the caption stays in the sprites: {dropped:?}");
+    // Where he passes under it, what lies within 3 px of him stays (a stub): still under half.
+    let touching: Vec<usize> = (0..kept.len()).filter(|&k| kept[k] > 0.5).collect();
+    let mean = |v: &[f64]| touching.iter().map(|&k| v[k]).sum::<f64>() / touching.len().max(1) as f64;
+    assert!(mean(&dropped) < 0.5 * mean(&kept), "{:.3} of the caption stays where it joined, against {:.3}", mean(&dropped), mean(&kept));
+    assert!(iou_dropped.0 >= iou_kept.0 - 0.005, "the figure's cut is no worse: {iou_kept:?} -> {iou_dropped:?}");
+}

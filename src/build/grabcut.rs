@@ -47,12 +47,22 @@ impl Prior {
 /// # Errors
 /// [`BuildError::Segment`] if OpenCV fails.
 pub fn refine(frame: &[u8], width: usize, mask: &[u8], region: [usize; 4], iterations: i32) -> Result<Vec<u8>, BuildError> {
+    refine_excluding(frame, width, mask, None, region, iterations)
+}
+
+/// [`refine`] with the pixels where `exclude` (full frame, when given) is not 0 as sure
+/// background: what is known not to be the figure (a burned-in overlay, [`super::overlay`]).
+///
+/// # Errors
+/// [`BuildError::Segment`] if OpenCV fails.
+pub fn refine_excluding(frame: &[u8], width: usize, mask: &[u8], exclude: Option<&[u8]>, region: [usize; 4], iterations: i32) -> Result<Vec<u8>, BuildError> {
     let [rx, ry, rw, rh] = region;
     let mut init = Vec::with_capacity(rw * rh);
     for y in ry..ry + rh {
         for x in rx..rx + rw {
             let border = x == rx || y == ry || x == rx + rw - 1 || y == ry + rh - 1;
-            init.push(if border { Prior::Background } else if mask[y * width + x] != 0 { Prior::ProbableForeground } else { Prior::ProbableBackground });
+            let excluded = exclude.is_some_and(|e| e[y * width + x] != 0);
+            init.push(if border || excluded { Prior::Background } else if mask[y * width + x] != 0 { Prior::ProbableForeground } else { Prior::ProbableBackground });
         }
     }
     refine_with_prior(frame, width, &init, region, iterations)

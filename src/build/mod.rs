@@ -33,6 +33,7 @@ pub mod grabcut;
 pub mod inbetween;
 pub mod key_mattes;
 pub mod learned;
+pub mod overlay;
 pub mod person;
 pub mod pipeline;
 pub mod segment;

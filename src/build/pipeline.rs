@@ -132,6 +132,9 @@ pub struct BuildOptions {
     pub background_samples: usize,
     /// How the classic segmenter makes its background from the samples (without a plate).
     pub classic_background: ClassicBackground,
+    /// The classic segmenter drops burned-in overlays (a counter, a caption) that differ from the
+    /// background: components pinned to the screen by static edges ([`super::overlay`]).
+    pub reject_overlays: bool,
     /// A clean plate (the scene without the person, an RGB image of the frames' size after the
     /// region of interest and downscale) to use as the classic segmenter's background instead of
     /// the clip median, which absorbs a person who stays put.
@@ -179,7 +182,7 @@ pub struct BuildOptions {
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: true, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
     }
 }
 
@@ -223,6 +226,9 @@ pub struct BuildReport {
     pub frame_points: points::FramePoints,
     /// The learned segmenter's fall-backs (`None` with another segmenter).
     pub learned: Option<person::TrackCounts>,
+    /// Components the classic segmenter dropped as burned-in overlays ([`super::overlay`]), over
+    /// all frames.
+    pub overlays_dropped: usize,
 }
 
 fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
@@ -329,7 +335,7 @@ const LIGHT_EVERY: usize = 8;
 /// The classic segmenter: clip-median background (or a clean plate), difference mask, the figure tracked by its
 /// box, GrabCut, soft edge. Also returns the background's lαβ statistics (the light the clip was
 /// filmed in).
-fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Option<crate::core::harmonise::Stats>), BuildError> {
+fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar, overlays: &mut usize) -> Result<(Vec<Option<FrameMask>>, Option<crate::core::harmonise::Stats>), BuildError> {
     let (w, h) = (frames.width as usize, frames.height as usize);
     let bg = match &opts.plate {
         Some(p) => read_plate(p, w, h)?,
@@ -358,13 +364,27 @@ fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
     // Tracking is sequential (each frame starts from the last box); it is cheap.
     let mut prev = opts.seed_box;
     let mut coarse = Vec::with_capacity(frames.rgb.len());
+    let mut pinned = opts.reject_overlays.then(|| super::overlay::StaticEdges::new(&frames.rgb, w, h));
     for f in &frames.rgb {
         let diff = segment::difference_mask(f, &bg, opts.threshold);
-        let fig = segment::main_figure(&diff, w, h, opts.min_area, prev);
+        let near = pinned.as_mut().and_then(super::overlay::StaticEdges::next_near);
+        let mut fig = segment::main_figure(&diff, w, h, opts.min_area, prev);
+        // The figure without the overlays cut out beside it (the figure itself always stays).
+        if let (Some((m, _)), Some(near)) = (&fig, &near) {
+            let (kept, b, dropped) = super::overlay::strip(m, near, w, h, (opts.min_area / 20).max(1));
+            *overlays += dropped;
+            fig = Some((kept, b));
+        }
         if let Some((_, b)) = &fig {
             prev = Some(*b);
         }
-        coarse.push(fig);
+        // Static edges away from the figure (the scene's, an overlay's) are sure background for
+        // GrabCut, which would otherwise take a white caption beside a white shirt for the figure.
+        let exclude = match (&fig, near) {
+            (Some((m, _)), Some(near)) => Some(super::overlay::away_from(&near, m, w, h)),
+            _ => None,
+        };
+        coarse.push(fig.map(|f| (f, exclude)));
     }
     // Refinement is per frame and parallel.
     coarse
@@ -373,7 +393,7 @@ fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
         .map(|(fig, f)| {
             let out = match fig {
                 None => None,
-                Some((mask, b)) => {
+                Some(((mask, b), removed)) => {
                     let margin = 12;
                     let rx = b[0].saturating_sub(margin);
                     let ry = b[1].saturating_sub(margin);
@@ -386,7 +406,7 @@ fn classic_frames(frames: &video::Frames, opts: &BuildOptions, pb: &ProgressBar)
                         for y in 0..rh {
                             full[(ry + y) * w + rx..(ry + y) * w + rx + rw].copy_from_slice(&crop[y * rw..(y + 1) * rw]);
                         }
-                        crop = grabcut::refine(f, w, &full, [rx, ry, rw, rh], opts.grabcut_iterations)?;
+                        crop = grabcut::refine_excluding(f, w, &full, removed.as_deref(), [rx, ry, rw, rh], opts.grabcut_iterations)?;
                     }
                     matte_in_region(&crop, [rx, ry, rw, rh], w, h, opts.min_area / 4)
                 }
@@ -564,6 +584,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     // (mattes, or no background model) those of every LIGHT_EVERY-th frame outside its matte.
     let mut light = backdrop.as_ref().and_then(backdrop::Backdrop::light);
     let mut outside = crate::core::harmonise::Accumulator::default();
+    let mut overlays_dropped = 0usize;
     loop {
         let t = Instant::now();
         let chunk = if classic {
@@ -602,7 +623,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
             }
             (None, None) => {
                 let all = video::Frames { rgb: chunk, width: fw, height: fh, fps: reader.fps };
-                let (m, bg_light) = classic_frames(&all, opts, &pb)?;
+                let (m, bg_light) = classic_frames(&all, opts, &pb, &mut overlays_dropped)?;
                 light = light.or(bg_light);
                 (all.rgb, m, Vec::new())
             }
@@ -681,6 +702,6 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     crate::core::format::write_file(&graph, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens };
+    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };
     Ok((graph, report))
 }

@@ -269,11 +269,11 @@ fn quality(a: &BenchArgs) -> Result<()> {
 fn family(a: &BenchArgs, seeds: &[u64]) -> Result<()> {
     anyhow::ensure!(a.keep.is_none(), "--keep keeps one actor; it does not go with --seeds");
     if !a.json {
-        println!("{:>5} {:>6} {:>3} {:>5} {:>4} {:>4} {:>7} {:>7} {:>7} {:>7} {:>6} {:>9} {:>7} {:>9} {:>9} {:>7} {:>7}", "seed", "scale", "bg", "noise", "blur", "mp4", "IoU", "worst", "in view", "worst", "edge", "precision", "recall", "xover/node", "shortlist", "nearby", "loosen");
+        println!("{:>5} {:>6} {:>3} {:>5} {:>4} {:>4} {:>7} {:>7} {:>7} {:>7} {:>6} {:>6} {:>9} {:>7} {:>9} {:>9} {:>7} {:>7}", "seed", "scale", "bg", "noise", "blur", "mp4", "IoU", "worst", "in view", "worst", "missed", "edge", "precision", "recall", "xover/node", "shortlist", "nearby", "loosen");
     }
     let show = |s: &actor::SeedQuality| {
         if !a.json {
-            println!("{:>5} {:>6.2} {:>3} {:>5.1} {:>4.1} {:>4} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>6} {:>9.3} {:>7.3} {:>9.3} {:>9.3} {:>7.3} {:>7.3}", s.seed, s.scale, s.background, s.noise, s.blur, if s.compressed { "yes" } else { "no" }, s.iou, s.iou_worst, s.framing.iou_inside, s.framing.iou_inside_worst, format!("{}/{}", s.framing.skipped_at_edge, s.framing.at_edge), s.crossover_precision, s.crossover_recall, s.crossovers_per_node, s.shortlist_recall, s.shortlist_recall_nearby, s.loosened);
+            println!("{:>5} {:>6.2} {:>3} {:>5.1} {:>4.1} {:>4} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>6} {:>6} {:>9.3} {:>7.3} {:>9.3} {:>9.3} {:>7.3} {:>7.3}", s.seed, s.scale, s.background, s.noise, s.blur, if s.compressed { "yes" } else { "no" }, s.iou, s.iou_worst, s.framing.iou_inside, s.framing.iou_inside_worst, s.framing.missed_inside, format!("{}/{}", s.framing.skipped_at_edge, s.framing.at_edge), s.crossover_precision, s.crossover_recall, s.crossovers_per_node, s.shortlist_recall, s.shortlist_recall_nearby, s.loosened);
         }
     };
     let f = actor::family(seeds, a.frames, a.width, &base_options(a)?, &show)?;
