@@ -29,6 +29,10 @@ pub struct ClipSegment {
     pub peak_memory_mib: Option<f64>,
     /// Share of frames with a figure whose box height is within 25 % of the clip's median height.
     pub box_height_stability: f64,
+    /// The same for the box's diagonal, which a figure that turns over (a cartwheel, a roll)
+    /// keeps where its height does not: upright with arms up, on its hands mid-wheel and in a
+    /// star on the diagonal, a body spans about its own length.
+    pub box_diagonal_stability: f64,
     /// Mean IoU against the true masks (synthetic actor only).
     pub mean_iou: Option<f64>,
     /// Worst frame's IoU against the true masks (synthetic actor only).
@@ -48,13 +52,19 @@ pub struct SegmentBench {
 /// Share of `heights` within 25 % of their median (1 when empty).
 #[must_use]
 pub fn box_height_stability(heights: &[u32]) -> f64 {
-    if heights.is_empty() {
+    stability(&heights.iter().map(|&h| f64::from(h)).collect::<Vec<_>>())
+}
+
+/// Share of `values` within 25 % of their median (1 when empty).
+#[must_use]
+pub fn stability(values: &[f64]) -> f64 {
+    if values.is_empty() {
         return 1.0;
     }
-    let mut sorted = heights.to_vec();
-    sorted.sort_unstable();
-    let median = f64::from(sorted[sorted.len() / 2]);
-    heights.iter().filter(|&&h| (f64::from(h) - median).abs() <= 0.25 * median).count() as f64 / heights.len() as f64
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    values.iter().filter(|&&v| (v - median).abs() <= 0.25 * median).count() as f64 / values.len() as f64
 }
 
 /// Builds `input` with `segmenter` into a temporary file and reports the segmentation figures.
@@ -98,6 +108,7 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
         build_ms_per_frame: wall * 1000.0 / n,
         peak_memory_mib: if reset { peak_memory_mib() } else { None },
         box_height_stability: box_height_stability(&heights),
+        box_diagonal_stability: stability(&report.cuts.iter().map(|c| f64::from(c.bbox.w).hypot(f64::from(c.bbox.h))).collect::<Vec<_>>()),
         mean_iou: None,
         worst_iou: None,
         frames_below_085: Vec::new(),
@@ -135,7 +146,7 @@ pub fn run(clips: &[PathBuf], synthetic_frames: u32, synthetic_width: u32, segme
 
 #[cfg(test)]
 mod tests {
-    use super::box_height_stability;
+    use super::{box_height_stability, stability};
 
     #[test]
     fn stability_counts_boxes_near_the_median_height() {
@@ -143,5 +154,9 @@ mod tests {
         assert_eq!(box_height_stability(&[100, 100, 110, 90]), 1.0);
         // 30 and 200 are more than 25 % off the median 100.
         assert_eq!(box_height_stability(&[100, 100, 30, 200]), 0.5);
+        // A body turning over: tall, wide, diagonal; its diagonal stays.
+        let boxes = [(40.0f64, 200.0f64), (200.0, 60.0), (150.0, 120.0), (45.0, 195.0)];
+        assert_eq!(stability(&boxes.iter().map(|b| b.1).collect::<Vec<_>>()), 0.5);
+        assert_eq!(stability(&boxes.iter().map(|b| b.0.hypot(b.1)).collect::<Vec<_>>()), 1.0);
     }
 }
