@@ -1209,10 +1209,15 @@ mod tests {
     }
 
     fn frame(w: usize, h: usize, m: &Similarity) -> Gray {
+        frame_by(w, h, |p| m.apply(p))
+    }
+
+    /// The texture seen through `map` (frame pixel → scene).
+    fn frame_by(w: usize, h: usize, map: impl Fn([f64; 2]) -> [f64; 2]) -> Gray {
         let mut d = Vec::with_capacity(w * h);
         for y in 0..h {
             for x in 0..w {
-                let p = m.apply([x as f64, y as f64]);
+                let p = map([x as f64, y as f64]);
                 d.push(texture(p[0], p[1]));
             }
         }
@@ -1329,16 +1334,7 @@ mod tests {
     fn recovers_a_homography_between_two_frames() {
         let (w, h) = (200, 150);
         let truth = perspective();
-        let frame_h = |m: &Homography| {
-            let mut d = Vec::with_capacity(w * h);
-            for y in 0..h {
-                for x in 0..w {
-                    let p = m.apply([x as f64, y as f64]);
-                    d.push(texture(p[0], p[1]));
-                }
-            }
-            Gray::new(w, h, d).unwrap()
-        };
+        let frame_h = |m: &Homography| frame_by(w, h, |p| m.apply(p));
         let prev = Pyramid::new(frame_h(&Homography::IDENTITY), 4);
         let next = Pyramid::new(frame_h(&truth), 4);
         let fit = estimate_pair(&prev, &next, &Options { model: Model::Homography, ..Options::default() }).unwrap();

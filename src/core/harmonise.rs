@@ -271,18 +271,26 @@ pub fn background_pixels(s: &PlacedSprite<'_>, g: &Geometry) -> PixelRect {
 /// `rect`'s size. `None` when no sampled pixel has alpha.
 #[must_use]
 pub fn background_stats(bg: &ImageRef<'_>, rect: PixelRect, premultiplied: bool, mode: ColourMode) -> Option<Stats> {
-    let l = *bg.layout();
-    if l.channels == Channels::Alpha || rect.is_empty() {
-        return None;
-    }
     let k = step(f64::from(rect.x2 - rect.x1) * f64::from(rect.y2 - rect.y1)) as i32;
-    let r = rect.intersect(&PixelRect { x1: l.x1, y1: l.y1, x2: l.x2(), y2: l.y2() });
-    if r.is_empty() {
-        return None;
-    }
-    let first = |a: i32| a + (k - a.rem_euclid(k)) % k;
     let mut m = Moments::default();
     let mut hist = Brightest::default();
+    sample_grid(bg, rect, k, premultiplied, mode, |lin, a| {
+        m.add(rgb_to_lab(lin), a);
+        hist.add(lin, a);
+    });
+    m.stats().map(|s| Stats { bright: hist.level(), ..s })
+}
+
+/// Calls `f` with the straight linear colour and the alpha (at most 1) of each pixel of `rect`
+/// whose coordinates are both multiples of `k` and whose alpha is above 0.
+fn sample_grid(bg: &ImageRef<'_>, rect: PixelRect, k: i32, premultiplied: bool, mode: ColourMode, mut f: impl FnMut([f32; 3], f32)) {
+    let l = *bg.layout();
+    if l.channels == Channels::Alpha || rect.is_empty() {
+        return;
+    }
+    let r = rect.intersect(&PixelRect { x1: l.x1, y1: l.y1, x2: l.x2(), y2: l.y2() });
+    let k = k.max(1);
+    let first = |a: i32| a + (k - a.rem_euclid(k)) % k;
     let mut px = [[0.0f32; 4]];
     for y in (first(r.y1)..r.y2).step_by(k as usize) {
         let Some(row) = bg.row(y) else { continue };
@@ -290,15 +298,11 @@ pub fn background_stats(bg: &ImageRef<'_>, rect: PixelRect, premultiplied: bool,
             let i = (x - l.x1) as usize;
             decode_row(row, &l, i, i + 1, premultiplied, &mut px);
             let a = px[0][3];
-            if a <= 0.0 {
-                continue;
+            if a > 0.0 {
+                f([0, 1, 2].map(|c| to_linear(px[0][c] / a, mode)), a.min(1.0));
             }
-            let lin = [0, 1, 2].map(|c| to_linear(px[0][c] / a, mode));
-            m.add(rgb_to_lab(lin), a.min(1.0));
-            hist.add(lin, a.min(1.0));
         }
     }
-    m.stats().map(|s| Stats { bright: hist.level(), ..s })
 }
 
 /// The lαβ statistics of a whole opaque RGB8 image of sRGB codes (rows in any order), e.g. the
@@ -372,26 +376,9 @@ pub fn edge_illuminant(bg: &ImageRef<'_>, rect: PixelRect, premultiplied: bool, 
 /// [`edge_illuminant`], alpha-weighted; `None` when no sampled pixel has alpha.
 #[must_use]
 pub fn white_patch(bg: &ImageRef<'_>, rect: PixelRect, premultiplied: bool, mode: ColourMode) -> Option<f32> {
-    let l = *bg.layout();
-    if l.channels == Channels::Alpha || rect.is_empty() {
-        return None;
-    }
-    let r = rect.intersect(&PixelRect { x1: l.x1, y1: l.y1, x2: l.x2(), y2: l.y2() });
     let k = (((f64::from(rect.x2 - rect.x1) * f64::from(rect.y2 - rect.y1)) / EDGE_SAMPLES).sqrt().ceil() as i32).max(1);
-    let first = |a: i32| a + (k - a.rem_euclid(k)) % k;
     let mut hist = Brightest::default();
-    let mut px = [[0.0f32; 4]];
-    for y in (first(r.y1)..r.y2).step_by(k as usize) {
-        let Some(row) = bg.row(y) else { continue };
-        for x in (first(r.x1)..r.x2).step_by(k as usize) {
-            let i = (x - l.x1) as usize;
-            decode_row(row, &l, i, i + 1, premultiplied, &mut px);
-            let a = px[0][3];
-            if a > 0.0 {
-                hist.add([0, 1, 2].map(|c| to_linear(px[0][c] / a, mode)), a.min(1.0));
-            }
-        }
-    }
+    sample_grid(bg, rect, k, premultiplied, mode, |lin, a| hist.add(lin, a));
     hist.level()
 }
 
