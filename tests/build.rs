@@ -670,8 +670,8 @@ fn a_burned_in_counter_beside_the_actor_is_left_out_of_the_classic_sprites() {
     // of where he is at frame 45, shown from frame 20 to 69: a "10" in his shirt's colour with a
     // dark outline, as UCF101's g24 counter is drawn in white beside the boy's white shirt. The
     // classic segmenter cuts it out with him, joined as a fragment near his box and kept by
-    // GrabCut for its colour; dropped as pinned to the screen, it leaves his sprites, and the rest
-    // of the cut is what it was.
+    // GrabCut for its colour; with --reject-overlays it is dropped as pinned to the screen and
+    // leaves his sprites, and the rest of the cut is what it was.
     let dir = synthesised(90);
     let d = dir.path();
     let truth = image::open(d.join("masks/mask_0045.png")).unwrap().to_luma8();
@@ -730,8 +730,8 @@ fn a_burned_in_counter_beside_the_actor_is_left_out_of_the_classic_sprites() {
             hit as f64 / all as f64
         }).collect::<Vec<f64>>()
     };
-    let kept = run("kept", &["--keep-overlays"]);
-    let dropped = run("dropped", &[]);
+    let kept = run("kept", &[]);
+    let dropped = run("dropped", &["--reject-overlays"]);
     let (iou_kept, iou_dropped) = (mattes_iou(&d.join("kept"), d, 0, 90), mattes_iou(&d.join("dropped"), d, 0, 90));
     // The frames where, kept, most of the caption joins the figure, and the actor does not pass
     // under it (burned in over him, it is in his pixels whatever is cut): no true figure pixel

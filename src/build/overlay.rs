@@ -89,7 +89,8 @@ impl StaticEdges {
 
 /// The figure `mask` chosen by [`segment::main_figure`] without the overlays beside it: its pixels
 /// in `near` away from its core go ([`unpinned`]), then every component but the largest that is
-/// pinned to the screen ([`without_overlays`]). The largest stays whatever it is, so no frame
+/// pinned to the screen ([`without_overlays`]) and thin (nothing of it survives an erosion by
+/// [`STROKE`]: a limb held still is thicker than a caption's strokes). The largest stays whatever it is, so no frame
 /// loses its figure; a mask that would lose more than [`MOST_STRIPPED`] of its pixels is itself
 /// mostly still edges (a person standing still, half absorbed by the background) and is returned
 /// whole. Also returns the new box (x, y, w, h) and the components dropped.
@@ -103,11 +104,16 @@ pub fn strip(mask: &[u8], near: &[u8], w: usize, h: usize, min_area: usize) -> (
     };
     let mut total = vec![0usize; comps.len() + 1];
     let mut pinned = vec![0usize; comps.len() + 1];
-    for (&l, &n) in labels.iter().zip(near) {
+    let mut thick = vec![false; comps.len() + 1];
+    // What survives an erosion by STROKE: a limb does, a caption's strokes do not.
+    let inverse: Vec<u8> = u.iter().map(|&v| if v == 0 { 255 } else { 0 }).collect();
+    let eroded = segment::dilate(&inverse, w, h, stroke(h));
+    for ((&l, &n), &e) in labels.iter().zip(near).zip(&eroded) {
         total[l as usize] += 1;
         pinned[l as usize] += usize::from(n != 0);
+        thick[l as usize] |= e == 0;
     }
-    let drop: Vec<bool> = (0..=comps.len()).map(|l| l > 0 && l as u32 != largest && total[l] >= min_area && pinned[l] as f64 >= STATIC_SHARE * total[l] as f64).collect();
+    let drop: Vec<bool> = (0..=comps.len()).map(|l| l > 0 && l as u32 != largest && !thick[l] && total[l] >= min_area && pinned[l] as f64 >= STATIC_SHARE * total[l] as f64).collect();
     let out: Vec<u8> = u.iter().zip(&labels).map(|(&m, &l)| if drop[l as usize] { 0 } else { m }).collect();
     let dropped = drop.iter().filter(|d| **d).count();
     let (before, after) = (mask.iter().filter(|v| **v != 0).count(), out.iter().filter(|v| **v != 0).count());
@@ -157,6 +163,15 @@ pub fn unpinned(mask: &[u8], near: &[u8], w: usize, h: usize) -> Vec<u8> {
     let core: Vec<u8> = mask.iter().zip(near).map(|(&m, &n)| if n != 0 { 0 } else { m }).collect();
     let reach = segment::dilate(&core, w, h, rim(h));
     mask.iter().zip(near).zip(&reach).map(|((&m, &n), &r)| if n != 0 && r == 0 { 0 } else { m }).collect()
+}
+
+/// Half the widest stroke an overlay is drawn with, per 240 rows of the frame: a component with
+/// a pixel farther than this inside it is a limb, not a caption.
+pub const STROKE: f64 = 2.0;
+
+/// [`STROKE`] in pixels of a frame `h` rows high.
+fn stroke(h: usize) -> usize {
+    (STROKE * h as f64 / 240.0).round().max(1.0) as usize
 }
 
 /// [`RIM`] in pixels of a frame `h` rows high.

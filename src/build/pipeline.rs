@@ -133,7 +133,8 @@ pub struct BuildOptions {
     /// How the classic segmenter makes its background from the samples (without a plate).
     pub classic_background: ClassicBackground,
     /// The classic segmenter drops burned-in overlays (a counter, a caption) that differ from the
-    /// background: components pinned to the screen by static edges ([`super::overlay`]).
+    /// background: components pinned to the screen by static edges ([`super::overlay`]). Off by
+    /// default: a thin limb held still for as long is dropped too (see the module).
     pub reject_overlays: bool,
     /// A clean plate (the scene without the person, an RGB image of the frames' size after the
     /// region of interest and downscale) to use as the classic segmenter's background instead of
@@ -182,7 +183,7 @@ pub struct BuildOptions {
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: true, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: false, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
     }
 }
 

@@ -157,6 +157,9 @@ pub struct BenchArgs {
     /// Build with `spritegraph build --minima-radius R`.
     #[arg(long, default_value_t = spritegraph::build::crossover::MINIMA_RADIUS)]
     minima_radius: usize,
+    /// Build with `spritegraph build --reject-overlays` (classic segmenter).
+    #[arg(long)]
+    reject_overlays: bool,
 }
 
 /// The seeds of `--seeds`.
@@ -236,6 +239,7 @@ fn base_options(a: &BenchArgs) -> Result<spritegraph::build::BuildOptions> {
     o.matching.max_crossovers_per_sprite = a.max_crossovers_per_sprite;
     o.matching.max_joint = a.max_joint;
     o.matching.minima_radius = a.minima_radius.max(1);
+    o.reject_overlays = a.reject_overlays;
     Ok(o)
 }
 

@@ -77,11 +77,12 @@ pub struct BuildArgs {
     /// strips of background in the figure).
     #[arg(long, value_enum, default_value_t = BackgroundArg::Median)]
     classic_background: BackgroundArg,
-    /// Classic segmenter: keep burned-in overlays (a counter, a caption that comes and goes) that
-    /// the difference mask cuts out; by default components pinned to the screen by edges that stay
-    /// on the same pixels for 16 frames and more are dropped.
+    /// Classic segmenter: leave out burned-in overlays (a counter, a caption that comes and goes)
+    /// that the difference mask cuts out with the figure: what is pinned to the screen by edges
+    /// that stay on the same pixels for 16 frames and more. Off by default, as a thin limb held
+    /// perfectly still as long goes too.
     #[arg(long)]
-    keep_overlays: bool,
+    reject_overlays: bool,
     /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too).
     #[arg(long, value_parser = super::parse_rect)]
     seed_box: Option<[u32; 4]>,
@@ -269,7 +270,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         keep_masks: false,
         write_mattes: a.write_mattes.clone(),
         background_model: !a.no_background_model,
-        reject_overlays: !a.keep_overlays,
+        reject_overlays: a.reject_overlays,
         classic_background: match a.classic_background {
             BackgroundArg::LeastMotion => ClassicBackground::LeastMotion,
             BackgroundArg::Median => ClassicBackground::Median,
@@ -384,7 +385,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
     let f = report.frames.max(1) as f64;
     println!("frames with a figure  {}/{}", report.cut_frames, report.frames);
     if report.overlays_dropped > 0 {
-        println!("pinned to the screen  {} components dropped: burned-in counters or captions, and specks on the scene's own still edges (--keep-overlays keeps them)", report.overlays_dropped);
+        println!("pinned to the screen  {} components dropped: burned-in counters or captions, and specks on the scene's own still edges (--reject-overlays)", report.overlays_dropped);
     }
     if !report.cut_off_frames.is_empty() {
         println!("skipped (cut off)     {} frames where the figure touches the frame's edge: {} (--keep-cut-off keeps them)", report.cut_off_frames.len(), ranges(&report.cut_off_frames));
