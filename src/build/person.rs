@@ -423,11 +423,19 @@ impl PersonTracker {
                             *m = 0;
                         }
                     }
-                } else if let Some((_, b)) = segment::main_figure(&moving, sw, moving.len() / sw, (self.min_area / (f * f)).max(4), None) {
-                    // No selfie blob moves, but something does: look there.
+                } else if let Some((keep, b)) = segment::main_figure(&moving, sw, moving.len() / sw, (self.min_area / (f * f)).max(4), None) {
+                    // No selfie blob moves, but something does: look there. Should the pose
+                    // model not see a person there either, what moves stands in for the selfie
+                    // model's figure (probable foreground for GrabCut, as the classic path's
+                    // difference from the background).
                     self.moving_detections += 1;
                     let bx = [(b[0] * f) as f32, (b[1] * f) as f32, ((b[0] + b[2]) * f).min(w) as f32, ((b[1] + b[3]) * f).min(h) as f32];
-                    return Ok(Some((bx, None)));
+                    let prob = Square::around(bx).region(w, h).map(|region| {
+                        let [rx, ry, rw, rh] = region;
+                        let prob = (0..rw * rh).map(|i| (rx + i % rw, ry + i / rw)).map(|(x, y)| if keep.get((y / f) * sw + x / f).is_some_and(|&v| v != 0) { MOVING_PROB } else { 0 }).collect();
+                        PersonProb { region, prob, landmarks: None }
+                    });
+                    return Ok(Some((bx, prob)));
                 }
             }
         }
@@ -566,6 +574,9 @@ impl PersonTracker {
         Ok(Some(prob))
     }
 }
+
+/// The probability (× 255) given to what moves when it stands in for the selfie model's figure.
+const MOVING_PROB: u8 = 230;
 
 /// Largest region GrabCut runs on at full resolution, in pixels; bigger regions are cut at a
 /// reduced resolution (issue 9: a 1080×1920 clip at ≤ 400 ms per frame).
