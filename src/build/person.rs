@@ -427,10 +427,15 @@ impl PersonTracker {
                     // No selfie blob moves, but something does: look there. Should the pose
                     // model not see a person there either, what moves stands in for the selfie
                     // model's figure (probable foreground for GrabCut, as the classic path's
-                    // difference from the background).
+                    // difference from the background), where it lies beside the last figure.
                     self.moving_detections += 1;
                     let bx = [(b[0] * f) as f32, (b[1] * f) as f32, ((b[0] + b[2]) * f).min(w) as f32, ((b[1] + b[3]) * f).min(h) as f32];
-                    let prob = Square::around(bx).region(w, h).map(|region| {
+                    // Only beside the last figure found: a first frame's moving chunk is no person.
+                    let beside = self.hint.is_some_and(|[hx, hy, hw, hh]| {
+                        let (gx0, gy0, gx1, gy1) = (hx as f32 - hw as f32, hy as f32 - hh as f32, (hx + 2 * hw) as f32, (hy + 2 * hh) as f32);
+                        bx[0] < gx1 && bx[2] > gx0 && bx[1] < gy1 && bx[3] > gy0
+                    });
+                    let prob = Square::around(bx).region(w, h).filter(|_| beside).map(|region| {
                         let [rx, ry, rw, rh] = region;
                         let prob = (0..rw * rh).map(|i| (rx + i % rw, ry + i / rw)).map(|(x, y)| if keep.get((y / f) * sw + x / f).is_some_and(|&v| v != 0) { MOVING_PROB } else { 0 }).collect();
                         PersonProb { region, prob, landmarks: None }
