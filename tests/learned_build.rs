@@ -199,3 +199,28 @@ fn a_still_backdrop_taken_for_a_person_is_passed_over() {
     assert!(moving >= 1, "no detection looked where the figure moves");
     assert!(mean >= 0.6 && mean > plain + 0.3, "IoU {mean} with the background model, {plain} without");
 }
+
+/// Tuning actor 9: a small figure (0.61 of the standard one) who stands at the right of the frame
+/// raising an arm from frame 116 on, where the selfie model sees no blob of a person's size at
+/// all and the pose model loses him. Where something moves beside the last figure found, that
+/// stands in, so no frame with the figure in view is lost (before, frames 116–168 all were).
+#[test]
+fn a_figure_the_selfie_model_does_not_see_is_found_where_it_moves() {
+    if !models_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let actor = spritegraph::tools::synth::Actor::new(640, 480, 9);
+    spritegraph::tools::synth::write_dataset(root, &actor, 170, &|| {}).unwrap();
+    let (_, report) = build(&root.join("frames/frame_%04d.png"), &root.join("a.sgraph"), &learned()).unwrap();
+    let truth: Vec<Vec<u8>> = (0..170).map(|f| image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
+    let still = &scores[116..=168];
+    let missed = still.iter().filter(|s| !s.cut && !s.at_edge).count();
+    let mean = still.iter().map(|s| s.iou).sum::<f64>() / still.len() as f64;
+    let moving = report.learned.expect("the learned segmenter's counts").moving_detections;
+    eprintln!("actor 9, frames 116-168: {missed} missed in view, IoU {mean:.3}; {moving} detections of what moves");
+    assert_eq!(missed, 0, "frames with the figure in view lost");
+    assert!(mean >= 0.7, "IoU {mean} over frames 116-168");
+}

@@ -378,6 +378,10 @@ pub struct PersonTracker {
 /// moving, where the camera holds still.
 pub const MOVING_SHARE: f64 = 0.2;
 
+/// Least share of what moves (where the camera holds still) that the selfie model's moving blobs
+/// must hold, beside a still blob, to be taken for the figure rather than what moves.
+pub const MOVING_HELD: f64 = 0.5;
+
 impl PersonTracker {
     /// Gives the tracker the clip's background (read in a first pass): where the camera holds
     /// still, a detection keeps only the selfie model's blobs that move, and when none does, it
@@ -415,32 +419,33 @@ impl PersonTracker {
             }
             let moves = |c: &segment::Component| on[c.label as usize].1 as f64 >= MOVING_SHARE * on[c.label as usize].0 as f64;
             let big: Vec<&segment::Component> = comps.iter().filter(|c| c.area >= self.min_area).collect();
-            if big.iter().any(|c| !moves(c)) {
-                if big.iter().any(|c| moves(c)) {
+            if big.is_empty() || big.iter().any(|c| !moves(c)) {
+                // What moves, and whether the selfie model's moving blobs hold most of it: a
+                // small moving blob (a leg) beside a still backdrop blob is no figure when far
+                // more moves there.
+                let blobs: Vec<&&segment::Component> = big.iter().filter(|c| moves(c)).collect();
+                let around = blobs.iter().map(|c| c.bbox).reduce(|a, b| {
+                    let (x0, y0) = (a[0].min(b[0]), a[1].min(b[1]));
+                    [x0, y0, (a[0] + a[2]).max(b[0] + b[2]) - x0, (a[1] + a[3]).max(b[1] + b[3]) - y0]
+                });
+                let what_moves = segment::main_figure(&moving, sw, moving.len() / sw, (self.min_area / (f * f)).max(4), around.map(|b| [b[0] / f, b[1] / f, b[2].div_ceil(f), b[3].div_ceil(f)]));
+                let moving_blobs: usize = blobs.iter().map(|c| on[c.label as usize].0).sum();
+                let most = what_moves.as_ref().is_none_or(|(keep, _)| moving_blobs as f64 >= MOVING_HELD * (keep.iter().filter(|&&k| k != 0).count() * f * f) as f64);
+                if big.iter().any(|c| moves(c)) && most {
                     // Leave the still blobs out.
                     for (m, &l) in mask.iter_mut().zip(&labels) {
                         if l != 0 && !moves(&comps[l as usize - 1]) {
                             *m = 0;
                         }
                     }
-                } else if let Some((keep, b)) = segment::main_figure(&moving, sw, moving.len() / sw, (self.min_area / (f * f)).max(4), None) {
-                    // No selfie blob moves, but something does: look there. Should the pose
+                } else if let Some((keep, b)) = what_moves {
+                    // No selfie blob moves (or only a small part of what does), but something
+                    // does: look there. Should the pose
                     // model not see a person there either, what moves stands in for the selfie
                     // model's figure (probable foreground for GrabCut, as the classic path's
                     // difference from the background), where it lies beside the last figure.
                     self.moving_detections += 1;
-                    let bx = [(b[0] * f) as f32, (b[1] * f) as f32, ((b[0] + b[2]) * f).min(w) as f32, ((b[1] + b[3]) * f).min(h) as f32];
-                    // Only beside the last figure found: a first frame's moving chunk is no person.
-                    let beside = self.hint.is_some_and(|[hx, hy, hw, hh]| {
-                        let (gx0, gy0, gx1, gy1) = (hx as f32 - hw as f32, hy as f32 - hh as f32, (hx + 2 * hw) as f32, (hy + 2 * hh) as f32);
-                        bx[0] < gx1 && bx[2] > gx0 && bx[1] < gy1 && bx[3] > gy0
-                    });
-                    let prob = Square::around(bx).region(w, h).filter(|_| beside).map(|region| {
-                        let [rx, ry, rw, rh] = region;
-                        let prob = (0..rw * rh).map(|i| (rx + i % rw, ry + i / rw)).map(|(x, y)| if keep.get((y / f) * sw + x / f).is_some_and(|&v| v != 0) { MOVING_PROB } else { 0 }).collect();
-                        PersonProb { region, prob, landmarks: None }
-                    });
-                    return Ok(Some((bx, prob)));
+                    return Ok(Some(self.moving_stand_in(&moving, keep, b, f, sw, w, h)));
                 }
             }
         }
@@ -452,6 +457,61 @@ impl PersonTracker {
             PersonProb { region, prob, landmarks: None }
         });
         Ok(Some((bx, prob)))
+    }
+
+    /// The box of what moves (`moving`, reduced `f` times, `sw` wide; its main figure `keep`, box
+    /// `b`) and, beside the last figure found, its stand-in probability for the selfie model's
+    /// figure. Beside it, every part that moves inside the last figure's box belongs to the figure
+    /// (a head and legs move apart where the shirt matches the backdrop), and the last frame's
+    /// matte, moved sideways with what moves, is probable foreground where nothing moves.
+    #[allow(clippy::too_many_arguments)]
+    fn moving_stand_in(&self, moving: &[u8], mut keep: Vec<u8>, b: [usize; 4], f: usize, sw: usize, w: usize, h: usize) -> Detection {
+        let full = |b: [usize; 4]| [(b[0] * f) as f32, (b[1] * f) as f32, ((b[0] + b[2]) * f).min(w) as f32, ((b[1] + b[3]) * f).min(h) as f32];
+        let mut bx = full(b);
+        // Only beside the last figure found: a first frame's moving chunk is no person.
+        let Some(last) = self.hint.filter(|&[hx, hy, hw, hh]| {
+            let (gx0, gy0, gx1, gy1) = (hx as f32 - hw as f32, hy as f32 - hh as f32, (hx + 2 * hw) as f32, (hy + 2 * hh) as f32);
+            bx[0] < gx1 && bx[2] > gx0 && bx[1] < gy1 && bx[3] > gy0
+        }) else {
+            return (bx, None);
+        };
+        // The last box grown by a quarter, in reduced pixels.
+        let [hx, hy, hw, hh] = last;
+        let grown = [(hx.saturating_sub(hw / 4)) / f, (hy.saturating_sub(hh / 4)) / f, (hw + hw / 2).div_ceil(f), (hh + hh / 2).div_ceil(f)];
+        let (labels, comps) = segment::components(moving, sw, moving.len() / sw);
+        let inside: Vec<u32> = comps.iter().filter(|c| segment::overlap(c.bbox, grown) > 0).map(|c| c.label).collect();
+        for (k, &l) in keep.iter_mut().zip(&labels) {
+            if l != 0 && inside.contains(&l) {
+                *k = 255;
+            }
+        }
+        let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+        for (i, _) in keep.iter().enumerate().filter(|(_, &k)| k != 0) {
+            let (x, y) = (i % sw, i / sw);
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+        }
+        if x1 >= x0 {
+            bx = full([x0, y0, x1 - x0 + 1, y1 - y0 + 1]);
+        }
+        // The last matte moves sideways as what moves does (its box's centre against the last box's).
+        let dx = ((bx[0] + bx[2]) / 2.0 - (hx as f32 + hw as f32 / 2.0)).clamp(-(hw as f32) / 4.0, hw as f32 / 4.0).round() as i64;
+        let cover = [bx[0].min(hx as f32), bx[1].min(hy as f32), bx[2].max((hx + hw) as f32), bx[3].max((hy + hh) as f32)];
+        let prob = Square::around(cover).region(w, h).map(|region| {
+            let [rx, ry, rw, rh] = region;
+            let prob = (0..rw * rh)
+                .map(|i| (rx + i % rw, ry + i / rw))
+                .map(|(x, y)| {
+                    if keep.get((y / f) * sw + x / f).is_some_and(|&v| v != 0) {
+                        MOVING_PROB
+                    } else {
+                        let sx = x as i64 - dx;
+                        self.prev.as_ref().filter(|_| sx >= 0).map_or(0, |p| p.at(sx as usize, y).min(CARRIED_PRIOR))
+                    }
+                })
+                .collect();
+            PersonProb { region, prob, landmarks: None }
+        });
+        (bx, prob)
     }
 
     /// The pose model on crop `sq` (the lite model's second look when the chosen one sees nobody)

@@ -479,7 +479,7 @@ fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<Fra
     for (i, c) in cuts_full.into_iter().enumerate() {
         match c {
             None => masks.push(None),
-            Some((_, b)) if !keep_cut_off && touches_edge(b, w, h) => {
+            Some((matte, b)) if !keep_cut_off && touches_edge(&matte, b, w, h) => {
                 cut_off.push(i as u32 + first);
                 masks.push(None);
             }
@@ -506,14 +506,52 @@ fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<Fra
 /// at least 3 pixels (a mask that meets the edge often ends a few pixels short of it after
 /// GrabCut and the soft edge).
 fn edge_margin(w: usize, h: usize) -> usize {
-    (w.min(h) / 50).max(3)
+    (w.min(h) / 50).max(CLOSE)
 }
 
-/// Whether a figure's box (one pixel wider than its hard mask) comes within [`edge_margin`] of
-/// the frame's edge, so the frame cuts the figure off.
-fn touches_edge(b: [usize; 4], w: usize, h: usize) -> bool {
+/// Pixels from the frame's edge within which a figure's box is cut off whatever its front.
+const CLOSE: usize = 3;
+
+/// Least share of the figure's extent along an edge that its mask must cover within
+/// [`edge_margin`] of that edge, when its box stays [`CLOSE`] or more pixels short of it, for the
+/// frame to cut it off: a body the frame cuts at the knees meets the edge across its legs, a
+/// punch that stops short of the edge only with its fist.
+const FRONT_SHARE: f64 = 0.2;
+
+/// Whether the frame cuts off the figure of `matte` (full frame) and its box (one pixel wider
+/// than its hard mask): the box comes within [`CLOSE`] pixels of an edge, or within
+/// [`edge_margin`] with a front there of at least [`FRONT_SHARE`] of the figure's extent.
+fn touches_edge(matte: &[u8], b: [usize; 4], w: usize, h: usize) -> bool {
     let m = edge_margin(w, h);
-    b[0] < m || b[1] < m || b[0] + b[2] + m > w || b[1] + b[3] + m > h
+    // Per side: the gap between the box and the edge, and the pixels of the band along it.
+    let gaps = [b[0], b[1], w.saturating_sub(b[0] + b[2]), h.saturating_sub(b[1] + b[3])];
+    gaps.iter().enumerate().any(|(side, &gap)| {
+        if gap >= m {
+            return false;
+        }
+        if gap < CLOSE {
+            return true;
+        }
+        let vertical = side % 2 == 0;
+        let band = |x: usize, y: usize| match side {
+            0 => x < m,
+            1 => y < m,
+            2 => x + m >= w,
+            _ => y + m >= h,
+        };
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for y in b[1]..(b[1] + b[3]).min(h) {
+            for x in b[0]..(b[0] + b[2]).min(w) {
+                if matte[y * w + x] >= 128 && band(x, y) {
+                    let along = if vertical { y } else { x };
+                    lo = lo.min(along);
+                    hi = hi.max(along);
+                }
+            }
+        }
+        let extent = if vertical { b[3] } else { b[2] };
+        lo <= hi && (hi - lo + 1) as f64 >= FRONT_SHARE * extent as f64
+    })
 }
 
 /// The META section: the source, its size and rate, and the build parameters.
@@ -705,4 +743,69 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     seconds.write = t.elapsed().as_secs_f64();
     let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };
     Ok((graph, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 200×100 matte of a 20-wide, 60-tall body at `x`, with an arm 4 px thick out to `reach`.
+    fn figure(x: usize, reach: usize) -> (Vec<u8>, [usize; 4]) {
+        let (w, h) = (200, 100);
+        let mut m = vec![0u8; w * h];
+        for y in 20..80 {
+            for xx in x..x + 20 {
+                m[y * w + xx] = 255;
+            }
+        }
+        for y in 30..34 {
+            for xx in x + 20..reach {
+                m[y * w + xx] = 255;
+            }
+        }
+        (m, [x, 20, reach.max(x + 20) - x + 1, 61])
+    }
+
+    #[test]
+    fn a_fist_short_of_the_edge_is_not_cut_off_but_a_body_at_it_is() {
+        let (w, h) = (200, 100);
+        assert_eq!(edge_margin(w, h), 3);
+        // The margin is 3 here, so the front rule never acts: a box at 2 px is cut off.
+        let (m, b) = figure(100, 197);
+        assert!(touches_edge(&m, b, w, h));
+        let (m, b) = figure(100, 180);
+        assert!(!touches_edge(&m, b, w, h));
+    }
+
+    #[test]
+    fn within_the_margin_only_a_wide_front_is_cut_off() {
+        // 640×480: the margin is 9 px.
+        let (w, h) = (640, 480);
+        let fig = |x0: usize, x1: usize, arm_to: usize| {
+            let mut m = vec![0u8; w * h];
+            for y in 100..400 {
+                for x in x0..x1 {
+                    m[y * w + x] = 255;
+                }
+            }
+            for y in 150..160 {
+                for x in x1..arm_to {
+                    m[y * w + x] = 255;
+                }
+            }
+            (m, [x0, 100, arm_to.max(x1) - x0 + 1, 301])
+        };
+        // A punch ending 6 px short of the right edge: its front is 10 of 300 rows.
+        let (m, b) = fig(400, 460, 634);
+        assert!(!touches_edge(&m, b, w, h));
+        // The same ending 2 px short is cut off whatever its front.
+        let (m, b) = fig(400, 460, 638);
+        assert!(touches_edge(&m, b, w, h));
+        // A body whose side is 6 px short of the edge: its front is all its height.
+        let (m, b) = fig(574, 634, 634);
+        assert!(touches_edge(&m, b, w, h));
+        // Far from every edge.
+        let (m, b) = fig(200, 260, 300);
+        assert!(!touches_edge(&m, b, w, h));
+    }
 }

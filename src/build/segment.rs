@@ -260,7 +260,8 @@ fn labelled(mask: &[u8], w: usize, h: usize, neighbours: &[(i64, i64)]) -> (Vec<
     (labels, comps)
 }
 
-fn overlap(a: [usize; 4], b: [usize; 4]) -> usize {
+/// Pixels shared by two boxes `[x, y, w, h]`.
+pub fn overlap(a: [usize; 4], b: [usize; 4]) -> usize {
     let x0 = a[0].max(b[0]);
     let y0 = a[1].max(b[1]);
     let x1 = (a[0] + a[2]).min(b[0] + b[2]);

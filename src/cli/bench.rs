@@ -160,6 +160,27 @@ pub struct BenchArgs {
     /// Build with `spritegraph build --reject-overlays` (classic segmenter).
     #[arg(long)]
     reject_overlays: bool,
+    /// `bench quality` only: also list, per actor, the frames missed with the whole figure in
+    /// view and the frames cut with an IoU under 0.8 (with the cut's area over the true area).
+    #[arg(long)]
+    per_frame: bool,
+}
+
+/// IoU under which `--per-frame` lists a frame.
+const POOR_FRAME: f64 = 0.8;
+
+/// `--per-frame`'s lines for one actor: missed frames as ranges, poor frames one by one.
+fn per_frame_lines(frames: &[spritegraph::tools::quality::FrameScore]) -> Vec<String> {
+    let mut missed: Vec<(usize, usize)> = Vec::new();
+    for (i, _) in frames.iter().enumerate().filter(|(_, f)| !f.cut && !f.at_edge) {
+        match missed.last_mut() {
+            Some((_, b)) if *b + 1 == i => *b = i,
+            _ => missed.push((i, i)),
+        }
+    }
+    let ranges: Vec<String> = missed.iter().map(|&(a, b)| if a == b { a.to_string() } else { format!("{a}-{b}") }).collect();
+    let poor: Vec<String> = frames.iter().enumerate().filter(|(_, f)| f.cut && f.iou < POOR_FRAME).map(|(i, f)| format!("{i}:{:.2}/{:.2}", f.iou, f.area_ratio)).collect();
+    vec![format!("  missed in view ({}): {}", missed.iter().map(|(a, b)| b - a + 1).sum::<usize>(), ranges.join(" ")), format!("  IoU < {POOR_FRAME} ({}), frame:IoU/area ratio: {}", poor.len(), poor.join(" "))]
 }
 
 /// The seeds of `--seeds`.
@@ -264,6 +285,9 @@ fn quality(a: &BenchArgs) -> Result<()> {
     println!("crossover precision       {:.3} ({} pairs joined, pose RMSE <= {} rad)", q.crossover_precision, q.pairs_found, spritegraph::tools::quality::POSE_RMSE_OK);
     println!("crossover recall          {:.3} ({} truly similar pairs)", q.crossover_recall, q.pairs_true);
     println!("sequential d error (px)   {:.3} vs true anchor motion, {:.3} vs true root motion", q.sequential_d_error_px, q.sequential_root_error_px);
+    if a.per_frame {
+        per_frame_lines(&q.frames).iter().for_each(|l| println!("{l}"));
+    }
     for c in &q.landmark_check {
         println!("with --max-landmark-distance {:.2}: precision {:.3}, recall {:.3} ({} pairs joined)", c.max_landmark_distance, c.crossover_precision, c.crossover_recall, c.pairs_found);
     }
@@ -278,6 +302,9 @@ fn family(a: &BenchArgs, seeds: &[u64]) -> Result<()> {
     let show = |s: &actor::SeedQuality| {
         if !a.json {
             println!("{:>5} {:>6.2} {:>3} {:>5.1} {:>4.1} {:>4} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>6} {:>6} {:>9.3} {:>7.3} {:>9.3} {:>9.3} {:>7.3} {:>7.3}", s.seed, s.scale, s.background, s.noise, s.blur, if s.compressed { "yes" } else { "no" }, s.iou, s.iou_worst, s.framing.iou_inside, s.framing.iou_inside_worst, s.framing.missed_inside, format!("{}/{}", s.framing.skipped_at_edge, s.framing.at_edge), s.crossover_precision, s.crossover_recall, s.crossovers_per_node, s.shortlist_recall, s.shortlist_recall_nearby, s.loosened);
+            if a.per_frame {
+                per_frame_lines(&s.frames).iter().for_each(|l| println!("{l}"));
+            }
         }
     };
     let f = actor::family(seeds, a.frames, a.width, &base_options(a)?, &show)?;

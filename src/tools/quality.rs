@@ -50,6 +50,42 @@ pub struct Quality {
     /// sprites have body landmarks: the learned segmenter).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub landmark_check: Vec<LandmarkCheck>,
+    /// Each frame's score (`bench quality --per-frame`).
+    #[serde(skip)]
+    pub frames: Vec<FrameScore>,
+}
+
+/// One frame's cut against its true mask.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FrameScore {
+    /// IoU (0 where no figure was cut).
+    pub iou: f64,
+    /// Whether a figure was cut.
+    pub cut: bool,
+    /// Whether the true figure touches the frame's edge (see [`Framing`]).
+    pub at_edge: bool,
+    /// Pixels cut over true pixels (0 where nothing was cut).
+    pub area_ratio: f64,
+}
+
+/// Each frame's [`FrameScore`] of cut masks against true `w × h` masks.
+#[must_use]
+pub fn frame_scores(cut: &[Option<Vec<u8>>], truth: &[Vec<u8>], w: usize, h: usize) -> Vec<FrameScore> {
+    let count = |m: &[u8]| m.iter().filter(|&&v| v > 127).count();
+    cut.iter()
+        .zip(truth)
+        .zip(frame_iou(cut, truth))
+        .map(|((c, t), iou)| FrameScore { iou, cut: c.is_some(), at_edge: touches_edge(t, w, h), area_ratio: c.as_ref().map_or(0.0, |c| count(c) as f64 / count(t).max(1) as f64) })
+        .collect()
+}
+
+/// Whether a true mask is empty or within [`EDGE_MARGIN`] of the frame's edge.
+fn touches_edge(t: &[u8], w: usize, h: usize) -> bool {
+    !t.iter().any(|&v| v > 127)
+        || t.iter().enumerate().any(|(i, &v)| {
+            let (x, y) = (i % w.max(1), i / w.max(1));
+            v > 127 && (x < EDGE_MARGIN || y < EDGE_MARGIN || x + EDGE_MARGIN >= w || y + EDGE_MARGIN >= h)
+        })
 }
 
 /// Crossover precision and recall with `--max-landmark-distance` at one setting.
@@ -95,12 +131,7 @@ pub fn framing(cut: &[Option<Vec<u8>>], truth: &[Vec<u8>], w: usize, h: usize) -
     let mut f = Framing { iou_inside_worst: 1.0, ..Framing::default() };
     let mut sum = 0.0;
     for ((c, t), s) in cut.iter().zip(truth).zip(scores) {
-        let any = t.iter().any(|&v| v > 127);
-        let at_edge = !any || t.iter().enumerate().any(|(i, &v)| {
-            let (x, y) = (i % w.max(1), i / w.max(1));
-            v > 127 && (x < EDGE_MARGIN || y < EDGE_MARGIN || x + EDGE_MARGIN >= w || y + EDGE_MARGIN >= h)
-        });
-        if at_edge {
+        if touches_edge(t, w, h) {
             f.at_edge += 1;
             f.skipped_at_edge += usize::from(c.is_none());
         } else {

@@ -75,7 +75,9 @@ pub const LANDMARK_SETTINGS: [f64; 3] = [0.05, 0.08, 0.12];
 pub fn quality(b: &BuiltActor) -> Result<Quality> {
     let masks = grey_images(b, "masks", "mask")?;
     let (iou, iou_worst) = quality::segmentation_iou(&b.report.masks, &masks);
-    let framing = quality::framing(&b.report.masks, &masks, b.width as usize, masks.first().map_or(0, |m| m.len() / (b.width as usize).max(1)));
+    let (w, h) = (b.width as usize, masks.first().map_or(0, |m| m.len() / (b.width as usize).max(1)));
+    let framing = quality::framing(&b.report.masks, &masks, w, h);
+    let frames = quality::frame_scores(&b.report.masks, &masks, w, h);
     let frame_of: Vec<u32> = b.report.cuts.iter().map(|c| c.frame).collect();
     let (crossover_precision, crossover_recall, pairs_true) = quality::crossover_scores(&b.report.assemble.pairs, &frame_of, &b.truth, b.opts.matching.min_gap);
     let (sequential_d_error_px, sequential_root_error_px) = quality::sequential_errors(&b.graph, &b.truth);
@@ -93,7 +95,7 @@ pub fn quality(b: &BuiltActor) -> Result<Quality> {
     } else {
         Vec::new()
     };
-    Ok(Quality { iou, iou_worst, framing, crossover_precision, crossover_recall, pairs_found: b.report.assemble.pairs.len(), pairs_true, sequential_d_error_px, sequential_root_error_px, landmark_check })
+    Ok(Quality { iou, iou_worst, framing, crossover_precision, crossover_recall, pairs_found: b.report.assemble.pairs.len(), pairs_true, sequential_d_error_px, sequential_root_error_px, landmark_check, frames })
 }
 
 /// Feature points: tracking error against the truth, crossover correspondences on the same part.
@@ -209,6 +211,9 @@ pub struct SeedQuality {
     /// each of [`LANDMARK_SETTINGS`].
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub landmark_check: Vec<quality::LandmarkCheck>,
+    /// Each frame's score (`bench quality --per-frame`).
+    #[serde(skip)]
+    pub frames: Vec<quality::FrameScore>,
 }
 
 /// Mean and worst over the seeds of `bench quality --seeds`.
@@ -271,6 +276,7 @@ pub fn family(seeds: &[u64], frames: u32, width: u32, base: &BuildOptions, done:
             shortlist_recall_nearby: sp.shortlist_recall_nearby,
             loosened: b.report.assemble.calibration.loosened,
             landmark_check: q.landmark_check.clone(),
+            frames: q.frames.clone(),
         };
         done(&s);
         out.push(s);
