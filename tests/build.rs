@@ -386,10 +386,14 @@ fn a_figure_cut_off_by_the_frame_is_skipped_and_reported() {
     let cut_off: Vec<u64> = v["build"]["frames_cut_off"].as_array().unwrap().iter().map(|f| f.as_u64().unwrap()).collect();
     assert!(cut_off.len() >= 3, "{v}");
     let g = spritegraph::storage::open_graph(&d.join("g.sgraph")).unwrap();
-    // No kept sprite touches the region's edge, none comes from a skipped frame, and the ones
-    // after the crossing are whole (the actor is 230–280 px tall).
+    // No kept sprite is cut by the region's edge (the true figure lies wholly inside it, and
+    // the sprite's box at least 3 px inside), none comes from a skipped frame, and the ones after
+    // the crossing are whole (the actor is 230–280 px tall).
     for n in g.nodes() {
-        assert!(n.bbox.x >= 9 && n.bbox.y >= 9 && n.bbox.x + n.bbox.w as i32 <= 471, "{n:?}");
+        assert!(n.bbox.x >= 3 && n.bbox.y >= 3 && n.bbox.x + n.bbox.w as i32 <= 477, "{n:?}");
+        let truth = image::open(d.join(format!("masks/mask_{:04}.png", n.source_frame))).unwrap().to_luma8();
+        let left = truth.enumerate_pixels().filter(|(_, _, p)| p[0] > 127).map(|(x, _, _)| x).min().unwrap();
+        assert!(left >= 160 + 2, "frame {} kept while the region cuts the true figure (its left at {left})", n.source_frame);
         assert!(!cut_off.contains(&u64::from(n.source_frame)), "{n:?}");
         assert!(n.bbox.h > 200, "a fragment kept: {n:?}");
     }

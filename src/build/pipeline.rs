@@ -512,15 +512,15 @@ fn edge_margin(w: usize, h: usize) -> usize {
 /// Pixels from the frame's edge within which a figure's box is cut off whatever its front.
 const CLOSE: usize = 3;
 
-/// Least share of the figure's extent along an edge that its mask must cover within
-/// [`edge_margin`] of that edge, when its box stays [`CLOSE`] or more pixels short of it, for the
-/// frame to cut it off: a body the frame cuts at the knees meets the edge across its legs, a
-/// punch that stops short of the edge only with its fist.
+/// Least share of the figure's extent along an edge that its front (its mask within
+/// [`edge_margin`] of its own side nearest that edge) must span, when its box stays [`CLOSE`] or
+/// more pixels short of the edge, for the frame to cut it off: a body the frame cuts at the knees
+/// meets it across its legs, a punch that stops short of the edge only with its fist.
 const FRONT_SHARE: f64 = 0.2;
 
 /// Whether the frame cuts off the figure of `matte` (full frame) and its box (one pixel wider
 /// than its hard mask): the box comes within [`CLOSE`] pixels of an edge, or within
-/// [`edge_margin`] with a front there of at least [`FRONT_SHARE`] of the figure's extent.
+/// [`edge_margin`] with a front towards it of at least [`FRONT_SHARE`] of the figure's extent.
 fn touches_edge(matte: &[u8], b: [usize; 4], w: usize, h: usize) -> bool {
     let m = edge_margin(w, h);
     // Per side: the gap between the box and the edge, and the pixels of the band along it.
@@ -533,11 +533,12 @@ fn touches_edge(matte: &[u8], b: [usize; 4], w: usize, h: usize) -> bool {
             return true;
         }
         let vertical = side % 2 == 0;
+        // The figure's front: its pixels within the margin of its own side nearest the edge.
         let band = |x: usize, y: usize| match side {
-            0 => x < m,
-            1 => y < m,
-            2 => x + m >= w,
-            _ => y + m >= h,
+            0 => x < b[0] + m,
+            1 => y < b[1] + m,
+            2 => x + m >= b[0] + b[2],
+            _ => y + m >= b[1] + b[3],
         };
         let (mut lo, mut hi) = (usize::MAX, 0);
         for y in b[1]..(b[1] + b[3]).min(h) {
