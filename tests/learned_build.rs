@@ -224,3 +224,25 @@ fn a_figure_the_selfie_model_does_not_see_is_found_where_it_moves() {
     assert_eq!(missed, 0, "frames with the figure in view lost");
     assert!(mean >= 0.7, "IoU {mean} over frames 116-168");
 }
+
+/// Tuning actor 5 (120 frames): in frames 82–86 the selfie model keeps only a leg as a moving
+/// blob beside the backdrop it takes for the rest. Where the moving blobs hold under half of what
+/// moves around them, what moves is the figure: without that rule these frames were fragments
+/// (IoU 0.00–0.10), with it 0.97–0.99.
+#[test]
+fn a_moving_leg_beside_a_still_backdrop_blob_is_not_taken_for_the_figure() {
+    if !models_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let actor = spritegraph::tools::synth::Actor::new(640, 480, 5);
+    spritegraph::tools::synth::write_dataset(root, &actor, 120, &|| {}).unwrap();
+    let (_, report) = build(&root.join("frames/frame_%04d.png"), &root.join("a.sgraph"), &learned()).unwrap();
+    let truth: Vec<Vec<u8>> = (0..120).map(|f| image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
+    for (f, s) in scores.iter().enumerate().take(87).skip(82) {
+        eprintln!("frame {f}: IoU {:.3}, area {:.2} of the truth", s.iou, s.area_ratio);
+        assert!(s.iou >= 0.8, "frame {f}: IoU {} (area {} of the truth): a fragment taken for the figure", s.iou, s.area_ratio);
+    }
+}
