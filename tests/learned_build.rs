@@ -2,7 +2,7 @@
 //! against its ground truth, and a clip with nobody in it. Skips, saying why, when the models are
 //! absent (fails under CI, where `.ci/setup` fetched them).
 
-use spritegraph::build::{build, person, BuildError, BuildOptions, PoseModel, Segmenter};
+use spritegraph::build::{build, person, BuildError, BuildOptions, BuildReport, PoseModel, Segmenter};
 use std::path::Path;
 
 /// Whether the learned models are present; panics under CI when they are not.
@@ -209,13 +209,7 @@ fn a_figure_the_selfie_model_does_not_see_is_found_where_it_moves() {
     if !models_present() {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
-    let root = dir.path();
-    let actor = spritegraph::tools::synth::Actor::new(640, 480, 9);
-    spritegraph::tools::synth::write_dataset(root, &actor, 170, &|| {}).unwrap();
-    let (_, report) = build(&root.join("frames/frame_%04d.png"), &root.join("a.sgraph"), &learned()).unwrap();
-    let truth: Vec<Vec<u8>> = (0..170).map(|f| image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
-    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
+    let (report, scores) = learned_actor_scores(9, 170);
     let still = &scores[116..=168];
     let missed = still.iter().filter(|s| !s.cut && !s.at_edge).count();
     let mean = still.iter().map(|s| s.iou).sum::<f64>() / still.len() as f64;
@@ -234,15 +228,22 @@ fn a_moving_leg_beside_a_still_backdrop_blob_is_not_taken_for_the_figure() {
     if !models_present() {
         return;
     }
-    let dir = tempfile::tempdir().unwrap();
-    let root = dir.path();
-    let actor = spritegraph::tools::synth::Actor::new(640, 480, 5);
-    spritegraph::tools::synth::write_dataset(root, &actor, 120, &|| {}).unwrap();
-    let (_, report) = build(&root.join("frames/frame_%04d.png"), &root.join("a.sgraph"), &learned()).unwrap();
-    let truth: Vec<Vec<u8>> = (0..120).map(|f| image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
-    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
+    let (_, scores) = learned_actor_scores(5, 120);
     for (f, s) in scores.iter().enumerate().take(87).skip(82) {
         eprintln!("frame {f}: IoU {:.3}, area {:.2} of the truth", s.iou, s.area_ratio);
         assert!(s.iou >= 0.8, "frame {f}: IoU {} (area {} of the truth): a fragment taken for the figure", s.iou, s.area_ratio);
     }
+}
+
+/// The synthetic actor of `seed` over `frames` frames (640×480), built with the learned
+/// segmenter: the build's report and each frame's score against the true masks.
+fn learned_actor_scores(seed: u64, frames: u32) -> (BuildReport, Vec<spritegraph::tools::quality::FrameScore>) {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let actor = spritegraph::tools::synth::Actor::new(640, 480, seed);
+    spritegraph::tools::synth::write_dataset(root, &actor, frames, &|| {}).unwrap();
+    let (_, report) = build(&root.join("frames/frame_%04d.png"), &root.join("a.sgraph"), &learned()).unwrap();
+    let truth: Vec<Vec<u8>> = (0..frames).map(|f| image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
+    (report, scores)
 }
