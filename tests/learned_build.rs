@@ -235,6 +235,26 @@ fn a_moving_leg_beside_a_still_backdrop_blob_is_not_taken_for_the_figure() {
     }
 }
 
+/// Tuning actor 32: a small figure (0.6 of the standard one) whose checked trousers walk over a
+/// checked floor. The pose model's probability covers his legs but GrabCut's colour models took
+/// them for the floor, so his mattes ended at the hips (frames 165–190: IoU 0.56–0.70). Where the
+/// model's figure also differs from the median background at the fine level, it is sure
+/// foreground, and the legs stay.
+#[test]
+fn legs_that_look_like_the_floor_but_differ_from_it_are_kept() {
+    if !models_present() {
+        return;
+    }
+    let (report, scores) = learned_actor_scores(32, 191);
+    let walk = &scores[165..=190];
+    let mean = walk.iter().map(|s| s.iou).sum::<f64>() / walk.len() as f64;
+    let area = walk.iter().map(|s| s.area_ratio).sum::<f64>() / walk.len() as f64;
+    let completed = report.learned.expect("the learned segmenter's counts").background_completed;
+    eprintln!("actor 32, frames 165-190: IoU {mean:.3}, area {area:.2} of the truth; {completed} frames with the background model's cues");
+    assert!(mean >= 0.78, "IoU {mean} over frames 165-190: the legs were lost");
+    assert!(area <= 1.15, "area {area} of the truth: more than the figure was kept");
+}
+
 /// The synthetic actor of `seed` over `frames` frames (640×480), built with the learned
 /// segmenter: the build's report and each frame's score against the true masks.
 fn learned_actor_scores(seed: u64, frames: u32) -> (BuildReport, Vec<spritegraph::tools::quality::FrameScore>) {

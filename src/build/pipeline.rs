@@ -270,10 +270,10 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
         .map(|(p, f)| match p {
             None => Ok(None),
             Some(p) => {
-                let missed = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold).inspect(|_| {
+                let cues = backdrop.and_then(|(b, n)| b.cues(f, w, h, &p, opts.threshold).inspect(|_| {
                     n.fetch_add(1, Ordering::Relaxed);
                 }));
-                let mask = person::refine(f, w, &p, missed.as_deref(), opts.grabcut_iterations)?;
+                let mask = person::refine(f, w, &p, cues.as_deref(), opts.grabcut_iterations)?;
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })
@@ -282,11 +282,13 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
     Ok((out?, landmarks))
 }
 
-/// The learned segmenter's background model: a first pass over the video keeping every frame
-/// reduced to about [`backdrop::WIDTH`] pixels wide (a few tens of KiB each), their median.
+/// The learned segmenter's background model: a first pass over the video keeping frames reduced
+/// to about [`backdrop::FINE_WIDTH`] pixels wide, evenly spread and at most twice the
+/// [`backdrop::SAMPLES`] the median is taken over (every other one goes when there are more, so a
+/// long 1080p clip keeps a few tens of MiB), and their median.
 fn learned_backdrop(input: &Path, read: &video::ReadOptions) -> Result<Option<backdrop::Backdrop>, BuildError> {
     let mut reader = video::Reader::open(input, read)?;
-    let mut reduced = Vec::new();
+    let (mut reduced, mut seen, mut every) = (Vec::new(), 0usize, 1usize);
     loop {
         let chunk = reader.next_chunk(CHUNK_FRAMES)?;
         let Some((w, h)) = reader.size() else { return Ok(None) };
@@ -295,7 +297,13 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions) -> Result<Option<ba
         }
         let (w, h) = (w as usize, h as usize);
         let f = backdrop::factor(w);
-        reduced.extend(chunk.par_iter().map(|c| backdrop::reduce(c, w, h, f)).collect::<Vec<_>>());
+        let picked: Vec<&Vec<u8>> = chunk.iter().enumerate().filter(|(i, _)| (seen + i) % every == 0).map(|(_, c)| c).collect();
+        seen += chunk.len();
+        reduced.extend(picked.par_iter().map(|c| backdrop::reduce(c, w, h, f)).collect::<Vec<_>>());
+        while reduced.len() > 2 * backdrop::SAMPLES {
+            reduced = reduced.into_iter().step_by(2).collect();
+            every *= 2;
+        }
     }
     let Some((w, h)) = reader.size() else { return Ok(None) };
     Ok(backdrop::Backdrop::new(&reduced, w as usize, h as usize, backdrop::factor(w as usize)))
