@@ -235,13 +235,14 @@ fn a_moving_leg_beside_a_still_backdrop_blob_is_not_taken_for_the_figure() {
     }
 }
 
-/// Tuning actor 32: a small figure (0.6 of the standard one) whose checked trousers walk over a
-/// checked floor. The pose model's probability covers his legs but GrabCut's colour models took
-/// them for the floor, so his mattes ended at the hips (frames 165–190: IoU 0.56–0.70). Where the
-/// model's figure also differs from the median background at the fine level, it is sure
-/// foreground, and the legs stay.
+/// Tuning actor 32: a small figure (0.6 of the standard one) whose checked trousers walk back and
+/// forth over a checked floor. With the background's median taken over frames box-averaged to
+/// 160 px wide, his thin legs touched the floor's blocks in so many frames that their colour
+/// entered the median there, and his mattes ended at the hips (frames 165–190: IoU 0.68 mean).
+/// Taken per pixel at 640 px wide and then reduced, the median is the floor, and the legs are
+/// found again (0.92).
 #[test]
-fn legs_that_look_like_the_floor_but_differ_from_it_are_kept() {
+fn thin_legs_walking_over_the_same_floor_stay_out_of_the_background_median() {
     if !models_present() {
         return;
     }
@@ -251,7 +252,7 @@ fn legs_that_look_like_the_floor_but_differ_from_it_are_kept() {
     let area = walk.iter().map(|s| s.area_ratio).sum::<f64>() / walk.len() as f64;
     let completed = report.learned.expect("the learned segmenter's counts").background_completed;
     eprintln!("actor 32, frames 165-190: IoU {mean:.3}, area {area:.2} of the truth; {completed} frames with the background model's cues");
-    assert!(mean >= 0.78, "IoU {mean} over frames 165-190: the legs were lost");
+    assert!(mean >= 0.8, "IoU {mean} over frames 165-190: the legs were lost");
     assert!(area <= 1.15, "area {area} of the truth: more than the figure was kept");
 }
 

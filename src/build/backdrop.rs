@@ -1,13 +1,8 @@
 //! The learned segmenter's background model (Sec. III-A cuts the figure by graph cut *with a
-//! background model*): a clip median, and, per frame, what it says of the person's region
-//! ([`Cue`]). The parts of the figure the pose model missed (a head it took for background, feet
-//! below a face-on stance) are found as what differs from that background and is joined to what
-//! the model did find; those pixels become probable foreground in GrabCut's prior, and GrabCut's
-//! colour models still decide them. Where the model's figure also differs from the background,
-//! the two cues agree and the pixels are sure foreground: checked trousers over a checked floor
-//! look like the floor to GrabCut's colour models, yet differ from the floor behind them. The
-//! median is kept at two resolutions: coarse for the whole frame, fine inside the region, where a
-//! small figure's legs are a few pixels wide.
+//! background model*): a clip median at low resolution (taken per pixel at a finer one), and, per frame, the parts of the figure
+//! the pose model missed (a head it took for background, feet below a face-on stance) found as
+//! what differs from that background and is joined to what the model did find. Those pixels become
+//! probable foreground in GrabCut's prior; GrabCut's colour models still decide them.
 //!
 //! Used only where the camera holds still: a frame whose surroundings (outside the person's
 //! region) differ from the median in more than [`MOVED_SHARE`] of their textured pixels (edges
@@ -22,10 +17,13 @@
 use super::person::{shrink_region, PersonProb};
 use super::segment;
 
-/// Width the coarse median is kept at (frames are reduced by a whole factor to about this).
+/// Width the median is kept at (frames are reduced by a whole factor to about this).
 pub const WIDTH: usize = 160;
-/// Width the fine median and the backdrop's samples are kept at (a whole factor of the frame).
-pub const FINE_WIDTH: usize = 640;
+/// Width the samples are kept at, and their median taken at, before it is reduced to [`WIDTH`]
+/// (a whole factor of the frame). Per pixel, a small figure's thin legs cover a pixel of the
+/// floor in few of the samples; box-averaged first, they touch a block in many more, and their
+/// colour enters the median there.
+pub const SAMPLE_WIDTH: usize = 640;
 /// Largest share of the surroundings' pixels that may differ from the median in a frame whose
 /// camera is taken to hold still.
 pub const MOVED_SHARE: f64 = 0.08;
@@ -44,23 +42,9 @@ const MARGIN: [f64; 2] = [0.06, 0.5];
 /// Grey-level step between neighbours of the median that makes a pixel textured.
 const EDGE: u8 = 24;
 
-/// What the background model says of one pixel of the person's region ([`Backdrop::cues`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Cue {
-    /// Nothing: the pixel matches the background, or its difference is not joined to the figure.
-    Silent,
-    /// It differs from the background beside the figure, where the model gave it less than ½: a
-    /// part the model missed, probable foreground for GrabCut.
-    Missed,
-    /// It differs from the background where the model gave it more than ½: two cues agree, and it
-    /// is sure foreground (legs that look like the floor to GrabCut's colour models still differ
-    /// from the floor behind them).
-    Confirmed,
-}
-
-/// One resolution of the clip's median background: 1/`f` of the frame size.
+/// The clip's median background at 1/`f` of the frame size.
 #[derive(Debug, Clone)]
-struct Level {
+pub struct Backdrop {
     /// Reduction factor.
     f: usize,
     /// Reduced size.
@@ -72,41 +56,15 @@ struct Level {
     textured: Vec<bool>,
 }
 
-impl Level {
-    fn new(rgb: Vec<u8>, sw: usize, sh: usize, f: usize) -> Level {
-        let grey: Vec<u8> = rgb.chunks_exact(3).map(|p| ((u16::from(p[0]) + 2 * u16::from(p[1]) + u16::from(p[2])) / 4) as u8).collect();
-        let textured = (0..sw * sh).map(|i| {
-            let (x, y) = (i % sw, i / sw);
-            (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
-        }).collect();
-        Level { f, sw, sh, rgb, textured }
-    }
-
-    /// Whether a `w`×`h` frame is the clip's size.
-    fn fits(&self, w: usize, h: usize) -> bool {
-        w.div_ceil(self.f) == self.sw && h.div_ceil(self.f) == self.sh
-    }
-}
-
-/// The clip's median background, at two resolutions: coarse (about [`WIDTH`] wide) to tell
-/// whether the camera held still and what moves, fine (about [`FINE_WIDTH`] wide) for the cues
-/// inside the person's region, where a small figure's legs are a few pixels wide.
-#[derive(Debug, Clone)]
-pub struct Backdrop {
-    coarse: Level,
-    fine: Level,
-}
-
-/// The factor the backdrop keeps its samples at: it brings a `w`-wide frame to about
-/// [`FINE_WIDTH`].
+/// The factor the samples of a `w`-wide frame are kept at: about [`SAMPLE_WIDTH`] wide.
 #[must_use]
-pub fn factor(w: usize) -> usize {
-    (w / FINE_WIDTH).max(1)
+pub fn sample_factor(w: usize) -> usize {
+    (w / SAMPLE_WIDTH).max(1)
 }
 
-/// The coarse level's factor for a `w`-wide frame sampled at `f`: a multiple of `f` that brings
-/// it to about [`WIDTH`].
-fn coarse_factor(w: usize, f: usize) -> usize {
+/// The median's factor for a `w`-wide frame sampled at `f`: a multiple of `f` that brings it to
+/// about [`WIDTH`].
+fn factor(w: usize, f: usize) -> usize {
     f * ((w / f) / WIDTH).max(1)
 }
 
@@ -121,23 +79,29 @@ impl Backdrop {
     /// the graph's META for lighting harmonisation).
     #[must_use]
     pub fn light(&self) -> Option<crate::core::harmonise::Stats> {
-        crate::core::harmonise::rgb8_stats(&self.coarse.rgb, self.coarse.sw, self.coarse.sh)
+        crate::core::harmonise::rgb8_stats(&self.rgb, self.sw, self.sh)
     }
 
     /// The median of `reduced` frames (each from [`reduce`] with `f` of a `w`×`h` frame, at most
-    /// [`SAMPLES`] of them taken, evenly spread); `None` without frames.
+    /// [`SAMPLES`] of them, evenly spread), reduced further to about [`WIDTH`]; `None` without
+    /// frames.
     #[must_use]
     pub fn new(reduced: &[Vec<u8>], w: usize, h: usize, f: usize) -> Option<Backdrop> {
-        let (sw, sh) = (w.div_ceil(f), h.div_ceil(f));
+        let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
         let step = (reduced.len() / SAMPLES).max(1);
-        let picked: Vec<&[u8]> = reduced.iter().step_by(step).map(Vec::as_slice).filter(|r| r.len() == sw * sh * 3).collect();
+        let picked: Vec<&[u8]> = reduced.iter().step_by(step).map(Vec::as_slice).filter(|r| r.len() == rw * rh * 3).collect();
         if picked.is_empty() {
             return None;
         }
-        let fine = Level::new(segment::median_background(&picked, sw, sh), sw, sh, f);
-        let k = coarse_factor(w, f) / f;
-        let coarse = Level::new(reduce(&fine.rgb, sw, sh, k), sw.div_ceil(k), sh.div_ceil(k), f * k);
-        Some(Backdrop { coarse, fine })
+        let k = factor(w, f) / f;
+        let (f, sw, sh) = (f * k, rw.div_ceil(k), rh.div_ceil(k));
+        let rgb = reduce(&segment::median_background(&picked, rw, rh), rw, rh, k);
+        let grey: Vec<u8> = rgb.chunks_exact(3).map(|p| ((u16::from(p[0]) + 2 * u16::from(p[1]) + u16::from(p[2])) / 4) as u8).collect();
+        let textured = (0..sw * sh).map(|i| {
+            let (x, y) = (i % sw, i / sw);
+            (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
+        }).collect();
+        Some(Backdrop { f, sw, sh, rgb, textured })
     }
 
     /// What of `frame` differs from the background by more than `threshold`, as a reduced mask
@@ -146,48 +110,47 @@ impl Backdrop {
     /// (the camera moved, or the light changed) or the frame is not the clip's size.
     #[must_use]
     pub fn moving(&self, frame: &[u8], w: usize, h: usize, threshold: u8) -> Option<(Vec<u8>, usize, usize)> {
-        let c = &self.coarse;
-        if !c.fits(w, h) {
+        if w.div_ceil(self.f) != self.sw || h.div_ceil(self.f) != self.sh {
             return None;
         }
-        let diff = segment::difference_mask(&reduce(frame, w, h, c.f), &c.rgb, threshold);
+        let diff = segment::difference_mask(&reduce(frame, w, h, self.f), &self.rgb, threshold);
         // The background's textured pixels, or all of them where it has next to no texture.
-        let mut textured = c.textured.iter().filter(|&&t| t).count();
-        let mut moved = c.textured.iter().zip(&diff).filter(|(&t, &d)| t && d != 0).count();
+        let mut textured = self.textured.iter().filter(|&&t| t).count();
+        let mut moved = self.textured.iter().zip(&diff).filter(|(&t, &d)| t && d != 0).count();
         if textured < 50 {
             (textured, moved) = (diff.len(), diff.iter().filter(|&&d| d != 0).count());
         }
         if moved as f64 > STILL_SHARE * textured as f64 {
             return None;
         }
-        Some((segment::open(&diff, c.sw, c.sh), c.f, c.sw))
+        Some((segment::open(&diff, self.sw, self.sh), self.f, self.sw))
     }
 
-    /// What the background says of each pixel of `p`'s region (region-sized, row-major). A pixel
-    /// that differs from the background by more than `threshold` and lies in a connected part of
-    /// that difference which holds the model's figure (probability ≥ ½) is [`Cue::Missed`] where
-    /// the model gave it less than ½ (at the coarse level), and [`Cue::Confirmed`] where it gave
-    /// it more and the pixel is one pixel inside that difference (at the fine level).
+    /// The pixels of `p`'s region (region-sized, row-major) that differ from the background by
+    /// more than `threshold`, lie in a connected part of that difference which holds the model's
+    /// figure (probability ≥ ½), and that the model itself gave less than ½: the parts it missed.
     /// `None` when the frame's surroundings say the camera moved (or the region is the frame), or
-    /// without the pose model's landmarks, or when nothing is missed or confirmed.
+    /// without the pose model's landmarks.
     #[must_use]
-    pub fn cues(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Vec<Cue>> {
+    pub fn missed(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Vec<bool>> {
         let body = body_box(p.landmarks.as_deref()?)?;
-        let (c, fine) = (&self.coarse, &self.fine);
-        if !c.fits(w, h) || !fine.fits(w, h) {
+        let f = self.f;
+        if w.div_ceil(f) != self.sw || h.div_ceil(f) != self.sh {
             return None;
         }
+        let small = reduce(frame, w, h, f);
+        let diff = segment::difference_mask(&small, &self.rgb, threshold);
         let [rx, ry, rw, rh] = p.region;
-        // The region in coarse pixels, rounded outwards.
-        let (cx0, cy0, cx1, cy1) = (rx / c.f, ry / c.f, (rx + rw).div_ceil(c.f).min(c.sw), (ry + rh).div_ceil(c.f).min(c.sh));
-        let diff = segment::difference_mask(&reduce(frame, w, h, c.f), &c.rgb, threshold);
+        // The region in reduced pixels, rounded outwards.
+        let (x0, y0, x1, y1) = (rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh));
+        let inside = |x: usize, y: usize| x >= x0 && x < x1 && y >= y0 && y < y1;
         // The surroundings' textured pixels, or all of them where the scene has next to no texture.
         let count = |textured_only: bool| {
             let (mut around, mut moved) = (0usize, 0usize);
-            for y in 0..c.sh {
-                for x in 0..c.sw {
-                    let i = y * c.sw + x;
-                    if !(x >= cx0 && x < cx1 && y >= cy0 && y < cy1) && (!textured_only || c.textured[i]) {
+            for y in 0..self.sh {
+                for x in 0..self.sw {
+                    let i = y * self.sw + x;
+                    if !inside(x, y) && (!textured_only || self.textured[i]) {
                         around += 1;
                         moved += usize::from(diff[i] != 0);
                     }
@@ -202,77 +165,13 @@ impl Backdrop {
         if around < 50 || moved as f64 > MOVED_SHARE * around as f64 {
             return None;
         }
-        // Parts the model missed, at the coarse level, whose opening removes strokes as thin as
-        // a burned-in counter's; what it found, confirmed at the fine level, where a small
-        // figure's legs are still several pixels wide.
-        let (Some(coarse), Some(fine)) = (c.apart(frame, w, h, p, threshold), fine.apart(frame, w, h, p, threshold)) else { return None };
-        let mut out = vec![Cue::Silent; rw * rh];
-        let mut any = false;
-        for y in 0..rh {
-            for x in 0..rw {
-                let (fx, fy) = (rx + x, ry + y);
-                let in_body = fx as f64 >= body[0] && fx as f64 <= body[2] && fy as f64 >= body[1] && fy as f64 <= body[3];
-                if !in_body {
-                    continue;
-                }
-                let cue = if p.prob[y * rw + x] < 128 { (coarse.joined(fx, fy) == Some(true)).then_some(Cue::Missed) } else { (fine.core(fx, fy) == Some(true)).then_some(Cue::Confirmed) };
-                if let Some(cue) = cue {
-                    out[y * rw + x] = cue;
-                    any = true;
-                }
-            }
-        }
-        any.then_some(out)
-    }
-}
-
-/// The difference from one level of the median inside a person's region: opened, cut to
-/// [`REACH`] of the model's figure, in parts labelled by whether they hold any of it.
-struct Apart {
-    /// The region in the level's pixels: corner, size, and the level's factor.
-    x0: usize,
-    y0: usize,
-    bw: usize,
-    bh: usize,
-    f: usize,
-    /// Per level pixel: whether it lies in a part of the difference that holds the model's figure.
-    joined: Vec<bool>,
-    /// Per level pixel: whether it lies one pixel inside the difference (see [`segment::erode`]).
-    core: Vec<bool>,
-}
-
-impl Apart {
-    fn at(&self, x: usize, y: usize) -> Option<usize> {
-        let (sx, sy) = (x / self.f, y / self.f);
-        (sx >= self.x0 && sy >= self.y0 && sx < self.x0 + self.bw && sy < self.y0 + self.bh).then(|| (sy - self.y0) * self.bw + sx - self.x0)
-    }
-
-    /// Whether frame pixel (x, y) lies in a part of the difference joined to the figure (`None`
-    /// outside the region).
-    fn joined(&self, x: usize, y: usize) -> Option<bool> {
-        self.at(x, y).map(|k| self.joined[k])
-    }
-
-    /// Whether frame pixel (x, y) lies in the joined difference's core.
-    fn core(&self, x: usize, y: usize) -> Option<bool> {
-        self.at(x, y).map(|k| self.joined[k] && self.core[k])
-    }
-}
-
-impl Level {
-    /// What of `p`'s region differs from this level's median by more than `threshold`
-    /// ([`Apart`]); `None` where the model's figure has no pixel at this level.
-    fn apart(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Apart> {
-        let [rx, ry, rw, rh] = p.region;
-        let f = self.f;
-        // The region in this level's pixels, rounded outwards.
-        let (x0, y0, x1, y1) = (rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh));
+        // The difference inside the region, and the model's figure there.
         let (bw, bh) = (x1 - x0, y1 - y0);
-        let small = shrink_region(frame, w, [x0 * f, y0 * f, (x1 * f).min(w) - x0 * f, (y1 * f).min(h) - y0 * f], f);
-        let mut local = segment::difference_mask(&small, &crop(&self.rgb, self.sw, [x0, y0, bw, bh]), threshold);
+        let mut local = vec![0u8; bw * bh];
         let mut figure = vec![false; bw * bh];
         for y in 0..bh {
             for x in 0..bw {
+                local[y * bw + x] = diff[(y0 + y) * self.sw + x0 + x];
                 // The model's probability at the block's centre (frame pixels).
                 let (fx, fy) = (((x0 + x) * f + f / 2).min(w - 1), ((y0 + y) * f + f / 2).min(h - 1));
                 figure[y * bw + x] = fx >= rx && fy >= ry && fx < rx + rw && fy < ry + rh && p.prob[(fy - ry) * rw + fx - rx] >= 128;
@@ -288,12 +187,9 @@ impl Level {
                 *l = 0;
             }
         }
-        // Opened (3×3, level pixels): thin strokes such as a burned-in counter's digits, or the
+        // Opened (3×3, reduced pixels): thin strokes such as a burned-in counter's digits, or the
         // one-pixel seams a slight sway leaves along edges, are not parts of a figure.
         let local = segment::open(&local, bw, bh);
-        // Only the difference's core confirms: along the figure's rim the model's probability and
-        // a blurred edge both spill a pixel past it, and GrabCut decides the rim.
-        let core = segment::erode(&local, bw, bh).iter().map(|&v| v != 0).collect();
         let (labels, comps) = segment::components(&local, bw, bh);
         let mut holds = vec![false; comps.len() + 1];
         for (i, &l) in labels.iter().enumerate() {
@@ -301,15 +197,25 @@ impl Level {
                 holds[l as usize] = true;
             }
         }
-        let joined = labels.iter().map(|&l| l != 0 && holds[l as usize]).collect();
-        Some(Apart { x0, y0, bw, bh, f, joined, core })
+        let mut out = vec![false; rw * rh];
+        let mut any = false;
+        for y in 0..rh {
+            for x in 0..rw {
+                let (sx, sy) = ((rx + x) / f, (ry + y) / f);
+                if !inside(sx, sy) {
+                    continue;
+                }
+                let l = labels[(sy - y0) * bw + sx - x0] as usize;
+                let (fx, fy) = ((rx + x) as f64, (ry + y) as f64);
+                let in_body = fx >= body[0] && fx <= body[2] && fy >= body[1] && fy <= body[3];
+                if l != 0 && holds[l] && in_body && p.prob[y * rw + x] < 128 {
+                    out[y * rw + x] = true;
+                    any = true;
+                }
+            }
+        }
+        any.then_some(out)
     }
-}
-
-/// The `region` (x, y, w, h) of an RGB8 image `w` wide.
-fn crop(rgb: &[u8], w: usize, region: [usize; 4]) -> Vec<u8> {
-    let [rx, ry, rw, rh] = region;
-    (ry..ry + rh).flat_map(|y| rgb[(y * w + rx) * 3..(y * w + rx + rw) * 3].iter().copied()).collect()
 }
 
 /// The landmarks' box `[x0, y0, x1, y1]` (frame pixels) grown by [`MARGIN`], open below; `None`
@@ -361,6 +267,36 @@ mod tests {
         }
     }
 
+    #[test]
+    fn the_median_is_taken_per_pixel_before_it_is_reduced() {
+        // A 640×480 grey floor over which a 2 px wide dark leg steps 1 px a sample: it covers
+        // each pixel in at most 2 of 5 samples, yet touches the 4 px block at x 300 in 4 of them.
+        let (w, h) = (640, 480);
+        let samples: Vec<Vec<u8>> = (0..5)
+            .map(|k| {
+                let mut f = vec![120u8; w * h * 3];
+                for y in 0..h {
+                    for x in 300 + k..302 + k {
+                        f[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[20, 20, 20]);
+                    }
+                }
+                f
+            })
+            .collect();
+        assert_eq!((sample_factor(w), factor(w, sample_factor(w))), (1, 4));
+        let b = Backdrop::new(&samples, w, h, sample_factor(w)).unwrap();
+        assert_eq!((b.f, b.sw, b.sh), (4, 160, 120));
+        // Blocks 75 and 76 (x 300..308) are the ones the leg touched: each stays floor.
+        for x in 74..79 {
+            assert_eq!(&b.rgb[(60 * 160 + x) * 3..(60 * 160 + x) * 3 + 3], &[120, 120, 120], "block {x}");
+        }
+        // Box-averaged first, block 75 is half dark in 3 of 5 samples: its median is no longer
+        // the floor.
+        let first: Vec<Vec<u8>> = samples.iter().map(|f| reduce(f, w, h, 4)).collect();
+        let coarse = Backdrop::new(&first, w, h, 4).unwrap();
+        assert_ne!(&coarse.rgb[(60 * 160 + 75) * 3..(60 * 160 + 75) * 3 + 3], &[120, 120, 120]);
+    }
+
     /// A grey 64×48 scene; the figure is a 10×30 red bar whose top 6 rows (a "head") the model
     /// missed, a blue blob apart from it that is not the figure, and a new dark line across the
     /// floor that touches the figure's feet (a court line a slight pan moved).
@@ -399,51 +335,16 @@ mod tests {
         let empty = vec![120u8; w * h * 3];
         let b = Backdrop::new(&[reduce(&empty, w, h, 1)], w, h, 1).unwrap();
         let p = model_found_the_body();
-        let m = b.cues(&scene(true), w, h, &p, 28).expect("a still camera");
-        let at = |x: usize, y: usize| m[(y - 4) * 40 + x - 16] == Cue::Missed;
+        let m = b.missed(&scene(true), w, h, &p, 28).expect("a still camera");
+        let at = |x: usize, y: usize| m[(y - 4) * 40 + x - 16];
         assert!(at(30, 10) && at(35, 12), "the head's pixels are missed parts");
         assert!(at(26, 37), "the line where it touches the feet is offered (GrabCut decides it)");
         assert!(!at(18, 37), "the line beyond reach of the figure is not");
         // Without landmarks there is no body to bound what is offered: nothing is.
-        assert!(b.cues(&scene(true), w, h, &PersonProb { landmarks: None, ..p.clone() }, 28).is_none());
+        assert!(b.missed(&scene(true), w, h, &PersonProb { landmarks: None, ..p.clone() }, 28).is_none());
         assert!(!at(30, 25), "what the model found is not repeated");
-        assert_eq!(m[(25 - 4) * 40 + 30 - 16], Cue::Confirmed, "what it found that differs from the floor is confirmed");
         assert!(!at(52, 22), "the blob apart from the figure is not the figure");
         assert!(!at(20, 10), "unchanged background is not");
-    }
-
-    #[test]
-    fn a_small_figures_thin_leg_is_confirmed_at_the_fine_level() {
-        // A 640×480 clip of grey floor: the fine level keeps it whole, the coarse one 4× smaller.
-        let (w, h) = (640, 480);
-        assert_eq!((factor(w), coarse_factor(w, factor(w))), (1, 4));
-        let floor = vec![120u8; w * h * 3];
-        let b = Backdrop::new(&[reduce(&floor, w, h, 1)], w, h, 1).unwrap();
-        // A figure: a 20×40 body and a 4 px wide leg 40 px long below it, both of which the model
-        // gives more than one half, and a strip beside the leg it also gives that to but which is
-        // floor.
-        let body = |x: usize, y: usize| (300..320).contains(&x) && (200..240).contains(&y);
-        let leg = |x: usize, y: usize| (305..309).contains(&x) && (240..280).contains(&y);
-        let strip = |x: usize, y: usize| (309..315).contains(&x) && (240..280).contains(&y);
-        let mut frame = floor.clone();
-        for y in 0..h {
-            for x in 0..w {
-                if body(x, y) || leg(x, y) {
-                    frame[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[60, 90, 170]);
-                }
-            }
-        }
-        let region = [260, 180, 100, 120];
-        let prob = (0..100 * 120).map(|i| { let (x, y) = (260 + i % 100, 180 + i / 100); if body(x, y) || leg(x, y) || strip(x, y) { 200 } else { 0 } }).collect();
-        let p = PersonProb { region, prob, landmarks: Some(vec![[300.0, 205.0, 1.0], [320.0, 275.0, 1.0]]) };
-        let cues = b.cues(&frame, w, h, &p, 28).expect("a still camera");
-        let at = |x: usize, y: usize| cues[(y - 180) * 100 + x - 260];
-        // The leg's core, one pixel in from its sides (its top joins the body).
-        let legs = (240..279).flat_map(|y| (306..308).map(move |x| (x, y))).filter(|&(x, y)| at(x, y) == Cue::Confirmed).count();
-        assert_eq!(legs, 2 * 39, "the leg's core is confirmed");
-        assert_eq!(at(305, 250), Cue::Silent, "its rim is left to GrabCut");
-        assert_eq!(at(310, 250), Cue::Silent, "the floor beside it is not");
-        assert_eq!(at(310, 220), Cue::Confirmed);
     }
 
     #[test]
@@ -457,6 +358,6 @@ mod tests {
                 *v = 200;
             }
         }
-        assert!(b.cues(&moved, w, h, &model_found_the_body(), 28).is_none());
+        assert!(b.missed(&moved, w, h, &model_found_the_body(), 28).is_none());
     }
 }

@@ -26,7 +26,6 @@
 //!
 //! Plain Rust apart from the models (tract) and GrabCut (OpenCV, in `grabcut`).
 
-use super::backdrop::Cue;
 use super::grabcut::{self, Prior};
 use super::learned::{LearnedError, PoseLandmarker, PoseOutput, SelfieSegmenter};
 use super::{segment, BuildError};
@@ -705,24 +704,22 @@ fn prior_of(p: u8) -> Prior {
 
 /// Refines a frame's person probability into the figure's mask inside its region (0/255,
 /// region-sized): GrabCut with the probability as its prior (`iterations` of it; 0 = the
-/// probability above one half). `cues` (region-sized) are what the background model says
-/// ([`super::backdrop::Cue`]): the parts the model missed enter the prior as probable foreground,
-/// the parts it found that also differ from the background as sure foreground.
+/// probability above one half). `missed` (region-sized) marks pixels the background model says
+/// belong to the figure although the model missed them ([`super::backdrop`]): they enter the prior
+/// as probable foreground.
 ///
 /// # Errors
 /// [`BuildError::Segment`] if OpenCV fails.
-pub fn refine(frame: &[u8], w: usize, p: &PersonProb, cues: Option<&[Cue]>, iterations: i32) -> Result<Vec<u8>, BuildError> {
+pub fn refine(frame: &[u8], w: usize, p: &PersonProb, missed: Option<&[bool]>, iterations: i32) -> Result<Vec<u8>, BuildError> {
     let mut prior: Vec<Prior> = p.prob.iter().map(|v| prior_of(*v)).collect();
-    if let Some(c) = cues.filter(|c| c.len() == prior.len()) {
-        for (q, &cue) in prior.iter_mut().zip(c) {
-            match cue {
-                Cue::Missed if matches!(q, Prior::Background | Prior::ProbableBackground) => *q = Prior::ProbableForeground,
-                Cue::Confirmed => *q = Prior::Foreground,
-                _ => {}
+    if let Some(m) = missed.filter(|m| m.len() == prior.len()) {
+        for (q, &missed) in prior.iter_mut().zip(m) {
+            if missed && matches!(q, Prior::Background | Prior::ProbableBackground) {
+                *q = Prior::ProbableForeground;
             }
         }
     }
-    let iterations = if cues.is_some() { iterations.max(1) } else { iterations };
+    let iterations = if missed.is_some() { iterations.max(1) } else { iterations };
     let fg = prior.iter().any(|q| matches!(q, Prior::Foreground | Prior::ProbableForeground));
     let bg = prior.iter().any(|q| matches!(q, Prior::Background | Prior::ProbableBackground));
     if iterations > 0 && fg && bg {
@@ -841,37 +838,6 @@ mod tests {
         assert_eq!(big.len(), 40 * 30);
         let wrong = (0..40 * 30).filter(|&i| (big[i] == 255) != inside(5 + i % 40, 5 + i / 40)).count();
         assert!(wrong < 60, "{wrong} pixels differ");
-    }
-
-    #[test]
-    fn what_the_background_model_confirms_grabcut_keeps() {
-        // A grey 40×40 region with a red body the model is sure of, and below it a 6×12 "leg" of
-        // the floor's own grey that the model gives 0.6: GrabCut's colour models take it for floor.
-        let (w, h) = (40, 40);
-        let mut frame = vec![100u8; w * h * 3];
-        let body = |x: usize, y: usize| (14..26).contains(&x) && (6..22).contains(&y);
-        let leg = |x: usize, y: usize| (17..23).contains(&x) && (22..34).contains(&y);
-        for y in 0..h {
-            for x in 0..w {
-                if body(x, y) {
-                    frame[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[200, 40, 40]);
-                }
-            }
-        }
-        let mut p = map([0, 0, w, h], body);
-        for (i, v) in p.prob.iter_mut().enumerate() {
-            if leg(i % w, i / w) {
-                *v = 153;
-            }
-        }
-        let kept = |m: &[u8]| (0..w * h).filter(|&i| leg(i % w, i / w) && m[i] != 0).count();
-        let alone = refine(&frame, w, &p, None, 2).unwrap();
-        assert_eq!(kept(&alone), 0, "without the background model the leg is taken for floor");
-        // The background model says the leg differs from the floor behind it: sure foreground.
-        let cues: Vec<Cue> = (0..w * h).map(|i| if leg(i % w, i / w) { Cue::Confirmed } else { Cue::Silent }).collect();
-        let confirmed = refine(&frame, w, &p, Some(&cues), 2).unwrap();
-        assert_eq!(kept(&confirmed), 6 * 12, "the confirmed leg is kept whole");
-        assert!((0..w * h).all(|i| !body(i % w, i / w) || confirmed[i] != 0), "the body stays");
     }
 
     #[test]

@@ -270,10 +270,10 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
         .map(|(p, f)| match p {
             None => Ok(None),
             Some(p) => {
-                let cues = backdrop.and_then(|(b, n)| b.cues(f, w, h, &p, opts.threshold).inspect(|_| {
+                let missed = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold).inspect(|_| {
                     n.fetch_add(1, Ordering::Relaxed);
                 }));
-                let mask = person::refine(f, w, &p, cues.as_deref(), opts.grabcut_iterations)?;
+                let mask = person::refine(f, w, &p, missed.as_deref(), opts.grabcut_iterations)?;
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })
@@ -283,9 +283,9 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
 }
 
 /// The learned segmenter's background model: a first pass over the video keeping frames reduced
-/// to about [`backdrop::FINE_WIDTH`] pixels wide, evenly spread and at most twice the
+/// to about [`backdrop::SAMPLE_WIDTH`] pixels wide, evenly spread and at most twice the
 /// [`backdrop::SAMPLES`] the median is taken over (every other one goes when there are more, so a
-/// long 1080p clip keeps a few tens of MiB), and their median.
+/// long 1080p clip keeps about a hundred MiB), and their median.
 fn learned_backdrop(input: &Path, read: &video::ReadOptions) -> Result<Option<backdrop::Backdrop>, BuildError> {
     let mut reader = video::Reader::open(input, read)?;
     let (mut reduced, mut seen, mut every) = (Vec::new(), 0usize, 1usize);
@@ -296,7 +296,7 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions) -> Result<Option<ba
             break;
         }
         let (w, h) = (w as usize, h as usize);
-        let f = backdrop::factor(w);
+        let f = backdrop::sample_factor(w);
         let picked: Vec<&Vec<u8>> = chunk.iter().enumerate().filter(|(i, _)| (seen + i) % every == 0).map(|(_, c)| c).collect();
         seen += chunk.len();
         reduced.extend(picked.par_iter().map(|c| backdrop::reduce(c, w, h, f)).collect::<Vec<_>>());
@@ -306,7 +306,7 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions) -> Result<Option<ba
         }
     }
     let Some((w, h)) = reader.size() else { return Ok(None) };
-    Ok(backdrop::Backdrop::new(&reduced, w as usize, h as usize, backdrop::factor(w as usize)))
+    Ok(backdrop::Backdrop::new(&reduced, w as usize, h as usize, backdrop::sample_factor(w as usize)))
 }
 
 /// The main figure of a region's mask (0/255, region-sized), holes smaller than the shape

@@ -188,13 +188,6 @@ pub fn dilate(mask: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
     pass(&rows, h, w, &|x, y| y * w + x)
 }
 
-/// Erosion by a 3×3 square: a pixel stays set if all its neighbours are set (past the edge
-/// counts as unset).
-#[must_use]
-pub fn erode(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
-    morph(mask, w, h, false)
-}
-
 /// Morphological opening (erode then dilate, 3×3), removing specks.
 #[must_use]
 pub fn open(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
