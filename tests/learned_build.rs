@@ -256,6 +256,26 @@ fn thin_legs_walking_over_the_same_floor_stay_out_of_the_background_median() {
     assert!(area <= 1.15, "area {area} of the truth: more than the figure was kept");
 }
 
+/// Tuning actor 36 (a small figure in a striped green shirt and dark checked trousers): in frames
+/// 34-40 and 90-95 the pose model's matte keeps only his legs and arm, and its landmarks' crop
+/// then keeps to them. The last whole matte, moved onto the legs (not the top onto the top, which
+/// put his head at his knees), is GrabCut's probable prior, and the next crop is the one around the
+/// figure made whole.
+#[test]
+fn a_matte_that_lost_the_head_and_shirt_gets_them_back_from_the_last_whole_one() {
+    if !models_present() {
+        return;
+    }
+    let (report, scores) = learned_actor_scores(36, 100);
+    let part = &scores[30..100];
+    let mean = part.iter().map(|s| s.iou).sum::<f64>() / part.len() as f64;
+    let under: Vec<usize> = part.iter().enumerate().filter(|(_, s)| s.iou < 0.8).map(|(k, _)| 30 + k).collect();
+    let carried = report.learned.expect("the learned segmenter's counts").carried;
+    eprintln!("actor 36, frames 30-99: IoU {mean:.3}, frames under 0.8: {under:?}; {carried} short mattes carried");
+    assert!(under.len() <= 3, "frames {under:?} under IoU 0.8: the lost head and shirt did not come back");
+    assert!(mean >= 0.9, "IoU {mean} over frames 30-99");
+}
+
 /// The synthetic actor of `seed` over `frames` frames (640×480), built with the learned
 /// segmenter: the build's report and each frame's score against the true masks.
 fn learned_actor_scores(seed: u64, frames: u32) -> (BuildReport, Vec<spritegraph::tools::quality::FrameScore>) {

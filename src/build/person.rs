@@ -238,13 +238,29 @@ fn merged(prob: &PersonProb, selfie: &[f32], keep: &[u8], sb: [usize; 4], w: usi
     PersonProb { region: [x0, y0, x1 - x0, y1 - y0], prob: out, landmarks: prob.landmarks.clone() }
 }
 
-/// `prob` with the previous frame's `prev` moved so that the tops and horizontal centres of their
-/// boxes meet, as probable foreground (at most [`CARRIED_PRIOR`]) where `prob` is lower, over the
-/// union of their regions.
+/// `prob` with an earlier frame's whole matte `prev` moved onto the part this frame kept, as
+/// probable foreground (at most [`CARRIED_PRIOR`]) where `prob` is lower, over the union of their
+/// regions. The move is at most [`CARRIED_SHIFT`] of `prev`'s height either way: up or down,
+/// whichever of the boxes' tops or bottoms nearly meet (the end the model kept: the head when it
+/// lost the legs, the feet when it lost the head and shirt), or none; sideways, where the two
+/// mattes overlap most.
 fn carried(prob: &PersonProb, prev: &PersonProb, w: usize, h: usize) -> PersonProb {
     let (Some(a), Some(b)) = (prob_box(prob), prob_box(prev)) else { return prob.clone() };
-    let dx = ((a[0] + a[2]) - (b[0] + b[2])) / 2.0;
-    let dy = a[1] - b[1];
+    let reach = (CARRIED_SHIFT * (b[3] - b[1])).round();
+    let (top, bottom) = ((a[1] - b[1]).clamp(-reach, reach), (a[3] - b[3]).clamp(-reach, reach));
+    let [rx, ry, rw, _] = prob.region;
+    let kept: Vec<(i64, i64)> = prob.prob.iter().enumerate().filter(|(_, v)| **v > 127).map(|(i, _)| ((rx + i % rw) as i64, (ry + i / rw) as i64)).collect();
+    let overlap = |dx: i64, dy: i64| kept.iter().filter(|&&(x, y)| x >= dx && y >= dy && prev.at((x - dx) as usize, (y - dy) as usize) > 127).count();
+    let r = reach as i64;
+    let (mut best, mut dx, mut dy) = (0, 0.0, 0.0);
+    for cand in [0.0, top, bottom] {
+        for sx in (0..=2 * r).map(|k| if k % 2 == 0 { k / 2 } else { -(k + 1) / 2 }) {
+            let o = overlap(sx, cand as i64);
+            if o > best {
+                (best, dx, dy) = (o, sx as f32, cand);
+            }
+        }
+    }
     let [px, py, pw, ph] = prev.region;
     let moved = |v: usize, d: f32, hi: usize| ((v as f32 + d).round().max(0.0) as usize).min(hi);
     let [rx, ry, rw, rh] = prob.region;
@@ -263,6 +279,13 @@ fn carried(prob: &PersonProb, prev: &PersonProb, w: usize, h: usize) -> PersonPr
 
 /// The most a carried-over previous matte says (out of 255): probable foreground, never certain.
 const CARRIED_PRIOR: u8 = 170;
+
+/// The most a carried-over matte moves up or down, as a share of its height: a figure seldom
+/// moves further between frames, and a model that lost most of the body gives neither end.
+const CARRIED_SHIFT: f32 = 0.1;
+
+/// The most frames back a short matte takes the last whole one from (see [`carried`]).
+const WHOLE_AGE: usize = 4;
 
 /// Pixels of a probability map above one half.
 fn area(p: &PersonProb) -> usize {
@@ -363,6 +386,9 @@ pub struct PersonTracker {
     track: Option<Square>,
     /// The previous frame's (damped) probability, if it had a person.
     prev: Option<PersonProb>,
+    /// The last probability of a usual height (see [`PersonTracker::restore_short`]) and how many
+    /// frames ago it was, while the person stays in view.
+    whole: Option<(PersonProb, usize)>,
     /// Frames where the pose model lost the person and the selfie model looked again.
     pub redetections: usize,
     /// Frames cut by the selfie model's probability alone (the pose model saw nobody there).
@@ -400,7 +426,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, track: None, prev: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0 })
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
@@ -536,7 +562,9 @@ impl PersonTracker {
     /// `prob`, or, when its box is under [`SHORT_MATTE`] of the recent frames' median height (the
     /// pose model lost the legs, say) while the selfie model's figure over it has a usual height
     /// (within [`SHORT_MATTE`] of the median either way), the larger of the two probabilities over
-    /// the union of their boxes. Records the height kept.
+    /// the union of their boxes; when neither model sees the rest, the last matte of a usual
+    /// height (at most [`WHOLE_AGE`] frames back) moved onto what was kept ([`carried`]). Records
+    /// the height kept.
     fn restore_short(&mut self, frame: &[u8], w: usize, h: usize, prob: PersonProb) -> Result<PersonProb, LearnedError> {
         let Some(b) = prob_box(&prob) else { return Ok(prob) };
         let height = b[3] - b[1];
@@ -556,12 +584,21 @@ impl PersonTracker {
                     self.restored += 1;
                 }
             }
-            // Neither model sees the rest: the previous frame's matte, its top aligned with this
-            // one's, becomes a probable-foreground prior for GrabCut to accept or refuse by colour.
+            // Neither model sees the rest: the last whole matte, moved onto the part kept, becomes
+            // a probable-foreground prior for GrabCut to accept or refuse by colour. (The previous
+            // frame's would be as short when the model loses the figure for several frames.)
             if prob_box(&out).is_some_and(|o| o[3] - o[1] < SHORT_MATTE * median) {
-                if let Some(prev) = self.prev.as_ref().filter(|p| prob_box(p).is_some_and(|pb| pb[3] - pb[1] >= SHORT_MATTE * median)) {
+                if let Some((prev, _)) = self.whole.as_ref().filter(|(_, age)| *age <= WHOLE_AGE) {
                     out = carried(&out, prev, w, h);
                     self.carried += 1;
+                }
+            }
+        }
+        match prob_box(&out) {
+            Some(o) if sorted.len() < HEIGHT_HISTORY / 2 || o[3] - o[1] >= SHORT_MATTE * median => self.whole = Some((out.clone(), 0)),
+            _ => {
+                if let Some((_, age)) = self.whole.as_mut() {
+                    *age += 1;
                 }
             }
         }
@@ -621,10 +658,19 @@ impl PersonTracker {
         };
         let Some(mut prob) = found else {
             self.prev = None;
+            self.whole = None;
             self.heights.clear();
             return Ok(None);
         };
+        let before = (self.restored, self.carried);
         prob = self.restore_short(frame, w, h, prob)?;
+        if before != (self.restored, self.carried) {
+            // The model saw part of the body only, so its landmarks' crop would keep to that part:
+            // the next crop is the one around the whole figure made here instead.
+            if let Some(b) = prob_box(&prob) {
+                self.track = Some(Square::around(b));
+            }
+        }
         if let Some(prev) = &self.prev {
             let [rx, ry, rw, _] = prob.region;
             for (i, v) in prob.prob.iter_mut().enumerate() {
@@ -793,6 +839,19 @@ mod tests {
         assert_eq!(c.at(30, 80), CARRIED_PRIOR, "the carried part is only probable");
         assert!(prior_of(CARRIED_PRIOR) == Prior::ProbableForeground);
         assert_eq!(c.at(22, 80), 0, "nothing where the figure was but is not now");
+        // This frame's matte only rows 50..90 (the head and shirt lost, the feet kept) and the
+        // figure 3 px to the left: the carried matte meets it at the feet, not at the top (which
+        // would put the head at the knees and the legs below the feet).
+        let legs = map([0, 40, 60, 60], |x, y| (17..37).contains(&x) && (50..90).contains(&y));
+        let c = carried(&legs, &prev, w, h);
+        assert_eq!(prob_box(&c), Some([17.0, 10.0, 37.0, 90.0]), "the head and shirt come back above the legs");
+        assert_eq!(c.at(20, 20), CARRIED_PRIOR);
+        // A fragment can say little of where the figure went: the move stays within a tenth of
+        // its height.
+        let far = map([40, 0, 60, 100], |x, y| (70..90).contains(&x) && (10..30).contains(&y));
+        let c = carried(&far, &prev, w, h);
+        assert_eq!(c.at(28, 80), CARRIED_PRIOR, "moved 8 px at most");
+        assert_eq!(c.at(75, 80), 0);
         // The selfie figure over the union of the boxes, counted only on its kept component.
         let selfie: Vec<f32> = (0..w * h).map(|i| if (25..45).contains(&(i % w)) && i / w >= 10 && i / w < 92 { 0.9 } else { 0.0 }).collect();
         let keep: Vec<u8> = (0..w * h).map(|i| if i / w < 92 { 255 } else { 0 }).collect();
