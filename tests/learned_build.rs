@@ -276,6 +276,22 @@ fn a_matte_that_lost_the_head_and_shirt_gets_them_back_from_the_last_whole_one()
     assert!(mean >= 0.9, "IoU {mean} over frames 30-99");
 }
 
+/// Tuning actor 6 stands still at the start of his clip: the selfie model's blobs do not move, and
+/// nothing was found before to say where to look, so frames 0-4 had no figure. Tracked back from
+/// the first frame with one, they have.
+#[test]
+fn the_first_frames_before_the_person_is_first_found_are_tracked_back_from_there() {
+    if !models_present() {
+        return;
+    }
+    let (report, scores) = learned_actor_scores(6, 60);
+    let first: Vec<f64> = scores[..5].iter().map(|s| s.iou).collect();
+    let back = report.learned.expect("the learned segmenter's counts").tracked_back;
+    eprintln!("actor 6, frames 0-4: IoU {first:?}; {back} frames tracked back");
+    assert!(back >= 5, "{back} frames tracked back");
+    assert!(first.iter().all(|&v| v >= 0.7), "frames 0-4: IoU {first:?}");
+}
+
 /// The synthetic actor of `seed` over `frames` frames (640×480), built with the learned
 /// segmenter: the build's report and each frame's score against the true masks.
 fn learned_actor_scores(seed: u64, frames: u32) -> (BuildReport, Vec<spritegraph::tools::quality::FrameScore>) {

@@ -358,6 +358,18 @@ pub struct TrackCounts {
     /// Detections where no blob of the selfie model moved and the figure the background model
     /// saw move was looked at instead.
     pub moving_detections: usize,
+    /// Frames before the first one with a person where it was found by tracking back from there.
+    pub tracked_back: usize,
+}
+
+/// What [`PersonTracker`] carries from one frame to the next (see its fields of the same names).
+#[derive(Debug, Clone)]
+struct Carry {
+    track: Option<Square>,
+    prev: Option<PersonProb>,
+    whole: Option<(PersonProb, usize)>,
+    heights: std::collections::VecDeque<f32>,
+    hint: Option<[usize; 4]>,
 }
 
 /// Follows one person through a clip, frame by frame (see the module documentation).
@@ -398,6 +410,10 @@ pub struct PersonTracker {
     backdrop: Option<(super::backdrop::Backdrop, u8)>,
     /// Detections where the selfie model's blobs did not move and the moving figure was taken.
     pub moving_detections: usize,
+    /// Whether the person was found in any frame so far.
+    found_any: bool,
+    /// Frames before the first one with the person found by tracking back from it.
+    tracked_back: usize,
 }
 
 /// Least share of a selfie blob's pixels that differ from the background for it to count as
@@ -426,7 +442,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0, found_any: false, tracked_back: 0 })
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
@@ -614,7 +630,49 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back }
+    }
+
+    /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Where the person
+    /// is found for the first time in the clip at a frame after the first of `frames`, the
+    /// frames before it are tracked again backwards from it, as long as the person stays found:
+    /// the first frames of a clip have no figure before them to guide detection (a figure that
+    /// stands still at the start, its blobs still, is passed over until it moves).
+    ///
+    /// # Errors
+    /// [`LearnedError`] if a model fails to run.
+    pub fn track(&mut self, frames: &[Vec<u8>], w: usize, h: usize) -> Result<Vec<Option<PersonProb>>, LearnedError> {
+        let mut probs = Vec::with_capacity(frames.len());
+        let mut first = None;
+        for f in frames {
+            let p = self.next(f, w, h)?;
+            if p.is_some() && !self.found_any {
+                self.found_any = true;
+                first = Some((probs.len(), self.state()));
+            }
+            probs.push(p);
+        }
+        if let Some((k, at_first)) = first.filter(|(k, _)| *k > 0) {
+            let forward = self.state();
+            self.set_state(at_first);
+            for j in (0..k).rev() {
+                let Some(p) = self.next(&frames[j], w, h)? else { break };
+                probs[j] = Some(p);
+                self.tracked_back += 1;
+            }
+            self.set_state(forward);
+        }
+        Ok(probs)
+    }
+
+    /// What the tracker carries from frame to frame.
+    fn state(&self) -> Carry {
+        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint }
+    }
+
+    /// Takes up `c` as what was carried from the last frame.
+    fn set_state(&mut self, c: Carry) {
+        (self.track, self.prev, self.whole, self.heights, self.hint) = (c.track, c.prev, c.whole, c.heights, c.hint);
     }
 
     /// The next frame's person probability (damped), or `None` when it has no person.

@@ -259,10 +259,11 @@ type FrameMask = (Vec<u8>, [usize; 4]);
 pub const CHUNK_FRAMES: usize = 16;
 
 /// The learned segmenter on one chunk: the person tracked through it in order (sequential, the
-/// tracker carries over between chunks), then each frame's probability refined by GrabCut
+/// tracker carries over between chunks; the frames before the clip's first person, back from
+/// it, [`person::PersonTracker::track`]), then each frame's probability refined by GrabCut
 /// (parallel).
 fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
-    let probs = frames.iter().map(|f| tracker.next(f, w, h)).collect::<Result<Vec<_>, _>>()?;
+    let probs = tracker.track(frames, w, h)?;
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
     let out = probs
         .into_par_iter()
