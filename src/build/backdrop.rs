@@ -30,6 +30,9 @@ pub const MOVED_SHARE: f64 = 0.08;
 /// Most of the background's textured pixels that may differ, the figure's included, for
 /// [`Backdrop::moving`] to say what moves.
 pub const STILL_SHARE: f64 = 0.3;
+/// Most of the model's figure that may match the median for [`Backdrop::matching`] to say
+/// anything: where more does, the person stood still long enough to be in the median.
+pub const MATCH_SHARE: f64 = 0.25;
 /// Frames the median is taken over, spread evenly through the clip.
 pub const SAMPLES: usize = 41;
 /// How far from the model's figure offered pixels may lie, as a share of the figure's height.
@@ -54,6 +57,9 @@ pub struct Backdrop {
     rgb: Vec<u8>,
     /// Its textured pixels (see [`EDGE`]).
     textured: Vec<bool>,
+    /// The median at the samples' size, before it was reduced: their factor of the frame, width,
+    /// and RGB8 ([`Backdrop::matching`]).
+    fine: (usize, usize, Vec<u8>),
 }
 
 /// The factor the samples of a `w`-wide frame are kept at: about [`SAMPLE_WIDTH`] wide.
@@ -95,13 +101,15 @@ impl Backdrop {
         }
         let k = factor(w, f) / f;
         let (f, sw, sh) = (f * k, rw.div_ceil(k), rh.div_ceil(k));
-        let rgb = reduce(&segment::median_background(&picked, rw, rh), rw, rh, k);
+        let fine_rgb = segment::median_background(&picked, rw, rh);
+        let rgb = reduce(&fine_rgb, rw, rh, k);
+        let fine = (f / k, rw, fine_rgb);
         let grey: Vec<u8> = rgb.chunks_exact(3).map(|p| ((u16::from(p[0]) + 2 * u16::from(p[1]) + u16::from(p[2])) / 4) as u8).collect();
         let textured = (0..sw * sh).map(|i| {
             let (x, y) = (i % sw, i / sw);
             (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
         }).collect();
-        Some(Backdrop { f, sw, sh, rgb, textured })
+        Some(Backdrop { f, sw, sh, rgb, textured, fine })
     }
 
     /// What of `frame` differs from the background by more than `threshold`, as a reduced mask
@@ -126,6 +134,61 @@ impl Backdrop {
         Some((segment::open(&diff, self.sw, self.sh), self.f, self.sw))
     }
 
+    /// The reduced pixels outside `cells` (`[x0, y0, x1, y1]`, reduced pixels) and how many of
+    /// them `diff` marks: the textured ones only, or all.
+    fn surroundings(&self, diff: &[u8], cells: [usize; 4], textured_only: bool) -> (usize, usize) {
+        let [x0, y0, x1, y1] = cells;
+        let (mut around, mut moved) = (0usize, 0usize);
+        for y in 0..self.sh {
+            for x in 0..self.sw {
+                let i = y * self.sw + x;
+                if !(x >= x0 && x < x1 && y >= y0 && y < y1) && (!textured_only || self.textured[i]) {
+                    around += 1;
+                    moved += usize::from(diff[i] != 0);
+                }
+            }
+        }
+        (around, moved)
+    }
+
+    /// The pixels of `p`'s region (region-sized, row-major) that the model gives to the figure
+    /// (probability ≥ ½) while they match the median at its sample size within half of
+    /// `threshold` on every channel: a wedge of floor between an arm and the body, or between
+    /// the legs, that the model's smooth matte fills. `None` where the camera may have moved
+    /// (as for [`Backdrop::missed`], on the surroundings' textured pixels only: a scene with next
+    /// to no texture cannot say), and where more than [`MATCH_SHARE`] of the model's figure
+    /// matches: the median then holds the person (one who stays put), not the floor.
+    #[must_use]
+    pub fn matching(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Vec<bool>> {
+        let f = self.f;
+        if w.div_ceil(f) != self.sw || h.div_ceil(f) != self.sh {
+            return None;
+        }
+        let diff = segment::difference_mask(&reduce(frame, w, h, f), &self.rgb, threshold);
+        let [rx, ry, rw, rh] = p.region;
+        let cells = [rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh)];
+        let (around, moved) = self.surroundings(&diff, cells, true);
+        if around < 50 || moved as f64 > MOVED_SHARE * around as f64 {
+            return None;
+        }
+        let (ff, fw, med) = (&self.fine.0, self.fine.1, &self.fine.2);
+        let ff = *ff;
+        let sample = if ff == 1 { frame.to_vec() } else { reduce(frame, w, h, ff) };
+        let tolerance = i32::from(threshold / 2);
+        let (mut matched, mut figure) = (0usize, 0usize);
+        let out: Vec<bool> = (0..rw * rh)
+            .map(|i| {
+                let j = (((ry + i / rw) / ff) * fw + (rx + i % rw) / ff) * 3;
+                let on = p.prob[i] >= 128;
+                figure += usize::from(on);
+                let m = on && j + 2 < med.len() && (0..3).all(|c| (i32::from(sample[j + c]) - i32::from(med[j + c])).abs() <= tolerance);
+                matched += usize::from(m);
+                m
+            })
+            .collect();
+        (matched > 0 && matched as f64 <= MATCH_SHARE * figure as f64).then_some(out)
+    }
+
     /// The pixels of `p`'s region (region-sized, row-major) that differ from the background by
     /// more than `threshold`, lie in a connected part of that difference which holds the model's
     /// figure (probability ≥ ½), and that the model itself gave less than ½: the parts it missed.
@@ -145,22 +208,9 @@ impl Backdrop {
         let (x0, y0, x1, y1) = (rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh));
         let inside = |x: usize, y: usize| x >= x0 && x < x1 && y >= y0 && y < y1;
         // The surroundings' textured pixels, or all of them where the scene has next to no texture.
-        let count = |textured_only: bool| {
-            let (mut around, mut moved) = (0usize, 0usize);
-            for y in 0..self.sh {
-                for x in 0..self.sw {
-                    let i = y * self.sw + x;
-                    if !inside(x, y) && (!textured_only || self.textured[i]) {
-                        around += 1;
-                        moved += usize::from(diff[i] != 0);
-                    }
-                }
-            }
-            (around, moved)
-        };
-        let (mut around, mut moved) = count(true);
+        let (mut around, mut moved) = self.surroundings(&diff, [x0, y0, x1, y1], true);
         if around < 50 {
-            (around, moved) = count(false);
+            (around, moved) = self.surroundings(&diff, [x0, y0, x1, y1], false);
         }
         if around < 50 || moved as f64 > MOVED_SHARE * around as f64 {
             return None;
@@ -295,6 +345,34 @@ mod tests {
         let first: Vec<Vec<u8>> = samples.iter().map(|f| reduce(f, w, h, 4)).collect();
         let coarse = Backdrop::new(&first, w, h, 4).unwrap();
         assert_ne!(&coarse.rgb[(60 * 160 + 75) * 3..(60 * 160 + 75) * 3 + 3], &[120, 120, 120]);
+    }
+
+    #[test]
+    fn floor_the_model_gave_to_the_figure_matches_the_median_unless_the_median_holds_the_person() {
+        // A checked 64×48 floor (textured, so the camera can be seen to hold still); the figure
+        // a red 10×30 bar. The model's matte is 16 wide: 3 columns of floor on each side.
+        let (w, h) = (64usize, 48usize);
+        let floor: Vec<u8> = (0..w * h).flat_map(|i| if (i % w / 4 + i / w / 4) % 2 == 0 { [90u8, 90, 90] } else { [170, 170, 170] }).collect();
+        let with_bar = |f: &mut Vec<u8>| {
+            for y in 8..38 {
+                for x in 27..37 {
+                    f[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[220, 30, 30]);
+                }
+            }
+        };
+        let mut frame = floor.clone();
+        with_bar(&mut frame);
+        let region = [20, 4, 24, 38];
+        let prob: Vec<u8> = (0..24 * 38).map(|i| { let (x, y) = (20 + i % 24, 4 + i / 24); if (26..38).contains(&x) && (8..38).contains(&y) { 255 } else { 0 } }).collect();
+        let p = PersonProb { region, prob, landmarks: None };
+        let b = Backdrop::new(&vec![floor.clone(); 5], w, h, 1).unwrap();
+        let m = b.matching(&frame, w, h, &p, 28).expect("a still camera and a clean median");
+        let at = |x: usize, y: usize| m[(y - 4) * 24 + x - 20];
+        assert!(at(26, 20) && at(37, 30), "the floor on either side of the bar matches");
+        assert!(!at(30, 20) && !at(22, 20), "neither the bar nor what the model left out");
+        // The person stood there the whole clip: the median holds the bar, and says nothing.
+        let b = Backdrop::new(&vec![frame.clone(); 5], w, h, 1).unwrap();
+        assert_eq!(b.matching(&frame, w, h, &p, 28), None);
     }
 
     /// A grey 64×48 scene; the figure is a 10×30 red bar whose top 6 rows (a "head") the model

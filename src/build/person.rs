@@ -810,12 +810,21 @@ fn prior_of(p: u8) -> Prior {
 /// region-sized): GrabCut with the probability as its prior (`iterations` of it; 0 = the
 /// probability above one half). `missed` (region-sized) marks pixels the background model says
 /// belong to the figure although the model missed them ([`super::backdrop`]): they enter the prior
-/// as probable foreground.
+/// as probable foreground. `matching` (region-sized) marks pixels the model gave to the figure
+/// that match the background ([`super::backdrop::Backdrop::matching`]): they enter it as probable
+/// background.
 ///
 /// # Errors
 /// [`BuildError::Segment`] if OpenCV fails.
-pub fn refine(frame: &[u8], w: usize, p: &PersonProb, missed: Option<&[bool]>, iterations: i32) -> Result<Vec<u8>, BuildError> {
+pub fn refine(frame: &[u8], w: usize, p: &PersonProb, missed: Option<&[bool]>, matching: Option<&[bool]>, iterations: i32) -> Result<Vec<u8>, BuildError> {
     let mut prior: Vec<Prior> = p.prob.iter().map(|v| prior_of(*v)).collect();
+    if let Some(m) = matching.filter(|m| m.len() == prior.len()) {
+        for (q, &matches) in prior.iter_mut().zip(m) {
+            if matches && matches!(q, Prior::Foreground | Prior::ProbableForeground) {
+                *q = Prior::ProbableBackground;
+            }
+        }
+    }
     if let Some(m) = missed.filter(|m| m.len() == prior.len()) {
         for (q, &missed) in prior.iter_mut().zip(m) {
             if missed && matches!(q, Prior::Background | Prior::ProbableBackground) {
@@ -823,7 +832,7 @@ pub fn refine(frame: &[u8], w: usize, p: &PersonProb, missed: Option<&[bool]>, i
             }
         }
     }
-    let iterations = if missed.is_some() { iterations.max(1) } else { iterations };
+    let iterations = if missed.is_some() || matching.is_some() { iterations.max(1) } else { iterations };
     let fg = prior.iter().any(|q| matches!(q, Prior::Foreground | Prior::ProbableForeground));
     let bg = prior.iter().any(|q| matches!(q, Prior::Background | Prior::ProbableBackground));
     if iterations > 0 && fg && bg {

@@ -274,7 +274,8 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
                 let missed = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold).inspect(|_| {
                     n.fetch_add(1, Ordering::Relaxed);
                 }));
-                let mask = person::refine(f, w, &p, missed.as_deref(), opts.grabcut_iterations)?;
+                let matching = backdrop.and_then(|(b, _)| b.matching(f, w, h, &p, opts.threshold));
+                let mask = person::refine(f, w, &p, missed.as_deref(), matching.as_deref(), opts.grabcut_iterations)?;
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })
