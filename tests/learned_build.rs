@@ -276,6 +276,25 @@ fn a_matte_that_lost_the_head_and_shirt_gets_them_back_from_the_last_whole_one()
     assert!(mean >= 0.9, "IoU {mean} over frames 30-99");
 }
 
+/// Tuning actor 44 is small (106 px at 640×480) and blurred; from frame 62 the pose model's crop
+/// keeps to his upper body for twenty frames. Each short matte took the last one of 0.8 of the
+/// median height, itself short, so the carried legs were gone within a few frames; and the
+/// background's difference, judged on 4 px cells, lost his 9 px legs to its opening. Now only a
+/// matte of 0.9 of the height is whole, and a small figure is judged on the samples' grid.
+#[test]
+fn a_small_figure_keeps_its_legs_while_the_pose_models_crop_keeps_to_the_upper_body() {
+    if !models_present() {
+        return;
+    }
+    let (_, scores) = learned_actor_scores(44, 100);
+    let part = &scores[55..=90];
+    let mean = part.iter().map(|s| s.iou).sum::<f64>() / part.len() as f64;
+    let under: Vec<usize> = part.iter().enumerate().filter(|(_, s)| s.iou < 0.8).map(|(k, _)| 55 + k).collect();
+    eprintln!("actor 44, frames 55-90: IoU {mean:.3}, frames under 0.8: {under:?}");
+    assert!(under.len() <= 3, "frames {under:?} under IoU 0.8: the legs were lost");
+    assert!(mean >= 0.88, "IoU {mean} over frames 55-90");
+}
+
 /// Tuning actor 6 stands still at the start of his clip: the selfie model's blobs do not move, and
 /// nothing was found before to say where to look, so frames 0-4 had no figure. Tracked back from
 /// the first frame with one, they have.
@@ -290,6 +309,22 @@ fn the_first_frames_before_the_person_is_first_found_are_tracked_back_from_there
     eprintln!("actor 6, frames 0-4: IoU {first:?}; {back} frames tracked back");
     assert!(back >= 5, "{back} frames tracked back");
     assert!(first.iter().all(|&v| v >= 0.7), "frames 0-4: IoU {first:?}");
+}
+
+/// Tuning actor 42's first four frames were cut to a fifth of his figure: with no frames before,
+/// the tracker did not yet know his usual height and could not tell the matte was short. Once
+/// it knows (seven frames in), those frames are tracked again backwards from there.
+#[test]
+fn the_frames_before_the_figures_height_is_known_are_tracked_again_backwards() {
+    if !models_present() {
+        return;
+    }
+    let (report, scores) = learned_actor_scores(42, 40);
+    let first: Vec<f64> = scores[..4].iter().map(|s| s.iou).collect();
+    let back = report.learned.expect("the learned segmenter's counts").tracked_back;
+    eprintln!("actor 42, frames 0-3: IoU {first:?}; {back} frames tracked back");
+    assert!(back >= 4, "{back} frames tracked back");
+    assert!(first.iter().all(|&v| v >= 0.8), "frames 0-3: IoU {first:?}");
 }
 
 /// The synthetic actor of `seed` over `frames` frames (640×480), built with the learned

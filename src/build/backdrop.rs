@@ -2,7 +2,10 @@
 //! background model*): a clip median at low resolution (taken per pixel at a finer one), and, per frame, the parts of the figure
 //! the pose model missed (a head it took for background, feet below a face-on stance) found as
 //! what differs from that background and is joined to what the model did find. Those pixels become
-//! probable foreground in GrabCut's prior; GrabCut's colour models still decide them.
+//! probable foreground in GrabCut's prior; GrabCut's colour models still decide them. Where the
+//! model's figure itself differs from the background, the two cues agree, and it is foreground
+//! GrabCut keeps (a small figure's legs, dark on a dark floor, that its colour models gave away).
+//! A figure under [`FINE_BELOW`] of the median's cells tall is judged on the samples' finer grid.
 //!
 //! Used only where the camera holds still: a frame whose surroundings (outside the person's
 //! region) differ from the median in more than [`MOVED_SHARE`] of their textured pixels (edges
@@ -42,6 +45,10 @@ pub const REACH: f64 = 0.2;
 /// the model's landmarks place low: 0.3 lost most of it). Below there is none: feet the model missed
 /// often lie below the ankles it placed too high, and [`REACH`] bounds what is offered there.
 const MARGIN: [f64; 2] = [0.06, 0.5];
+/// Height, in the median's cells, under which [`Backdrop::missed`] judges the figure on the
+/// samples' finer grid instead (tuning actor 44, a 106 px figure at 640×480: its legs, 9 px wide,
+/// were 2 cells of 4 px and fell to the opening).
+pub const FINE_BELOW: usize = 48;
 /// Grey-level step between neighbours of the median that makes a pixel textured.
 const EDGE: u8 = 24;
 
@@ -189,14 +196,20 @@ impl Backdrop {
         (matched > 0 && matched as f64 <= MATCH_SHARE * figure as f64).then_some(out)
     }
 
-    /// The pixels of `p`'s region (region-sized, row-major) that differ from the background by
-    /// more than `threshold`, lie in a connected part of that difference which holds the model's
-    /// figure (probability ≥ ½), and that the model itself gave less than ½: the parts it missed.
-    /// `None` when the frame's surroundings say the camera moved (or the region is the frame), or
-    /// without the pose model's landmarks.
+    /// What the background says of `p`'s region (region-sized, row-major) where the frame
+    /// differs from it by more than `threshold`, in a connected part of that difference which
+    /// holds the model's figure (probability ≥ ½), inside the body's landmarks: the pixels the
+    /// model gave less than ½ (the parts it missed) and, when `confirm`, those it gave ½ or more
+    /// (two cues agree: the figure). `None` when the frame's surroundings say the camera moved
+    /// (or the region is the frame), without the pose model's landmarks, or when neither is found.
     #[must_use]
-    pub fn missed(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Vec<bool>> {
-        let body = body_box(p.landmarks.as_deref()?)?;
+    pub fn missed(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8, confirm: bool) -> Option<Differs> {
+        // The body's extent: its landmarks' box, or without them (the selfie model's figure or
+        // what moves stood in) the box of that figure.
+        let body = match p.landmarks.as_deref() {
+            Some(l) => body_box(l)?,
+            None => figure_box(p)?,
+        };
         let f = self.f;
         if w.div_ceil(f) != self.sw || h.div_ceil(f) != self.sh {
             return None;
@@ -206,7 +219,6 @@ impl Backdrop {
         let [rx, ry, rw, rh] = p.region;
         // The region in reduced pixels, rounded outwards.
         let (x0, y0, x1, y1) = (rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh));
-        let inside = |x: usize, y: usize| x >= x0 && x < x1 && y >= y0 && y < y1;
         // The surroundings' textured pixels, or all of them where the scene has next to no texture.
         let (mut around, mut moved) = self.surroundings(&diff, [x0, y0, x1, y1], true);
         if around < 50 {
@@ -215,13 +227,26 @@ impl Backdrop {
         if around < 50 || moved as f64 > MOVED_SHARE * around as f64 {
             return None;
         }
-        // The difference inside the region, and the model's figure there.
+        // The grid the figure is judged on: the median's, or, for a figure under [`FINE_BELOW`]
+        // of its cells tall, the samples' finer one (the opening below takes strokes narrower
+        // than 3 cells: at 160 px, a small figure's legs).
+        let rows_on = (0..rh).filter(|&y| p.prob[y * rw..(y + 1) * rw].iter().any(|&v| v >= 128)).count();
+        let (f, [x0, y0, x1, y1], mut local) = if rows_on < FINE_BELOW * f && self.fine.0 < f {
+            let (ff, fw, fine) = (self.fine.0, self.fine.1, &self.fine.2);
+            let fh = fine.len() / 3 / fw;
+            let cells = [rx / ff, ry / ff, (rx + rw).div_ceil(ff).min(fw), (ry + rh).div_ceil(ff).min(fh)];
+            let area = [cells[0] * ff, cells[1] * ff, (cells[2] * ff).min(w) - cells[0] * ff, (cells[3] * ff).min(h) - cells[1] * ff];
+            let behind: Vec<u8> = (cells[1]..cells[3]).flat_map(|y| fine[(y * fw + cells[0]) * 3..(y * fw + cells[2]) * 3].iter().copied()).collect();
+            (ff, cells, segment::difference_mask(&shrink_region(frame, w, area, ff), &behind, threshold))
+        } else {
+            (f, [x0, y0, x1, y1], (y0..y1).flat_map(|y| diff[y * self.sw + x0..y * self.sw + x1].iter().copied()).collect())
+        };
+        let inside = |x: usize, y: usize| x >= x0 && x < x1 && y >= y0 && y < y1;
+        // The model's figure in the region, on that grid.
         let (bw, bh) = (x1 - x0, y1 - y0);
-        let mut local = vec![0u8; bw * bh];
         let mut figure = vec![false; bw * bh];
         for y in 0..bh {
             for x in 0..bw {
-                local[y * bw + x] = diff[(y0 + y) * self.sw + x0 + x];
                 // The model's probability at the block's centre (frame pixels).
                 let (fx, fy) = (((x0 + x) * f + f / 2).min(w - 1), ((y0 + y) * f + f / 2).min(h - 1));
                 figure[y * bw + x] = fx >= rx && fy >= ry && fx < rx + rw && fy < ry + rh && p.prob[(fy - ry) * rw + fx - rx] >= 128;
@@ -247,7 +272,7 @@ impl Backdrop {
                 holds[l as usize] = true;
             }
         }
-        let mut out = vec![false; rw * rh];
+        let (mut missed, mut confirmed) = (vec![false; rw * rh], vec![false; rw * rh]);
         let mut any = false;
         for y in 0..rh {
             for x in 0..rw {
@@ -258,14 +283,41 @@ impl Backdrop {
                 let l = labels[(sy - y0) * bw + sx - x0] as usize;
                 let (fx, fy) = ((rx + x) as f64, (ry + y) as f64);
                 let in_body = fx >= body[0] && fx <= body[2] && fy >= body[1] && fy <= body[3];
-                if l != 0 && holds[l] && in_body && p.prob[y * rw + x] < 128 {
-                    out[y * rw + x] = true;
-                    any = true;
+                if l != 0 && holds[l] && in_body {
+                    let i = y * rw + x;
+                    if p.prob[i] < 128 {
+                        missed[i] = true;
+                        any = true;
+                    } else if confirm {
+                        confirmed[i] = true;
+                        any = true;
+                    }
                 }
             }
         }
-        any.then_some(out)
+        any.then_some(Differs { missed, confirmed })
     }
+}
+
+/// What differs from the background in a person's region ([`Backdrop::missed`]), region-sized.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Differs {
+    /// The parts the model missed: probable foreground for GrabCut.
+    pub missed: Vec<bool>,
+    /// The parts the model found that also differ: foreground.
+    pub confirmed: Vec<bool>,
+}
+
+/// The box of `p`'s pixels of probability ½ or more, grown as [`body_box`] grows the
+/// landmarks'; `None` without any.
+fn figure_box(p: &PersonProb) -> Option<[f64; 4]> {
+    let [rx, ry, rw, _] = p.region;
+    let on: Vec<[f32; 3]> = p.prob.iter().enumerate().filter(|(_, v)| **v >= 128).map(|(i, _)| [(rx + i % rw) as f32, (ry + i / rw) as f32, 1.0]).collect();
+    let (mut b0, mut b1) = ([f32::MAX; 2], [f32::MIN; 2]);
+    for q in &on {
+        (b0, b1) = ([b0[0].min(q[0]), b0[1].min(q[1])], [b1[0].max(q[0]), b1[1].max(q[1])]);
+    }
+    (!on.is_empty()).then(|| body_box(&[[b0[0], b0[1], 1.0], [b1[0], b1[1], 1.0]])).flatten()
 }
 
 /// The landmarks' box `[x0, y0, x1, y1]` (frame pixels) grown by [`MARGIN`], open below; `None`
@@ -413,16 +465,60 @@ mod tests {
         let empty = vec![120u8; w * h * 3];
         let b = Backdrop::new(&[reduce(&empty, w, h, 1)], w, h, 1).unwrap();
         let p = model_found_the_body();
-        let m = b.missed(&scene(true), w, h, &p, 28).expect("a still camera");
+        let d = b.missed(&scene(true), w, h, &p, 28, false).expect("a still camera");
+        let (m, c) = (&d.missed, &d.confirmed);
         let at = |x: usize, y: usize| m[(y - 4) * 40 + x - 16];
         assert!(at(30, 10) && at(35, 12), "the head's pixels are missed parts");
         assert!(at(26, 37), "the line where it touches the feet is offered (GrabCut decides it)");
         assert!(!at(18, 37), "the line beyond reach of the figure is not");
-        // Without landmarks there is no body to bound what is offered: nothing is.
-        assert!(b.missed(&scene(true), w, h, &PersonProb { landmarks: None, ..p.clone() }, 28).is_none());
+        // Without landmarks (the selfie model's figure or what moves stood in), the figure's own
+        // box bounds what is offered: the head above it still is, the blob beside it is not.
+        let bare = b.missed(&scene(true), w, h, &PersonProb { landmarks: None, ..p.clone() }, 28, false).expect("the figure's box");
+        assert!(bare.missed[(10 - 4) * 40 + 30 - 16] && !bare.missed[(22 - 4) * 40 + 52 - 16]);
+        let nothing = PersonProb { landmarks: None, prob: vec![0; 40 * 40], ..p.clone() };
+        assert!(b.missed(&scene(true), w, h, &nothing, 28, true).is_none(), "no figure, nothing to join");
         assert!(!at(30, 25), "what the model found is not repeated");
         assert!(!at(52, 22), "the blob apart from the figure is not the figure");
         assert!(!at(20, 10), "unchanged background is not");
+        assert!(c.iter().all(|&v| !v), "nothing is confirmed unless asked");
+        // Asked, what the model found and differs is confirmed; what it found and the background
+        // explains (nothing here) or what it missed is not.
+        let d = b.missed(&scene(true), w, h, &p, 28, true).expect("a still camera");
+        let conf = |x: usize, y: usize| d.confirmed[(y - 4) * 40 + x - 16];
+        assert!(conf(30, 25) && conf(35, 30), "the model's figure where it differs");
+        assert!(!conf(30, 10) && d.missed[(10 - 4) * 40 + 30 - 16], "the head stays missed, not confirmed");
+        assert!(!conf(52, 22) && !conf(20, 10), "nor anything apart from the figure");
+    }
+
+    #[test]
+    fn a_small_figures_thin_legs_are_judged_on_the_finer_grid() {
+        // A 640×480 checked floor (the median's cells are 4 px); a figure 100 px tall whose
+        // torso (rows 300..360, 20 px wide) the model found and whose two legs, 6 px wide, it
+        // missed. On 4 px cells each leg is under 2 cells wide and the opening would take it.
+        let (w, h) = (640usize, 480usize);
+        let floor: Vec<u8> = (0..w * h).flat_map(|i| if (i % w / 16 + i / w / 16) % 2 == 0 { [70u8, 90, 70] } else { [110, 130, 110] }).collect();
+        let mut frame = floor.clone();
+        let mut paint = |x0: usize, x1: usize, y0: usize, y1: usize, c: [u8; 3]| {
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    frame[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
+                }
+            }
+        };
+        paint(300, 320, 300, 360, [220, 60, 120]);
+        paint(301, 307, 360, 400, [90, 60, 200]);
+        paint(313, 319, 360, 400, [90, 60, 200]);
+        let region = [280, 290, 60, 120];
+        let prob = (0..60 * 120).map(|i| { let (x, y) = (280 + i % 60, 290 + i / 60); if (300..320).contains(&x) && (300..360).contains(&y) { 255 } else { 0 } }).collect();
+        let p = PersonProb { region, prob, landmarks: Some(vec![[300.0, 305.0, 1.0], [320.0, 398.0, 1.0]]) };
+        let b = Backdrop::new(&vec![floor; 5], w, h, sample_factor(w)).unwrap();
+        assert_eq!((b.f, b.fine.0), (4, 1));
+        let d = b.missed(&frame, w, h, &p, 28, true).expect("a still camera");
+        let at = |x: usize, y: usize| d.missed[(y - 290) * 60 + x - 280];
+        assert!(at(303, 370) && at(316, 370), "both legs near the torso are offered");
+        assert!(at(304, 371) && !at(304, 395), "within reach of it (a fifth of its 60 rows), not beyond");
+        assert!(!at(310, 370) && !at(295, 370), "the floor between and beside them is not");
+        assert!(d.confirmed[(330 - 290) * 60 + 310 - 280], "the torso differs: confirmed");
     }
 
     #[test]
@@ -436,6 +532,6 @@ mod tests {
                 *v = 200;
             }
         }
-        assert!(b.missed(&moved, w, h, &model_found_the_body(), 28).is_none());
+        assert!(b.missed(&moved, w, h, &model_found_the_body(), 28, true).is_none());
     }
 }

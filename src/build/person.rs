@@ -284,6 +284,13 @@ const CARRIED_PRIOR: u8 = 170;
 /// moves further between frames, and a model that lost most of the body gives neither end.
 const CARRIED_SHIFT: f32 = 0.1;
 
+/// A matte at least this share of the recent median height is whole, and a later short matte
+/// may take it (see [`carried`]). Above [`SHORT_MATTE`], so that a matte cut just short of that
+/// is taken by neither test and a chain of carried mattes does not shrink (tuning actor 44, a
+/// small blurred figure whose legs the model loses for twenty frames: each carried matte was the
+/// last one of 0.8 of the height, and the legs were gone within a few frames).
+const WHOLE_MATTE: f32 = 0.9;
+
 /// The most frames back a short matte takes the last whole one from (see [`carried`]).
 const WHOLE_AGE: usize = 4;
 
@@ -358,7 +365,8 @@ pub struct TrackCounts {
     /// Detections where no blob of the selfie model moved and the figure the background model
     /// saw move was looked at instead.
     pub moving_detections: usize,
-    /// Frames before the first one with a person where it was found by tracking back from there.
+    /// Frames tracked again backwards ([`PersonTracker::track`]): from where the figure's usual
+    /// height came to be known, or from the first frame with a person.
     pub tracked_back: usize,
 }
 
@@ -611,7 +619,7 @@ impl PersonTracker {
             }
         }
         match prob_box(&out) {
-            Some(o) if sorted.len() < HEIGHT_HISTORY / 2 || o[3] - o[1] >= SHORT_MATTE * median => self.whole = Some((out.clone(), 0)),
+            Some(o) if sorted.len() < HEIGHT_HISTORY / 2 || o[3] - o[1] >= WHOLE_MATTE * median => self.whole = Some((out.clone(), 0)),
             _ => {
                 if let Some((_, age)) = self.whole.as_mut() {
                     *age += 1;
@@ -633,28 +641,35 @@ impl PersonTracker {
         TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back }
     }
 
-    /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Where the person
-    /// is found for the first time in the clip at a frame after the first of `frames`, the
-    /// frames before it are tracked again backwards from it, as long as the person stays found:
-    /// the first frames of a clip have no figure before them to guide detection (a figure that
-    /// stands still at the start, its blobs still, is passed over until it moves).
+    /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Frames tracked
+    /// before the tracker knew the figure's usual height (the first half of [`HEIGHT_HISTORY`]
+    /// after the person was found, when a short matte cannot be told) are tracked again backwards
+    /// from the frame where it came to know it, as long as the person stays found; and where the
+    /// person is found for the first time in the clip after the first of `frames` (and its height
+    /// is not known within them), the frames before are tracked backwards from there: the first
+    /// frames of a clip have no figure before them to guide detection (a figure that stands still
+    /// at the start, its blobs still, is passed over until it moves).
     ///
     /// # Errors
     /// [`LearnedError`] if a model fails to run.
     pub fn track(&mut self, frames: &[Vec<u8>], w: usize, h: usize) -> Result<Vec<Option<PersonProb>>, LearnedError> {
         let mut probs = Vec::with_capacity(frames.len());
-        let mut first = None;
+        let (mut first, mut known) = (None, None);
         for f in frames {
+            let before = self.heights.len();
             let p = self.next(f, w, h)?;
             if p.is_some() && !self.found_any {
                 self.found_any = true;
                 first = Some((probs.len(), self.state()));
             }
+            if known.is_none() && probs.len() > 0 && before < HEIGHT_HISTORY / 2 && self.heights.len() >= HEIGHT_HISTORY / 2 {
+                known = Some((probs.len(), self.state()));
+            }
             probs.push(p);
         }
-        if let Some((k, at_first)) = first.filter(|(k, _)| *k > 0) {
+        if let Some((k, from)) = known.or(first).filter(|(k, _)| *k > 0) {
             let forward = self.state();
-            self.set_state(at_first);
+            self.set_state(from);
             for j in (0..k).rev() {
                 let Some(p) = self.next(&frames[j], w, h)? else { break };
                 probs[j] = Some(p);
@@ -806,33 +821,51 @@ fn prior_of(p: u8) -> Prior {
     }
 }
 
+/// What the background model says of a person's region, region-sized, for [`refine`] (see
+/// [`super::backdrop`]): each is `None` where it has nothing to say.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Cues<'a> {
+    /// Pixels the model missed that differ from the background: probable foreground.
+    pub missed: Option<&'a [bool]>,
+    /// Pixels the model found that also differ from the background: foreground.
+    pub confirmed: Option<&'a [bool]>,
+    /// Pixels the model found that match the background: probable background.
+    pub matching: Option<&'a [bool]>,
+}
+
 /// Refines a frame's person probability into the figure's mask inside its region (0/255,
 /// region-sized): GrabCut with the probability as its prior (`iterations` of it; 0 = the
-/// probability above one half). `missed` (region-sized) marks pixels the background model says
-/// belong to the figure although the model missed them ([`super::backdrop`]): they enter the prior
-/// as probable foreground. `matching` (region-sized) marks pixels the model gave to the figure
-/// that match the background ([`super::backdrop::Backdrop::matching`]): they enter it as probable
-/// background.
+/// probability above one half), amended by the background model's [`Cues`]: what it says
+/// the model missed enters as probable foreground, what it confirms as foreground, and what
+/// matches it as probable background.
 ///
 /// # Errors
 /// [`BuildError::Segment`] if OpenCV fails.
-pub fn refine(frame: &[u8], w: usize, p: &PersonProb, missed: Option<&[bool]>, matching: Option<&[bool]>, iterations: i32) -> Result<Vec<u8>, BuildError> {
+pub fn refine(frame: &[u8], w: usize, p: &PersonProb, cues: Cues<'_>, iterations: i32) -> Result<Vec<u8>, BuildError> {
     let mut prior: Vec<Prior> = p.prob.iter().map(|v| prior_of(*v)).collect();
-    if let Some(m) = matching.filter(|m| m.len() == prior.len()) {
+    let n = prior.len();
+    if let Some(m) = cues.matching.filter(|m| m.len() == n) {
         for (q, &matches) in prior.iter_mut().zip(m) {
             if matches && matches!(q, Prior::Foreground | Prior::ProbableForeground) {
                 *q = Prior::ProbableBackground;
             }
         }
     }
-    if let Some(m) = missed.filter(|m| m.len() == prior.len()) {
+    if let Some(m) = cues.confirmed.filter(|m| m.len() == n) {
+        for (q, &sure) in prior.iter_mut().zip(m) {
+            if sure && matches!(q, Prior::ProbableForeground) {
+                *q = Prior::Foreground;
+            }
+        }
+    }
+    if let Some(m) = cues.missed.filter(|m| m.len() == n) {
         for (q, &missed) in prior.iter_mut().zip(m) {
             if missed && matches!(q, Prior::Background | Prior::ProbableBackground) {
                 *q = Prior::ProbableForeground;
             }
         }
     }
-    let iterations = if missed.is_some() || matching.is_some() { iterations.max(1) } else { iterations };
+    let iterations = if cues.missed.is_some() || cues.confirmed.is_some() || cues.matching.is_some() { iterations.max(1) } else { iterations };
     let fg = prior.iter().any(|q| matches!(q, Prior::Foreground | Prior::ProbableForeground));
     let bg = prior.iter().any(|q| matches!(q, Prior::Background | Prior::ProbableBackground));
     if iterations > 0 && fg && bg {

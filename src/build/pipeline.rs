@@ -271,11 +271,12 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
         .map(|(p, f)| match p {
             None => Ok(None),
             Some(p) => {
-                let missed = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold).inspect(|_| {
+                let differs = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold, true).inspect(|_| {
                     n.fetch_add(1, Ordering::Relaxed);
                 }));
                 let matching = backdrop.and_then(|(b, _)| b.matching(f, w, h, &p, opts.threshold));
-                let mask = person::refine(f, w, &p, missed.as_deref(), matching.as_deref(), opts.grabcut_iterations)?;
+                let cues = person::Cues { missed: differs.as_ref().map(|d| &d.missed[..]), confirmed: differs.as_ref().map(|d| &d.confirmed[..]), matching: matching.as_deref() };
+                let mask = person::refine(f, w, &p, cues, opts.grabcut_iterations)?;
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })

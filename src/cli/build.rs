@@ -391,7 +391,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
         println!("skipped (cut off)     {} frames where the figure touches the frame's edge: {} (--keep-cut-off keeps them)", report.cut_off_frames.len(), ranges(&report.cut_off_frames));
     }
     if let Some(c) = report.learned {
-        println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model (or what moves) alone, {} completed by the background model, {} detections of what moves (the selfie model's blobs stood still), {} first frames found by tracking back", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames, c.background_completed, c.moving_detections, c.tracked_back);
+        println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model (or what moves) alone, {} completed by the background model, {} detections of what moves (the selfie model's blobs stood still), {} frames tracked again backwards (before the figure's height was known, or before it was first found)", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames, c.background_completed, c.moving_detections, c.tracked_back);
     }
     let sec = report.seconds;
     println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  points {:.2}  write {:.2}", sec.decode, sec.segment, sec.matching, sec.points, sec.write);
