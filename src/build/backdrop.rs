@@ -272,6 +272,9 @@ impl Backdrop {
                 holds[l as usize] = true;
             }
         }
+        // Confirmed only inside the difference (eroded by a cell): a cell on the figure's rim
+        // differs while part of it is floor, and what is confirmed GrabCut cannot take back.
+        let core = segment::erode(&local, bw, bh);
         let (mut missed, mut confirmed) = (vec![false; rw * rh], vec![false; rw * rh]);
         let mut any = false;
         for y in 0..rh {
@@ -288,7 +291,7 @@ impl Backdrop {
                     if p.prob[i] < 128 {
                         missed[i] = true;
                         any = true;
-                    } else if confirm {
+                    } else if confirm && core[(sy - y0) * bw + sx - x0] != 0 {
                         confirmed[i] = true;
                         any = true;
                     }

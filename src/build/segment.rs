@@ -194,6 +194,12 @@ pub fn open(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
     morph(&morph(mask, w, h, false), w, h, true)
 }
 
+/// Erosion (3×3): a pixel stays set if its 8 neighbours are set too.
+#[must_use]
+pub fn erode(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
+    morph(mask, w, h, false)
+}
+
 /// Morphological closing (dilate then erode, 3×3), filling pinholes.
 #[must_use]
 pub fn close(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
