@@ -262,6 +262,12 @@ pub const CHUNK_FRAMES: usize = 16;
 /// tracker carries over between chunks; the frames before the clip's first person, back from
 /// it, [`person::PersonTracker::track`]), then each frame's probability refined by GrabCut
 /// (parallel).
+/// Whether the background model's confirmed pixels ([`backdrop::Differs::confirmed`]) are
+/// foreground for GrabCut. Off: on the Sports2D demo (tuning) the cue locked the woman walking
+/// past into the man's mattes and the tracker followed her for 25 frames; on tuning actors 35–39
+/// it changed nothing (0.956 against 0.955 without it, `bench quality --seeds 35..39`).
+const CONFIRM: bool = false;
+
 fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let probs = tracker.track(frames, w, h)?;
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
@@ -271,7 +277,7 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
         .map(|(p, f)| match p {
             None => Ok(None),
             Some(p) => {
-                let differs = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold, true).inspect(|_| {
+                let differs = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold, CONFIRM).inspect(|_| {
                     n.fetch_add(1, Ordering::Relaxed);
                 }));
                 let matching = backdrop.and_then(|(b, _)| b.matching(f, w, h, &p, opts.threshold));
