@@ -300,15 +300,7 @@ fn a_small_figure_keeps_its_legs_while_the_pose_models_crop_keeps_to_the_upper_b
 /// the first frame with one, they have.
 #[test]
 fn the_first_frames_before_the_person_is_first_found_are_tracked_back_from_there() {
-    if !models_present() {
-        return;
-    }
-    let (report, scores) = learned_actor_scores(6, 60);
-    let first: Vec<f64> = scores[..5].iter().map(|s| s.iou).collect();
-    let back = report.learned.expect("the learned segmenter's counts").tracked_back;
-    eprintln!("actor 6, frames 0-4: IoU {first:?}; {back} frames tracked back");
-    assert!(back >= 5, "{back} frames tracked back");
-    assert!(first.iter().all(|&v| v >= 0.7), "frames 0-4: IoU {first:?}");
+    first_frames_tracked_back(6, 60, 5, 0.7);
 }
 
 /// Tuning actor 42's first four frames were cut to a fifth of his figure: with no frames before,
@@ -316,15 +308,21 @@ fn the_first_frames_before_the_person_is_first_found_are_tracked_back_from_there
 /// it knows (seven frames in), those frames are tracked again backwards from there.
 #[test]
 fn the_frames_before_the_figures_height_is_known_are_tracked_again_backwards() {
+    first_frames_tracked_back(42, 40, 4, 0.8);
+}
+
+/// Builds actor `seed` over `frames` frames and checks that at least its first `n` frames were
+/// tracked back and that each reaches IoU `least` (nothing when the models are absent).
+fn first_frames_tracked_back(seed: u64, frames: u32, n: usize, least: f64) {
     if !models_present() {
         return;
     }
-    let (report, scores) = learned_actor_scores(42, 40);
-    let first: Vec<f64> = scores[..4].iter().map(|s| s.iou).collect();
+    let (report, scores) = learned_actor_scores(seed, frames);
+    let first: Vec<f64> = scores[..n].iter().map(|s| s.iou).collect();
     let back = report.learned.expect("the learned segmenter's counts").tracked_back;
-    eprintln!("actor 42, frames 0-3: IoU {first:?}; {back} frames tracked back");
-    assert!(back >= 4, "{back} frames tracked back");
-    assert!(first.iter().all(|&v| v >= 0.8), "frames 0-3: IoU {first:?}");
+    eprintln!("actor {seed}, frames 0-{}: IoU {first:?}; {back} frames tracked back", n - 1);
+    assert!(back >= n, "{back} frames tracked back");
+    assert!(first.iter().all(|&v| v >= least), "frames 0-{}: IoU {first:?}", n - 1);
 }
 
 /// The synthetic actor of `seed` over `frames` frames (640×480), built with the learned
