@@ -267,9 +267,7 @@ fn a_matte_that_lost_the_head_and_shirt_gets_them_back_from_the_last_whole_one()
         return;
     }
     let (report, scores) = learned_actor_scores(36, 100);
-    let part = &scores[30..100];
-    let mean = part.iter().map(|s| s.iou).sum::<f64>() / part.len() as f64;
-    let under: Vec<usize> = part.iter().enumerate().filter(|(_, s)| s.iou < 0.8).map(|(k, _)| 30 + k).collect();
+    let (mean, under) = mean_and_frames_under(&scores, 30..=99, 0.8);
     let carried = report.learned.expect("the learned segmenter's counts").carried;
     eprintln!("actor 36, frames 30-99: IoU {mean:.3}, frames under 0.8: {under:?}; {carried} short mattes carried");
     assert!(under.len() <= 3, "frames {under:?} under IoU 0.8: the lost head and shirt did not come back");
@@ -287,9 +285,7 @@ fn a_small_figure_keeps_its_legs_while_the_pose_models_crop_keeps_to_the_upper_b
         return;
     }
     let (_, scores) = learned_actor_scores(44, 100);
-    let part = &scores[55..=90];
-    let mean = part.iter().map(|s| s.iou).sum::<f64>() / part.len() as f64;
-    let under: Vec<usize> = part.iter().enumerate().filter(|(_, s)| s.iou < 0.8).map(|(k, _)| 55 + k).collect();
+    let (mean, under) = mean_and_frames_under(&scores, 55..=90, 0.8);
     eprintln!("actor 44, frames 55-90: IoU {mean:.3}, frames under 0.8: {under:?}");
     assert!(under.len() <= 5, "frames {under:?} under IoU 0.8: the legs were lost");
     assert!(mean >= 0.87, "IoU {mean} over frames 55-90");
@@ -309,6 +305,13 @@ fn the_first_frames_before_the_person_is_first_found_are_tracked_back_from_there
 #[test]
 fn the_frames_before_the_figures_height_is_known_are_tracked_again_backwards() {
     first_frames_tracked_back(42, 40, 4, 0.8);
+}
+
+/// The mean IoU of `scores` over the frames `range`, and those of its frames under `least`.
+fn mean_and_frames_under(scores: &[spritegraph::tools::quality::FrameScore], range: std::ops::RangeInclusive<usize>, least: f64) -> (f64, Vec<usize>) {
+    let part = &scores[range.clone()];
+    let mean = part.iter().map(|s| s.iou).sum::<f64>() / part.len() as f64;
+    (mean, range.zip(part).filter(|(_, s)| s.iou < least).map(|(f, _)| f).collect())
 }
 
 /// Builds actor `seed` over `frames` frames and checks that at least its first `n` frames were
