@@ -6,6 +6,8 @@
 //! model's figure itself differs from the background, the two cues agree, and it is foreground
 //! GrabCut keeps (a small figure's legs, dark on a dark floor, that its colour models gave away).
 //! A figure under [`FINE_BELOW`] of the median's cells tall is judged on the samples' finer grid.
+//! What matches the median ([`Backdrop::matching`]) is probable background where the model gave
+//! it to the figure, and sure background where the model did not either.
 //!
 //! Used only where the camera holds still: a frame whose surroundings (outside the person's
 //! region) differ from the median in more than [`MOVED_SHARE`] of their textured pixels (edges
@@ -158,12 +160,13 @@ impl Backdrop {
         (around, moved)
     }
 
-    /// The pixels of `p`'s region (region-sized, row-major) that the model gives to the figure
-    /// (probability ≥ ½) while they match the median at its sample size within half of
-    /// `threshold` on every channel: a wedge of floor between an arm and the body, or between
-    /// the legs, that the model's smooth matte fills. `None` where the camera may have moved
-    /// (as for [`Backdrop::missed`], on the surroundings' textured pixels only: a scene with next
-    /// to no texture cannot say), and where more than [`MATCH_SHARE`] of the model's figure
+    /// The pixels of `p`'s region (region-sized, row-major) that match the median at its sample
+    /// size within half of `threshold` on every channel: among those the model gives to the
+    /// figure (probability ≥ ½), a wedge of floor between an arm and the body, or between the
+    /// legs, that the model's smooth matte fills; among the rest, floor that GrabCut's colour
+    /// model alone would take for clothes of its colour. `None` where the camera may have moved
+    /// (as for [`Backdrop::missed`]: judged on the surroundings' textured pixels, or on all of
+    /// them where the scene has next to no texture), and where more than [`MATCH_SHARE`] of the model's figure
     /// matches: the median then holds the person (one who stays put), not the floor.
     #[must_use]
     pub fn matching(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Vec<bool>> {
@@ -174,7 +177,10 @@ impl Backdrop {
         let diff = segment::difference_mask(&reduce(frame, w, h, f), &self.rgb, threshold);
         let [rx, ry, rw, rh] = p.region;
         let cells = [rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh)];
-        let (around, moved) = self.surroundings(&diff, cells, true);
+        let (mut around, mut moved) = self.surroundings(&diff, cells, true);
+        if around < 50 {
+            (around, moved) = self.surroundings(&diff, cells, false);
+        }
         if around < 50 || moved as f64 > MOVED_SHARE * around as f64 {
             return None;
         }
@@ -188,8 +194,8 @@ impl Backdrop {
                 let j = (((ry + i / rw) / ff) * fw + (rx + i % rw) / ff) * 3;
                 let on = p.prob[i] >= 128;
                 figure += usize::from(on);
-                let m = on && j + 2 < med.len() && (0..3).all(|c| (i32::from(sample[j + c]) - i32::from(med[j + c])).abs() <= tolerance);
-                matched += usize::from(m);
+                let m = j + 2 < med.len() && (0..3).all(|c| (i32::from(sample[j + c]) - i32::from(med[j + c])).abs() <= tolerance);
+                matched += usize::from(m && on);
                 m
             })
             .collect();
@@ -424,10 +430,18 @@ mod tests {
         let m = b.matching(&frame, w, h, &p, 28).expect("a still camera and a clean median");
         let at = |x: usize, y: usize| m[(y - 4) * 24 + x - 20];
         assert!(at(26, 20) && at(37, 30), "the floor on either side of the bar matches");
-        assert!(!at(30, 20) && !at(22, 20), "neither the bar nor what the model left out");
+        assert!(at(22, 20), "and so does the floor the model left out");
+        assert!(!at(30, 20) && !at(27, 8), "the bar does not");
         // The person stood there the whole clip: the median holds the bar, and says nothing.
         let b = Backdrop::new(&vec![frame.clone(); 5], w, h, 1).unwrap();
         assert_eq!(b.matching(&frame, w, h, &p, 28), None);
+        // A plain floor, without texture to tell a still camera by: all of the surroundings say.
+        let plain = vec![120u8; w * h * 3];
+        let mut frame = plain.clone();
+        with_bar(&mut frame);
+        let b = Backdrop::new(&vec![plain; 5], w, h, 1).unwrap();
+        let m = b.matching(&frame, w, h, &p, 28).expect("a plain floor that stays the same");
+        assert!(m[(20 - 4) * 24 + 26 - 20] && !m[(20 - 4) * 24 + 30 - 20]);
     }
 
     /// A grey 64×48 scene; the figure is a 10×30 red bar whose top 6 rows (a "head") the model

@@ -829,7 +829,8 @@ pub struct Cues<'a> {
     pub missed: Option<&'a [bool]>,
     /// Pixels the model found that also differ from the background: foreground.
     pub confirmed: Option<&'a [bool]>,
-    /// Pixels the model found that match the background: probable background.
+    /// Pixels that match the background: probable background where the model found the
+    /// figure, background where it did not either (two cues agree).
     pub matching: Option<&'a [bool]>,
 }
 
@@ -837,34 +838,14 @@ pub struct Cues<'a> {
 /// region-sized): GrabCut with the probability as its prior (`iterations` of it; 0 = the
 /// probability above one half), amended by the background model's [`Cues`]: what it says
 /// the model missed enters as probable foreground, what it confirms as foreground, and what
-/// matches it as probable background.
+/// matches it as probable background where the model found the figure, and as background where
+/// the model did not (so that GrabCut cannot give a wedge of dark floor between the legs to dark
+/// trousers for its colour).
 ///
 /// # Errors
 /// [`BuildError::Segment`] if OpenCV fails.
 pub fn refine(frame: &[u8], w: usize, p: &PersonProb, cues: Cues<'_>, iterations: i32) -> Result<Vec<u8>, BuildError> {
-    let mut prior: Vec<Prior> = p.prob.iter().map(|v| prior_of(*v)).collect();
-    let n = prior.len();
-    if let Some(m) = cues.matching.filter(|m| m.len() == n) {
-        for (q, &matches) in prior.iter_mut().zip(m) {
-            if matches && matches!(q, Prior::Foreground | Prior::ProbableForeground) {
-                *q = Prior::ProbableBackground;
-            }
-        }
-    }
-    if let Some(m) = cues.confirmed.filter(|m| m.len() == n) {
-        for (q, &sure) in prior.iter_mut().zip(m) {
-            if sure && matches!(q, Prior::ProbableForeground) {
-                *q = Prior::Foreground;
-            }
-        }
-    }
-    if let Some(m) = cues.missed.filter(|m| m.len() == n) {
-        for (q, &missed) in prior.iter_mut().zip(m) {
-            if missed && matches!(q, Prior::Background | Prior::ProbableBackground) {
-                *q = Prior::ProbableForeground;
-            }
-        }
-    }
+    let prior = prior(p, cues);
     let iterations = if cues.missed.is_some() || cues.confirmed.is_some() || cues.matching.is_some() { iterations.max(1) } else { iterations };
     let fg = prior.iter().any(|q| matches!(q, Prior::Foreground | Prior::ProbableForeground));
     let bg = prior.iter().any(|q| matches!(q, Prior::Background | Prior::ProbableBackground));
@@ -884,6 +865,36 @@ pub fn refine(frame: &[u8], w: usize, p: &PersonProb, cues: Cues<'_>, iterations
     } else {
         Ok(p.prob.iter().map(|v| if *v > 127 { 255 } else { 0 }).collect())
     }
+}
+
+/// GrabCut's prior for [`refine`]: the probability's ([`prior_of`]), amended by the cues.
+fn prior(p: &PersonProb, cues: Cues<'_>) -> Vec<Prior> {
+    let mut prior: Vec<Prior> = p.prob.iter().map(|v| prior_of(*v)).collect();
+    let n = prior.len();
+    if let Some(m) = cues.matching.filter(|m| m.len() == n) {
+        for (q, &matches) in prior.iter_mut().zip(m) {
+            if matches && matches!(q, Prior::Foreground | Prior::ProbableForeground) {
+                *q = Prior::ProbableBackground;
+            } else if matches {
+                *q = Prior::Background;
+            }
+        }
+    }
+    if let Some(m) = cues.confirmed.filter(|m| m.len() == n) {
+        for (q, &sure) in prior.iter_mut().zip(m) {
+            if sure && matches!(q, Prior::ProbableForeground) {
+                *q = Prior::Foreground;
+            }
+        }
+    }
+    if let Some(m) = cues.missed.filter(|m| m.len() == n) {
+        for (q, &missed) in prior.iter_mut().zip(m) {
+            if missed && matches!(q, Prior::Background | Prior::ProbableBackground) {
+                *q = Prior::ProbableForeground;
+            }
+        }
+    }
+    prior
 }
 
 #[cfg(test)]
@@ -997,6 +1008,21 @@ mod tests {
         assert_eq!(big.len(), 40 * 30);
         let wrong = (0..40 * 30).filter(|&i| (big[i] == 255) != inside(5 + i % 40, 5 + i / 40)).count();
         assert!(wrong < 60, "{wrong} pixels differ");
+    }
+
+    #[test]
+    fn what_matches_the_background_is_background_where_the_model_saw_no_figure_either() {
+        // Four pixels: the model's sure figure, its probable figure, its probable background
+        // (a wedge of floor between the legs that a smooth matte fills) and its background.
+        let p = PersonProb { region: [0, 0, 4, 1], prob: vec![250, 180, 100, 10], landmarks: None };
+        let all = [true; 4];
+        let q = prior(&p, Cues { matching: Some(&all), ..Cues::default() });
+        assert_eq!(q, [Prior::ProbableBackground, Prior::ProbableBackground, Prior::Background, Prior::Background]);
+        // Where the frame differs from the background and the model missed it: probable figure.
+        let none = [false; 4];
+        let q = prior(&p, Cues { matching: Some(&none), missed: Some(&all), ..Cues::default() });
+        assert_eq!(q, [Prior::Foreground, Prior::ProbableForeground, Prior::ProbableForeground, Prior::ProbableForeground]);
+        assert_eq!(prior(&p, Cues::default()), [Prior::Foreground, Prior::ProbableForeground, Prior::ProbableBackground, Prior::Background]);
     }
 
     #[test]
