@@ -38,6 +38,42 @@ pub const STILL_SHARE: f64 = 0.3;
 /// Most of the model's figure that may match the median for [`Backdrop::matching`] to say
 /// anything: where more does, the person stood still long enough to be in the median.
 pub const MATCH_SHARE: f64 = 0.25;
+/// Half the side, in sample pixels, of the square around a pixel that must mostly match for
+/// [`Backdrop::matching`] to count it and the pixels next to it: floor between the legs matches
+/// as a whole, clothes of the floor's colours and pattern only here and there.
+pub const SOLID_RADIUS: usize = 2;
+/// Share of that square that must match.
+pub const SOLID_SHARE: f64 = 0.8;
+
+/// A summed-area table of `m` (`w`×`h`), one row and column of zeros first.
+fn summed(m: &[bool], w: usize, h: usize) -> Vec<u32> {
+    let mut s = vec![0u32; (w + 1) * (h + 1)];
+    for y in 0..h {
+        for x in 0..w {
+            s[(y + 1) * (w + 1) + x + 1] = u32::from(m[y * w + x]) + s[y * (w + 1) + x + 1] + s[(y + 1) * (w + 1) + x] - s[y * (w + 1) + x];
+        }
+    }
+    s
+}
+
+/// How many of the square of half-side `r` around pixel `i` are set, and its size (cut by the
+/// edges), from the summed-area table `s` of a `w`×`h` mask.
+fn in_square(s: &[u32], w: usize, h: usize, i: usize, r: usize) -> (u32, usize) {
+    let (x, y) = (i % w, i / w);
+    let (x0, y0, x1, y1) = (x.saturating_sub(r), y.saturating_sub(r), (x + r + 1).min(w), (y + r + 1).min(h));
+    (s[y1 * (w + 1) + x1] + s[y0 * (w + 1) + x0] - s[y0 * (w + 1) + x1] - s[y1 * (w + 1) + x0], (x1 - x0) * (y1 - y0))
+}
+
+/// The pixels of `m` (`w`×`h`) beside (within one pixel of) a core pixel, one most of whose
+/// square of half-side `r` is set ([`SOLID_SHARE`]): a solid area of `m` and its rim, without
+/// the specks of `m` scattered through an area that is mostly unset.
+fn solid(m: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+    let s = summed(m, w, h);
+    let core: Vec<bool> = (0..w * h).map(|i| { let (set, n) = in_square(&s, w, h, i, r); m[i] && f64::from(set) >= SOLID_SHARE * n as f64 }).collect();
+    let c = summed(&core, w, h);
+    (0..w * h).map(|i| m[i] && in_square(&c, w, h, i, 1).0 > 0).collect()
+}
+
 /// Frames the median is taken over, spread evenly through the clip.
 pub const SAMPLES: usize = 41;
 /// How far from the model's figure offered pixels may lie, as a share of the figure's height.
@@ -199,7 +235,7 @@ impl Backdrop {
                 m
             })
             .collect();
-        (matched > 0 && matched as f64 <= MATCH_SHARE * figure as f64).then_some(out)
+        (matched > 0 && matched as f64 <= MATCH_SHARE * figure as f64).then(|| solid(&out, rw, rh, SOLID_RADIUS * ff))
     }
 
     /// What the background says of `p`'s region (region-sized, row-major) where the frame
@@ -406,6 +442,17 @@ mod tests {
         let first: Vec<Vec<u8>> = samples.iter().map(|f| reduce(f, w, h, 4)).collect();
         let coarse = Backdrop::new(&first, w, h, 4).unwrap();
         assert_ne!(&coarse.rgb[(60 * 160 + 75) * 3..(60 * 160 + 75) * 3 + 3], &[120, 120, 120]);
+    }
+
+    #[test]
+    fn a_solid_match_and_its_rim_count_specks_through_clothes_do_not() {
+        // 20×20: the left 8 columns all match (floor), the rest in a checker (a pattern of the
+        // floor's colours on the clothes).
+        let (w, h) = (20usize, 20usize);
+        let m: Vec<bool> = (0..w * h).map(|i| { let (x, y) = (i % w, i / w); x < 8 || (x + y) % 2 == 0 }).collect();
+        let k = solid(&m, w, h, 2);
+        assert!((0..h).all(|y| (0..8).all(|x| k[y * w + x])), "the solid floor, up to its rim");
+        assert!((0..h).all(|y| (11..w).all(|x| !k[y * w + x])), "no speck away from it");
     }
 
     #[test]

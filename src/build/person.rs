@@ -368,6 +368,9 @@ pub struct TrackCounts {
     /// Frames tracked again backwards ([`PersonTracker::track`]): from where the figure's usual
     /// height came to be known, or from the first frame with a person.
     pub tracked_back: usize,
+    /// Detections passed over as someone else: away from where the person was found a moment
+    /// before ([`same_person_reach`]).
+    pub passed_over: usize,
 }
 
 /// What [`PersonTracker`] carries from one frame to the next (see its fields of the same names).
@@ -378,6 +381,7 @@ struct Carry {
     whole: Option<(PersonProb, usize)>,
     heights: std::collections::VecDeque<f32>,
     hint: Option<[usize; 4]>,
+    since: usize,
 }
 
 /// Follows one person through a clip, frame by frame (see the module documentation).
@@ -402,6 +406,8 @@ pub struct PersonTracker {
     min_area: usize,
     /// The box the person should be in when detecting: the seed box, then the last box seen.
     hint: Option<[usize; 4]>,
+    /// Frames since the person was last found (`usize::MAX` before it ever was).
+    since: usize,
     /// The crop for the next frame, from this frame's landmarks.
     track: Option<Square>,
     /// The previous frame's (damped) probability, if it had a person.
@@ -422,6 +428,8 @@ pub struct PersonTracker {
     found_any: bool,
     /// Frames before the first one with the person found by tracking back from it.
     tracked_back: usize,
+    /// Detections passed over as someone else ([`TrackCounts::passed_over`]).
+    passed_over: usize,
 }
 
 /// Least share of a selfie blob's pixels that differ from the background for it to count as
@@ -450,7 +458,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0, found_any: false, tracked_back: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0, found_any: false, tracked_back: 0, passed_over: 0 })
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
@@ -500,6 +508,14 @@ impl PersonTracker {
             }
         }
         let Some((keep, b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint) else { return Ok(None) };
+        if let Some(near) = self.hint.and_then(|last| same_person_reach(last, self.since)) {
+            if segment::overlap(b, near) == 0 {
+                // Someone else, away from where the person was a moment ago (another person
+                // walking past while the pose model lost the one followed): not taken.
+                self.passed_over += 1;
+                return Ok(None);
+            }
+        }
         let bx = [b[0] as f32, b[1] as f32, (b[0] + b[2]) as f32, (b[1] + b[3]) as f32];
         let prob = Square::around(bx).region(w, h).map(|region| {
             let [rx, ry, rw, rh] = region;
@@ -638,7 +654,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over }
     }
 
     /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Frames tracked
@@ -682,12 +698,12 @@ impl PersonTracker {
 
     /// What the tracker carries from frame to frame.
     fn state(&self) -> Carry {
-        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint }
+        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint, since: self.since }
     }
 
     /// Takes up `c` as what was carried from the last frame.
     fn set_state(&mut self, c: Carry) {
-        (self.track, self.prev, self.whole, self.heights, self.hint) = (c.track, c.prev, c.whole, c.heights, c.hint);
+        (self.track, self.prev, self.whole, self.heights, self.hint, self.since) = (c.track, c.prev, c.whole, c.heights, c.hint, c.since);
     }
 
     /// The next frame's person probability (damped), or `None` when it has no person.
@@ -730,6 +746,7 @@ impl PersonTracker {
             self.redetections += 1;
         };
         let Some(mut prob) = found else {
+            self.since = self.since.saturating_add(1);
             self.prev = None;
             self.whole = None;
             self.heights.clear();
@@ -754,9 +771,28 @@ impl PersonTracker {
         if let Some(b) = prob_box(&prob) {
             self.hint = Some([b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize]);
         }
+        self.since = 0;
         self.prev = Some(prob.clone());
         Ok(Some(prob))
     }
+}
+
+/// Frames after the person was last found during which a detection must lie within
+/// [`same_person_reach`] of where it was: one second at 30 frames a second. Later, anyone found
+/// is taken (the person may come back anywhere).
+pub const SAME_PERSON_FRAMES: usize = 30;
+
+/// Where the person last found in box `last` (x, y, w, h) may be `since` frames later (0: the
+/// next frame), while that is at most [`SAME_PERSON_FRAMES`]: the box grown on every side by
+/// its own size times 0.5, and 0.1 more for every frame since; `None` afterwards.
+#[must_use]
+pub fn same_person_reach(last: [usize; 4], since: usize) -> Option<[usize; 4]> {
+    (since <= SAME_PERSON_FRAMES).then(|| {
+        let k = 0.5 + 0.1 * since as f64;
+        let (gx, gy) = ((last[2] as f64 * k) as usize, (last[3] as f64 * k) as usize);
+        let (x0, y0) = (last[0].saturating_sub(gx), last[1].saturating_sub(gy));
+        [x0, y0, last[0] + last[2] + gx - x0, last[1] + last[3] + gy - y0]
+    })
 }
 
 /// The probability (× 255) given to what moves when it stands in for the selfie model's figure.
@@ -1023,6 +1059,22 @@ mod tests {
         let q = prior(&p, Cues { matching: Some(&none), missed: Some(&all), ..Cues::default() });
         assert_eq!(q, [Prior::Foreground, Prior::ProbableForeground, Prior::ProbableForeground, Prior::ProbableForeground]);
         assert_eq!(prior(&p, Cues::default()), [Prior::Foreground, Prior::ProbableForeground, Prior::ProbableBackground, Prior::Background]);
+    }
+
+    #[test]
+    fn someone_away_from_where_the_person_just_was_is_not_taken_for_them() {
+        // A person 80×160 at (366, 60) when last found.
+        let last = [366, 60, 80, 160];
+        let near = same_person_reach(last, 0).unwrap();
+        assert_eq!(near, [326, 0, 160, 300], "half the box on every side (cut at the frame's top)");
+        // Another person walking past at x 189–239 is beyond reach, a step to the side is not.
+        assert_eq!(segment::overlap([189, 250, 50, 160], near), 0);
+        assert!(segment::overlap([300, 80, 40, 150], near) > 0);
+        // The reach grows with the frames since, and ends after a second.
+        let later = same_person_reach(last, 20).unwrap();
+        assert!(segment::overlap([189, 250, 50, 160], later) > 0);
+        assert_eq!(same_person_reach(last, SAME_PERSON_FRAMES + 1), None);
+        assert_eq!(same_person_reach(last, usize::MAX), None, "never found: anyone");
     }
 
     #[test]
