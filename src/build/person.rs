@@ -406,7 +406,7 @@ pub struct PersonTracker {
     min_area: usize,
     /// The box the person should be in when detecting: the seed box, then the last box seen.
     hint: Option<[usize; 4]>,
-    /// Frames since the person was last found (`usize::MAX` before it ever was).
+    /// Frames since the pose model last saw the person (`usize::MAX` before it ever did).
     since: usize,
     /// The crop for the next frame, from this frame's landmarks.
     track: Option<Square>,
@@ -771,13 +771,15 @@ impl PersonTracker {
         if let Some(b) = prob_box(&prob) {
             self.hint = Some([b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize]);
         }
-        self.since = 0;
+        // Only the pose model's sight of the person (its landmarks) says who it is: a figure
+        // the selfie model alone found, or what moves, may be someone or something else.
+        self.since = if prob.landmarks.is_some() { 0 } else { self.since.saturating_add(1) };
         self.prev = Some(prob.clone());
         Ok(Some(prob))
     }
 }
 
-/// Frames after the person was last found during which a detection must lie within
+/// Frames after the pose model last saw the person during which a detection must lie within
 /// [`same_person_reach`] of where it was: one second at 30 frames a second. Later, anyone found
 /// is taken (the person may come back anywhere).
 pub const SAME_PERSON_FRAMES: usize = 30;
