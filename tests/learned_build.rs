@@ -340,3 +340,65 @@ fn learned_actor_scores(seed: u64, frames: u32) -> (BuildReport, Vec<spritegraph
     let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
     (report, scores)
 }
+
+/// Two people: the synthetic actor of seed 1 walking right, and the actor of seed 3 mirrored
+/// (walking left) on the right of the frame. The tracker is seeded on the first; in frames 12–21
+/// the first is hidden (the frame is his clean plate with the second pasted in), so the pose
+/// model loses him and the selfie model's figure is the other person. Within
+/// [`person::SAME_PERSON_FRAMES`] of where he was last seen, that figure is passed over: those
+/// frames are cut off, never a sprite of the other person, and he is found again when he is back.
+#[test]
+fn someone_else_in_view_is_not_taken_for_the_person_while_they_are_hidden() {
+    if !models_present() {
+        return;
+    }
+    let (frames, hidden) = (40u32, 12..22u32);
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    spritegraph::tools::synth::write_dataset(&a, &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
+    spritegraph::tools::synth::write_dataset(&b, &spritegraph::tools::synth::Actor::new(640, 480, 3), frames, &|| {}).unwrap();
+    let plate = image::open(a.join("plate.png")).unwrap().to_rgb8();
+    let two = dir.path().join("two");
+    std::fs::create_dir_all(&two).unwrap();
+    let mut other_boxes = Vec::new();
+    for f in 0..frames {
+        let mut frame = if hidden.contains(&f) { plate.clone() } else { image::open(a.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8() };
+        let other = image::open(b.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8();
+        let mask = image::open(b.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8();
+        // The other person mirrored and moved 40 px right, so the two stay apart.
+        let (mut x0, mut x1) = (640u32, 0u32);
+        for (x, y, m) in mask.enumerate_pixels() {
+            let to = 640 - 1 - x + 40;
+            if m[0] > 127 && to < 640 {
+                frame.put_pixel(to, y, *other.get_pixel(x, y));
+                (x0, x1) = (x0.min(to), x1.max(to));
+            }
+        }
+        other_boxes.push((x0, x1));
+        frame.save(two.join(format!("frame_{f:04}.png"))).unwrap();
+    }
+    let truth: Vec<Vec<u8>> = (0..frames).map(|f| image::open(a.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+    let start = {
+        let t = image::open(a.join("masks/mask_0000.png")).unwrap().to_luma8();
+        let xs: Vec<u32> = t.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.0).collect();
+        let ys: Vec<u32> = t.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.1).collect();
+        let (x0, y0) = (*xs.iter().min().unwrap() as usize, *ys.iter().min().unwrap() as usize);
+        [x0, y0, *xs.iter().max().unwrap() as usize - x0 + 1, *ys.iter().max().unwrap() as usize - y0 + 1]
+    };
+    let opts = BuildOptions { seed_box: Some(start), ..learned() };
+    let (_, report) = build(&two.join("frame_%04d.png"), &dir.path().join("two.sgraph"), &opts).unwrap();
+    let passed = report.learned.expect("the learned segmenter's counts").passed_over;
+    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
+    for f in hidden.clone() {
+        let Some(m) = &report.masks[f as usize] else { continue };
+        let (x0, x1) = other_boxes[f as usize];
+        let on_other = m.iter().enumerate().filter(|(i, v)| **v > 127 && (x0..=x1).contains(&((i % 640) as u32))).count();
+        let all = m.iter().filter(|v| **v > 127).count();
+        assert!(on_other * 2 < all, "frame {f}: the matte lies on the other person ({on_other} of {all} pixels)");
+    }
+    let back: Vec<f64> = scores[hidden.end as usize + 2..].iter().map(|s| s.iou).collect();
+    let mean = back.iter().sum::<f64>() / back.len() as f64;
+    eprintln!("two people: {passed} detections passed over, {} frames cut off, IoU {mean:.3} on the first once back", report.cut_off_frames.len());
+    assert!(passed >= 1, "no detection was passed over as someone else");
+    assert!(mean >= 0.8, "the first person is not found again once back: IoU {mean}");
+}
