@@ -46,7 +46,7 @@ pub const SOLID_RADIUS: usize = 2;
 pub const SOLID_SHARE: f64 = 0.8;
 
 /// A summed-area table of `m` (`w`×`h`), one row and column of zeros first.
-fn summed(m: &[bool], w: usize, h: usize) -> Vec<u32> {
+pub(crate) fn summed(m: &[bool], w: usize, h: usize) -> Vec<u32> {
     let mut s = vec![0u32; (w + 1) * (h + 1)];
     for y in 0..h {
         for x in 0..w {
@@ -58,7 +58,7 @@ fn summed(m: &[bool], w: usize, h: usize) -> Vec<u32> {
 
 /// How many of the square of half-side `r` around pixel `i` are set, and its size (cut by the
 /// edges), from the summed-area table `s` of a `w`×`h` mask.
-fn in_square(s: &[u32], w: usize, h: usize, i: usize, r: usize) -> (u32, usize) {
+pub(crate) fn in_square(s: &[u32], w: usize, h: usize, i: usize, r: usize) -> (u32, usize) {
     let (x, y) = (i % w, i / w);
     let (x0, y0, x1, y1) = (x.saturating_sub(r), y.saturating_sub(r), (x + r + 1).min(w), (y + r + 1).min(h));
     (s[y1 * (w + 1) + x1] + s[y0 * (w + 1) + x0] - s[y0 * (w + 1) + x1] - s[y1 * (w + 1) + x0], (x1 - x0) * (y1 - y0))
@@ -196,6 +196,44 @@ impl Backdrop {
         (around, moved)
     }
 
+    /// Whether the camera held still around `region` (x, y, w, h) in this frame: its
+    /// surroundings' textured pixels (or all of them, where the scene has next to no texture)
+    /// differ from the median by more than `threshold` in at most [`MOVED_SHARE`] of them.
+    fn holds_still(&self, frame: &[u8], w: usize, h: usize, region: [usize; 4], threshold: u8) -> bool {
+        let f = self.f;
+        if w.div_ceil(f) != self.sw || h.div_ceil(f) != self.sh {
+            return false;
+        }
+        let diff = segment::difference_mask(&reduce(frame, w, h, f), &self.rgb, threshold);
+        let [rx, ry, rw, rh] = region;
+        let cells = [rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh)];
+        let (mut around, mut moved) = self.surroundings(&diff, cells, true);
+        if around < 50 {
+            (around, moved) = self.surroundings(&diff, cells, false);
+        }
+        around >= 50 && moved as f64 <= MOVED_SHARE * around as f64
+    }
+
+    /// The background behind `region` (x, y, w, h) of this frame: the median at its sample size,
+    /// region-sized RGB8 (nearest sample), where the camera held still ([`Backdrop::holds_still`]);
+    /// `None` where it may have moved.
+    #[must_use]
+    pub fn behind(&self, frame: &[u8], w: usize, h: usize, region: [usize; 4], threshold: u8) -> Option<Vec<u8>> {
+        if !self.holds_still(frame, w, h, region, threshold) {
+            return None;
+        }
+        let [rx, ry, rw, rh] = region;
+        let (ff, fw, med) = (self.fine.0, self.fine.1, &self.fine.2);
+        let mut out = Vec::with_capacity(rw * rh * 3);
+        for y in ry..ry + rh {
+            for x in rx..rx + rw {
+                let j = ((y / ff) * fw + x / ff) * 3;
+                out.extend_from_slice(med.get(j..j + 3)?);
+            }
+        }
+        Some(out)
+    }
+
     /// The pixels of `p`'s region (region-sized, row-major) that match the median at its sample
     /// size within half of `threshold` on every channel: among those the model gives to the
     /// figure (probability ≥ ½), a wedge of floor between an arm and the body, or between the
@@ -206,20 +244,10 @@ impl Backdrop {
     /// matches: the median then holds the person (one who stays put), not the floor.
     #[must_use]
     pub fn matching(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Vec<bool>> {
-        let f = self.f;
-        if w.div_ceil(f) != self.sw || h.div_ceil(f) != self.sh {
+        if !self.holds_still(frame, w, h, p.region, threshold) {
             return None;
         }
-        let diff = segment::difference_mask(&reduce(frame, w, h, f), &self.rgb, threshold);
         let [rx, ry, rw, rh] = p.region;
-        let cells = [rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh)];
-        let (mut around, mut moved) = self.surroundings(&diff, cells, true);
-        if around < 50 {
-            (around, moved) = self.surroundings(&diff, cells, false);
-        }
-        if around < 50 || moved as f64 > MOVED_SHARE * around as f64 {
-            return None;
-        }
         let (ff, fw, med) = (&self.fine.0, self.fine.1, &self.fine.2);
         let ff = *ff;
         let sample = if ff == 1 { frame.to_vec() } else { reduce(frame, w, h, ff) };
@@ -442,6 +470,30 @@ mod tests {
         let first: Vec<Vec<u8>> = samples.iter().map(|f| reduce(f, w, h, 4)).collect();
         let coarse = Backdrop::new(&first, w, h, 4).unwrap();
         assert_ne!(&coarse.rgb[(60 * 160 + 75) * 3..(60 * 160 + 75) * 3 + 3], &[120, 120, 120]);
+    }
+
+    #[test]
+    fn behind_a_region_is_the_median_where_the_camera_holds_still() {
+        // A checked 64×48 floor, a red bar over it in the frame; the region around the bar.
+        let (w, h) = (64usize, 48usize);
+        let floor: Vec<u8> = (0..w * h).flat_map(|i| if (i % w / 4 + i / w / 4) % 2 == 0 { [90u8, 90, 90] } else { [170, 170, 170] }).collect();
+        let mut frame = floor.clone();
+        for y in 8..38 {
+            for x in 27..37 {
+                frame[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[220, 30, 30]);
+            }
+        }
+        let region = [20, 4, 24, 38];
+        let b = Backdrop::new(&vec![floor.clone(); 5], w, h, 1).unwrap();
+        let behind = b.behind(&frame, w, h, region, 28).expect("a still camera");
+        assert_eq!(behind.len(), 24 * 38 * 3);
+        for (i, px) in behind.chunks(3).enumerate() {
+            let j = ((4 + i / 24) * w + 20 + i % 24) * 3;
+            assert_eq!(px, &floor[j..j + 3], "region pixel {i}: the floor behind the bar");
+        }
+        // The camera moved: the frame is the floor shifted by a checker square.
+        let moved: Vec<u8> = (0..w * h).flat_map(|i| { let j = (i / w) * w + (i % w + 4) % w; [floor[j * 3], floor[j * 3 + 1], floor[j * 3 + 2]] }).collect();
+        assert_eq!(b.behind(&moved, w, h, region, 28), None);
     }
 
     #[test]

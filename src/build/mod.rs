@@ -6,6 +6,7 @@
 //! - [`shape`]: aspect ratio (Eq. 1) and shape contexts (Eq. 2–3).
 //! - [`align`]: template alignment and the aligned colour difference (Eq. 4), crossover *d* and *s*.
 //! - [`crossover`]: crossover pairs found coarse to fine.
+//! - [`edge`]: the figure's edge decided by its colours (compositing equation, α ≥ ½).
 //! - [`assemble`]: nodes, mirrors, sequential and crossover edges, the SCC prune.
 //! - [`stats`]: the paper's Table I columns and edge counts of a graph.
 //!
@@ -29,6 +30,7 @@ pub mod align;
 pub mod backdrop;
 pub mod assemble;
 pub mod crossover;
+pub mod edge;
 pub mod grabcut;
 pub mod inbetween;
 pub mod key_mattes;

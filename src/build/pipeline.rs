@@ -283,6 +283,11 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
                 let matching = backdrop.and_then(|(b, _)| b.matching(f, w, h, &p, opts.threshold));
                 let cues = person::Cues { missed: differs.as_ref().map(|d| &d.missed[..]), confirmed: differs.as_ref().map(|d| &d.confirmed[..]), matching: matching.as_deref() };
                 let mask = person::refine(f, w, &p, cues, opts.grabcut_iterations)?;
+                // GrabCut's mask is about a pixel too fat where the edge is soft: its edge
+                // pixels are decided by their colours (the median behind them where the camera
+                // holds still).
+                let behind = backdrop.and_then(|(b, _)| b.behind(f, w, h, p.region, opts.threshold));
+                let mask = super::edge::by_colour(&mask, f, w, p.region, behind.as_deref());
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })

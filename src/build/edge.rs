@@ -1,0 +1,146 @@
+//! The figure's edge decided by its colours. GrabCut labels each pixel whole, and where the edge
+//! is soft (a blurred lens, compression, motion) it gives the figure most of the pixels that are
+//! only partly figure: the mask comes out about a pixel too fat. A pixel on the mask's edge
+//! whose colour `C` mixes the figure's `F` (the figure's sure inside next to it) and the
+//! background's `B` (the background model's median behind it where the camera holds still, else
+//! the sure outside next to it) is figure when it holds at least half of the figure: the
+//! compositing equation `C = αF + (1 − α)B` solved for α by projection,
+//! `α = (C − B)·(F − B) / |F − B|²` (as colour-based matting estimates it), kept at `α ≥ ½`.
+//! Where figure and background are about the same colour, or a limb is too thin for a sure
+//! inside, GrabCut's label stays.
+
+use super::backdrop::{in_square, summed};
+
+/// Half-side of the square that must lie wholly on one side for a pixel to be that side's sure
+/// inside (5×5).
+pub const SURE_RADIUS: usize = 2;
+/// Half-side of the square around an edge pixel its sure neighbours are averaged over (7×7).
+pub const REACH: usize = 3;
+/// Least distance between the figure's and the background's colours (RGB8, Euclidean) for the
+/// projection to say anything: below it, noise decides.
+pub const MIN_CONTRAST: f32 = 20.0;
+
+/// `mask` (0/255, `region`-sized: x, y, w, h of the RGB8 `frame`, `w` wide) with each pixel of
+/// its edge (one with a pixel of the other side among its 8 neighbours) decided by its colour's
+/// α (see the module doc), `behind` being the background behind the region (region-sized RGB8),
+/// when known.
+#[must_use]
+pub fn by_colour(mask: &[u8], frame: &[u8], w: usize, region: [usize; 4], behind: Option<&[u8]>) -> Vec<u8> {
+    let [rx, ry, rw, rh] = region;
+    if mask.len() != rw * rh || behind.is_some_and(|b| b.len() != rw * rh * 3) {
+        return mask.to_vec();
+    }
+    let colour = |i: usize| {
+        let j = ((ry + i / rw) * w + rx + i % rw) * 3;
+        glam::Vec3::new(f32::from(frame[j]), f32::from(frame[j + 1]), f32::from(frame[j + 2]))
+    };
+    let fg: Vec<bool> = mask.iter().map(|v| *v > 127).collect();
+    let bg: Vec<bool> = fg.iter().map(|v| !v).collect();
+    let (sf, sb) = (summed(&fg, rw, rh), summed(&bg, rw, rh));
+    let sure = |s: &[u32], i: usize| {
+        let (set, n) = in_square(s, rw, rh, i, SURE_RADIUS);
+        set as usize == n && n == (2 * SURE_RADIUS + 1).pow(2)
+    };
+    let sure_fg: Vec<bool> = (0..rw * rh).map(|i| fg[i] && sure(&sf, i)).collect();
+    let sure_bg: Vec<bool> = (0..rw * rh).map(|i| bg[i] && sure(&sb, i)).collect();
+    let mut out = mask.to_vec();
+    for i in 0..rw * rh {
+        let (set, n) = in_square(&sf, rw, rh, i, 1);
+        if set == 0 || set as usize == n {
+            continue;
+        }
+        let (x, y) = (i % rw, i / rw);
+        let (mut f, mut nf, mut b, mut nb) = (glam::Vec3::ZERO, 0u32, glam::Vec3::ZERO, 0u32);
+        for yy in y.saturating_sub(REACH)..(y + REACH + 1).min(rh) {
+            for xx in x.saturating_sub(REACH)..(x + REACH + 1).min(rw) {
+                let j = yy * rw + xx;
+                if sure_fg[j] {
+                    (f, nf) = (f + colour(j), nf + 1);
+                } else if sure_bg[j] && behind.is_none() {
+                    (b, nb) = (b + colour(j), nb + 1);
+                }
+            }
+        }
+        let b = match behind {
+            Some(px) => glam::Vec3::new(f32::from(px[i * 3]), f32::from(px[i * 3 + 1]), f32::from(px[i * 3 + 2])),
+            None if nb > 0 => b / nb as f32,
+            None => continue,
+        };
+        if nf == 0 {
+            continue;
+        }
+        let fb = f / nf as f32 - b;
+        if fb.length() < MIN_CONTRAST {
+            continue;
+        }
+        let alpha = (colour(i) - b).dot(fb) / fb.length_squared();
+        out[i] = if alpha >= 0.5 { 255 } else { 0 };
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 40×40 frame of a red disc of radius 11 at (20, 20) over green, each pixel the mix of
+    /// the two by the disc's coverage (4×4 samples), blurred by a 3×3 mean like a soft lens; and
+    /// the true mask (coverage ≥ ½).
+    fn disc() -> (Vec<u8>, Vec<u8>) {
+        let (n, r) = (40usize, 11.0f32);
+        let cover: Vec<f32> = (0..n * n)
+            .map(|i| {
+                let (x, y) = ((i % n) as f32, (i / n) as f32);
+                let inside = (0..16).filter(|k| { let (sx, sy) = (x + (k % 4) as f32 / 4.0 + 0.125, y + (k / 4) as f32 / 4.0 + 0.125); (sx - 20.0).powi(2) + (sy - 20.0).powi(2) <= r * r }).count();
+                inside as f32 / 16.0
+            })
+            .collect();
+        let truth = cover.iter().map(|c| if *c >= 0.5 { 255 } else { 0 }).collect();
+        let soft: Vec<f32> = (0..n * n).map(|i| { let (x, y) = (i % n, i / n); let mut s = 0.0; for (dx, dy) in (0..9).map(|k| (k % 3, k / 3)) { s += cover[(y + dy).saturating_sub(1).min(n - 1) * n + (x + dx).saturating_sub(1).min(n - 1)]; } s / 9.0 }).collect();
+        let frame = soft.iter().flat_map(|a| [(200.0 * a + 30.0 * (1.0 - a)) as u8, (40.0 * a + 160.0 * (1.0 - a)) as u8, 40]).collect();
+        (frame, truth)
+    }
+
+    fn grown(m: &[u8], n: usize) -> Vec<u8> {
+        crate::build::segment::dilate(m, n, n, 1)
+    }
+
+    fn wrong(a: &[u8], b: &[u8]) -> usize {
+        a.iter().zip(b).filter(|(x, y)| (**x > 127) != (**y > 127)).count()
+    }
+
+    #[test]
+    fn a_mask_a_pixel_too_fat_comes_back_to_the_figures_edge() {
+        let (frame, truth) = disc();
+        let fat = grown(&truth, 40);
+        let before = wrong(&fat, &truth);
+        let plate: Vec<u8> = (0..40 * 40).flat_map(|_| [30u8, 160, 40]).collect();
+        for (how, behind) in [("the background behind", Some(&plate[..])), ("the sure outside", None)] {
+            let after = wrong(&by_colour(&fat, &frame, 40, [0, 0, 40, 40], behind), &truth);
+            assert!(after * 10 <= before, "with {how}: {after} pixels wrong, {before} before");
+        }
+    }
+
+    #[test]
+    fn the_region_is_placed_in_the_frame() {
+        // The disc's frame inside a wider one at (10, 5): the same decisions.
+        let (frame, truth) = disc();
+        let mut wide = vec![0u8; 60 * 50 * 3];
+        for y in 0..40 {
+            wide[((5 + y) * 60 + 10) * 3..((5 + y) * 60 + 50) * 3].copy_from_slice(&frame[y * 40 * 3..(y + 1) * 40 * 3]);
+        }
+        let fat = grown(&truth, 40);
+        assert_eq!(by_colour(&fat, &wide, 60, [10, 5, 40, 40], None), by_colour(&fat, &frame, 40, [0, 0, 40, 40], None));
+    }
+
+    #[test]
+    fn where_figure_and_background_look_alike_grabcuts_label_stays() {
+        // The disc a few levels off the background: the fat mask is kept as it is.
+        let (frame, truth) = disc();
+        let faint: Vec<u8> = frame.chunks(3).flat_map(|p| [30 + (p[0] - 30) / 20, 160 - (160 - p[1]) / 20, 40]).collect();
+        let fat = grown(&truth, 40);
+        assert_eq!(by_colour(&fat, &faint, 40, [0, 0, 40, 40], None), fat);
+        // A mask that does not fit its region is returned as it is.
+        assert_eq!(by_colour(&fat, &frame, 40, [0, 0, 40, 39], None), fat);
+    }
+}
