@@ -46,7 +46,7 @@ pub const SOLID_RADIUS: usize = 2;
 pub const SOLID_SHARE: f64 = 0.8;
 
 /// A summed-area table of `m` (`w`×`h`), one row and column of zeros first.
-pub(crate) fn summed(m: &[bool], w: usize, h: usize) -> Vec<u32> {
+fn summed(m: &[bool], w: usize, h: usize) -> Vec<u32> {
     let mut s = vec![0u32; (w + 1) * (h + 1)];
     for y in 0..h {
         for x in 0..w {
@@ -58,7 +58,7 @@ pub(crate) fn summed(m: &[bool], w: usize, h: usize) -> Vec<u32> {
 
 /// How many of the square of half-side `r` around pixel `i` are set, and its size (cut by the
 /// edges), from the summed-area table `s` of a `w`×`h` mask.
-pub(crate) fn in_square(s: &[u32], w: usize, h: usize, i: usize, r: usize) -> (u32, usize) {
+fn in_square(s: &[u32], w: usize, h: usize, i: usize, r: usize) -> (u32, usize) {
     let (x, y) = (i % w, i / w);
     let (x0, y0, x1, y1) = (x.saturating_sub(r), y.saturating_sub(r), (x + r + 1).min(w), (y + r + 1).min(h));
     (s[y1 * (w + 1) + x1] + s[y0 * (w + 1) + x0] - s[y0 * (w + 1) + x1] - s[y1 * (w + 1) + x0], (x1 - x0) * (y1 - y0))

@@ -9,8 +9,6 @@
 //! Where figure and background are about the same colour, or a limb is too thin for a sure
 //! inside, GrabCut's label stays.
 
-use super::backdrop::{in_square, summed};
-
 /// Half-side of the square that must lie wholly on one side for a pixel to be that side's sure
 /// inside (5×5).
 pub const SURE_RADIUS: usize = 2;
@@ -35,29 +33,33 @@ pub fn by_colour(mask: &[u8], frame: &[u8], w: usize, region: [usize; 4], behind
         glam::Vec3::new(f32::from(frame[j]), f32::from(frame[j + 1]), f32::from(frame[j + 2]))
     };
     let fg: Vec<bool> = mask.iter().map(|v| *v > 127).collect();
-    let bg: Vec<bool> = fg.iter().map(|v| !v).collect();
-    let (sf, sb) = (summed(&fg, rw, rh), summed(&bg, rw, rh));
-    let sure = |s: &[u32], i: usize| {
-        let (set, n) = in_square(s, rw, rh, i, SURE_RADIUS);
-        set as usize == n && n == (2 * SURE_RADIUS + 1).pow(2)
+    // A pixel's sure side, worked out only for the pixels near the edge and kept (0: not yet).
+    let side = 2 * SURE_RADIUS + 1;
+    let mut sure = vec![0u8; rw * rh];
+    let mut sure_side = |j: usize| -> Option<bool> {
+        if sure[j] == 0 {
+            let (x, y) = (j % rw, j / rw);
+            let whole = x >= SURE_RADIUS && y >= SURE_RADIUS && x + SURE_RADIUS < rw && y + SURE_RADIUS < rh;
+            let one_side = whole && (0..side * side).all(|k| fg[(y + k / side - SURE_RADIUS) * rw + x + k % side - SURE_RADIUS] == fg[j]);
+            sure[j] = if one_side { 1 } else { 2 };
+        }
+        (sure[j] == 1).then_some(fg[j])
     };
-    let sure_fg: Vec<bool> = (0..rw * rh).map(|i| fg[i] && sure(&sf, i)).collect();
-    let sure_bg: Vec<bool> = (0..rw * rh).map(|i| bg[i] && sure(&sb, i)).collect();
     let mut out = mask.to_vec();
     for i in 0..rw * rh {
-        let (set, n) = in_square(&sf, rw, rh, i, 1);
-        if set == 0 || set as usize == n {
+        let (x, y) = (i % rw, i / rw);
+        let on_edge = (y.saturating_sub(1)..(y + 2).min(rh)).any(|yy| (x.saturating_sub(1)..(x + 2).min(rw)).any(|xx| fg[yy * rw + xx] != fg[i]));
+        if !on_edge {
             continue;
         }
-        let (x, y) = (i % rw, i / rw);
         let (mut f, mut nf, mut b, mut nb) = (glam::Vec3::ZERO, 0u32, glam::Vec3::ZERO, 0u32);
         for yy in y.saturating_sub(REACH)..(y + REACH + 1).min(rh) {
             for xx in x.saturating_sub(REACH)..(x + REACH + 1).min(rw) {
                 let j = yy * rw + xx;
-                if sure_fg[j] {
-                    (f, nf) = (f + colour(j), nf + 1);
-                } else if sure_bg[j] && behind.is_none() {
-                    (b, nb) = (b + colour(j), nb + 1);
+                match sure_side(j) {
+                    Some(true) => (f, nf) = (f + colour(j), nf + 1),
+                    Some(false) if behind.is_none() => (b, nb) = (b + colour(j), nb + 1),
+                    _ => {}
                 }
             }
         }
