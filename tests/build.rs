@@ -195,6 +195,8 @@ fn info_and_export_print_the_documented_keys() {
         assert!(v.get(k).is_some(), "info --json lacks {k}: {v}");
     }
     assert_eq!(v["sprites"].as_u64(), Some(b.graph.nodes.len() as u64));
+    // The standard actor walks both ways: his mirrors join his sprites in one component.
+    assert_eq!(v["components"].as_u64(), Some(1));
     assert!(v["build_seconds"].as_f64().unwrap() > 0.0);
     // The thresholds the build used: calibrated by default, from ~600 pairs 3 frames apart, and the
     // same numbers the matcher applied.

@@ -1,7 +1,8 @@
 //! Assembling the 2D motion graph from the cut sprites (Sec. III-B, III-C): nodes for every sprite
 //! and its mirror image, sequential edges both ways between temporally adjacent frames, crossover
 //! edges from each similar pair `(S_i, S_j)` to the sequential neighbours of the other sprite (never
-//! `S_i` to `S_j` itself), then dead ends pruned by keeping the largest strongly connected component.
+//! `S_i` to `S_j` itself), then dead ends pruned by keeping the largest strongly connected component
+//! and, when no edge joins it to its mirror image, that mirror image as a second component.
 //!
 //! Displacements are of the anchor, in source pixels with y down; sequential `s = 1`; crossover
 //! `s_{i,j} = h_i / h_j` (Sec. III-C).
@@ -59,6 +60,10 @@ pub struct AssembleReport {
     pub pruned_nodes: usize,
     /// Edges removed with them.
     pub pruned_edges: usize,
+    /// Nodes kept as the mirror image of the largest strongly connected component, where no edge
+    /// joins the two (a figure seen from one side only never turns into its mirror); 0 when the
+    /// mirrors lie in the largest component itself or there are none.
+    pub mirror_component: usize,
 }
 
 /// The matcher's description of each cut.
@@ -173,7 +178,7 @@ fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, o
         }
     }
 
-    let mut report = AssembleReport { counts, calibration, pairs, near_pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0 };
+    let mut report = AssembleReport { counts, calibration, pairs, near_pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0, mirror_component: 0 };
     let landmarks = node_landmarks(cuts, opts.mirrors);
     let graph = MotionGraph { meta, nodes, edges, sprites, landmarks, ..MotionGraph::default() };
     let graph = prune_to_largest_scc(graph, &mut report);
@@ -228,7 +233,14 @@ fn record_thresholds(meta: &mut GraphMeta, opts: &MatchOptions, c: &Calibration)
     }
 }
 
-/// Keeps only the nodes of the largest strongly connected component, renumbering them in order.
+/// Keeps only the nodes of the largest strongly connected component, renumbering them in order,
+/// and with them the component's mirror image when that is a component of its own.
+///
+/// The graph is mirror-symmetric (every edge has its mirrored twin), so the mirror image of a
+/// strongly connected component is one too: either the same component, or one as large that no
+/// edge joins to it. In the second case the source shows the figure from one side only (no
+/// sprite matches a mirror); keeping both halves keeps both directions of travel, each free of
+/// dead ends, and the start sprite chooses which one a performance uses.
 fn prune_to_largest_scc(g: MotionGraph, report: &mut AssembleReport) -> MotionGraph {
     if g.nodes.is_empty() {
         return g;
@@ -244,7 +256,10 @@ fn prune_to_largest_scc(g: MotionGraph, report: &mut AssembleReport) -> MotionGr
     // Ties go to the component holding the earliest node (the originals come first).
     let Some(best) = sccs.iter().max_by_key(|c| (c.len(), std::cmp::Reverse(c.iter().map(|i| i.index()).min().unwrap_or(0)))) else { return g };
     debug_assert_eq!(best.len(), scc_sizes(g.nodes.len(), &g.edges)[0]);
-    let keep: HashSet<usize> = best.iter().map(|i| i.index()).collect();
+    let mut keep: HashSet<usize> = best.iter().map(|i| i.index()).collect();
+    let image = mirror_image(&g.nodes, &sccs, &keep);
+    report.mirror_component = image.len();
+    keep.extend(image);
     let mut remap = vec![u32::MAX; g.nodes.len()];
     let mut nodes = Vec::new();
     let mut sprites = Vec::new();
@@ -263,12 +278,134 @@ fn prune_to_largest_scc(g: MotionGraph, report: &mut AssembleReport) -> MotionGr
     MotionGraph { meta: g.meta, nodes, edges, sprites, landmarks, ..MotionGraph::default() }
 }
 
+/// The nodes of `component`'s mirror image when that is another strongly connected component of
+/// the same size (each node's mirror: the same source frame, the other `mirrored`), else none.
+fn mirror_image(nodes: &[Node], sccs: &[Vec<petgraph::graph::NodeIndex>], component: &HashSet<usize>) -> Vec<usize> {
+    let index: HashMap<(u32, bool), usize> = nodes.iter().enumerate().map(|(i, n)| ((n.source_frame, n.mirrored), i)).collect();
+    let mut scc_of = vec![usize::MAX; nodes.len()];
+    for (k, c) in sccs.iter().enumerate() {
+        for i in c {
+            scc_of[i.index()] = k;
+        }
+    }
+    let image: Option<Vec<usize>> = component.iter().map(|&i| index.get(&(nodes[i].source_frame, !nodes[i].mirrored)).copied()).collect();
+    let Some(image) = image else { return Vec::new() };
+    let Some(&first) = image.first() else { return Vec::new() };
+    let k = scc_of[first];
+    let whole = image.iter().all(|&i| scc_of[i] == k) && sccs[k].len() == component.len();
+    if !whole || component.len() < 2 || component.contains(&first) {
+        return Vec::new();
+    }
+    image
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn cut(frame: u32, w: u32, landmarks: Vec<[f32; 3]>) -> SpriteCut {
         SpriteCut { frame, bbox: BBox { x: 10, y: 5, w, h: 40 }, rgba: vec![255; (w * 40 * 4) as usize], landmarks }
+    }
+
+    /// Frames `0..n` and their mirrors (nodes `n..2n`), sequential edges both ways along each
+    /// half, and a crossover pair 0 ↔ `n - 1` in each.
+    fn two_halves(n: u32) -> MotionGraph {
+        let node = |id: u32| Node { id, source_frame: id % n, mirrored: id >= n, bbox: BBox { x: 0, y: 0, w: 1, h: 1 }, anchor: [0.5, 1.0] };
+        let edge = |from: u32, to: u32, kind: EdgeKind| Edge { from, to, kind, d: [0.0, 0.0], s: 1.0 };
+        let mut edges = Vec::new();
+        for half in [0, n] {
+            for i in 0..n - 1 {
+                edges.push(edge(half + i, half + i + 1, EdgeKind::Sequential));
+                edges.push(edge(half + i + 1, half + i, EdgeKind::Sequential));
+            }
+            edges.push(edge(half + n - 1, half, EdgeKind::Crossover));
+        }
+        let sprites = (0..2 * n).map(|_| SpriteImage { width: 1, height: 1, rgba: vec![255; 4] }).collect();
+        MotionGraph { nodes: (0..2 * n).map(node).collect(), edges, sprites, ..MotionGraph::default() }
+    }
+
+    fn report(nodes: usize) -> AssembleReport {
+        AssembleReport { counts: StageCounts::default(), calibration: Calibration { thresholds: crate::build::crossover::Thresholds { aspect: 0.0, shape: 0.0, colour: 0.0 }, pairs: 0, loosened: 1.0, joint: 0.0 }, pairs: Vec::new(), near_pairs: Vec::new(), nodes_before_prune: nodes, pruned_nodes: 0, pruned_edges: 0, mirror_component: 0 }
+    }
+
+    #[test]
+    fn a_mirror_image_no_edge_reaches_is_kept_as_its_own_component() {
+        // Two halves, each strongly connected, nothing between them: both stay, every node
+        // keeps an edge out, and a stray original frame 5 with no way back is pruned.
+        let mut g = two_halves(4);
+        g.nodes.push(Node { id: 8, source_frame: 5, mirrored: false, bbox: BBox { x: 0, y: 0, w: 1, h: 1 }, anchor: [0.5, 1.0] });
+        g.sprites.push(SpriteImage { width: 1, height: 1, rgba: vec![255; 4] });
+        g.edges.push(Edge { from: 3, to: 8, kind: EdgeKind::Sequential, d: [0.0, 0.0], s: 1.0 });
+        let mut r = report(9);
+        let out = prune_to_largest_scc(g, &mut r);
+        assert_eq!(out.nodes.len(), 8);
+        assert_eq!(r.mirror_component, 4);
+        assert_eq!((r.pruned_nodes, r.pruned_edges), (1, 1));
+        assert_eq!(out.nodes.iter().filter(|n| n.mirrored).count(), 4);
+        assert!(out.nodes.iter().enumerate().all(|(i, n)| n.id as usize == i));
+        for n in &out.nodes {
+            assert!(out.edges.iter().any(|e| e.from == n.id), "node {} is a dead end", n.id);
+        }
+        assert_eq!(scc_sizes(out.nodes.len(), &out.edges), vec![4, 4]);
+    }
+
+    #[test]
+    fn a_mirror_image_joined_to_the_originals_is_one_component() {
+        // One crossover each way between the halves: a single component of all 8, none kept apart.
+        let mut g = two_halves(4);
+        g.edges.push(Edge { from: 1, to: 6, kind: EdgeKind::Crossover, d: [0.0, 0.0], s: 1.0 });
+        g.edges.push(Edge { from: 5, to: 2, kind: EdgeKind::Crossover, d: [0.0, 0.0], s: 1.0 });
+        let mut r = report(8);
+        let out = prune_to_largest_scc(g, &mut r);
+        assert_eq!((out.nodes.len(), r.mirror_component, r.pruned_nodes), (8, 0, 0));
+        // A one-way join leaves the halves apart as components: the originals, reaching the
+        // mirrors but not reached back, are the larger-or-earlier one, and their image is kept.
+        let mut g = two_halves(4);
+        g.edges.push(Edge { from: 1, to: 6, kind: EdgeKind::Crossover, d: [0.0, 0.0], s: 1.0 });
+        let mut r = report(8);
+        let out = prune_to_largest_scc(g, &mut r);
+        assert_eq!((out.nodes.len(), r.mirror_component), (8, 4));
+        // Without mirrors there is no image to keep.
+        let mut g = two_halves(4);
+        g.nodes.truncate(4);
+        g.sprites.truncate(4);
+        g.edges.retain(|e| e.from < 4 && e.to < 4);
+        let mut r = report(4);
+        let out = prune_to_largest_scc(g, &mut r);
+        assert_eq!((out.nodes.len(), r.mirror_component), (4, 0));
+    }
+
+    /// A figure seen from one side: a red body with a blue arm out to its right, raised and
+    /// lowered three times over 36 frames. Its poses come back (crossovers), no sprite looks like
+    /// a mirror (the arm points the other way), so the mirrors are their own component: kept.
+    #[test]
+    fn a_figure_seen_from_one_side_keeps_its_mirrors_as_a_second_component() {
+        let cuts: Vec<SpriteCut> = (0..36u32)
+            .map(|k| {
+                let (w, h) = (30u32, 40u32);
+                let arm = (10.0 + 8.0 * (std::f32::consts::TAU * k as f32 / 12.0).sin()).round() as u32;
+                let mut rgba = vec![0u8; (w * h * 4) as usize];
+                for y in 0..h {
+                    for x in 0..w {
+                        let c = if (2..10).contains(&x) { Some([200, 40, 40]) } else if x >= 10 && x < 28 && (arm..arm + 5).contains(&y) { Some([40, 40, 200]) } else { None };
+                        if let Some(c) = c {
+                            rgba[((y * w + x) * 4) as usize..][..4].copy_from_slice(&[c[0], c[1], c[2], 255]);
+                        }
+                    }
+                }
+                SpriteCut { frame: k, bbox: BBox { x: 100 + k as i32, y: 50, w, h }, rgba, landmarks: Vec::new() }
+            })
+            .collect();
+        let (g, r) = assemble(&cuts, 320, &MatchOptions::default(), GraphMeta::default());
+        let crossing = g.edges.iter().filter(|e| g.nodes[e.from as usize].mirrored != g.nodes[e.to as usize].mirrored).count();
+        assert_eq!(crossing, 0, "an edge joins a sprite to a mirror");
+        assert!(g.edges.iter().filter(|e| e.kind == EdgeKind::Crossover).count() >= 8, "too few crossovers: {:?}", r.counts);
+        assert_eq!((g.nodes.len(), r.mirror_component, r.pruned_nodes), (72, 36, 0));
+        assert_eq!(g.nodes.iter().filter(|n| n.mirrored).count(), 36);
+        assert_eq!(scc_sizes(g.nodes.len(), &g.edges), vec![36, 36]);
+        // Without mirrors: one component, nothing kept beside it.
+        let (g, r) = assemble(&cuts, 320, &MatchOptions { mirrors: false, ..MatchOptions::default() }, GraphMeta::default());
+        assert_eq!((g.nodes.len(), r.mirror_component), (36, 0));
     }
 
     #[test]

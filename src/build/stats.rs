@@ -27,6 +27,9 @@ pub struct GraphStats {
     pub transitions_gained: usize,
     /// Nodes in the largest strongly connected component, as a share of all nodes (0 for none).
     pub largest_scc_fraction: f64,
+    /// Strongly connected components: 1 for a graph joined throughout, 2 where the build kept the
+    /// mirror image of the largest component beside it (no edge joins a sprite to a mirror).
+    pub components: usize,
     /// Build wall time in seconds.
     pub build_seconds: f64,
     /// Source width.
@@ -124,7 +127,8 @@ pub fn scc_sizes(nodes: usize, edges: &[Edge]) -> Vec<usize> {
 /// Computes the statistics of a graph.
 #[must_use]
 pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
-    let largest = scc_sizes(nodes.len(), edges).first().copied().unwrap_or(0);
+    let sizes = scc_sizes(nodes.len(), edges);
+    let largest = sizes.first().copied().unwrap_or(0);
     let inbetween: std::collections::HashSet<u32> = meta.inbetweens.iter().map(|r| r.node).collect();
     GraphStats {
         frames: meta.frames,
@@ -136,6 +140,7 @@ pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
         inbetween_edges: edges.iter().filter(|e| e.kind == EdgeKind::Inbetween).count(),
         transitions_gained: 2 * meta.inbetweens.iter().map(|r| (r.from, r.to)).collect::<std::collections::HashSet<_>>().len(),
         largest_scc_fraction: if nodes.is_empty() { 0.0 } else { largest as f64 / nodes.len() as f64 },
+        components: sizes.len(),
         build_seconds: meta.build_seconds,
         width: meta.width,
         height: meta.height,
@@ -190,6 +195,7 @@ mod tests {
         assert_eq!((s.sprites, s.mirrored_sprites, s.sequential_edges, s.crossover_edges), (5, 2, 3, 1));
         assert!((s.largest_scc_fraction - 0.6).abs() < 1e-12);
         assert_eq!(scc_sizes(5, &edges), vec![3, 1, 1]);
+        assert_eq!(s.components, 3);
         assert_eq!(stats(&GraphMeta::default(), &[], &[]).largest_scc_fraction, 0.0);
     }
 }

@@ -376,6 +376,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
             "stage_seconds": report.seconds,
             "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima, "capped": c.capped },
             "pruned_nodes": report.assemble.pruned_nodes,
+            "mirror_component_nodes": report.assemble.mirror_component,
             "overlays_dropped": report.overlays_dropped,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -399,6 +400,9 @@ pub fn run(a: BuildArgs) -> Result<()> {
     let c = report.assemble.counts;
     println!("pairs                 considered {}  Eq.1 {}  shortlist {}  Eq.2 {}  Eq.4 {}  local minima {}  per-sprite cap {}", c.considered, c.aspect, c.shortlisted, c.shape, c.colour, c.minima, c.capped);
     println!("pruned (not in SCC)   {} nodes, {} edges", report.assemble.pruned_nodes, report.assemble.pruned_edges);
+    if report.assemble.mirror_component > 0 {
+        println!("mirror image kept     {} nodes as a second component: no crossover joins a sprite to a mirror (the figure is seen from one side), so a performance keeps the direction of its start sprite", report.assemble.mirror_component);
+    }
     let ib = &report.inbetweens;
     if ib.candidates > 0 {
         println!("in-betweens           {} pairs in the band: {} chains, {} sprites, {} left out for too few correspondences, {:.1} s", ib.candidates, ib.chains, ib.sprites, ib.too_few_points, ib.seconds);

@@ -46,7 +46,12 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
     if s.inbetween_sprites > 0 {
         println!("in-between edges      {} ({} transitions gained)", s.inbetween_edges, s.transitions_gained);
     }
-    println!("largest SCC           {:.1}%", s.largest_scc_fraction * 100.0);
+    if s.components == 2 {
+        // The build keeps a second component only as the largest one's mirror image.
+        println!("largest SCC           {:.1}%, and its mirror image (no edge joins a sprite to a mirror: a performance keeps its start sprite's direction)", s.largest_scc_fraction * 100.0);
+    } else {
+        println!("largest SCC           {:.1}% ({} components)", s.largest_scc_fraction * 100.0, s.components);
+    }
     println!("source size           {}x{}", s.width, s.height);
     println!("points per sprite     {:.1} ({:.1}% of edges carry correspondences)", s.points_per_sprite, s.edges_with_correspondences * 100.0);
     if s.sprites_with_landmarks > 0.0 {
