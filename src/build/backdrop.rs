@@ -21,6 +21,7 @@
 
 use super::person::{shrink_region, PersonProb};
 use super::segment;
+use rayon::prelude::*;
 
 /// Width the median is kept at (frames are reduced by a whole factor to about this).
 pub const WIDTH: usize = 160;
@@ -76,6 +77,11 @@ fn solid(m: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
 
 /// Frames the median is taken over, spread evenly through the clip.
 pub const SAMPLES: usize = 41;
+/// Pixels (of the samples' grid, at least; more above 320 px wide) a person's pixels are grown
+/// by before [`Backdrop::leaving_out`] leaves them out: the selfie model's soft edge.
+pub const PEOPLE_MARGIN: usize = 2;
+/// The share of the samples that must see behind a person for the median to be theirs alone.
+pub const MIN_SEEN_BEHIND: f64 = 0.125;
 /// How far from the model's figure offered pixels may lie, as a share of the figure's height.
 pub const REACH: f64 = 0.2;
 /// Margins around the landmarks' box, as shares of its height: sideways, and above (the top of
@@ -138,15 +144,27 @@ impl Backdrop {
     /// frames.
     #[must_use]
     pub fn new(reduced: &[Vec<u8>], w: usize, h: usize, f: usize) -> Option<Backdrop> {
+        Backdrop::leaving_out(reduced, w, h, f, |_, _, _| None)
+    }
+
+    /// [`Backdrop::new`], leaving out of the median the pixels `people` says a person covers in
+    /// each sample it takes (sample-sized, `true` on the person; `None`: nothing left out), grown
+    /// by [`PEOPLE_MARGIN`]. A person who stays in one place is then not taken for the
+    /// background where the other samples see behind them; where fewer than
+    /// [`MIN_SEEN_BEHIND`] of the samples do, every sample counts, as in the plain median.
+    #[must_use]
+    pub fn leaving_out(reduced: &[Vec<u8>], w: usize, h: usize, f: usize, people: impl Fn(&[u8], usize, usize) -> Option<Vec<bool>> + Sync) -> Option<Backdrop> {
         let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
         let step = (reduced.len() / SAMPLES).max(1);
         let picked: Vec<&[u8]> = reduced.iter().step_by(step).map(Vec::as_slice).filter(|r| r.len() == rw * rh * 3).collect();
         if picked.is_empty() {
             return None;
         }
+        let margin = PEOPLE_MARGIN.max(rw / 160);
+        let left_out: Vec<Option<Vec<bool>>> = picked.par_iter().map(|p| people(p, rw, rh).filter(|m| m.len() == rw * rh).map(|m| grow(&m, rw, rh, margin))).collect();
+        let fine_rgb = if left_out.iter().any(Option::is_some) { median_outside(&picked, &left_out, rw, rh) } else { segment::median_background(&picked, rw, rh) };
         let k = factor(w, f) / f;
         let (f, sw, sh) = (f * k, rw.div_ceil(k), rh.div_ceil(k));
-        let fine_rgb = segment::median_background(&picked, rw, rh);
         let rgb = reduce(&fine_rgb, rw, rh, k);
         let fine = (f / k, rw, fine_rgb);
         let grey: Vec<u8> = rgb.chunks_exact(3).map(|p| ((u16::from(p[0]) + 2 * u16::from(p[1]) + u16::from(p[2])) / 4) as u8).collect();
@@ -411,6 +429,55 @@ fn body_box(landmarks: &[[f32; 3]]) -> Option<[f64; 4]> {
     Some([b0[0] - MARGIN[0] * hgt, b0[1] - MARGIN[1] * hgt, b1[0] + MARGIN[0] * hgt, f64::INFINITY])
 }
 
+/// Per pixel, the median of the samples (RGB8, `w`×`h`) that do not leave it out, or of all of
+/// them where fewer than [`MIN_SEEN_BEHIND`] of them (and under 3) remain.
+fn median_outside(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h: usize) -> Vec<u8> {
+    let n = samples.len();
+    let least = ((MIN_SEEN_BEHIND * n as f64).ceil() as usize).max(3).min(n);
+    let mut out = vec![0u8; w * h * 3];
+    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
+        let (mut v, mut seen): (Vec<u8>, Vec<usize>) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for x in 0..w {
+            let i = y * w + x;
+            seen.clear();
+            seen.extend((0..n).filter(|&k| left_out[k].as_ref().is_none_or(|m| !m[i])));
+            if seen.len() < least {
+                seen.clear();
+                seen.extend(0..n);
+            }
+            for c in 0..3 {
+                v.clear();
+                v.extend(seen.iter().map(|&k| samples[k][i * 3 + c]));
+                let mid = v.len() / 2;
+                row[x * 3 + c] = *v.select_nth_unstable(mid).1;
+            }
+        }
+    });
+    out
+}
+
+/// `m` (`w`×`h`) grown by a square of half side `r`: rows, then columns, each a running count.
+fn grow(m: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+    let pass = |src: &[bool], n: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| -> Vec<bool> {
+        let mut out = vec![false; src.len()];
+        for l in 0..lines {
+            let mut count: usize = (0..n.min(r)).map(|i| usize::from(src[at(l, i)])).sum();
+            for i in 0..n {
+                if i + r < n {
+                    count += usize::from(src[at(l, i + r)]);
+                }
+                if i > r {
+                    count -= usize::from(src[at(l, i - r - 1)]);
+                }
+                out[at(l, i)] = count > 0;
+            }
+        }
+        out
+    };
+    let rows = pass(m, w, h, &|l, i| l * w + i);
+    pass(&rows, h, w, &|l, i| i * w + l)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -440,6 +507,47 @@ mod tests {
         for c in 0..3 {
             assert!((light.mean[c] - truth.mean[c]).abs() < 1e-3 && (light.sd[c] - truth.sd[c]).abs() < 1e-3, "{light:?} vs {truth:?}");
         }
+    }
+
+    #[test]
+    fn a_person_who_stays_put_is_left_out_of_the_median_where_other_samples_see_behind_them() {
+        // A 160×120 floor (grey, a blue stripe at rows 60–63) and a red person over x 40..60 in
+        // 7 of 10 samples, over x 100..120 in the other 3: the plain median is the person at
+        // x 40..60; left out where `people` says he is, it is the floor there. Where he covers a
+        // pixel in every sample (x 0..10, a post he leans on), the median keeps them all.
+        let (w, h) = (160, 120);
+        let floor: Vec<u8> = (0..w * h).flat_map(|i| if (60..64).contains(&(i / w)) { [40u8, 60, 200] } else { [120, 120, 120] }).collect();
+        let at = |k: usize| if k < 7 { 40..60 } else { 100..120 };
+        let samples: Vec<Vec<u8>> = (0..10)
+            .map(|k| {
+                let mut f = floor.clone();
+                for y in 20..100 {
+                    for x in at(k).chain(0..10) {
+                        f[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[220, 30, 30]);
+                    }
+                }
+                f
+            })
+            .collect();
+        let rgb_at = |b: &Backdrop, x: usize, y: usize| b.fine.2[(y * w + x) * 3..(y * w + x) * 3 + 3].to_vec();
+        let plain = Backdrop::new(&samples, w, h, 1).unwrap();
+        assert_eq!(rgb_at(&plain, 50, 40), [220, 30, 30], "the plain median holds the person");
+        let seen = std::sync::atomic::AtomicUsize::new(0);
+        let b = Backdrop::leaving_out(&samples, w, h, 1, |s, sw, sh| {
+            seen.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            assert_eq!((sw, sh), (w, h));
+            Some((0..sw * sh).map(|i| s[i * 3] == 220).collect())
+        })
+        .unwrap();
+        assert_eq!(seen.into_inner(), 10);
+        assert_eq!(rgb_at(&b, 50, 40), [120, 120, 120]);
+        assert_eq!(rgb_at(&b, 50, 61), [40, 60, 200], "the stripe behind him comes back");
+        assert_eq!(rgb_at(&b, 110, 40), [120, 120, 120], "where he was three times");
+        assert_eq!(rgb_at(&b, 5, 40), [220, 30, 30], "no sample sees behind the post: all count");
+        assert_eq!(rgb_at(&b, 150, 40), [120, 120, 120]);
+        // A `people` that sees nobody (or fails) is the plain median.
+        let none = Backdrop::leaving_out(&samples, w, h, 1, |_, _, _| None).unwrap();
+        assert_eq!(none.fine.2, plain.fine.2);
     }
 
     #[test]

@@ -449,6 +449,15 @@ impl PersonTracker {
         self.backdrop = backdrop.map(|b| (b, threshold));
     }
 
+    /// Where the selfie model sees a person in a `w`×`h` RGB8 frame (probability above ½): what
+    /// the background model leaves out of its median ([`super::backdrop::Backdrop::leaving_out`]).
+    ///
+    /// # Errors
+    /// [`LearnedError`] if the model fails on the frame.
+    pub fn people(&self, frame: &[u8], w: usize, h: usize) -> Result<Vec<bool>, LearnedError> {
+        Ok(self.selfie.mask(frame, w, h)?.iter().map(|&p| p > 0.5).collect())
+    }
+
     /// Loads the selfie model and the pose `model` from `dir`.
     ///
     /// # Errors

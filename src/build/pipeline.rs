@@ -300,7 +300,7 @@ fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdro
 /// to about [`backdrop::SAMPLE_WIDTH`] pixels wide, evenly spread and at most twice the
 /// [`backdrop::SAMPLES`] the median is taken over (every other one goes when there are more, so a
 /// long 1080p clip keeps about a hundred MiB), and their median.
-fn learned_backdrop(input: &Path, read: &video::ReadOptions) -> Result<Option<backdrop::Backdrop>, BuildError> {
+fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&person::PersonTracker>) -> Result<Option<backdrop::Backdrop>, BuildError> {
     let mut reader = video::Reader::open(input, read)?;
     let (mut reduced, mut seen, mut every) = (Vec::new(), 0usize, 1usize);
     loop {
@@ -320,7 +320,9 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions) -> Result<Option<ba
         }
     }
     let Some((w, h)) = reader.size() else { return Ok(None) };
-    Ok(backdrop::Backdrop::new(&reduced, w as usize, h as usize, backdrop::sample_factor(w as usize)))
+    // The person is left out of the samples where the selfie model sees them (a person who
+    // stays in one place would otherwise be the median there); a sample it fails on keeps all.
+    Ok(backdrop::Backdrop::leaving_out(&reduced, w as usize, h as usize, backdrop::sample_factor(w as usize), |sample, sw, sh| tracker.and_then(|t| t.people(sample, sw, sh).ok())))
 }
 
 /// The main figure of a region's mask (0/255, region-sized), holes smaller than the shape
@@ -628,7 +630,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
         if opts.background_model {
             let t = Instant::now();
-            backdrop = learned_backdrop(input, &opts.read)?;
+            backdrop = learned_backdrop(input, &opts.read, person_tracker.as_ref())?;
             seconds.decode += t.elapsed().as_secs_f64();
             if let Some(p) = person_tracker.as_mut() {
                 p.set_backdrop(backdrop.clone(), opts.threshold);
