@@ -456,26 +456,10 @@ fn median_outside(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h
     out
 }
 
-/// `m` (`w`×`h`) grown by a square of half side `r`: rows, then columns, each a running count.
+/// `m` (`w`×`h`) grown by a square of half side `r` ([`segment::dilate`]).
 fn grow(m: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
-    let pass = |src: &[bool], n: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| -> Vec<bool> {
-        let mut out = vec![false; src.len()];
-        for l in 0..lines {
-            let mut count: usize = (0..n.min(r)).map(|i| usize::from(src[at(l, i)])).sum();
-            for i in 0..n {
-                if i + r < n {
-                    count += usize::from(src[at(l, i + r)]);
-                }
-                if i > r {
-                    count -= usize::from(src[at(l, i - r - 1)]);
-                }
-                out[at(l, i)] = count > 0;
-            }
-        }
-        out
-    };
-    let rows = pass(m, w, h, &|l, i| l * w + i);
-    pass(&rows, h, w, &|l, i| i * w + l)
+    let bytes: Vec<u8> = m.iter().map(|&on| if on { 255 } else { 0 }).collect();
+    segment::dilate(&bytes, w, h, r).into_iter().map(|v| v != 0).collect()
 }
 
 #[cfg(test)]
