@@ -82,6 +82,12 @@ pub const SAMPLES: usize = 41;
 pub const PEOPLE_MARGIN: usize = 2;
 /// The share of the samples that must see behind a person for the median to be theirs alone.
 pub const MIN_SEEN_BEHIND: f64 = 0.125;
+/// Largest share of a sample the people [`Backdrop::leaving_out`] is given may cover for it to
+/// leave them out. Above it the selfie model has taken the scene for a person (a busy, colourful
+/// backdrop: tuning actor 5, 0.60–0.73 of every sample, and its median left to the few samples
+/// the figure stood in front of), and the sample counts everywhere. The people in the real clips
+/// cover at most 0.23 of a sample, but for the segway rider close to the lens at the end (0.61).
+pub const MAX_PEOPLE_SHARE: f64 = 0.5;
 /// How far from the model's figure offered pixels may lie, as a share of the figure's height.
 pub const REACH: f64 = 0.2;
 /// Margins around the landmarks' box, as shares of its height: sideways, and above (the top of
@@ -161,7 +167,7 @@ impl Backdrop {
             return None;
         }
         let margin = PEOPLE_MARGIN.max(rw / 160);
-        let left_out: Vec<Option<Vec<bool>>> = picked.par_iter().map(|p| people(p, rw, rh).filter(|m| m.len() == rw * rh).map(|m| grow(&m, rw, rh, margin))).collect();
+        let left_out: Vec<Option<Vec<bool>>> = picked.par_iter().map(|p| people(p, rw, rh).filter(|m| m.len() == rw * rh && believable(m)).map(|m| grow(&m, rw, rh, margin))).collect();
         let fine_rgb = if left_out.iter().any(Option::is_some) { median_outside(&picked, &left_out, rw, rh) } else { segment::median_background(&picked, rw, rh) };
         let k = factor(w, f) / f;
         let (f, sw, sh) = (f * k, rw.div_ceil(k), rh.div_ceil(k));
@@ -456,6 +462,11 @@ fn median_outside(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h
     out
 }
 
+/// Whether `people` (a sample's) covers at most [`MAX_PEOPLE_SHARE`] of it.
+fn believable(people: &[bool]) -> bool {
+    people.iter().filter(|&&on| on).count() as f64 <= MAX_PEOPLE_SHARE * people.len() as f64
+}
+
 /// `m` (`w`×`h`) grown by a square of half side `r` ([`segment::dilate`]).
 fn grow(m: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
     let bytes: Vec<u8> = m.iter().map(|&on| if on { 255 } else { 0 }).collect();
@@ -532,6 +543,11 @@ mod tests {
         // A `people` that sees nobody (or fails) is the plain median.
         let none = Backdrop::leaving_out(&samples, w, h, 1, |_, _, _| None).unwrap();
         assert_eq!(none.fine.2, plain.fine.2);
+        // A `people` that takes most of the scene for a person (the person and all above the
+        // stripe: 0.6 of every sample) is not believed: the plain median again, person and all.
+        let scene = Backdrop::leaving_out(&samples, w, h, 1, |s, sw, sh| Some((0..sw * sh).map(|i| i / sw < 60 || s[i * 3] == 220).collect())).unwrap();
+        assert_eq!(scene.fine.2, plain.fine.2);
+        assert!(!believable(&(0..w * h).map(|i| i / w < 61).collect::<Vec<_>>()) && believable(&(0..w * h).map(|i| i / w < 60).collect::<Vec<_>>()));
     }
 
     #[test]
