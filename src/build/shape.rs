@@ -133,8 +133,20 @@ pub fn contexts_against(centres: &[[f32; 2]], others: &[[f32; 2]]) -> Vec<[f32; 
         .collect()
 }
 
-fn dist(a: &[f32; BINS], b: &[f32; BINS]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt()
+/// Lanes [`distance_sq`] sums in: the histogram's length is a multiple, and the sum vectorises.
+const LANES: usize = 4;
+const _: () = assert!(BINS % LANES == 0);
+
+/// The squared Euclidean distance between two shape-context histograms.
+fn distance_sq(a: &[f32; BINS], b: &[f32; BINS]) -> f32 {
+    let mut lanes = [0f32; LANES];
+    for (x, y) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+        for k in 0..LANES {
+            let d = x[k] - y[k];
+            lanes[k] += d * d;
+        }
+    }
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
 }
 
 /// Eq. (2)–(3): `D_c = Σ_k ‖f_{i,k} − f_{j,m*}‖ / N_i + Σ_k ‖f_{j,k} − f_{i,n*}‖ / N_j`, each
@@ -144,10 +156,18 @@ pub fn shape_context_dissimilarity(fi: &[[f32; BINS]], fj: &[[f32; BINS]]) -> f6
     if fi.is_empty() || fj.is_empty() {
         return f64::INFINITY;
     }
-    let one_way = |a: &[[f32; BINS]], b: &[[f32; BINS]]| -> f64 {
-        a.iter().map(|x| b.iter().map(|y| dist(x, y)).fold(f32::MAX, f32::min) as f64).sum::<f64>() / a.len() as f64
-    };
-    one_way(fi, fj) + one_way(fj, fi)
+    // Each pair's distance once, for both ways: the nearest of `fj` to each of `fi` (by row) and
+    // of `fi` to each of `fj` (by column); squared until the nearest is found.
+    let (mut by_row, mut by_column) = (vec![f32::MAX; fi.len()], vec![f32::MAX; fj.len()]);
+    for (x, row) in fi.iter().zip(by_row.iter_mut()) {
+        for (y, column) in fj.iter().zip(by_column.iter_mut()) {
+            let d = distance_sq(x, y);
+            *row = row.min(d);
+            *column = column.min(d);
+        }
+    }
+    let mean = |nearest: &[f32]| nearest.iter().map(|&d| f64::from(d.sqrt())).sum::<f64>() / nearest.len() as f64;
+    mean(&by_row) + mean(&by_column)
 }
 
 /// Fewest pixels a hole needs, as a share of the sprite's height squared, for its contour to count
@@ -292,6 +312,27 @@ mod tests {
         assert!(same < other * 0.5, "same {same} other {other}");
         assert!((shape_context_dissimilarity(&a, &c) - shape_context_dissimilarity(&c, &a)).abs() < 1e-9);
         assert!(a.iter().all(|h| (h.iter().sum::<f32>() - 1.0).abs() < 1e-4));
+    }
+
+    #[test]
+    fn shape_context_dissimilarity_is_eq_2_and_3_taken_directly() {
+        // Eq. 2–3 written out in f64 (each way's nearest by its own loop) on an arm loop against
+        // a block and a wide bar, sprites of different descriptor counts.
+        let direct = |fi: &[[f32; BINS]], fj: &[[f32; BINS]]| {
+            let near = |x: &[f32; BINS], b: &[[f32; BINS]]| b.iter().map(|y| x.iter().zip(y).map(|(p, q)| (f64::from(*p) - f64::from(*q)).powi(2)).sum::<f64>().sqrt()).fold(f64::MAX, f64::min);
+            fi.iter().map(|x| near(x, fj)).sum::<f64>() / fi.len() as f64 + fj.iter().map(|y| near(y, fi)).sum::<f64>() / fj.len() as f64
+        };
+        let (_, a) = describe(&rect_mask(20, 40, 5, 2, 15, 38), 20, 40, 48);
+        let (_, b) = describe(&rect_mask(40, 20, 2, 5, 38, 15), 40, 20, 60);
+        let mut looped = rect_mask(40, 50, 5, 5, 35, 45);
+        (10..22).for_each(|y| (10..20).for_each(|x| looped[y * 40 + x] = 0));
+        let (_, c) = describe(&looped, 40, 50, 96);
+        for (x, y) in [(&a, &b), (&b, &c), (&c, &a), (&a, &a)] {
+            let (got, want) = (shape_context_dissimilarity(x, y), direct(x, y));
+            assert!((got - want).abs() < 1e-5 * want.max(1.0), "{got} against {want}");
+            assert_eq!(got, shape_context_dissimilarity(y, x));
+        }
+        assert_eq!(shape_context_dissimilarity(&a, &[]), f64::INFINITY);
     }
 
     #[test]
