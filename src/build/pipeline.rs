@@ -252,24 +252,20 @@ struct CutFrames {
 /// A frame's figure matte (full frame, 0..255) and its box `[x, y, w, h]`.
 type FrameMask = (Vec<u8>, [usize; 4]);
 
-/// Cuts the figure out of each frame: per-frame full-frame mattes and boxes, `None` where no
-/// figure was cut.
 /// Frames decoded and segmented together by the learned and mattes segmenters: enough to keep
 /// both cores busy, few enough that a 1080×1920 clip's working set stays small.
 pub const CHUNK_FRAMES: usize = 16;
 
-/// The learned segmenter on one chunk: the person tracked through it in order (sequential, the
-/// tracker carries over between chunks; the frames before the clip's first person, back from
-/// it, [`person::PersonTracker::track`]), then each frame's probability refined by GrabCut
-/// (parallel).
 /// Whether the background model's confirmed pixels ([`backdrop::Differs::confirmed`]) are
 /// foreground for GrabCut. Off: on the Sports2D demo (tuning) the cue locked the woman walking
 /// past into the man's mattes and the tracker followed her for 25 frames; on tuning actors 35–39
 /// it changed nothing (0.956 against 0.955 without it, `bench quality --seeds 35..39`).
 const CONFIRM: bool = false;
 
-fn learned_chunk(tracker: &mut person::PersonTracker, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
-    let probs = tracker.track(frames, w, h)?;
+/// The learned segmenter's second step on one chunk, whose person
+/// [`person::PersonTracker::track`] has found (in order: sequential, the tracker carries over
+/// between chunks): each frame's probability refined by GrabCut (parallel), and the landmarks.
+fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
     let out = probs
         .into_par_iter()
@@ -649,6 +645,10 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let mut light = backdrop.as_ref().and_then(backdrop::Backdrop::light);
     let mut outside = crate::core::harmonise::Accumulator::default();
     let mut overlays_dropped = 0usize;
+    // The learned segmenter's chunk read and tracked, waiting for GrabCut: the person tracker
+    // is sequential (one core), the refinement parallel, so chunk k + 1 is tracked while chunk k
+    // is refined.
+    let mut tracked: Option<(Vec<Vec<u8>>, usize, Vec<Option<person::PersonProb>>)> = None;
     loop {
         let t = Instant::now();
         let chunk = if classic {
@@ -666,7 +666,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
             reader.next_chunk(CHUNK_FRAMES)?
         };
         seconds.decode += t.elapsed().as_secs_f64();
-        if chunk.is_empty() {
+        if chunk.is_empty() && tracked.is_none() {
             break;
         }
         let Some((fw, fh)) = reader.size() else { break };
@@ -674,22 +674,38 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         if expected == 0 {
             pb.set_length(reader.frames_read() as u64);
         }
-        let offset = reader.frames_read() - chunk.len();
+        let read_at = reader.frames_read() - chunk.len();
         let t = Instant::now();
-        let (chunk, masks, landmarks) = match (&matte_files, person_tracker.as_mut()) {
+        let (chunk, offset, masks, landmarks) = match (&matte_files, person_tracker.as_mut()) {
             (Some(files), _) => {
-                let m = user_mattes(opts.mattes.as_deref().unwrap_or(Path::new(".")), files, offset, chunk.len(), w, h, &pb)?;
-                (chunk, m, Vec::new())
+                let m = user_mattes(opts.mattes.as_deref().unwrap_or(Path::new(".")), files, read_at, chunk.len(), w, h, &pb)?;
+                (chunk, read_at, m, Vec::new())
             }
             (None, Some(pt)) => {
-                let (m, l) = learned_chunk(pt, backdrop.as_ref().map(|b| (b, &completed)), &chunk, w, h, opts, &pb)?;
-                (chunk, m, l)
+                let before = tracked.take();
+                let (refined, probs) = std::thread::scope(|s| {
+                    let track = s.spawn(|| pt.track(&chunk, w, h));
+                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
+                    (refined, track.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+                });
+                let probs = probs?;
+                let refined = refined.transpose()?;
+                if !chunk.is_empty() {
+                    tracked = Some((chunk, read_at, probs));
+                }
+                match refined {
+                    Some(r) => r,
+                    None => {
+                        seconds.segment += t.elapsed().as_secs_f64();
+                        continue;
+                    }
+                }
             }
             (None, None) => {
                 let all = video::Frames { rgb: chunk, width: fw, height: fh, fps: reader.fps };
                 let (m, bg_light) = classic_frames(&all, opts, &pb, &mut overlays_dropped)?;
                 light = light.or(bg_light);
-                (all.rgb, m, Vec::new())
+                (all.rgb, read_at, m, Vec::new())
             }
         };
         if let Some(dir) = &opts.write_mattes {
