@@ -253,8 +253,19 @@ struct CutFrames {
 type FrameMask = (Vec<u8>, [usize; 4]);
 
 /// Frames decoded and segmented together by the learned and mattes segmenters: enough to keep
-/// both cores busy, few enough that a 1080×1920 clip's working set stays small.
+/// both cores busy, few enough that a 1080×1920 clip's working set stays small. Frames larger
+/// than [`CHUNK_BYTES`] allows come in smaller chunks after the first ([`chunk_frames`]).
 pub const CHUNK_FRAMES: usize = 16;
+/// Most RGB8 bytes of frames in a chunk after the first: two chunks are held while one is
+/// tracked and the one before refined (at 1920×1440, 16 frames are 133 MB).
+pub const CHUNK_BYTES: usize = 48 << 20;
+
+/// Frames in a chunk of `w`×`h` frames: [`CHUNK_FRAMES`], or as many as [`CHUNK_BYTES`] holds,
+/// and at least 4 (at 640×480 16, at 1920×1440 6).
+#[must_use]
+pub fn chunk_frames(w: usize, h: usize) -> usize {
+    (CHUNK_BYTES / (w * h * 3).max(1)).clamp(4, CHUNK_FRAMES)
+}
 
 /// Whether the background model's confirmed pixels ([`backdrop::Differs::confirmed`]) are
 /// foreground for GrabCut. Off: on the Sports2D demo (tuning) the cue locked the woman walking
@@ -663,7 +674,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
             }
             all
         } else {
-            reader.next_chunk(CHUNK_FRAMES)?
+            reader.next_chunk(reader.size().map_or(CHUNK_FRAMES, |(w, h)| chunk_frames(w as usize, h as usize)))?
         };
         seconds.decode += t.elapsed().as_secs_f64();
         if chunk.is_empty() && tracked.is_none() {
@@ -789,6 +800,15 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn large_frames_come_in_smaller_chunks() {
+        assert_eq!(chunk_frames(640, 480), CHUNK_FRAMES);
+        assert_eq!(chunk_frames(1080, 1920), 8);
+        assert_eq!(chunk_frames(1920, 1440), 6);
+        assert_eq!(chunk_frames(7680, 4320), 4);
+        assert!(chunk_frames(1920, 1440) * 1920 * 1440 * 3 <= CHUNK_BYTES);
+    }
 
     /// A 200×100 matte of a 20-wide, 60-tall body at `x`, with an arm 4 px thick out to `reach`.
     fn figure(x: usize, reach: usize) -> (Vec<u8>, [usize; 4]) {
