@@ -257,11 +257,14 @@ type FrameMask = (Vec<u8>, [usize; 4]);
 /// than [`CHUNK_BYTES`] allows come in smaller chunks after the first ([`chunk_frames`]).
 pub const CHUNK_FRAMES: usize = 16;
 /// Most RGB8 bytes of frames in a chunk after the first: two chunks are held while one is
-/// tracked and the one before refined (at 1920×1440, 16 frames are 133 MB).
-pub const CHUNK_BYTES: usize = 48 << 20;
+/// tracked and the one before refined (at 1920×1440, 16 frames are 133 MB). Up to 1080×1920
+/// a chunk keeps its 16 frames: the tracker tracks the frames of a chunk again backwards once
+/// it knows the figure's height, so a smaller chunk would change what it finds (2 frames fewer
+/// with a figure on the Sports2D demo at 1768×994 with 9 a chunk).
+pub const CHUNK_BYTES: usize = 100 << 20;
 
 /// Frames in a chunk of `w`×`h` frames: [`CHUNK_FRAMES`], or as many as [`CHUNK_BYTES`] holds,
-/// and at least 4 (at 640×480 16, at 1920×1440 6).
+/// and at least 4 (at 1080×1920 16, at 1920×1440 12).
 #[must_use]
 pub fn chunk_frames(w: usize, h: usize) -> usize {
     (CHUNK_BYTES / (w * h * 3).max(1)).clamp(4, CHUNK_FRAMES)
@@ -804,8 +807,8 @@ mod tests {
     #[test]
     fn large_frames_come_in_smaller_chunks() {
         assert_eq!(chunk_frames(640, 480), CHUNK_FRAMES);
-        assert_eq!(chunk_frames(1080, 1920), 8);
-        assert_eq!(chunk_frames(1920, 1440), 6);
+        assert_eq!(chunk_frames(1080, 1920), CHUNK_FRAMES);
+        assert_eq!(chunk_frames(1920, 1440), 12);
         assert_eq!(chunk_frames(7680, 4320), 4);
         assert!(chunk_frames(1920, 1440) * 1920 * 1440 * 3 <= CHUNK_BYTES);
     }
