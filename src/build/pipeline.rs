@@ -6,6 +6,10 @@
 //! GrabCut refinement in [`super::grabcut`] → soft matte), **match** (crossover edges, coarse to
 //! fine, [`super::crossover`]), **attributes** and graph assembly ([`super::assemble`]), **points**
 //! ([`super::tracking`]), **write** (atomic, [`crate::core::format::write_file`]).
+//!
+//! Decode, segment and points go a chunk of frames at a time ([`chunk_frames`]). With the
+//! learned segmenter the person tracker, sequential frame to frame, runs one chunk ahead of
+//! GrabCut's parallel refinement (`refine_chunk`), on a thread of its own.
 
 use super::{backdrop, grabcut, tracking as points, video};
 use crate::build::assemble::{assemble, assemble_moving_pixels, AssembleReport, SpriteCut};
