@@ -117,6 +117,8 @@ pub struct Backdrop {
     /// The median at the samples' size, before it was reduced: their factor of the frame, width,
     /// and RGB8 ([`Backdrop::matching`]).
     fine: (usize, usize, Vec<u8>),
+    /// Per pixel of `fine`, whether the median is settled there ([`settled`]).
+    settled: Vec<bool>,
 }
 
 /// The factor the samples of a `w`-wide frame are kept at: about [`SAMPLE_WIDTH`] wide.
@@ -169,6 +171,7 @@ impl Backdrop {
         let margin = PEOPLE_MARGIN.max(rw / 160);
         let left_out: Vec<Option<Vec<bool>>> = picked.par_iter().map(|p| people(p, rw, rh).filter(|m| m.len() == rw * rh && believable(m)).map(|m| grow(&m, rw, rh, margin))).collect();
         let fine_rgb = if left_out.iter().any(Option::is_some) { median_outside(&picked, &left_out, rw, rh) } else { segment::median_background(&picked, rw, rh) };
+        let settled = settled(&picked, &left_out, &fine_rgb, rw, rh);
         let k = factor(w, f) / f;
         let (f, sw, sh) = (f * k, rw.div_ceil(k), rh.div_ceil(k));
         let rgb = reduce(&fine_rgb, rw, rh, k);
@@ -178,7 +181,7 @@ impl Backdrop {
             let (x, y) = (i % sw, i / sw);
             (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
         }).collect();
-        Some(Backdrop { f, sw, sh, rgb, textured, fine })
+        Some(Backdrop { f, sw, sh, rgb, textured, fine, settled })
     }
 
     /// What of `frame` differs from the background by more than `threshold`, as a reduced mask
@@ -256,6 +259,21 @@ impl Backdrop {
             }
         }
         Some(out)
+    }
+
+    /// Whether the median is settled behind each pixel of `region` (x, y, w, h; region-sized,
+    /// nearest sample): most of the samples it was taken over agree with it there ([`settled`]).
+    #[must_use]
+    pub fn settled_in(&self, region: [usize; 4]) -> Vec<bool> {
+        let [rx, ry, rw, rh] = region;
+        let (ff, fw) = (self.fine.0, self.fine.1);
+        let fh = self.settled.len() / fw.max(1);
+        (0..rw * rh)
+            .map(|i| {
+                let (x, y) = ((rx + i % rw) / ff, (ry + i / rw) / ff);
+                x < fw && y < fh && self.settled[y * fw + x]
+            })
+            .collect()
     }
 
     /// The pixels of `p`'s region (region-sized, row-major) that match the median at its sample
@@ -462,6 +480,39 @@ fn median_outside(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h
     out
 }
 
+/// Most a sample may differ from the median on any channel (8-bit codes) and still agree with
+/// it ([`settled`]).
+pub const AGREE: u8 = 14;
+/// Share of the samples that must agree with the median for it to be settled.
+pub const SETTLED_SHARE: f64 = 0.75;
+
+/// Per pixel (`w`×`h`), whether at least [`SETTLED_SHARE`] of the samples the median was taken
+/// over there (those that see behind the people left out, as [`median_outside`] takes them)
+/// agree with it within [`AGREE`]: what the median shows there is the scene. Where a person stood
+/// for much of the clip the median may show them, and the samples that show the floor disagree.
+fn settled(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], median: &[u8], w: usize, h: usize) -> Vec<bool> {
+    let n = samples.len();
+    let least = ((MIN_SEEN_BEHIND * n as f64).ceil() as usize).max(3).min(n);
+    let mut out = vec![false; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, cell) in row.iter_mut().enumerate() {
+            let i = y * w + x;
+            let m = &median[i * 3..i * 3 + 3];
+            let agrees = |k: usize| samples[k][i * 3..i * 3 + 3].iter().zip(m).all(|(a, b)| a.abs_diff(*b) <= AGREE);
+            let (mut seen, mut agree) = (0usize, 0usize);
+            for k in (0..n).filter(|&k| left_out[k].as_ref().is_none_or(|l| !l[i])) {
+                seen += 1;
+                agree += usize::from(agrees(k));
+            }
+            if seen < least {
+                (seen, agree) = (n, (0..n).filter(|&k| agrees(k)).count());
+            }
+            *cell = seen > 0 && agree as f64 >= SETTLED_SHARE * seen as f64;
+        }
+    });
+    out
+}
+
 /// Whether `people` (a sample's) covers at most [`MAX_PEOPLE_SHARE`] of it.
 fn believable(people: &[bool]) -> bool {
     people.iter().filter(|&&on| on).count() as f64 <= MAX_PEOPLE_SHARE * people.len() as f64
@@ -548,6 +599,41 @@ mod tests {
         let scene = Backdrop::leaving_out(&samples, w, h, 1, |s, sw, sh| Some((0..sw * sh).map(|i| i / sw < 60 || s[i * 3] == 220).collect())).unwrap();
         assert_eq!(scene.fine.2, plain.fine.2);
         assert!(!believable(&(0..w * h).map(|i| i / w < 61).collect::<Vec<_>>()) && believable(&(0..w * h).map(|i| i / w < 60).collect::<Vec<_>>()));
+    }
+
+    #[test]
+    fn the_median_is_settled_where_most_samples_agree_with_it() {
+        // A 40×10 grey floor with 10 samples: a red person over x 10..20 in 7 of them and over
+        // x 25..30 in 2; noise of ±AGREE on x 30..40 in every other sample.
+        let (w, h) = (40usize, 10usize);
+        let samples: Vec<Vec<u8>> = (0..10)
+            .map(|k| {
+                (0..w * h)
+                    .flat_map(|i| {
+                        let x = i % w;
+                        if ((10..20).contains(&x) && k < 7) || ((25..30).contains(&x) && k >= 8) {
+                            [220, 30, 30]
+                        } else if x >= 30 && k % 2 == 0 {
+                            [120 + AGREE, 120 - AGREE, 120]
+                        } else {
+                            [120, 120, 120]
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let plain = Backdrop::new(&samples, w, h, 1).unwrap();
+        let row = |b: &Backdrop| b.settled_in([0, 5, w, 1]);
+        let s = row(&plain);
+        assert!(s[..10].iter().all(|&v| v), "the floor nobody crossed");
+        assert!(s[10..20].iter().all(|&v| !v), "the median holds the person, and 3 of 10 samples say otherwise");
+        assert!(s[25..30].iter().all(|&v| v), "someone passing in 2 of 10 samples");
+        assert!(s[30..].iter().all(|&v| v), "noise within AGREE");
+        // Where the person is left out, the samples that see behind them agree: settled.
+        let b = Backdrop::leaving_out(&samples, w, h, 1, |s, sw, sh| Some((0..sw * sh).map(|i| s[i * 3] == 220).collect())).unwrap();
+        assert!(row(&b).iter().all(|&v| v));
+        // Beyond the samples nothing is settled.
+        assert_eq!(plain.settled_in([38, 8, 4, 3]), [true, true, false, false, true, true, false, false, false, false, false, false]);
     }
 
     #[test]

@@ -879,7 +879,21 @@ pub struct Cues<'a> {
     /// Pixels that match the background: probable background where the model found the
     /// figure, background where it did not either (two cues agree).
     pub matching: Option<&'a [bool]>,
+    /// The background behind the region (region-sized RGB8: the median, where the camera holds
+    /// still), against which GrabCut sees the pixels it is unsure of contrasted, with where it
+    /// is settled (region-sized): only there.
+    pub behind: Option<(&'a [u8], &'a [bool])>,
 }
+
+/// How many times its difference from the background behind it (beyond [`CONTRAST_FROM`]) a
+/// pixel GrabCut is unsure of is pushed further from it ([`refine`]). Set on tuning actor 32,
+/// whose checked trousers have the floor's colours (300 frames: IoU 0.823 → 0.897; 0.884 at 6).
+pub const CONTRAST_BEHIND: f32 = 3.0;
+/// The difference from the background (8-bit codes, per channel) that [`refine`] leaves as it
+/// is: noise. Pushed further, a noisy floor's speckles in the pose model's soft rim took colours
+/// of their own, which GrabCut gave to the figure (tuning actor 9, noise σ 5.5: frames at 1.6–1.9
+/// times the true area without it; 5 and 14 gave actor 32 0.907 and 0.882).
+pub const CONTRAST_FROM: u8 = 8;
 
 /// Refines a frame's person probability into the figure's mask inside its region (0/255,
 /// region-sized): GrabCut with the probability as its prior (`iterations` of it; 0 = the
@@ -887,7 +901,11 @@ pub struct Cues<'a> {
 /// the model missed enters as probable foreground, what it confirms as foreground, and what
 /// matches it as probable background where the model found the figure, and as background where
 /// the model did not (so that GrabCut cannot give a wedge of dark floor between the legs to dark
-/// trousers for its colour).
+/// trousers for its colour). With the background behind the region, GrabCut sees the pixels of
+/// probable figure and probable background with their colour pushed [`CONTRAST_BEHIND`] times
+/// their difference from it further away: clothes of the floor's colours that differ from the
+/// floor behind them then no longer share the floor's colours, while floor stays floor (the
+/// sure pixels, which its colour models learn most from, keep their colours).
 ///
 /// # Errors
 /// [`BuildError::Segment`] if OpenCV fails.
@@ -898,20 +916,50 @@ pub fn refine(frame: &[u8], w: usize, p: &PersonProb, cues: Cues<'_>, iterations
     let bg = prior.iter().any(|q| matches!(q, Prior::Background | Prior::ProbableBackground));
     if iterations > 0 && fg && bg {
         let [_, _, rw, rh] = p.region;
+        let contrasted = cues.behind.filter(|(b, settled)| b.len() == rw * rh * 3 && settled.len() == rw * rh).map(|(b, settled)| contrasted_against(frame, w, p.region, b, settled, &prior));
+        let (frame, w, region) = match &contrasted {
+            Some(c) => (&c[..], rw, [0, 0, rw, rh]),
+            None => (frame, w, p.region),
+        };
         let f = (((rw * rh) as f64 / GRABCUT_PIXELS as f64).sqrt().ceil() as usize).max(1);
         if f == 1 {
-            return grabcut::refine_with_prior(frame, w, &prior, p.region, iterations);
+            return grabcut::refine_with_prior(frame, w, &prior, region, iterations);
         }
         // A large region: GrabCut on a box-filtered copy `f` times smaller (the prior sampled at
         // each block's centre), its mask scaled back up bilinearly.
         let (sw, sh) = (rw.div_ceil(f), rh.div_ceil(f));
-        let small = shrink_region(frame, w, p.region, f);
+        let small = shrink_region(frame, w, region, f);
         let small_prior: Vec<Prior> = (0..sw * sh).map(|i| prior[((i / sw) * f + f / 2).min(rh - 1) * rw + ((i % sw) * f + f / 2).min(rw - 1)]).collect();
         let m = grabcut::refine_with_prior(&small, sw, &small_prior, [0, 0, sw, sh], iterations)?;
         Ok(grow_mask(&m, sw, sh, rw, rh, f))
     } else {
         Ok(p.prob.iter().map(|v| if *v > 127 { 255 } else { 0 }).collect())
     }
+}
+
+/// The frame's `region` as [`refine`] shows it to GrabCut (region-sized RGB8): where `prior` is
+/// unsure (probable figure or probable background) and the background is `settled`, each channel
+/// pushed [`CONTRAST_BEHIND`] times its difference from the background `behind` beyond
+/// [`CONTRAST_FROM`] further from it; elsewhere the frame's own.
+fn contrasted_against(frame: &[u8], w: usize, region: [usize; 4], behind: &[u8], settled: &[bool], prior: &[Prior]) -> Vec<u8> {
+    let [rx, ry, rw, rh] = region;
+    let mut out = Vec::with_capacity(rw * rh * 3);
+    for y in 0..rh {
+        let row = &frame[((ry + y) * w + rx) * 3..((ry + y) * w + rx + rw) * 3];
+        let back = &behind[y * rw * 3..(y + 1) * rw * 3];
+        for (x, (v, m)) in row.chunks_exact(3).zip(back.chunks_exact(3)).enumerate() {
+            if settled[y * rw + x] && matches!(prior[y * rw + x], Prior::ProbableForeground | Prior::ProbableBackground) {
+                out.extend(v.iter().zip(m).map(|(&v, &m)| {
+                    let d = f32::from(v) - f32::from(m);
+                    let beyond = (d.abs() - f32::from(CONTRAST_FROM)).max(0.0).copysign(d);
+                    (f32::from(v) + CONTRAST_BEHIND * beyond).round().clamp(0.0, 255.0) as u8
+                }));
+            } else {
+                out.extend_from_slice(v);
+            }
+        }
+    }
+    out
 }
 
 /// GrabCut's prior for [`refine`]: the probability's ([`prior_of`]), amended by the cues.
@@ -1070,6 +1118,43 @@ mod tests {
         let q = prior(&p, Cues { matching: Some(&none), missed: Some(&all), ..Cues::default() });
         assert_eq!(q, [Prior::Foreground, Prior::ProbableForeground, Prior::ProbableForeground, Prior::ProbableForeground]);
         assert_eq!(prior(&p, Cues::default()), [Prior::Foreground, Prior::ProbableForeground, Prior::ProbableBackground, Prior::Background]);
+    }
+
+    #[test]
+    fn trousers_of_the_floors_colours_are_told_from_the_floor_by_the_background_behind_them() {
+        // A 48×64 region of floor checked in 4 px squares of two greys; a red shirt the model is
+        // sure of and below it trousers checked in the same greys but the other way round, which
+        // the model only thinks probable, with a 2 px rim of floor it thinks probable too.
+        let (w, h) = (48usize, 64usize);
+        let grey = |x: usize, y: usize, flip: bool| if ((x / 4 + y / 4) % 2 == 0) != flip { 80u8 } else { 160 };
+        let shirt = |x: usize, y: usize| (16..32).contains(&x) && (8..32).contains(&y);
+        let legs = |x: usize, y: usize| (18..30).contains(&x) && (32..60).contains(&y);
+        let rim = |x: usize, y: usize| (16..32).contains(&x) && (30..62).contains(&y) && !legs(x, y) && !shirt(x, y);
+        let (mut frame, mut behind, mut prob) = (Vec::new(), Vec::new(), Vec::new());
+        for y in 0..h {
+            for x in 0..w {
+                let g = grey(x, y, false);
+                behind.extend([g; 3]);
+                frame.extend(if shirt(x, y) { [200, 40, 40] } else { [grey(x, y, legs(x, y)); 3] });
+                prob.push(if shirt(x, y) { 250 } else if legs(x, y) || rim(x, y) { 180 } else { 0 });
+            }
+        }
+        let p = PersonProb { region: [0, 0, w, h], prob, landmarks: None };
+        let share = |m: &[u8], on: &dyn Fn(usize, usize) -> bool| {
+            let cells: Vec<usize> = (0..w * h).filter(|&i| on(i % w, i / w)).collect();
+            cells.iter().filter(|&&i| m[i] != 0).count() as f64 / cells.len() as f64
+        };
+        let plain = refine(&frame, w, &p, Cues::default(), 1).unwrap();
+        let settled = vec![true; w * h];
+        let seen = refine(&frame, w, &p, Cues { behind: Some((&behind, &settled)), ..Cues::default() }, 1).unwrap();
+        assert!(share(&plain, &legs) < 0.5, "by colour alone the trousers are floor: {}", share(&plain, &legs));
+        assert!(share(&seen, &legs) > 0.9, "against the floor behind them they are the figure's: {}", share(&seen, &legs));
+        assert!(share(&seen, &rim) < 0.1, "the floor around them stays floor: {}", share(&seen, &rim));
+        assert!(share(&seen, &shirt) > 0.99);
+        // Nor where the background is not settled (the median may hold a person who stood
+        // there), and a background of the wrong size is not used.
+        assert_eq!(refine(&frame, w, &p, Cues { behind: Some((&behind, &vec![false; w * h])), ..Cues::default() }, 1).unwrap(), plain);
+        assert_eq!(refine(&frame, w, &p, Cues { behind: Some((&behind[3..], &settled)), ..Cues::default() }, 1).unwrap(), plain);
     }
 
     #[test]

@@ -295,12 +295,13 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                     n.fetch_add(1, Ordering::Relaxed);
                 }));
                 let matching = backdrop.and_then(|(b, _)| b.matching(f, w, h, &p, opts.threshold));
-                let cues = person::Cues { missed: differs.as_ref().map(|d| &d.missed[..]), confirmed: differs.as_ref().map(|d| &d.confirmed[..]), matching: matching.as_deref() };
+                let behind = backdrop.and_then(|(b, _)| b.behind(f, w, h, p.region, opts.threshold));
+                let settled = backdrop.filter(|_| behind.is_some()).map(|(b, _)| b.settled_in(p.region));
+                let cues = person::Cues { missed: differs.as_ref().map(|d| &d.missed[..]), confirmed: differs.as_ref().map(|d| &d.confirmed[..]), matching: matching.as_deref(), behind: behind.as_deref().zip(settled.as_deref()) };
                 let mask = person::refine(f, w, &p, cues, opts.grabcut_iterations)?;
                 // GrabCut's mask is about a pixel too fat where the edge is soft: its edge
                 // pixels are decided by their colours (the median behind them where the camera
                 // holds still).
-                let behind = backdrop.and_then(|(b, _)| b.behind(f, w, h, p.region, opts.threshold));
                 let mask = super::edge::by_colour(&mask, f, w, p.region, behind.as_deref());
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
