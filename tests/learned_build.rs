@@ -291,6 +291,21 @@ fn a_small_figure_keeps_its_legs_while_the_pose_models_crop_keeps_to_the_upper_b
     assert!(mean >= 0.87, "IoU {mean} over frames 55-90");
 }
 
+/// Tuning actor 32's checked trousers have the floor's colours: GrabCut's colour models gave
+/// them to the floor (IoU 0.793 over these 100 frames, `bench quality --frames 100 --seeds 32
+/// --segmenter learned`) until GrabCut saw the pixels it is unsure of contrasted against the
+/// median behind them (0.883).
+#[test]
+fn trousers_of_the_floors_colours_are_cut_with_the_figure() {
+    if !models_present() {
+        return;
+    }
+    let (_, scores) = learned_actor_scores(32, 100);
+    let (mean, under) = mean_and_frames_under(&scores, 0..=99, 0.8);
+    eprintln!("actor 32: IoU {mean:.3}, {} frames under 0.8", under.len());
+    assert!(mean >= 0.85, "IoU {mean}: the trousers went to the floor");
+}
+
 /// Tuning actor 6 stands still at the start of his clip: the selfie model's blobs do not move, and
 /// nothing was found before to say where to look, so frames 0-4 had no figure. Tracked back from
 /// the first frame with one, they have.
