@@ -263,11 +263,7 @@ fn thin_legs_walking_over_the_same_floor_stay_out_of_the_background_median() {
 /// figure made whole.
 #[test]
 fn a_matte_that_lost_the_head_and_shirt_gets_them_back_from_the_last_whole_one() {
-    if !models_present() {
-        return;
-    }
-    let (report, scores) = learned_actor_scores(36, 100);
-    let (mean, under) = mean_and_frames_under(&scores, 30..=99, 0.8);
+    let Some((report, mean, under)) = learned_actor_iou(36, 100, 30..=99) else { return };
     let carried = report.learned.expect("the learned segmenter's counts").carried;
     eprintln!("actor 36, frames 30-99: IoU {mean:.3}, frames under 0.8: {under:?}; {carried} short mattes carried");
     assert!(under.len() <= 3, "frames {under:?} under IoU 0.8: the lost head and shirt did not come back");
@@ -281,11 +277,7 @@ fn a_matte_that_lost_the_head_and_shirt_gets_them_back_from_the_last_whole_one()
 /// matte of 0.9 of the height is whole, and a small figure is judged on the samples' grid.
 #[test]
 fn a_small_figure_keeps_its_legs_while_the_pose_models_crop_keeps_to_the_upper_body() {
-    if !models_present() {
-        return;
-    }
-    let (_, scores) = learned_actor_scores(44, 100);
-    let (mean, under) = mean_and_frames_under(&scores, 55..=90, 0.8);
+    let Some((_, mean, under)) = learned_actor_iou(44, 100, 55..=90) else { return };
     eprintln!("actor 44, frames 55-90: IoU {mean:.3}, frames under 0.8: {under:?}");
     assert!(under.len() <= 5, "frames {under:?} under IoU 0.8: the legs were lost");
     assert!(mean >= 0.87, "IoU {mean} over frames 55-90");
@@ -297,11 +289,7 @@ fn a_small_figure_keeps_its_legs_while_the_pose_models_crop_keeps_to_the_upper_b
 /// median behind them (0.883).
 #[test]
 fn trousers_of_the_floors_colours_are_cut_with_the_figure() {
-    if !models_present() {
-        return;
-    }
-    let (_, scores) = learned_actor_scores(32, 100);
-    let (mean, under) = mean_and_frames_under(&scores, 0..=99, 0.8);
+    let Some((_, mean, under)) = learned_actor_iou(32, 100, 0..=99) else { return };
     eprintln!("actor 32: IoU {mean:.3}, {} frames under 0.8", under.len());
     assert!(mean >= 0.85, "IoU {mean}: the trousers went to the floor");
 }
@@ -320,6 +308,17 @@ fn the_first_frames_before_the_person_is_first_found_are_tracked_back_from_there
 #[test]
 fn the_frames_before_the_figures_height_is_known_are_tracked_again_backwards() {
     first_frames_tracked_back(42, 40, 4, 0.8);
+}
+
+/// Actor `seed` built over `frames` frames ([`learned_actor_scores`]): the build's report, the mean
+/// IoU over the frames `range` and those of its frames under 0.8; `None` without the models.
+fn learned_actor_iou(seed: u64, frames: u32, range: std::ops::RangeInclusive<usize>) -> Option<(BuildReport, f64, Vec<usize>)> {
+    if !models_present() {
+        return None;
+    }
+    let (report, scores) = learned_actor_scores(seed, frames);
+    let (mean, under) = mean_and_frames_under(&scores, range, 0.8);
+    Some((report, mean, under))
 }
 
 /// The mean IoU of `scores` over the frames `range`, and those of its frames under `least`.
