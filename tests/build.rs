@@ -336,6 +336,19 @@ fn feature_points_meet_the_thresholds() {
     let img = image::open(&png).unwrap().to_rgb8();
     let reddish = img.pixels().filter(|p| p[0] > 60 && p[1] < 20 && p[2] < 20).count();
     assert!(img.width() > 500 && reddish > 100, "{}x{} with {reddish} red pixels", img.width(), img.height());
+    // Only the transitions from an original to a mirror or back: a sheet of those, or an error
+    // that says there are none; `--turns` alone is not a sheet.
+    let turning = g.edges.iter().filter(|e| e.kind == spritegraph::core::graph::EdgeKind::Crossover && g.nodes[e.from as usize].mirrored != g.nodes[e.to as usize].mirrored).count();
+    let turns = dir.path().join("turns.png");
+    let out = cli().args(["sheet", "--crossovers", "--turns"]).arg(b.root.join("actor.sgraph")).arg("-o").arg(&turns).output().unwrap();
+    if turning > 0 {
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let t = image::open(&turns).unwrap().to_rgb8();
+        assert!(t.height() <= img.height() && t.height() > 0, "{} rows of turns against {} of all crossovers", t.height(), img.height());
+    } else {
+        assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("turn the figure"));
+    }
+    assert_eq!(cli().args(["sheet", "--turns"]).arg(b.root.join("actor.sgraph")).arg("-o").arg(&turns).status().unwrap().code(), Some(2));
     // A version-1 file has no points to draw: a clear error.
     let v1 = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/v1-example.sgraph");
     let out = cli().args(["sheet", "--points"]).arg(&v1).arg("-o").arg(dir.path().join("x.png")).output().unwrap();

@@ -3,12 +3,15 @@
 //! edges from each similar pair `(S_i, S_j)` to the sequential neighbours of the other sprite (never
 //! `S_i` to `S_j` itself), then dead ends pruned by keeping the largest strongly connected component
 //! and, when no edge joins it to its mirror image, that mirror image as a second component.
+//! Beyond the paper, where no similar pair joins an original to a mirror, the nearest such pairs
+//! are added as crossovers that turn the figure round ([`turn_pairs`]), so one component holds
+//! both directions.
 //!
 //! Displacements are of the anchor, in source pixels with y down; sequential `s = 1`; crossover
 //! `s_{i,j} = h_i / h_j` (Sec. III-C).
 
 use crate::build::align::MatchSprite;
-use crate::build::crossover::{find_pairs, near_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
+use crate::build::crossover::{find_pairs, turn_pairs, near_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
 use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage, LANDMARKS, LANDMARK_MIRROR};
 use crate::build::shape::describe;
 use crate::build::stats::scc_sizes;
@@ -64,6 +67,11 @@ pub struct AssembleReport {
     /// joins the two (a figure seen from one side only never turns into its mirror); 0 when the
     /// mirrors lie in the largest component itself or there are none.
     pub mirror_component: usize,
+    /// Of [`AssembleReport::pairs`], those that turn the figure into its mirror image where no
+    /// other pair did ([`crate::build::crossover::turn_pairs`]), the last ones.
+    pub turns: usize,
+    /// The factor over the crossovers' thresholds the loosest turn needed (0: no turns).
+    pub turn_loosened: f64,
 }
 
 /// The matcher's description of each cut.
@@ -152,6 +160,14 @@ fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, o
     let shp: Vec<SpriteShape> = cuts.par_iter().zip(&sprites[..n]).map(|(c, s)| shape_of(c, &s.rgba)).collect();
     let (pairs, counts, calibration) = find_pairs(&shp, opts);
     let near_pairs = near_pairs(&shp, opts, calibration.thresholds, &pairs);
+    let (turns, turn_loosened) = turn_pairs(&shp, opts, calibration.thresholds, &pairs);
+    let turn_count = turns.len();
+    let mut pairs = pairs;
+    pairs.extend(turns);
+    if turn_count > 0 {
+        meta.params.insert("turns".to_string(), turn_count.to_string());
+        meta.params.insert("turn_loosened".to_string(), format!("{turn_loosened:.3}"));
+    }
     record_thresholds(&mut meta, opts, &calibration);
     let mut joins: Vec<(u32, u32, [f32; 2], f32)> = Vec::new();
     for p in &pairs {
@@ -178,7 +194,7 @@ fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, o
         }
     }
 
-    let mut report = AssembleReport { counts, calibration, pairs, near_pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0, mirror_component: 0 };
+    let mut report = AssembleReport { counts, calibration, pairs, near_pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0, mirror_component: 0, turns: turn_count, turn_loosened };
     let landmarks = node_landmarks(cuts, opts.mirrors);
     let graph = MotionGraph { meta, nodes, edges, sprites, landmarks, ..MotionGraph::default() };
     let graph = prune_to_largest_scc(graph, &mut report);
@@ -325,7 +341,7 @@ mod tests {
     }
 
     fn report(nodes: usize) -> AssembleReport {
-        AssembleReport { counts: StageCounts::default(), calibration: Calibration { thresholds: crate::build::crossover::Thresholds { aspect: 0.0, shape: 0.0, colour: 0.0 }, pairs: 0, loosened: 1.0, joint: 0.0 }, pairs: Vec::new(), near_pairs: Vec::new(), nodes_before_prune: nodes, pruned_nodes: 0, pruned_edges: 0, mirror_component: 0 }
+        AssembleReport { counts: StageCounts::default(), calibration: Calibration { thresholds: crate::build::crossover::Thresholds { aspect: 0.0, shape: 0.0, colour: 0.0 }, pairs: 0, loosened: 1.0, joint: 0.0 }, pairs: Vec::new(), near_pairs: Vec::new(), nodes_before_prune: nodes, pruned_nodes: 0, pruned_edges: 0, mirror_component: 0, turns: 0, turn_loosened: 0.0 }
     }
 
     #[test]
@@ -380,23 +396,9 @@ mod tests {
     /// a mirror (the arm points the other way), so the mirrors are their own component: kept.
     #[test]
     fn a_figure_seen_from_one_side_keeps_its_mirrors_as_a_second_component() {
-        let cuts: Vec<SpriteCut> = (0..36u32)
-            .map(|k| {
-                let (w, h) = (30u32, 40u32);
-                let arm = (10.0 + 8.0 * (std::f32::consts::TAU * k as f32 / 12.0).sin()).round() as u32;
-                let mut rgba = vec![0u8; (w * h * 4) as usize];
-                for y in 0..h {
-                    for x in 0..w {
-                        let c = if (2..10).contains(&x) { Some([200, 40, 40]) } else if x >= 10 && x < 28 && (arm..arm + 5).contains(&y) { Some([40, 40, 200]) } else { None };
-                        if let Some(c) = c {
-                            rgba[((y * w + x) * 4) as usize..][..4].copy_from_slice(&[c[0], c[1], c[2], 255]);
-                        }
-                    }
-                }
-                SpriteCut { frame: k, bbox: BBox { x: 100 + k as i32, y: 50, w, h }, rgba, landmarks: Vec::new() }
-            })
-            .collect();
+        let cuts = one_sided(|_| 28);
         let (g, r) = assemble(&cuts, 320, &MatchOptions::default(), GraphMeta::default());
+        assert_eq!(r.turns, 0, "a turn where the arm always reaches out: {:?}", &r.pairs[r.pairs.len() - r.turns..]);
         let crossing = g.edges.iter().filter(|e| g.nodes[e.from as usize].mirrored != g.nodes[e.to as usize].mirrored).count();
         assert_eq!(crossing, 0, "an edge joins a sprite to a mirror");
         assert!(g.edges.iter().filter(|e| e.kind == EdgeKind::Crossover).count() >= 8, "too few crossovers: {:?}", r.counts);
@@ -406,6 +408,51 @@ mod tests {
         // Without mirrors: one component, nothing kept beside it.
         let (g, r) = assemble(&cuts, 320, &MatchOptions { mirrors: false, ..MatchOptions::default() }, GraphMeta::default());
         assert_eq!((g.nodes.len(), r.mirror_component), (36, 0));
+    }
+
+    /// The same figure, but at two moments (frames 9 and 27) the arm is drawn in to a 3 px stub, and
+    /// the figure is nearly its own mirror: those moments become turns, crossovers from the
+    /// originals to the mirrors and back, and the graph is one strongly connected component.
+    #[test]
+    fn a_figure_that_comes_near_its_mirror_turns_into_it() {
+        let cuts = one_sided(|k| if k == 9 || k == 27 { 13 } else { 28 });
+        let (g, r) = assemble(&cuts, 320, &MatchOptions::default(), GraphMeta::default());
+        let turns = &r.pairs[r.pairs.len() - r.turns..];
+        assert!(r.turns > 0 && turns.iter().all(|p| p.mirror), "{:?}", r.pairs);
+        assert!(turns.iter().all(|p| [9, 27].contains(&p.a) && [9, 27].contains(&p.b)), "turns away from the stubs: {turns:?}");
+        assert!(r.turn_loosened > 1.0 && r.turn_loosened <= 2.0, "{}", r.turn_loosened);
+        assert_eq!((g.nodes.len(), r.mirror_component, r.pruned_nodes), (72, 0, 0));
+        assert_eq!(scc_sizes(g.nodes.len(), &g.edges), vec![72]);
+        let crossing: Vec<&Edge> = g.edges.iter().filter(|e| g.nodes[e.from as usize].mirrored != g.nodes[e.to as usize].mirrored).collect();
+        assert!(crossing.iter().any(|e| !g.nodes[e.from as usize].mirrored) && crossing.iter().any(|e| g.nodes[e.from as usize].mirrored), "turns one way only");
+        assert!(crossing.iter().all(|e| e.kind == EdgeKind::Crossover));
+        assert_eq!(g.meta.params.get("turns"), Some(&r.turns.to_string()));
+        // Turns off: the mirrors are a component of their own again.
+        let (g, r) = assemble(&cuts, 320, &MatchOptions { max_turns: 0, ..MatchOptions::default() }, GraphMeta::default());
+        assert_eq!((r.turns, r.mirror_component), (0, 36));
+        assert_eq!(scc_sizes(g.nodes.len(), &g.edges), vec![36, 36]);
+    }
+
+    /// 36 frames of a figure seen from one side: a red body and a blue arm to its right, up to
+    /// `reach(k)` px from the box's left edge (the box 2 px wider), raised and lowered three times.
+    fn one_sided(reach: impl Fn(u32) -> u32) -> Vec<SpriteCut> {
+        (0..36u32)
+            .map(|k| {
+                let reach = reach(k);
+                let (w, h) = (reach + 2, 40u32);
+                let arm = (10.0 + 8.0 * (std::f32::consts::TAU * k as f32 / 12.0).sin()).round() as u32;
+                let mut rgba = vec![0u8; (w * h * 4) as usize];
+                for y in 0..h {
+                    for x in 0..w {
+                        let c = if (2..10).contains(&x) { Some([200, 40, 40]) } else if x >= 10 && x < reach && (arm..arm + 5).contains(&y) { Some([40, 40, 200]) } else { None };
+                        if let Some(c) = c {
+                            rgba[((y * w + x) * 4) as usize..][..4].copy_from_slice(&[c[0], c[1], c[2], 255]);
+                        }
+                    }
+                }
+                SpriteCut { frame: k, bbox: BBox { x: 100 + k as i32, y: 50, w, h }, rgba, landmarks: Vec::new() }
+            })
+            .collect()
     }
 
     #[test]

@@ -72,7 +72,19 @@ pub struct MatchOptions {
     /// within the thresholds themselves get in-between sprites instead of a crossover (see
     /// [`near_pairs`]). 0 (the default) looks for none.
     pub inbetween_band: f64,
+    /// Beyond the paper: where no crossover joins an original to a mirror, at most this many
+    /// of their nearest pairs become crossovers that turn the figure round ([`turn_pairs`]); 0
+    /// never adds them.
+    pub max_turns: usize,
+    /// The most the thresholds the crossovers used may be loosened for [`turn_pairs`], as a factor.
+    pub max_turn_loosen: f64,
 }
+
+/// Default [`MatchOptions::max_turns`].
+pub const MAX_TURNS: usize = 4;
+
+/// Default [`MatchOptions::max_turn_loosen`].
+pub const MAX_TURN_LOOSEN: f64 = 2.0;
 
 /// Default [`MatchOptions::max_joint`], set on the tuning actors (seeds 2–4, `bench quality
 /// --seeds 2..4`): half of every threshold on average.
@@ -110,7 +122,7 @@ impl Default for MatchOptions {
     /// to at most [`MAX_JOINT`], local minima within [`MINIMA_RADIUS`], at most
     /// [`CROSSOVERS_PER_SPRITE`] per sprite, shortlist 64, gap 12 frames, radius 6.
     fn default() -> Self {
-        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None, max_crossovers_per_sprite: CROSSOVERS_PER_SPRITE, max_joint: MAX_JOINT, minima_radius: MINIMA_RADIUS, inbetween_band: 0.0 }
+        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None, max_crossovers_per_sprite: CROSSOVERS_PER_SPRITE, max_joint: MAX_JOINT, minima_radius: MINIMA_RADIUS, inbetween_band: 0.0, max_turns: MAX_TURNS, max_turn_loosen: MAX_TURN_LOOSEN }
     }
 }
 
@@ -293,6 +305,41 @@ pub fn near_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, cr
         .collect()
 }
 
+/// Beyond the paper: where none of the `pairs` joins an original to a mirror (a figure seen from
+/// one side only, so the mirrors are a motion graph of their own), the pairs of an original and a
+/// mirror that come nearest: local minima within [`MatchOptions::max_turn_loosen`] times each of
+/// the thresholds `t` the crossovers used (joint check off), the most similar
+/// [`MatchOptions::max_turns`] at different moments ([`DISTINCT_SPRITES`], a pair and its
+/// mirror-symmetric twin being one moment). Each becomes a crossover that turns the figure into its
+/// mirror image, so a performance can change direction. Also returns the factor over `t` the
+/// loosest chosen pair needed (1 when each passes `t`; 0 when none is chosen).
+#[must_use]
+pub fn turn_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, pairs: &[Pair]) -> (Vec<Pair>, f64) {
+    if !opts.mirrors || opts.max_turns == 0 || opts.max_turn_loosen < 1.0 || pairs.iter().any(|p| p.mirror) {
+        return (Vec::new(), 0.0);
+    }
+    let k = opts.max_turn_loosen;
+    let loose = Thresholds { aspect: t.aspect * k, shape: t.shape * k, colour: t.colour * k };
+    let o = MatchOptions { max_joint: JOINT_OFF * k, ..opts.clone() };
+    let (_, _, passing) = match_among(shapes, &o, loose, true);
+    let cost = |p: &Pair| joint_cost(p.da, p.dc, p.dt, t);
+    let mut ranked = local_minima(&passing, t, opts.minima_radius);
+    ranked.sort_by(|x, y| cost(x).total_cmp(&cost(y)).then((x.a, x.b).cmp(&(y.a, y.b))));
+    let near = |x: usize, y: usize| x.abs_diff(y) <= DISTINCT_SPRITES;
+    let mut chosen: Vec<Pair> = Vec::new();
+    for p in ranked {
+        if chosen.len() == opts.max_turns {
+            break;
+        }
+        if chosen.iter().any(|c| (near(c.a, p.a) && near(c.b, p.b)) || (near(c.a, p.b) && near(c.b, p.a))) {
+            continue;
+        }
+        chosen.push(p);
+    }
+    let factor = chosen.iter().map(|p| (p.da / t.aspect.max(1e-12)).max(p.dc / t.shape.max(1e-12)).max(p.dt / t.colour.max(1e-12)).max(1.0)).fold(0.0, f64::max);
+    (chosen, factor)
+}
+
 /// Each sprite's `k` most similar pairs (0: all): pairs ranked by their three dissimilarities as
 /// shares of the thresholds they passed, summed; a pair stays if it is among the `k` best of
 /// either of its sprites (an original and its mirror image count as one sprite). The `k` go to
@@ -379,6 +426,11 @@ fn find_uncapped(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, Sta
 /// The pairs kept (local minima) at thresholds `t`, the stage counts, and every pair that passed
 /// all three thresholds before the local-minimum selection.
 fn match_at(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds) -> (Vec<Pair>, StageCounts, Vec<Pair>) {
+    match_among(shapes, opts, t, false)
+}
+
+/// [`match_at`], over the pairs of an original and a mirror only when `mirrors_only`.
+fn match_among(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, mirrors_only: bool) -> (Vec<Pair>, StageCounts, Vec<Pair>) {
     let n = shapes.len();
     let mirrored: Vec<Vec<[f32; BINS]>> = shapes.par_iter().map(|s| mirror_contexts(&s.contexts)).collect();
     let sums: Vec<[f32; BINS]> = shapes.par_iter().map(|s| summary(&s.contexts)).collect();
@@ -395,7 +447,7 @@ fn match_at(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds) -> (Vec<
             let mut considered = 0;
             for b in 0..n {
                 for mirror in [false, true] {
-                    if mirror && !opts.mirrors {
+                    if (mirror && !opts.mirrors) || (mirrors_only && !mirror) {
                         continue;
                     }
                     // Unordered pairs once: originals a < b; mirrors b ≥ a (b' vs a equals a' vs b).
@@ -600,6 +652,62 @@ mod tests {
         assert!(pairs.iter().all(|p| p.da <= cal.thresholds.aspect && p.dc <= cal.thresholds.shape && p.dt <= cal.thresholds.colour));
         // The twins themselves (b = a + 20) are among the kept local minima.
         assert!(pairs.iter().any(|p| p.b == p.a + 20 && p.da == 0.0), "{pairs:?}");
+    }
+
+    /// A 40 px tall figure at `frame`: a red body 8 px wide and, to its right, a blue arm
+    /// `arm` px long (a figure seen from one side: its mirror holds the arm to the left).
+    fn one_sided(frame: u32, arm: usize) -> SpriteShape {
+        let (w, h) = (8 + arm, 40);
+        let mut rgba = vec![0u8; w * h * 4];
+        for y in 0..h {
+            for x in 0..w {
+                let c = if x < 8 { Some([200, 40, 40]) } else if (10..15).contains(&y) { Some([40, 40, 200]) } else { None };
+                if let Some(c) = c {
+                    rgba[(y * w + x) * 4..][..4].copy_from_slice(&[c[0], c[1], c[2], 255]);
+                }
+            }
+        }
+        let mask: Vec<u8> = rgba.chunks_exact(4).map(|p| p[3]).collect();
+        let (_, contexts) = describe(&mask, w, h, 48);
+        SpriteShape { frame, size: [w as u32, h as u32], anchor: [w as f32 / 2.0, h as f32], contexts, sprite: MatchSprite::new(&rgba, w, h, false), mirrored: MatchSprite::new(&rgba, w, h, true), landmarks: Vec::new() }
+    }
+
+    /// A figure that holds its arm out to one side but for two moments (frames 10 and 25) when
+    /// it is drawn in to a stub: the turns are the pairs of those moments with their mirrors,
+    /// chosen within the loosened thresholds only, at different moments, and only where no
+    /// similar pair already joins an original to a mirror.
+    #[test]
+    fn turns_join_the_originals_to_the_mirrors_where_the_figure_is_nearest_its_mirror() {
+        let shapes: Vec<SpriteShape> = (0..30).map(|f| one_sided(f, if f == 10 || f == 25 { 2 } else { 14 })).collect();
+        let opts = MatchOptions::default();
+        let stub = |i: usize| i == 10 || i == 25;
+        // Every pair passes thresholds of 10: the nearest are the stubs with the stubs' mirrors.
+        let wide = Thresholds { aspect: 10.0, shape: 10.0, colour: 10.0 };
+        let (all, factor) = turn_pairs(&shapes, &opts, wide, &[]);
+        assert!(!all.is_empty() && all.iter().all(|p| p.mirror), "{all:?}");
+        assert_eq!(factor, 1.0, "every turn passes the thresholds themselves");
+        let best = all[0];
+        assert!(stub(best.a) && stub(best.b), "the nearest turn is not at the stubs: {best:?}");
+        // Thresholds the best turn passes only at 1.5 times.
+        let t = Thresholds { aspect: 0.05, shape: best.dc / 1.5, colour: best.dt / 1.5 };
+        let (turns, factor) = turn_pairs(&shapes, &opts, t, &[]);
+        assert!(!turns.is_empty() && turns.iter().all(|p| p.mirror && stub(p.a) && stub(p.b)), "{turns:?}");
+        assert!((factor - 1.5).abs() < 0.2, "factor {factor}");
+        assert!(turns.iter().all(|p| p.da <= 2.0 * t.aspect && p.dc <= 2.0 * t.shape && p.dt <= 2.0 * t.colour));
+        // Different moments: (10, 25′) and (25, 10′) are one (each is the other's mirror twin).
+        for (i, p) in turns.iter().enumerate() {
+            for q in &turns[..i] {
+                assert!(!((p.a == q.a && p.b == q.b) || (p.a == q.b && p.b == q.a)), "one moment twice: {p:?} {q:?}");
+            }
+        }
+        let (one, _) = turn_pairs(&shapes, &MatchOptions { max_turns: 1, ..opts.clone() }, t, &[]);
+        assert_eq!(one, turns[..1]);
+        // Not loosened far enough, not asked for, or not needed: none.
+        assert!(turn_pairs(&shapes, &MatchOptions { max_turn_loosen: 1.25, ..opts.clone() }, t, &[]).0.is_empty());
+        assert!(turn_pairs(&shapes, &MatchOptions { max_turns: 0, ..opts.clone() }, t, &[]).0.is_empty());
+        assert!(turn_pairs(&shapes, &MatchOptions { mirrors: false, ..opts.clone() }, t, &[]).0.is_empty());
+        let joined = Pair { mirror: true, ..best };
+        assert_eq!(turn_pairs(&shapes, &opts, t, &[joined]), (Vec::new(), 0.0));
     }
 
     #[test]

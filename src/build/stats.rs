@@ -83,6 +83,13 @@ pub struct ThresholdStats {
     /// Most crossover pairs each sprite keeps, 0 for all (absent in older files).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_crossovers_per_sprite: Option<u32>,
+    /// Crossover pairs that turn the figure into its mirror image, where no similar pair joined
+    /// an original to a mirror ([`crate::build::crossover::turn_pairs`]); absent when there are none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turns: Option<u32>,
+    /// The factor over the thresholds the loosest turn needed (with `turns`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turn_loosened: Option<f64>,
 }
 
 impl ThresholdStats {
@@ -105,6 +112,8 @@ impl ThresholdStats {
             max_joint: num("max_joint"),
             minima_radius: p("minima_radius").and_then(|v| v.parse().ok()),
             max_crossovers_per_sprite: p("max_crossovers_per_sprite").and_then(|v| v.parse().ok()),
+            turns: p("turns").and_then(|v| v.parse().ok()),
+            turn_loosened: num("turn_loosened"),
         })
     }
 }

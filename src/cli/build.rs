@@ -110,6 +110,15 @@ pub struct BuildArgs {
     /// factor (1 to 2).
     #[arg(long, default_value_t = spritegraph::build::crossover::MAX_LOOSEN)]
     max_loosen: f64,
+    /// Beyond the paper: where no similar pair joins a sprite to a mirror (a figure seen from one
+    /// side only), at most this many of the nearest such pairs become crossovers that turn the
+    /// figure round, so the mirrors join the originals' component. 0 keeps the mirrors apart.
+    #[arg(long, default_value_t = spritegraph::build::crossover::MAX_TURNS as u32, value_parser = clap::value_parser!(u32).range(0..=100))]
+    max_turns: u32,
+    /// The most the crossovers' thresholds may be loosened for a turn (`--max-turns`), as a
+    /// factor (1 to 4).
+    #[arg(long, default_value_t = spritegraph::build::crossover::MAX_TURN_LOOSEN)]
+    max_turn_loosen: f64,
     /// Beyond the paper: each source sprite keeps at most this many crossover pairs, its most
     /// similar ones, each reaching a different return of its pose (a pair stays if either of its
     /// sprites keeps it). 0 keeps every pair that passes Eq. 1–4 and is a local minimum.
@@ -293,6 +302,11 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
     if !(a.max_loosen.is_finite() && (1.0..=2.0).contains(&a.max_loosen)) {
         bail!("--max-loosen must be between 1 and 2, not {}", a.max_loosen);
     }
+    if !(a.max_turn_loosen.is_finite() && (1.0..=4.0).contains(&a.max_turn_loosen)) {
+        bail!("--max-turn-loosen must be between 1 and 4, not {}", a.max_turn_loosen);
+    }
+    o.matching.max_turns = a.max_turns as usize;
+    o.matching.max_turn_loosen = a.max_turn_loosen;
     o.matching.min_crossovers_per_sprite = a.crossovers_per_node;
     o.matching.max_loosen = a.max_loosen;
     o.matching.max_crossovers_per_sprite = a.max_crossovers_per_sprite as usize;
@@ -377,6 +391,8 @@ pub fn run(a: BuildArgs) -> Result<()> {
             "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima, "capped": c.capped },
             "pruned_nodes": report.assemble.pruned_nodes,
             "mirror_component_nodes": report.assemble.mirror_component,
+            "turns": report.assemble.turns,
+            "turn_loosened": report.assemble.turn_loosened,
             "overlays_dropped": report.overlays_dropped,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -401,7 +417,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
     println!("pairs                 considered {}  Eq.1 {}  shortlist {}  Eq.2 {}  Eq.4 {}  local minima {}  per-sprite cap {}", c.considered, c.aspect, c.shortlisted, c.shape, c.colour, c.minima, c.capped);
     println!("pruned (not in SCC)   {} nodes, {} edges", report.assemble.pruned_nodes, report.assemble.pruned_edges);
     if report.assemble.mirror_component > 0 {
-        println!("mirror image kept     {} nodes as a second component: no crossover joins a sprite to a mirror (the figure is seen from one side), so a performance keeps the direction of its start sprite", report.assemble.mirror_component);
+        println!("mirror image kept     {} nodes as a second component: no crossover joins a sprite to a mirror (the figure is seen from one side) and no pair came near enough for a turn (--max-turns, --max-turn-loosen), so a performance keeps the direction of its start sprite", report.assemble.mirror_component);
     }
     let ib = &report.inbetweens;
     if ib.candidates > 0 {

@@ -64,5 +64,8 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
             let joint = if j >= spritegraph::build::crossover::JOINT_OFF { "joint check off".to_string() } else { format!("shares of the thresholds add up to at most {j}") };
             println!("pair selection        {joint}; most similar within {r} sprites; at most {k} per sprite (0: all)");
         }
+        if let Some(n) = t.turns {
+            println!("turns                 {n} pairs of an original and a mirror joined as crossovers that turn the figure round (no similar pair joined them; the loosest at ×{:.2} the thresholds; sheet --crossovers --turns shows them)", t.turn_loosened.unwrap_or(f64::NAN));
+        }
     }
 }

@@ -22,6 +22,10 @@ pub struct SheetArgs {
     /// two overlaid as placed by d and s (red and cyan; grey where they agree).
     #[arg(long, conflicts_with = "points")]
     crossovers: bool,
+    /// With `--crossovers`: only the transitions that turn the figure round, from an original to
+    /// a mirror or back.
+    #[arg(long, requires = "crossovers")]
+    turns: bool,
     /// Draw each sprite's body landmarks as a skeleton (the person's left side magenta, right
     /// side cyan).
     #[arg(long, conflicts_with = "crossovers")]
@@ -50,12 +54,13 @@ pub fn run(a: SheetArgs) -> Result<()> {
         return super::write_atomic(&a.output, &png);
     }
     if a.crossovers {
-        let crossovers = g.edges().iter().filter(|e| e.kind == spritegraph::core::graph::EdgeKind::Crossover).count();
+        let nodes = g.nodes();
+        let crossovers = g.edges().iter().filter(|e| e.kind == spritegraph::core::graph::EdgeKind::Crossover && (!a.turns || spritegraph::tools::pictures::turns(nodes, e))).count();
         if crossovers == 0 {
-            bail!("{} has no crossover edges to show", a.file.display());
+            bail!("{} has no crossover edges{} to show", a.file.display(), if a.turns { " that turn the figure (original to mirror)" } else { "" });
         }
         // `--every n`: every n-th crossover edge; by default at most 60 transitions.
-        let img = spritegraph::tools::pictures::crossover_sheet(&g, a.every.map_or(60, |e| crossovers.div_ceil(e.max(1))), 4, 72)?;
+        let img = spritegraph::tools::pictures::crossover_sheet(&g, a.every.map_or(60, |e| crossovers.div_ceil(e.max(1))), 4, 72, a.turns)?;
         let mut png = Vec::new();
         img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
         return super::write_atomic(&a.output, &png);

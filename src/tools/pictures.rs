@@ -235,17 +235,25 @@ fn blit(img: &mut image::RgbImage, g: &GraphFile, id: u32, at: [f64; 2], scale: 
     Ok(())
 }
 
+/// Whether edge `e` joins an original to a mirror (or back): it turns the figure round.
+#[must_use]
+pub fn turns(nodes: &[crate::core::graph::Node], e: &crate::core::graph::Edge) -> bool {
+    nodes.get(e.from as usize).map(|n| n.mirrored) != nodes.get(e.to as usize).map(|n| n.mirrored)
+}
+
 /// A sheet of crossover transitions, one per row-cell: the sprite the edge leaves (`from`), the
 /// sprite it enters (`to`), and the two overlaid as the synthesis places them (`to` at `from`'s
 /// anchor plus `d`, scaled by `s`, Sec. III-C) with `from` in red and `to` in cyan, so a good
 /// transition looks grey and a pop shows as colour fringes. Each unordered pair of sprites is
-/// shown once; at most `limit` transitions, evenly spread over the graph's crossover edges.
+/// shown once; at most `limit` transitions, evenly spread over the graph's crossover edges (with
+/// `only_turns`, over those that [`turns`]).
 ///
 /// # Errors
 /// A damaged sprite.
-pub fn crossover_sheet(g: &GraphFile, limit: usize, columns: u32, cell: u32) -> Result<image::RgbImage, crate::core::format::FormatError> {
+pub fn crossover_sheet(g: &GraphFile, limit: usize, columns: u32, cell: u32, only_turns: bool) -> Result<image::RgbImage, crate::core::format::FormatError> {
     let mut seen = std::collections::HashSet::new();
-    let edges: Vec<crate::core::graph::Edge> = g.edges().iter().filter(|e| e.kind == EdgeKind::Crossover && seen.insert((e.from.min(e.to), e.from.max(e.to)))).copied().collect();
+    let nodes = g.nodes();
+    let edges: Vec<crate::core::graph::Edge> = g.edges().iter().filter(|e| e.kind == EdgeKind::Crossover && (!only_turns || turns(nodes, e)) && seen.insert((e.from.min(e.to), e.from.max(e.to)))).copied().collect();
     let step = edges.len().div_ceil(limit.max(1)).max(1);
     let shown: Vec<_> = edges.iter().step_by(step).collect();
     let ch = cell * 4 / 3;
@@ -253,7 +261,6 @@ pub fn crossover_sheet(g: &GraphFile, limit: usize, columns: u32, cell: u32) -> 
     let rows = (shown.len() as u32).div_ceil(per_row).max(1);
     let (tw, th) = (3 * cell + 8, ch + 12);
     let mut img = image::RgbImage::new(per_row * tw, rows * th);
-    let nodes = g.nodes();
     for (k, e) in shown.iter().enumerate() {
         let (ox, oy) = ((k as u32 % per_row) * tw, (k as u32 / per_row) * th);
         for y in 0..ch {
