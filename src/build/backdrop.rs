@@ -10,9 +10,10 @@
 //! it to the figure, and sure background where the model did not either.
 //!
 //! Used only where the camera holds still: a frame whose surroundings (outside the person's
-//! region) differ from the median in more than [`MOVED_SHARE`] of their textured pixels (edges
-//! of the median: a moving camera shifts them, while a plain court or lawn stays the same under a
-//! pan) says the camera moved, or the median is wrong there, and gets no evidence. A person who
+//! region) differ from the median in more than [`MOVED_SHARE`] of their steady pixels (edges of
+//! the median, where the samples agree with it: a moving camera shifts them, while a plain court
+//! or lawn stays the same under a pan, and foliage in the wind moves without the camera) says the
+//! camera moved, or the median is wrong there, and gets no evidence. A person who
 //! stays put is absorbed by the median and simply gets none either. What is offered stays within
 //! [`REACH`] of the figure's height from what the model found, so a line or a shadow that runs
 //! away from the figure is not carried along, and inside the box of the body's landmarks (with a
@@ -33,6 +34,8 @@ pub const SAMPLE_WIDTH: usize = 640;
 /// Largest share of the surroundings' pixels that may differ from the median in a frame whose
 /// camera is taken to hold still.
 pub const MOVED_SHARE: f64 = 0.08;
+/// Fewest pixels the surroundings must hold for [`Backdrop::holds_still`] to judge on them.
+pub const MIN_AROUND: usize = 50;
 /// Most of the background's textured pixels that may differ, the figure's included, for
 /// [`Backdrop::moving`] to say what moves.
 pub const STILL_SHARE: f64 = 0.3;
@@ -119,6 +122,9 @@ pub struct Backdrop {
     fine: (usize, usize, Vec<u8>),
     /// Per pixel of `fine`, whether the median is settled there ([`settled`]).
     settled: Vec<bool>,
+    /// Per reduced pixel, whether it is textured and the median is settled behind most of it
+    /// ([`steady`]).
+    steady: Vec<bool>,
 }
 
 /// The factor the samples of a `w`-wide frame are kept at: about [`SAMPLE_WIDTH`] wide.
@@ -177,11 +183,12 @@ impl Backdrop {
         let rgb = reduce(&fine_rgb, rw, rh, k);
         let fine = (f / k, rw, fine_rgb);
         let grey: Vec<u8> = rgb.chunks_exact(3).map(|p| ((u16::from(p[0]) + 2 * u16::from(p[1]) + u16::from(p[2])) / 4) as u8).collect();
-        let textured = (0..sw * sh).map(|i| {
+        let textured: Vec<bool> = (0..sw * sh).map(|i| {
             let (x, y) = (i % sw, i / sw);
             (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
         }).collect();
-        Some(Backdrop { f, sw, sh, rgb, textured, fine, settled })
+        let steady = steady(&textured, &settled, sw, sh, rw, k);
+        Some(Backdrop { f, sw, sh, rgb, textured, fine, settled, steady })
     }
 
     /// What of `frame` differs from the background by more than `threshold`, as a reduced mask
@@ -206,15 +213,15 @@ impl Backdrop {
         Some((segment::open(&diff, self.sw, self.sh), self.f, self.sw))
     }
 
-    /// The reduced pixels outside `cells` (`[x0, y0, x1, y1]`, reduced pixels) and how many of
-    /// them `diff` marks: the textured ones only, or all.
-    fn surroundings(&self, diff: &[u8], cells: [usize; 4], textured_only: bool) -> (usize, usize) {
+    /// The reduced pixels outside `cells` (`[x0, y0, x1, y1]`, reduced pixels) that `only`
+    /// keeps (all, with `None`), and how many of them `diff` marks.
+    fn surroundings(&self, diff: &[u8], cells: [usize; 4], only: Option<&[bool]>) -> (usize, usize) {
         let [x0, y0, x1, y1] = cells;
         let (mut around, mut moved) = (0usize, 0usize);
         for y in 0..self.sh {
             for x in 0..self.sw {
                 let i = y * self.sw + x;
-                if !(x >= x0 && x < x1 && y >= y0 && y < y1) && (!textured_only || self.textured[i]) {
+                if !(x >= x0 && x < x1 && y >= y0 && y < y1) && only.is_none_or(|o| o[i]) {
                     around += 1;
                     moved += usize::from(diff[i] != 0);
                 }
@@ -223,9 +230,26 @@ impl Backdrop {
         (around, moved)
     }
 
+    /// Whether the surroundings of `cells` (reduced pixels) in a frame that differs from the
+    /// median where `diff` marks say the camera held still: at most [`MOVED_SHARE`] of them
+    /// differ. Judged on the steady pixels ([`steady`]: foliage or water that moves through the
+    /// clip is not, and a hedge in the wind says nothing of the camera); where fewer than
+    /// [`MIN_AROUND`] of them surround the region, on the textured ones; where fewer than that
+    /// are textured, on all.
+    fn still_around(&self, diff: &[u8], cells: [usize; 4]) -> bool {
+        let (mut around, mut moved) = self.surroundings(diff, cells, Some(&self.steady));
+        if around < MIN_AROUND {
+            (around, moved) = self.surroundings(diff, cells, Some(&self.textured));
+        }
+        if around < MIN_AROUND {
+            (around, moved) = self.surroundings(diff, cells, None);
+        }
+        around >= MIN_AROUND && moved as f64 <= MOVED_SHARE * around as f64
+    }
+
     /// Whether the camera held still around `region` (x, y, w, h) in this frame: its
-    /// surroundings' textured pixels (or all of them, where the scene has next to no texture)
-    /// differ from the median by more than `threshold` in at most [`MOVED_SHARE`] of them.
+    /// surroundings differ from the median by more than `threshold` in at most [`MOVED_SHARE`]
+    /// of their steady pixels ([`Backdrop::still_around`]).
     fn holds_still(&self, frame: &[u8], w: usize, h: usize, region: [usize; 4], threshold: u8) -> bool {
         let f = self.f;
         if w.div_ceil(f) != self.sw || h.div_ceil(f) != self.sh {
@@ -234,11 +258,7 @@ impl Backdrop {
         let diff = segment::difference_mask(&reduce(frame, w, h, f), &self.rgb, threshold);
         let [rx, ry, rw, rh] = region;
         let cells = [rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh)];
-        let (mut around, mut moved) = self.surroundings(&diff, cells, true);
-        if around < 50 {
-            (around, moved) = self.surroundings(&diff, cells, false);
-        }
-        around >= 50 && moved as f64 <= MOVED_SHARE * around as f64
+        self.still_around(&diff, cells)
     }
 
     /// The background behind `region` (x, y, w, h) of this frame: the median at its sample size,
@@ -281,8 +301,7 @@ impl Backdrop {
     /// figure (probability ≥ ½), a wedge of floor between an arm and the body, or between the
     /// legs, that the model's smooth matte fills; among the rest, floor that GrabCut's colour
     /// model alone would take for clothes of its colour. `None` where the camera may have moved
-    /// (as for [`Backdrop::missed`]: judged on the surroundings' textured pixels, or on all of
-    /// them where the scene has next to no texture), and where more than [`MATCH_SHARE`] of the model's figure
+    /// (as for [`Backdrop::missed`]: [`Backdrop::holds_still`]), and where more than [`MATCH_SHARE`] of the model's figure
     /// matches: the median then holds the person (one who stays put), not the floor.
     #[must_use]
     pub fn matching(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<Vec<bool>> {
@@ -331,12 +350,7 @@ impl Backdrop {
         let [rx, ry, rw, rh] = p.region;
         // The region in reduced pixels, rounded outwards.
         let (x0, y0, x1, y1) = (rx / f, ry / f, (rx + rw).div_ceil(f).min(self.sw), (ry + rh).div_ceil(f).min(self.sh));
-        // The surroundings' textured pixels, or all of them where the scene has next to no texture.
-        let (mut around, mut moved) = self.surroundings(&diff, [x0, y0, x1, y1], true);
-        if around < 50 {
-            (around, moved) = self.surroundings(&diff, [x0, y0, x1, y1], false);
-        }
-        if around < 50 || moved as f64 > MOVED_SHARE * around as f64 {
+        if !self.still_around(&diff, [x0, y0, x1, y1]) {
             return None;
         }
         // The grid the figure is judged on: the median's, or, for a figure under [`FINE_BELOW`]
@@ -513,6 +527,28 @@ fn settled(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], median: &[u8], w: 
     out
 }
 
+/// Per reduced pixel (`sw`×`sh`, each `k`×`k` pixels of the `rw`-wide grid `settled` was taken
+/// on), whether it is textured and the median is settled behind most of it: an edge of the scene
+/// that holds through the clip, unlike a hedge or a crowd that moves (on tuning clip UCF101 g24, a
+/// garden: 0.08–0.16 of the textured surroundings differed in half of its frames, the foliage,
+/// and under 0.01 of the steady ones).
+fn steady(textured: &[bool], settled: &[bool], sw: usize, sh: usize, rw: usize, k: usize) -> Vec<bool> {
+    let rh = settled.len() / rw.max(1);
+    (0..sw * sh)
+        .map(|i| {
+            let (x, y) = (i % sw, i / sw);
+            let (mut cells, mut set) = (0usize, 0usize);
+            for fy in y * k..((y + 1) * k).min(rh) {
+                for fx in x * k..((x + 1) * k).min(rw) {
+                    cells += 1;
+                    set += usize::from(settled[fy * rw + fx]);
+                }
+            }
+            textured[i] && 2 * set > cells
+        })
+        .collect()
+}
+
 /// Whether `people` (a sample's) covers at most [`MAX_PEOPLE_SHARE`] of it.
 fn believable(people: &[bool]) -> bool {
     people.iter().filter(|&&on| on).count() as f64 <= MAX_PEOPLE_SHARE * people.len() as f64
@@ -664,6 +700,47 @@ mod tests {
         let first: Vec<Vec<u8>> = samples.iter().map(|f| reduce(f, w, h, 4)).collect();
         let coarse = Backdrop::new(&first, w, h, 4).unwrap();
         assert_ne!(&coarse.rgb[(60 * 160 + 75) * 3..(60 * 160 + 75) * 3 + 3], &[120, 120, 120]);
+    }
+
+    #[test]
+    fn foliage_that_moves_through_the_clip_says_nothing_of_the_camera() {
+        // A 64×48 scene: a checked wall on the left that holds through the clip, foliage on the
+        // right that is different in every frame (grey noise), a red bar over the wall.
+        let (w, h) = (64usize, 48usize);
+        let scene = |k: usize| -> Vec<u8> {
+            (0..w * h)
+                .flat_map(|i| {
+                    let (x, y) = (i % w, i / w);
+                    let v = if x < 40 {
+                        if (x / 4 + y / 4) % 2 == 0 { 90u8 } else { 170 }
+                    } else {
+                        ((x.wrapping_mul(73_856_093) ^ y.wrapping_mul(19_349_663) ^ (k + 1).wrapping_mul(83_492_791)) % 251) as u8
+                    };
+                    [v, v, v]
+                })
+                .collect()
+        };
+        let b = Backdrop::new(&(0..9).map(scene).collect::<Vec<_>>(), w, h, 1).unwrap();
+        let mut frame = scene(20);
+        for y in 8..38 {
+            for x in 10..18 {
+                frame[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[220, 30, 30]);
+            }
+        }
+        let region = [6, 4, 16, 38];
+        let cells = [6, 4, 22, 42];
+        let diff = segment::difference_mask(&reduce(&frame, w, h, 1), &b.rgb, 28);
+        // Judged on every textured pixel, the foliage says the camera moved ...
+        let (around, moved) = b.surroundings(&diff, cells, Some(&b.textured));
+        assert!(moved as f64 > MOVED_SHARE * around as f64, "foliage: {moved} of {around} textured pixels differ");
+        // ... but it is not steady, the wall is, and the wall has not moved.
+        let (steady, _) = b.surroundings(&diff, cells, Some(&b.steady));
+        assert!(steady >= MIN_AROUND, "{steady} steady pixels around the bar");
+        assert!((0..w * h).filter(|&i| i % w >= 40).all(|i| !b.steady[i]), "no foliage pixel is steady");
+        assert!(b.behind(&frame, w, h, region, 28).is_some(), "the camera held still");
+        // The camera moved: the frame is the scene shifted by a checker square.
+        let shifted: Vec<u8> = (0..w * h).flat_map(|i| { let j = (i / w) * w + (i % w + 4) % w; [frame[j * 3], frame[j * 3 + 1], frame[j * 3 + 2]] }).collect();
+        assert_eq!(b.behind(&shifted, w, h, region, 28), None);
     }
 
     #[test]
