@@ -371,6 +371,9 @@ pub struct TrackCounts {
     /// Detections passed over as someone else: away from where the person was found a moment
     /// before ([`same_person_reach`]).
     pub passed_over: usize,
+    /// Fragments apart from the figure, of colours it does not hold, dropped from its matte
+    /// ([`segment::drop_unlike_fragments`], set by the pipeline).
+    pub unlike_dropped: usize,
 }
 
 /// What [`PersonTracker`] carries from one frame to the next (see its fields of the same names).
@@ -663,7 +666,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, unlike_dropped: 0 }
     }
 
     /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Frames tracked

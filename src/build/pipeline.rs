@@ -283,7 +283,8 @@ const CONFIRM: bool = false;
 /// The learned segmenter's second step on one chunk, whose person
 /// [`person::PersonTracker::track`] has found (in order: sequential, the tracker carries over
 /// between chunks): each frame's probability refined by GrabCut (parallel), and the landmarks.
-fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
+#[allow(clippy::too_many_arguments)]
+fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
     let out = probs
         .into_par_iter()
@@ -302,7 +303,10 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                 // GrabCut's mask is about a pixel too fat where the edge is soft: its edge
                 // pixels are decided by their colours (the median behind them where the camera
                 // holds still).
-                let mask = super::edge::by_colour(&mask, f, w, p.region, behind.as_deref());
+                let mut mask = super::edge::by_colour(&mask, f, w, p.region, behind.as_deref());
+                // A fragment apart from the person, of colours they do not wear, is the scene's.
+                let unlike = segment::drop_unlike_fragments(&mut mask, f, w, p.region, opts.min_area / 4);
+                dropped.fetch_add(unlike, Ordering::Relaxed);
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })
@@ -641,6 +645,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let matte_files = opts.mattes.as_deref().map(matte_files).transpose()?;
     let mut backdrop = None;
     let completed = AtomicUsize::new(0);
+    let unlike = AtomicUsize::new(0);
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
         if opts.background_model {
@@ -704,7 +709,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 let before = tracked.take();
                 let (refined, probs) = std::thread::scope(|s| {
                     let track = s.spawn(|| pt.track(&chunk, w, h));
-                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
+                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), &unlike, &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
                     (refined, track.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
                 });
                 let probs = probs?;
@@ -757,7 +762,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
     }
     pb.finish();
-    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), ..t.counts() });
+    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), ..t.counts() });
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
     let frames_read = reader.frames_read();
     let CutFrames { mut cuts, masks, cut_off: cut_off_frames, found } = cut;

@@ -315,6 +315,74 @@ pub fn main_figure(mask: &[u8], w: usize, h: usize, min_area: usize, previous: O
     Some((out, [x0, y0, x1 - x0 + 1, y1 - y0 + 1]))
 }
 
+/// Least share of a fragment's pixels whose colour the main figure holds for
+/// [`drop_unlike_fragments`] to keep it. On the real clips the fragments that are the person (a
+/// hand, a shoe, the ball he juggles) have 0.86–1.00 of their pixels in the figure's colours; the
+/// red cones on segway's square, which the pose model's matte took in beside the rider, 0.01–0.19.
+pub const LIKE_SHARE: f64 = 0.5;
+
+/// Colour levels per channel [`drop_unlike_fragments`] compares colours at (16 codes each).
+const LIKE_LEVELS: usize = 16;
+
+/// Drops from `mask` (0/255, the `region` `[x, y, w, h]` of an RGB8 `frame` `frame_w` wide, one
+/// byte per region pixel) the fragments beside its largest component (of at least `min_area / 20`
+/// pixels, those [`main_figure`] keeps near it) that do not look like it: under [`LIKE_SHARE`] of
+/// their pixels have a colour the largest component holds (at least one pixel in a thousand of
+/// it within one level of [`LIKE_LEVELS`] per channel). A detached fragment the segmentation cut
+/// out beside a person is either the person's (a hand or a shoe apart from the rest, of the
+/// clothes' or skin's colours) or the scene's (a cone on the ground, of colours the person does
+/// not wear). Returns how many were dropped.
+pub fn drop_unlike_fragments(mask: &mut [u8], frame: &[u8], frame_w: usize, region: [usize; 4], min_area: usize) -> usize {
+    let [rx, ry, rw, rh] = region;
+    let (labels, comps) = components(mask, rw, rh);
+    let Some(main) = comps.iter().max_by_key(|c| c.area) else { return 0 };
+    let level = |i: usize| {
+        let j = ((ry + i / rw) * frame_w + rx + i % rw) * 3;
+        let q = |v: u8| usize::from(v) * LIKE_LEVELS / 256;
+        [q(frame[j]), q(frame[j + 1]), q(frame[j + 2])]
+    };
+    let bin = |[r, g, b]: [usize; 3]| (r * LIKE_LEVELS + g) * LIKE_LEVELS + b;
+    let mut count = vec![0usize; LIKE_LEVELS.pow(3)];
+    for (i, &l) in labels.iter().enumerate() {
+        if l == main.label {
+            count[bin(level(i))] += 1;
+        }
+    }
+    // Which colours the figure holds, give or take a level: held[c] when enough of its pixels are
+    // within one level of c in each channel.
+    let least = (main.area / 1000).max(1);
+    let mut held = vec![false; count.len()];
+    for r in 0..LIKE_LEVELS {
+        for g in 0..LIKE_LEVELS {
+            for b in 0..LIKE_LEVELS {
+                let mut n = 0;
+                for rr in r.saturating_sub(1)..=(r + 1).min(LIKE_LEVELS - 1) {
+                    for gg in g.saturating_sub(1)..=(g + 1).min(LIKE_LEVELS - 1) {
+                        for bb in b.saturating_sub(1)..=(b + 1).min(LIKE_LEVELS - 1) {
+                            n += count[bin([rr, gg, bb])];
+                        }
+                    }
+                }
+                held[bin([r, g, b])] = n >= least;
+            }
+        }
+    }
+    let mut like = vec![(0usize, 0usize); comps.len() + 1];
+    for (i, &l) in labels.iter().enumerate() {
+        if l != 0 && l != main.label && comps[l as usize - 1].area * 20 >= min_area {
+            like[l as usize].0 += 1;
+            like[l as usize].1 += usize::from(held[bin(level(i))]);
+        }
+    }
+    let unlike: Vec<bool> = like.iter().map(|&(n, held)| n > 0 && (held as f64) < LIKE_SHARE * n as f64).collect();
+    for (m, &l) in mask.iter_mut().zip(&labels) {
+        if unlike[l as usize] {
+            *m = 0;
+        }
+    }
+    unlike.iter().filter(|&&u| u).count()
+}
+
 /// Fills holes: background pixels not connected to the image border become foreground.
 #[must_use]
 pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
@@ -438,6 +506,48 @@ mod tests {
         let (_, b) = main_figure(&m, w, h, 10, None).unwrap();
         assert_eq!(b, [12, 1, 5, 8]);
         assert!(main_figure(&m, w, h, 100, None).is_none());
+    }
+
+    #[test]
+    fn a_fragment_of_colours_the_figure_does_not_wear_is_dropped() {
+        // A 40×30 frame: a region from (4, 2), 30×26. The figure: a blue coat with a skin-coloured
+        // face; apart from it a hand of the face's colour and a red cone.
+        let (fw, fh) = (40, 30);
+        let mut frame = vec![0u8; fw * fh * 3];
+        let region = [4, 2, 30, 26];
+        let mut mask = vec![0u8; 30 * 26];
+        let mut paint = |x0: usize, y0: usize, x1: usize, y1: usize, rgb: [u8; 3], mask: &mut Vec<u8>| {
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    mask[y * 30 + x] = 255;
+                    frame[((2 + y) * fw + 4 + x) * 3..][..3].copy_from_slice(&rgb);
+                }
+            }
+        };
+        paint(5, 6, 13, 24, [30, 40, 150], &mut mask); // coat
+        paint(6, 2, 12, 6, [200, 150, 120], &mut mask); // face
+        paint(16, 10, 19, 13, [205, 158, 118], &mut mask); // the hand, apart: 9 px
+        paint(22, 18, 26, 23, [230, 40, 30], &mut mask); // the cone, apart: 20 px
+        mask[25 * 30 + 29] = 255; // a speck of the cone's colour, too small to count
+        frame[((2 + 25) * fw + 4 + 29) * 3..][..3].copy_from_slice(&[230, 40, 30]);
+        let before = mask.clone();
+        let dropped = drop_unlike_fragments(&mut mask, &frame, fw, region, 100);
+        assert_eq!(dropped, 1);
+        let at = |m: &[u8], x: usize, y: usize| m[y * 30 + x];
+        assert_eq!(at(&mask, 23, 20), 0, "the cone is dropped");
+        assert_eq!(at(&mask, 17, 11), 255, "the hand, of the face's colour, stays");
+        assert_eq!(at(&mask, 29, 25), 255, "a speck under min_area / 20 is left to main_figure");
+        assert_eq!(mask.iter().zip(&before).filter(|(a, b)| a != b).count(), 20, "only the cone's pixels change");
+        // With the coat red too, the cone is of the figure's colours and stays.
+        let mut red = before.clone();
+        let mut f2 = frame.clone();
+        for y in 6..24 {
+            for x in 5..13 {
+                f2[((2 + y) * fw + 4 + x) * 3..][..3].copy_from_slice(&[225, 45, 35]);
+            }
+        }
+        assert_eq!(drop_unlike_fragments(&mut red, &f2, fw, region, 100), 0);
+        assert_eq!(red, before);
     }
 
     #[test]
