@@ -81,6 +81,47 @@ pub fn by_colour(mask: &[u8], frame: &[u8], w: usize, region: [usize; 4], behind
     out
 }
 
+/// Gives the soft edge the figure's colours: in a sprite's RGBA (`w`×`h`, straight alpha), each
+/// pixel of partial alpha (the soft edge, [`crate::build::segment::feather`]) takes the mean
+/// colour of the figure's opaque pixels within [`REACH`] of it, or where it has none (a limb two
+/// pixels thin), of its 8 neighbours of alpha at least one half. The edge's own colours mix the
+/// figure's with the background it was filmed against (outside the mask, they are that
+/// background): composited elsewhere at that alpha they would draw a rim of the old background
+/// round the figure (a green fringe from a lawn), where with the figure's colour the new
+/// background shows through instead, as the compositing equation means it to. A pixel with
+/// neither keeps its colour; alpha is not changed.
+pub fn figure_colour_at_rim(rgba: &mut [u8], w: usize, h: usize) {
+    if rgba.len() != w * h * 4 {
+        return;
+    }
+    let alpha = |i: usize| rgba[i * 4 + 3];
+    let mean_of = |x: usize, y: usize, r: usize, least: u8| {
+        let (mut sum, mut n) = ([0u32; 3], 0u32);
+        for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
+            for xx in x.saturating_sub(r)..(x + r + 1).min(w) {
+                let j = yy * w + xx;
+                if alpha(j) >= least {
+                    for (s, v) in sum.iter_mut().zip(&rgba[j * 4..j * 4 + 3]) {
+                        *s += u32::from(*v);
+                    }
+                    n += 1;
+                }
+            }
+        }
+        (n > 0).then(|| sum.map(|s| ((s + n / 2) / n) as u8))
+    };
+    let fixed: Vec<(usize, [u8; 3])> = (0..w * h)
+        .filter(|&i| alpha(i) > 0 && alpha(i) < 255)
+        .filter_map(|i| {
+            let (x, y) = (i % w, i / w);
+            mean_of(x, y, REACH, 255).or_else(|| mean_of(x, y, 1, 128)).map(|c| (i, c))
+        })
+        .collect();
+    for (i, c) in fixed {
+        rgba[i * 4..i * 4 + 3].copy_from_slice(&c);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -121,6 +162,29 @@ mod tests {
             let after = wrong(&by_colour(&fat, &frame, 40, [0, 0, 40, 40], behind), &truth);
             assert!(after * 10 <= before, "with {how}: {after} pixels wrong, {before} before");
         }
+    }
+
+    #[test]
+    fn the_soft_edge_draws_no_rim_of_the_background_it_was_filmed_against() {
+        // The disc cut as a sprite: the frame's colours, the true mask softened by the 3×3 mean
+        // as alpha. The soft edge's pixels hold the green it was filmed against before, and
+        // the disc's red after.
+        let (frame, truth) = disc();
+        let alpha = crate::build::segment::feather(&truth, 40, 40);
+        let mut rgba: Vec<u8> = frame.chunks(3).zip(&alpha).flat_map(|(c, a)| [c[0], c[1], c[2], *a]).collect();
+        let before = rgba.clone();
+        let greenest = |s: &[u8]| s.chunks(4).filter(|p| p[3] > 0 && p[3] < 255).map(|p| i32::from(p[1]) - i32::from(p[2])).max().unwrap();
+        assert!(greenest(&before) > 60, "the rim holds the lawn's green: {}", greenest(&before));
+        figure_colour_at_rim(&mut rgba, 40, 40);
+        eprintln!("the soft edge's greenest pixel, G - B: {} before, {} after", greenest(&before), greenest(&rgba));
+        assert!(greenest(&rgba) < 20, "the rim takes the disc's colour: {}", greenest(&rgba));
+        let rim = rgba.chunks(4).filter(|p| p[3] > 0 && p[3] < 255).count();
+        assert!(rim > 80, "{rim} rim pixels");
+        // Alpha, and every opaque or clear pixel, are as they were; a sprite of the wrong size is left.
+        assert!(rgba.chunks(4).zip(before.chunks(4)).all(|(a, b)| a[3] == b[3] && (b[3] < 255 && b[3] > 0 || a == b)));
+        let mut short = before.clone();
+        figure_colour_at_rim(&mut short, 40, 39);
+        assert_eq!(short, before);
     }
 
     #[test]

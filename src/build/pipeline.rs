@@ -514,8 +514,11 @@ fn write_mattes(dir: &Path, offset: usize, masks: &[Option<FrameMask>], w: usize
 }
 
 /// The sprites cut from each frame's figure mask (frame colours with the matte as alpha, inside
-/// the figure's box) and the binary masks per frame (for scoring).
-fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<FrameMask>>, landmarks: &[Option<Vec<[f32; 3]>>], first: u32, keep_cut_off: bool) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>, Vec<u32>) {
+/// the figure's box; with `own_edge`, for the mattes the builder softened itself, the soft edge
+/// in the figure's colours, [`super::edge::figure_colour_at_rim`]) and the binary masks per
+/// frame (for scoring).
+#[allow(clippy::too_many_arguments)]
+fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<FrameMask>>, landmarks: &[Option<Vec<[f32; 3]>>], first: u32, keep_cut_off: bool, own_edge: bool) -> (Vec<SpriteCut>, Vec<Option<Vec<u8>>>, Vec<u32>) {
     let mut cuts = Vec::new();
     let mut masks = Vec::with_capacity(cuts_full.len());
     let mut cut_off = Vec::new();
@@ -534,6 +537,9 @@ fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<Fra
                         let f = &frames[i];
                         rgba.extend_from_slice(&[f[p], f[p + 1], f[p + 2], matte[y * w + x]]);
                     }
+                }
+                if own_edge {
+                    super::edge::figure_colour_at_rim(&mut rgba, b[2], b[3]);
                 }
                 // Landmarks move with the sprite: frame pixels less the box's corner.
                 let lm = landmarks.get(i).and_then(Option::as_ref).map_or_else(Vec::new, |l| l.iter().map(|p| [p[0] - b[0] as f32, p[1] - b[1] as f32, p[2]]).collect());
@@ -735,7 +741,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         if let Some(dir) = &opts.write_mattes {
             write_mattes(dir, offset, &masks, w, h)?;
         }
-        let (cuts, masks, cut_off) = cut_sprites(&chunk, w, h, masks, &landmarks, opts.read.first + offset as u32, opts.keep_cut_off);
+        let (cuts, masks, cut_off) = cut_sprites(&chunk, w, h, masks, &landmarks, opts.read.first + offset as u32, opts.keep_cut_off, matte_files.is_none());
         if light.is_none() {
             for (_, (f, m)) in chunk.iter().zip(&masks).enumerate().filter(|(k, _)| (offset + k) % LIGHT_EVERY == 0) {
                 if let Some(m) = m {
