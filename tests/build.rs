@@ -66,6 +66,36 @@ fn built_graph_records_the_light_it_was_filmed_in() {
     assert_eq!(g.meta().light, Some(light));
 }
 
+/// The sprites' soft edge is in the figure's colours, not the backdrop's it was filmed against
+/// (`build::edge::figure_colour_at_rim`): where the true mask says backdrop, the soft edge holds
+/// colours unlike the frame's there, while the opaque pixels are the frame's own.
+#[test]
+fn sprites_soft_edges_hold_the_figures_colours_not_the_backdrops() {
+    let b = built();
+    let (mut outside, mut unlike, mut opaque, mut same) = (0usize, 0usize, 0usize, 0usize);
+    for n in b.graph.nodes.iter().filter(|n| !n.mirrored && n.source_frame % 25 == 0) {
+        let frame = image::open(b.root.join(format!("frames/frame_{:04}.png", n.source_frame))).unwrap().to_rgb8();
+        let mask = image::open(b.root.join(format!("masks/mask_{:04}.png", n.source_frame))).unwrap().to_luma8();
+        let s = &b.graph.sprites[n.id as usize];
+        for (k, px) in s.rgba.chunks_exact(4).enumerate() {
+            let (x, y) = (n.bbox.x as u32 + k as u32 % s.width, n.bbox.y as u32 + k as u32 / s.width);
+            let f = frame.get_pixel(x, y).0;
+            if px[3] == 255 {
+                opaque += 1;
+                same += usize::from(px[..3] == f);
+            } else if px[3] > 0 && mask.get_pixel(x, y).0[0] < 128 {
+                outside += 1;
+                let d: i32 = (0..3).map(|c| (i32::from(px[c]) - i32::from(f[c])).abs()).sum();
+                unlike += usize::from(d > 24);
+            }
+        }
+    }
+    eprintln!("soft edge outside the true figure: {unlike} of {outside} pixels unlike the backdrop's colour there; {same} of {opaque} opaque pixels the frame's");
+    assert_eq!(same, opaque, "opaque pixels keep the frame's colours");
+    assert!(outside > 500, "{outside} soft-edge pixels outside the true figure");
+    assert!(unlike * 10 >= outside * 6, "only {unlike} of {outside} soft-edge pixels outside the figure are unlike the backdrop there");
+}
+
 #[test]
 fn synthetic_actor_meets_the_quality_thresholds() {
     let b = built();
