@@ -176,8 +176,29 @@ impl Backdrop {
         }
         let margin = PEOPLE_MARGIN.max(rw / 160);
         let left_out: Vec<Option<Vec<bool>>> = picked.par_iter().map(|p| people(p, rw, rh).filter(|m| m.len() == rw * rh && believable(m)).map(|m| grow(&m, rw, rh, margin))).collect();
-        let fine_rgb = if left_out.iter().any(Option::is_some) { median_outside(&picked, &left_out, rw, rh) } else { segment::median_background(&picked, rw, rh) };
-        let settled = settled(&picked, &left_out, &fine_rgb, rw, rh);
+        Some(Backdrop::of_samples(&picked, &left_out, w, h, f))
+    }
+
+    /// The median of `views` (each `w`×`h` reduced by `f`, as [`reduce`] gives) with the pixels
+    /// `left_out` marks in each left out (a person, or where a view sees nothing): a moving
+    /// camera's background for one frame, its neighbours warped onto it
+    /// ([`super::moving_backdrop`]). `None` without views, or with one of the wrong size.
+    #[must_use]
+    pub fn of_views(views: &[Vec<u8>], left_out: &[Option<Vec<bool>>], w: usize, h: usize, f: usize) -> Option<Backdrop> {
+        let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
+        if views.is_empty() || views.len() != left_out.len() || views.iter().any(|v| v.len() != rw * rh * 3) || left_out.iter().flatten().any(|m| m.len() != rw * rh) {
+            return None;
+        }
+        let picked: Vec<&[u8]> = views.iter().map(Vec::as_slice).collect();
+        Some(Backdrop::of_samples(&picked, left_out, w, h, f))
+    }
+
+    /// [`Backdrop::leaving_out`]'s median and what it derives from it, from the samples picked
+    /// and what is left out of each.
+    fn of_samples(picked: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h: usize, f: usize) -> Backdrop {
+        let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
+        let fine_rgb = if left_out.iter().any(Option::is_some) { median_outside(picked, left_out, rw, rh) } else { segment::median_background(picked, rw, rh) };
+        let settled = settled(picked, left_out, &fine_rgb, rw, rh);
         let k = factor(w, f) / f;
         let (f, sw, sh) = (f * k, rw.div_ceil(k), rh.div_ceil(k));
         let rgb = reduce(&fine_rgb, rw, rh, k);
@@ -188,7 +209,7 @@ impl Backdrop {
             (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
         }).collect();
         let steady = steady(&textured, &settled, sw, sh, rw, k);
-        Some(Backdrop { f, sw, sh, rgb, textured, fine, settled, steady })
+        Backdrop { f, sw, sh, rgb, textured, fine, settled, steady }
     }
 
     /// What of `frame` differs from the background by more than `threshold`, as a reduced mask
@@ -250,7 +271,7 @@ impl Backdrop {
     /// Whether the camera held still around `region` (x, y, w, h) in this frame: its
     /// surroundings differ from the median by more than `threshold` in at most [`MOVED_SHARE`]
     /// of their steady pixels ([`Backdrop::still_around`]).
-    fn holds_still(&self, frame: &[u8], w: usize, h: usize, region: [usize; 4], threshold: u8) -> bool {
+    pub fn holds_still(&self, frame: &[u8], w: usize, h: usize, region: [usize; 4], threshold: u8) -> bool {
         let f = self.f;
         if w.div_ceil(f) != self.sw || h.div_ceil(f) != self.sh {
             return false;

@@ -22,7 +22,9 @@
 //! - [`person`]: the learned segmenter: the person found, tracked and cut with those models,
 //!   refined by GrabCut.
 //! - [`backdrop`]: its background model: the parts of the figure the models missed, found where
-//!   the frame differs from a low-resolution clip median (still cameras only).
+//!   the frame differs from a low-resolution clip median (still cameras).
+//! - [`moving_backdrop`]: the same where the camera moves: each frame's neighbours warped onto
+//!   it by the camera's motion ([`crate::core::camera`]) and their median.
 //!
 //! [`pipeline`] runs the stages in order (`spritegraph build`).
 
@@ -35,6 +37,7 @@ pub mod grabcut;
 pub mod inbetween;
 pub mod key_mattes;
 pub mod learned;
+pub mod moving_backdrop;
 pub mod overlay;
 pub mod person;
 pub mod pipeline;

@@ -11,7 +11,7 @@
 //! learned segmenter the person tracker, sequential frame to frame, runs one chunk ahead of
 //! GrabCut's parallel refinement (`refine_chunk`), on a thread of its own.
 
-use super::{backdrop, grabcut, tracking as points, video};
+use super::{backdrop, moving_backdrop, grabcut, tracking as points, video};
 use crate::build::assemble::{assemble, assemble_moving_pixels, AssembleReport, SpriteCut};
 use crate::build::crossover::MatchOptions;
 use crate::core::graph::{BBox, GraphMeta, MotionGraph};
@@ -286,12 +286,23 @@ const CONFIRM: bool = false;
 #[allow(clippy::too_many_arguments)]
 fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
+    // Where the clip median says the camera moved, each frame's own background from the frames
+    // around it, warped onto it by the camera's motion.
+    let still: Vec<bool> = probs.iter().zip(frames).map(|(p, f)| match (p, backdrop) {
+        (Some(p), Some((b, _))) => b.holds_still(f, w, h, p.region, opts.threshold),
+        _ => true,
+    }).collect();
+    let maps = if still.iter().any(|s| !s) && frames.len() >= moving_backdrop::MIN_FRAMES { moving_backdrop::camera_maps(frames, w, h) } else { Vec::new() };
+    let people: Vec<Option<&person::PersonProb>> = probs.iter().map(Option::as_ref).collect();
+    let local: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|i| if still[i] || maps.is_empty() { None } else { moving_backdrop::for_frame(i, frames, w, h, &maps, &people) }).collect();
     let out = probs
         .into_par_iter()
         .zip(frames.par_iter())
-        .map(|(p, f)| match p {
+        .enumerate()
+        .map(|(k, (p, f))| match p {
             None => Ok(None),
             Some(p) => {
+                let backdrop = backdrop.and_then(|(b, n)| if still[k] { Some((b, n)) } else { local[k].as_ref().map(|l| (l, n)) });
                 let differs = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold, CONFIRM).inspect(|_| {
                     n.fetch_add(1, Ordering::Relaxed);
                 }));

@@ -139,7 +139,8 @@ pub enum Act {
 
 /// How one synthetic actor looks and moves: proportions, clothes, background, camera and script.
 /// Seed 1 is the standard actor that the builder was tuned on; every other seed draws its own
-/// ([`Style::from_seed`]), so seeds 10 and up are actors nothing was tuned on.
+/// ([`Style::from_seed`]), so seeds 10 and up are actors nothing was tuned on; seeds 50–59 are
+/// filmed by a camera that pans to follow them ([`Style::pan`]).
 #[derive(Debug, Clone)]
 pub struct Style {
     /// Figure size relative to the standard actor (1: about 236 px high in a 480-px frame).
@@ -167,6 +168,9 @@ pub struct Style {
     pub blur: f32,
     /// Whether the clip is meant to be built from a compressed video (mp4) rather than images.
     pub compressed: bool,
+    /// How much of the actor's walk the camera follows by panning (0: a still camera; 0.6: it
+    /// pans 0.6 px for each pixel the actor walks, over a background that much wider).
+    pub pan: f32,
     /// The script: acts and their lengths in frames.
     pub script: Vec<(Act, u32)>,
 }
@@ -193,6 +197,7 @@ impl Style {
             noise: 2.0,
             blur: 0.0,
             compressed: false,
+            pan: 0.0,
             script: STANDARD_SCRIPT.to_vec(),
         }
     }
@@ -271,7 +276,9 @@ impl Style {
             total += len;
             i += 1;
         }
-        Style { scale, lengths, girth, torso_girth, clothes, background, horizon, sky, floor, noise, blur, compressed, script }
+        // Seeds 50–59: a camera that follows the actor (a family of its own, the others still).
+        let pan = if (50..60).contains(&seed) { PANNED_FOLLOW } else { 0.0 };
+        Style { scale, lengths, girth, torso_girth, clothes, background, horizon, sky, floor, noise, blur, compressed, pan, script }
     }
 
     /// Proportions in a frame `height` pixels high.
@@ -289,6 +296,9 @@ impl Style {
 
 /// Frames in the standard script.
 pub const SCRIPT_FRAMES: u32 = 600;
+
+/// [`Style::pan`] of the panned family, seeds 50–59.
+pub const PANNED_FOLLOW: f32 = 0.6;
 
 fn smooth(t: f32) -> f32 {
     let t = t.clamp(0.0, 1.0);
@@ -319,8 +329,8 @@ pub fn script_of(style: &Style, f: u32, width: u32, height: u32) -> (Pose, [f32;
         Pose { torso: 0.05, shoulder_l: -0.45 * s, elbow_l: 0.3, shoulder_r: 0.45 * s, elbow_r: 0.3, hip_l: 0.45 * s, knee_l: -0.5 * (0.5 + 0.5 * c).powi(2) - 0.05, hip_r: -0.45 * s, knee_r: -0.5 * (0.5 - 0.5 * c).powi(2) - 0.05 }
     };
     let stand = Pose { torso: 0.0, shoulder_l: -0.12, elbow_l: 0.15, shoulder_r: 0.12, elbow_r: -0.15, hip_l: 0.06, knee_l: 0.0, hip_r: -0.06, knee_r: 0.0 };
-    let left = width as f32 * 0.18;
-    let right = width as f32 * 0.82;
+    let left = width as f32 * WALK_FROM;
+    let right = width as f32 * (1.0 - WALK_FROM);
     let f = f as f32;
     // Walk along the acts, carrying the actor's x from one to the next.
     let mut x = left;
@@ -522,6 +532,16 @@ pub struct Actor {
     /// How the actor looks and moves ([`Style::from_seed`]).
     pub style: Style,
     background: Vec<f32>,
+    /// The background's width: the frame's, and more where the camera pans ([`Style::pan`]).
+    background_width: u32,
+}
+
+/// Where the actor's walks start, as a share of the frame's width (and end: 1 − it).
+const WALK_FROM: f32 = 0.18;
+
+/// How much wider than the frame the background of `style` is: the pan over the actor's walk.
+fn pan_range(style: &Style, width: u32) -> u32 {
+    if style.pan <= 0.0 { 0 } else { (style.pan * (1.0 - 2.0 * WALK_FROM) * width as f32).ceil() as u32 + 1 }
 }
 
 impl Actor {
@@ -536,8 +556,10 @@ impl Actor {
     #[must_use]
     pub fn with_style(width: u32, height: u32, seed: u64, style: Style) -> Actor {
         let mut rng = Rng::new(seed);
-        let count = if style.background == 1 { 140 } else { 40 };
-        let blobs: Vec<([f32; 2], f32, [f32; 3])> = (0..count).map(|_| ([rng.unit() * width as f32, rng.unit() * height as f32 * 0.8], 10.0 + rng.unit() * 40.0, [rng.unit(), rng.unit(), rng.unit()])).collect();
+        let (frame_width, full) = (width, width + pan_range(&style, width));
+        let count = (if style.background == 1 { 140 } else { 40 }) * full / width;
+        let blobs: Vec<([f32; 2], f32, [f32; 3])> = (0..count).map(|_| ([rng.unit() * full as f32, rng.unit() * height as f32 * 0.8], 10.0 + rng.unit() * 40.0, [rng.unit(), rng.unit(), rng.unit()])).collect();
+        let width = full;
         let horizon = height as f32 * style.horizon;
         let (sky, floor) = (style.sky, style.floor);
         let strength = if style.background == 1 { 0.6 } else { 0.35 };
@@ -574,28 +596,70 @@ impl Actor {
                 row[x * 3..x * 3 + 3].copy_from_slice(&c);
             }
         });
-        Actor { width, height, seed, noise: style.noise, style, background }
+        Actor { width: frame_width, height, seed, noise: style.noise, style, background, background_width: full }
     }
 
-    /// Renders frame `f` of the standard script.
+    /// Where the camera is in frame `f` of the script: the background's column at the frame's
+    /// left edge (0 for a still camera). It follows [`Style::pan`] of the actor's walk about the
+    /// frame's middle, so the actor walks `1 − pan` as far across the frame.
+    #[must_use]
+    pub fn camera_x(&self, f: u32) -> f32 {
+        if self.style.pan <= 0.0 {
+            return 0.0;
+        }
+        let (_, root) = script_of(&self.style, f, self.width, self.height);
+        let half = (self.background_width - self.width) as f32 / 2.0;
+        (self.style.pan * (root[0] - self.width as f32 / 2.0) + half).clamp(0.0, 2.0 * half)
+    }
+
+    /// Renders frame `f` of the standard script (filmed from [`Actor::camera_x`]).
     #[must_use]
     pub fn frame(&self, f: u32) -> SynthFrame {
         let (pose, root) = script_of(&self.style, f, self.width, self.height);
-        self.render(f, &pose, root)
+        let cx = self.camera_x(f);
+        let half = (self.background_width - self.width) as f32 / 2.0;
+        self.render_from(f, &pose, [root[0] + half - cx, root[1]], cx)
     }
 
-    /// The clean plate: the background alone, without the actor or sensor noise (RGB8).
+    /// The background seen from camera position `cx` ([`Actor::camera_x`]), frame-sized
+    /// (linear RGB 0..1), sampled between columns.
+    fn view(&self, cx: f32) -> Vec<f32> {
+        let (w, h, bw) = (self.width as usize, self.height as usize, self.background_width as usize);
+        if cx <= 0.0 && bw == w {
+            return self.background.clone();
+        }
+        let (c0, t) = (cx.floor() as usize, cx - cx.floor());
+        let mut out = Vec::with_capacity(w * h * 3);
+        for y in 0..h {
+            for x in 0..w {
+                let (a, b) = ((c0 + x).min(bw - 1), (c0 + x + 1).min(bw - 1));
+                for k in 0..3 {
+                    out.push(self.background[(y * bw + a) * 3 + k] * (1.0 - t) + self.background[(y * bw + b) * 3 + k] * t);
+                }
+            }
+        }
+        out
+    }
+
+    /// The clean plate: the background alone as the first frame sees it (the whole plate for a
+    /// still camera), without the actor or sensor noise (RGB8).
     #[must_use]
     pub fn plate(&self) -> Vec<u8> {
-        self.background.iter().map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8).collect()
+        self.view(self.camera_x(0)).iter().map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8).collect()
     }
 
-    /// Renders a pose at a root position as frame `f` (the frame index seeds the noise).
+    /// Renders a pose at a root position as frame `f` (the frame index seeds the noise), with
+    /// the camera where it starts.
     #[must_use]
     pub fn render(&self, f: u32, pose: &Pose, root: [f32; 2]) -> SynthFrame {
+        self.render_from(f, pose, root, 0.0)
+    }
+
+    /// [`Actor::render`] with the camera at `cx` ([`Actor::camera_x`]); `root` in frame pixels.
+    fn render_from(&self, f: u32, pose: &Pose, root: [f32; 2], cx: f32) -> SynthFrame {
         let (w, h) = (self.width as usize, self.height as usize);
         let (parts, joints) = skeleton(&self.style, pose, root, self.height);
-        let mut col = self.background.clone();
+        let mut col = self.view(cx);
         let mut mask = vec![0u8; w * h];
         let mut ids = vec![0u8; w * h];
         let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
@@ -684,6 +748,39 @@ fn blurred(img: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_panned_actor_is_followed_by_a_camera_that_slides_the_background() {
+        let a = Actor::new(320, 240, 51);
+        assert_eq!(a.style.pan, PANNED_FOLLOW);
+        assert_eq!(Actor::new(320, 240, 12).camera_x(100), 0.0, "other seeds hold still");
+        // Over the first walk the camera moves, and the background moves with it: a sky pixel
+        // far above the actor at frame f shows at x − (cx_g − cx_f) in frame g (the noise apart).
+        let (f, g) = (0u32, 40u32);
+        let (cf, cg) = (a.camera_x(f), a.camera_x(g));
+        assert!((cg - cf).abs() > 20.0, "the camera pans: {cf} → {cg}");
+        let shift = (cg - cf).round() as i64;
+        let (ff, fg) = (a.frame(f), a.frame(g));
+        let mut diff = 0.0f64;
+        let mut n = 0usize;
+        for x in 60..260i64 {
+            let (xf, xg) = (x, x - shift);
+            if !(0..320).contains(&xg) {
+                continue;
+            }
+            for c in 0..3 {
+                diff += (f64::from(ff.rgb[(10 * 320 + xf as usize) * 3 + c]) - f64::from(fg.rgb[(10 * 320 + xg as usize) * 3 + c])).abs();
+                n += 1;
+            }
+        }
+        assert!(diff / (n as f64) < 8.0, "mean difference {}", diff / n as f64);
+        // The actor walks 1 − pan as far across the frame as through the world.
+        let centre = |fr: &SynthFrame| fr.truth.bbox[0] as f32 + fr.truth.bbox[2] as f32 / 2.0;
+        let (_, rf) = script_of(&a.style, f, 320, 240);
+        let (_, rg) = script_of(&a.style, g, 320, 240);
+        let across = centre(&fg) - centre(&ff);
+        assert!((across - (1.0 - PANNED_FOLLOW) * (rg[0] - rf[0])).abs() < 3.0, "{across} px across the frame for {} through the world", rg[0] - rf[0]);
+    }
 
     #[test]
     fn deterministic_and_figure_inside_frame() {
