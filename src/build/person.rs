@@ -9,9 +9,7 @@
 //!    camera that holds still, a blob of which under [`MOVING_SHARE`] differs from the background
 //!    is scenery and is passed over while another blob moves; when none moves but something does,
 //!    the box is what the background model sees move (a cluttered backdrop the selfie model took
-//!    for the person, on a held-out synthetic actor); where the camera moves, the frame's own
-//!    background, its chunk's frames warped onto it by the camera's motion
-//!    ([`super::moving_backdrop`]), says what moves;
+//!    for the person, on a held-out synthetic actor);
 //! 2. a square crop around the box (side 1.25 × its larger side, padded with black past the
 //!    frame) goes through the pose landmark model at 256×256; the sigmoid of its segmentation
 //!    logits is the person probability in the crop; a presence below 0.5 means lost: the selfie
@@ -427,10 +425,6 @@ pub struct PersonTracker {
     /// The clip's background and the difference threshold, to tell the person from scenery the
     /// selfie model takes for one ([`PersonTracker::set_backdrop`]).
     backdrop: Option<(super::backdrop::Backdrop, u8)>,
-    /// Where the clip's background says the camera moved in the frame being tracked: that
-    /// frame's own background from its chunk's frames warped onto it
-    /// ([`super::moving_backdrop`]), which detection asks what moves instead.
-    local: Option<super::backdrop::Backdrop>,
     /// Detections where the selfie model's blobs did not move and the moving figure was taken.
     pub moving_detections: usize,
     /// Whether the person was found in any frame so far.
@@ -476,7 +470,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, local: None, moving_detections: 0, found_any: false, tracked_back: 0, passed_over: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0, found_any: false, tracked_back: 0, passed_over: 0 })
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
@@ -484,8 +478,7 @@ impl PersonTracker {
     fn detect(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
         let p = self.selfie.mask(frame, w, h)?;
         let mut mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
-        let moving = self.backdrop.as_ref().and_then(|(b, t)| self.local.as_ref().unwrap_or(b).moving(frame, w, h, *t));
-        if let Some((moving, f, sw)) = moving {
+        if let Some((moving, f, sw)) = self.backdrop.as_ref().and_then(|(b, t)| b.moving(frame, w, h, *t)) {
             let (labels, comps) = segment::components(&mask, w, h);
             let mut on = vec![(0usize, 0usize); comps.len() + 1];
             for (i, &l) in labels.iter().enumerate() {
@@ -690,10 +683,8 @@ impl PersonTracker {
     pub fn track(&mut self, frames: &[Vec<u8>], w: usize, h: usize) -> Result<Vec<Option<PersonProb>>, LearnedError> {
         let mut probs = Vec::with_capacity(frames.len());
         let (mut first, mut known) = (None, None);
-        let local = self.moving_camera_backdrops(frames, w, h);
-        for (i, f) in frames.iter().enumerate() {
+        for f in frames {
             let before = self.heights.len();
-            self.local = local.get(i).cloned().flatten();
             let p = self.next(f, w, h)?;
             if p.is_some() && !self.found_any {
                 self.found_any = true;
@@ -708,34 +699,13 @@ impl PersonTracker {
             let forward = self.state();
             self.set_state(from);
             for j in (0..k).rev() {
-                self.local = local.get(j).cloned().flatten();
                 let Some(p) = self.next(&frames[j], w, h)? else { break };
                 probs[j] = Some(p);
                 self.tracked_back += 1;
             }
             self.set_state(forward);
         }
-        self.local = None;
         Ok(probs)
-    }
-
-    /// Per frame of a chunk where the camera moved ([`super::moving_backdrop::camera_moved`]), the
-    /// frame's background from the chunk's frames warped onto it by the camera's motion
-    /// ([`super::moving_backdrop::for_frame`], nobody left out: a person moves against the
-    /// scene, so the median of the frames around is the scene), for detection to ask what moves
-    /// (the clip median, under a pan, sees the whole scene move). Empty without a clip
-    /// background (a clip too short for one) or where the camera held still throughout.
-    fn moving_camera_backdrops(&self, frames: &[Vec<u8>], w: usize, h: usize) -> Vec<Option<super::backdrop::Backdrop>> {
-        use rayon::prelude::*;
-        if self.backdrop.is_none() || frames.len() < super::moving_backdrop::MIN_FRAMES {
-            return Vec::new();
-        }
-        let maps = super::moving_backdrop::camera_maps(frames, w, h);
-        let moved = super::moving_backdrop::camera_moved(&maps, w, h);
-        if !moved.iter().any(|m| *m) {
-            return Vec::new();
-        }
-        (0..frames.len()).into_par_iter().map(|i| if moved[i] { super::moving_backdrop::for_frame(i, frames, w, h, &maps, &[]) } else { None }).collect()
     }
 
     /// What the tracker carries from frame to frame.

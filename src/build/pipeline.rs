@@ -282,7 +282,9 @@ const CONFIRM: bool = false;
 
 /// The learned segmenter's second step on one chunk, whose person
 /// [`person::PersonTracker::track`] has found (in order: sequential, the tracker carries over
-/// between chunks): each frame's probability refined by GrabCut (parallel), and the landmarks.
+/// between chunks): each frame's probability refined by GrabCut (parallel), with the background
+/// model's cues (the clip median's, or where the camera moved the frame's own background from
+/// the chunk, [`moving_backdrop`]), and the landmarks.
 #[allow(clippy::too_many_arguments)]
 fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
@@ -292,9 +294,12 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
         (Some(p), Some((b, _))) => b.holds_still(f, w, h, p.region, opts.threshold),
         _ => true,
     }).collect();
+    // Only where the camera's own motion says it moved: a frame the median rejects for a hedge
+    // in the wind keeps no cues, as before.
     let maps = if still.iter().any(|s| !s) && frames.len() >= moving_backdrop::MIN_FRAMES { moving_backdrop::camera_maps(frames, w, h) } else { Vec::new() };
+    let moved = moving_backdrop::camera_moved(&maps, w, h);
     let people: Vec<Option<&person::PersonProb>> = probs.iter().map(Option::as_ref).collect();
-    let local: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|i| if still[i] || maps.is_empty() { None } else { moving_backdrop::for_frame(i, frames, w, h, &maps, &people) }).collect();
+    let local: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|i| if still[i] || !moved.get(i).copied().unwrap_or(false) { None } else { moving_backdrop::for_frame(i, frames, w, h, &maps, &people) }).collect();
     let out = probs
         .into_par_iter()
         .zip(frames.par_iter())
