@@ -416,3 +416,29 @@ fn someone_else_in_view_is_not_taken_for_the_person_while_they_are_hidden() {
     assert!(passed >= 1, "no detection was passed over as someone else");
     assert!(mean >= 0.8, "the first person is not found again once back: IoU {mean}");
 }
+
+/// A panned synthetic actor (seed 58, held out: the camera follows 0.6 of his walk over a ground
+/// plane in perspective): the clip median sees the camera move and gives GrabCut no cues; with
+/// `--moving-camera-background` each frame's own background (its chunk warped onto it) does in
+/// half the frames or more, and the masks stay within 0.01 of their IoU (100 frames at 320×240:
+/// 0 and 52 frames, IoU 0.976 and 0.970).
+#[test]
+fn a_moving_camera_gets_its_background_cues_from_each_frames_own_background() {
+    if !models_present() {
+        return;
+    }
+    let frames: u32 = 100;
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let actor = spritegraph::tools::synth::Actor::new(320, 240, 58);
+    assert!(actor.camera_x(40) > actor.camera_x(0) + 10.0, "the camera pans over the first walk");
+    spritegraph::tools::synth::write_dataset(root, &actor, frames, &|| {}).unwrap();
+    let input = root.join("frames/frame_%04d.png");
+    let (_, plain) = build(&input, &root.join("plain.sgraph"), &learned()).unwrap();
+    let (_, moving) = build(&input, &root.join("moving.sgraph"), &BuildOptions { moving_camera_background: true, ..learned() }).unwrap();
+    let counts = |r: &BuildReport| r.learned.as_ref().expect("the learned segmenter's counts").background_completed;
+    let ((pm, pw), (mm, mw)) = (scores(root, &plain.masks), scores(root, &moving.masks));
+    eprintln!("completed by the background model: {} of {frames} frames by default, {} with the moving camera's; IoU {pm:.3} / {pw:.3} and {mm:.3} / {mw:.3}", counts(&plain), counts(&moving));
+    assert!(counts(&moving) >= counts(&plain) + frames as usize / 4, "{} against {}", counts(&moving), counts(&plain));
+    assert!(mm >= 0.95 && mm + 0.01 >= pm, "IoU {mm} with it, {pm} without");
+}

@@ -181,13 +181,19 @@ pub struct BuildOptions {
     /// in a first pass over the video) for the parts of the figure the models missed, where the
     /// camera holds still ([`super::backdrop`]).
     pub background_model: bool,
+    /// Where the clip median says the camera moved, the learned segmenter's refinement takes the
+    /// cues from the frame's own background instead, its chunk's frames warped onto it by the
+    /// camera's motion ([`super::moving_backdrop`]). Off by default: on the panned synthetic
+    /// actors it changes next to nothing and on the moving-camera real clips it trades chunks for
+    /// others (README).
+    pub moving_camera_background: bool,
     /// Show progress bars.
     pub progress: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: false, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: false, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, moving_camera_background: false, progress: true }
     }
 }
 
@@ -288,15 +294,15 @@ const CONFIRM: bool = false;
 #[allow(clippy::too_many_arguments)]
 fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
-    // Where the clip median says the camera moved, each frame's own background from the frames
-    // around it, warped onto it by the camera's motion.
+    // Where the clip median says the camera moved, with `--moving-camera-background`, each
+    // frame's own background from the frames around it, warped onto it by the camera's motion.
     let still: Vec<bool> = probs.iter().zip(frames).map(|(p, f)| match (p, backdrop) {
         (Some(p), Some((b, _))) => b.holds_still(f, w, h, p.region, opts.threshold),
         _ => true,
     }).collect();
     // Only where the camera's own motion says it moved: a frame the median rejects for a hedge
     // in the wind keeps no cues, as before.
-    let maps = if still.iter().any(|s| !s) && frames.len() >= moving_backdrop::MIN_FRAMES { moving_backdrop::camera_maps(frames, w, h) } else { Vec::new() };
+    let maps = if opts.moving_camera_background && still.iter().any(|s| !s) && frames.len() >= moving_backdrop::MIN_FRAMES { moving_backdrop::camera_maps(frames, w, h) } else { Vec::new() };
     let moved = moving_backdrop::camera_moved(&maps, w, h);
     let people: Vec<Option<&person::PersonProb>> = probs.iter().map(Option::as_ref).collect();
     let local: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|i| if still[i] || !moved.get(i).copied().unwrap_or(false) { None } else { moving_backdrop::for_frame(i, frames, w, h, &maps, &people) }).collect();

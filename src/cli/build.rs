@@ -50,6 +50,12 @@ pub struct BuildArgs {
     /// as probable figure: a head or feet the pose model missed).
     #[arg(long)]
     no_background_model: bool,
+    /// Where the camera moves (a pan, a hand-held camera), give the learned segmenter's GrabCut
+    /// the background model's cues from each frame's own background: the frames around it
+    /// warped onto it by the camera's motion, and their median (by default such frames get no
+    /// cues).
+    #[arg(long, conflicts_with = "no_background_model")]
+    moving_camera_background: bool,
     /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation
     /// (the same as `--segmenter mattes`).
     #[arg(long)]
@@ -279,6 +285,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         keep_masks: false,
         write_mattes: a.write_mattes.clone(),
         background_model: !a.no_background_model,
+        moving_camera_background: a.moving_camera_background,
         reject_overlays: a.reject_overlays,
         classic_background: match a.classic_background {
             BackgroundArg::LeastMotion => ClassicBackground::LeastMotion,
