@@ -297,12 +297,12 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
     // Where the clip median says the camera moved, with `--moving-camera-background`, each
     // frame's own background from the frames around it, warped onto it by the camera's motion.
     let still: Vec<bool> = probs.iter().zip(frames).map(|(p, f)| match (p, backdrop) {
-        (Some(p), Some((b, _))) => b.holds_still(f, w, h, p.region, opts.threshold),
+        (Some(p), Some((b, _))) if opts.moving_camera_background => b.holds_still(f, w, h, p.region, opts.threshold),
         _ => true,
     }).collect();
     // Only where the camera's own motion says it moved: a frame the median rejects for a hedge
     // in the wind keeps no cues, as before.
-    let maps = if opts.moving_camera_background && still.iter().any(|s| !s) && frames.len() >= moving_backdrop::MIN_FRAMES { moving_backdrop::camera_maps(frames, w, h) } else { Vec::new() };
+    let maps = if still.iter().any(|s| !s) && frames.len() >= moving_backdrop::MIN_FRAMES { moving_backdrop::camera_maps(frames, w, h) } else { Vec::new() };
     let moved = moving_backdrop::camera_moved(&maps, w, h);
     let people: Vec<Option<&person::PersonProb>> = probs.iter().map(Option::as_ref).collect();
     let local: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|i| if still[i] || !moved.get(i).copied().unwrap_or(false) { None } else { moving_backdrop::for_frame(i, frames, w, h, &maps, &people) }).collect();
