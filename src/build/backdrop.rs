@@ -169,36 +169,42 @@ impl Backdrop {
     #[must_use]
     pub fn leaving_out(reduced: &[Vec<u8>], w: usize, h: usize, f: usize, people: impl Fn(&[u8], usize, usize) -> Option<Vec<bool>> + Sync) -> Option<Backdrop> {
         let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
-        let step = (reduced.len() / SAMPLES).max(1);
-        let picked: Vec<&[u8]> = reduced.iter().step_by(step).map(Vec::as_slice).filter(|r| r.len() == rw * rh * 3).collect();
+        let picked: Vec<&[u8]> = picked(reduced.len()).map(|k| reduced[k].as_slice()).filter(|r| r.len() == rw * rh * 3).collect();
         if picked.is_empty() {
             return None;
         }
-        let margin = PEOPLE_MARGIN.max(rw / 160);
-        let left_out: Vec<Option<Vec<bool>>> = picked.par_iter().map(|p| people(p, rw, rh).filter(|m| m.len() == rw * rh && believable(m)).map(|m| grow(&m, rw, rh, margin))).collect();
-        Some(Backdrop::of_samples(&picked, &left_out, w, h, f))
+        let left_out = people_left_out(&picked, rw, rh, people);
+        Backdrop::of_samples(&picked, &left_out, w, h, f)
     }
 
-    /// The median of `views` (each `w`×`h` reduced by `f`, as [`reduce`] gives) with the pixels
-    /// `left_out` marks in each left out (a person, or where a view sees nothing): a moving
-    /// camera's background for one frame, its neighbours warped onto it
-    /// ([`super::moving_backdrop`]). `None` without views, or with one of the wrong size.
+    /// The median of the samples `picked` (each a `w`×`h` frame reduced by `f`, as [`reduce`]
+    /// gives) with the pixels `left_out` marks in each left out (the people, as
+    /// [`people_left_out`] gives), and what derives from it. `None` without samples, or with one
+    /// of the wrong size.
     #[must_use]
-    pub fn of_views(views: &[Vec<u8>], left_out: &[Option<Vec<bool>>], w: usize, h: usize, f: usize) -> Option<Backdrop> {
+    pub fn of_samples(picked: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h: usize, f: usize) -> Option<Backdrop> {
         let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
-        if views.is_empty() || views.len() != left_out.len() || views.iter().any(|v| v.len() != rw * rh * 3) || left_out.iter().flatten().any(|m| m.len() != rw * rh) {
+        if picked.is_empty() || picked.len() != left_out.len() || picked.iter().any(|v| v.len() != rw * rh * 3) || left_out.iter().flatten().any(|m| m.len() != rw * rh) {
             return None;
         }
-        let picked: Vec<&[u8]> = views.iter().map(Vec::as_slice).collect();
-        Some(Backdrop::of_samples(&picked, left_out, w, h, f))
-    }
-
-    /// [`Backdrop::leaving_out`]'s median and what it derives from it, from the samples picked
-    /// and what is left out of each.
-    fn of_samples(picked: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h: usize, f: usize) -> Backdrop {
-        let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
         let fine_rgb = if left_out.iter().any(Option::is_some) { median_outside(picked, left_out, rw, rh) } else { segment::median_background(picked, rw, rh) };
         let settled = settled(picked, left_out, &fine_rgb, rw, rh);
+        Some(Backdrop::of_parts(fine_rgb, settled, w, h, f))
+    }
+
+    /// The background of a `w`×`h` frame from a median made elsewhere at the samples' size (1/`f`
+    /// of the frame, RGB8) and where it is settled ([`settled`]): a moving camera's background for
+    /// one frame, the scene's mosaic seen from it ([`super::moving_backdrop::Mosaic`]). `None`
+    /// when either is not that size.
+    #[must_use]
+    pub fn of_median(fine_rgb: Vec<u8>, settled: Vec<bool>, w: usize, h: usize, f: usize) -> Option<Backdrop> {
+        let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
+        (f > 0 && fine_rgb.len() == rw * rh * 3 && settled.len() == rw * rh).then(|| Backdrop::of_parts(fine_rgb, settled, w, h, f))
+    }
+
+    /// The median reduced to about [`WIDTH`], its texture and steady pixels.
+    fn of_parts(fine_rgb: Vec<u8>, settled: Vec<bool>, w: usize, h: usize, f: usize) -> Backdrop {
+        let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
         let k = factor(w, f) / f;
         let (f, sw, sh) = (f * k, rw.div_ceil(k), rh.div_ceil(k));
         let rgb = reduce(&fine_rgb, rw, rh, k);
@@ -486,6 +492,20 @@ fn body_box(landmarks: &[[f32; 3]]) -> Option<[f64; 4]> {
     }
     let hgt = (b1[1] - b0[1]).max(1.0);
     Some([b0[0] - MARGIN[0] * hgt, b0[1] - MARGIN[1] * hgt, b1[0] + MARGIN[0] * hgt, f64::INFINITY])
+}
+
+/// Which of `n` samples kept the median is taken over: every `n / SAMPLES`-th (all, with up to
+/// twice [`SAMPLES`]).
+pub fn picked(n: usize) -> impl Iterator<Item = usize> {
+    (0..n).step_by((n / SAMPLES).max(1))
+}
+
+/// Per sample (`rw`×`rh` RGB8), what `people` says a person covers in it, where that is
+/// believable (at most [`MAX_PEOPLE_SHARE`] of it), grown by [`PEOPLE_MARGIN`] (more on a wide
+/// grid): what [`Backdrop::leaving_out`] leaves out of each.
+pub fn people_left_out(picked: &[&[u8]], rw: usize, rh: usize, people: impl Fn(&[u8], usize, usize) -> Option<Vec<bool>> + Sync) -> Vec<Option<Vec<bool>>> {
+    let margin = PEOPLE_MARGIN.max(rw / 160);
+    picked.par_iter().map(|p| people(p, rw, rh).filter(|m| m.len() == rw * rh && believable(m)).map(|m| grow(&m, rw, rh, margin))).collect()
 }
 
 /// Per pixel, the median of the samples (RGB8, `w`×`h`) that do not leave it out, or of all of

@@ -1,168 +1,304 @@
 //! The learned segmenter's background model where the camera moves (a pan that follows the
 //! person, a hand-held camera): the clip median ([`super::backdrop`]) says nothing there, since
-//! the scene slides under the frame. For each frame, the other frames of its run (the chunk it is
-//! refined with) are warped onto it by the camera's motion between them, and their median,
-//! with the person left out of each, is that frame's background: a cone or a bench the camera
-//! passes stays where it is in the scene, and so in the median, while the person, who moves
-//! against the scene, is left out of it. The same cues as the clip median's then apply
-//! ([`super::backdrop::Backdrop`]), and its own test of the camera holding still (the
-//! surroundings match the warped median) guards against a motion the warp does not explain.
+//! the scene slides under the frame. The camera's path through the clip is followed frame by
+//! frame ([`CameraPath`]), the background model's samples are laid into one picture of the scene
+//! by it ([`Mosaic`], the first frame's view extended to all the camera saw), and their median
+//! there, with the people left out of each sample as from the clip median, is the scene: a cone
+//! or a bench the camera passes stays where it is in the scene, and so in the median, while the
+//! person, who moves against the scene, is left out of it. The samples are spread over the whole
+//! clip, so the median sees behind a person who walks slowly (a median of the frames around
+//! one frame would still hold them). Each frame's background is the mosaic seen from that frame
+//! ([`Mosaic::for_frame`]): the same cues as the clip median's then apply
+//! ([`super::backdrop::Backdrop`]), for detection (what moves against the scene) and for the
+//! refinement, and its own test of the camera holding still (the surroundings match) guards
+//! against a motion the map does not explain (parallax, a cut).
 //!
 //! The camera's motion between neighbouring frames is [`crate::core::camera`]'s: Shi–Tomasi
 //! corners tracked by pyramidal Lucas–Kanade and a homography fitted by RANSAC, whose outliers
-//! are the person and whatever else moves; composed along the run.
+//! are the person and whatever else moves; composed along the clip.
 
 use super::backdrop::{self, Backdrop};
-use super::person::PersonProb;
 use crate::core::camera::{self, Homography, Model, Pyramid};
 use rayon::prelude::*;
 
-/// Fewest frames a run must hold for its frames to get a background: the median of fewer
-/// neighbours says nothing.
-pub const MIN_FRAMES: usize = 6;
-/// Width the frames are reduced to (by a whole factor) for the camera's motion and the median:
-/// about a quarter of a 1080p frame's pixels' worth of work per neighbour at most.
+/// Width the frames are reduced to (by a whole factor) to follow the camera: about a quarter of
+/// a 1080p frame's pixels' worth of work per frame at most.
 pub const WIDTH: usize = 320;
 
-/// The factor frames `w` wide are reduced by here: about [`WIDTH`] wide.
+/// The factor frames `w` wide are reduced by to follow the camera: about [`WIDTH`] wide.
 #[must_use]
 pub fn factor(w: usize) -> usize {
     (w / WIDTH).max(1)
 }
-/// Pixels of the reduced grid the person's pixels (probability ≥ ½) are grown by before they
-/// are left out of a neighbour: the model's soft edge and the blur of the warp.
-pub const PERSON_MARGIN: usize = 3;
-
-/// The camera's maps for a run of frames (`w`×`h` RGB8): per frame, the homography from its
-/// pixels of the reduced grid (the frame reduced by [`factor`]) to the first
-/// frame's, or `None` from the first pair the camera tracker could not follow on (and for every
-/// frame after it).
-#[must_use]
-pub fn camera_maps(frames: &[Vec<u8>], w: usize, h: usize) -> Vec<Option<Homography>> {
-    let f = factor(w);
-    let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
-    let opt = camera::Options { model: Model::Homography, ..camera::Options::default() };
-    let pyramids: Vec<Option<Pyramid>> = frames
-        .par_iter()
-        .map(|fr| {
-            let grey: Vec<f32> = backdrop::reduce(fr, w, h, f).chunks_exact(3).map(|p| (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0).collect();
-            camera::Gray::new(rw, rh, grey).ok().map(|g| Pyramid::new(g, opt.levels))
-        })
-        .collect();
-    // Pair k: frame k + 1's pixels to frame k's.
-    let pairs: Vec<Option<Homography>> = pyramids.par_windows(2).map(|p| match (&p[0], &p[1]) {
-        (Some(a), Some(b)) => camera::estimate_pair(a, b, &opt).ok().map(|fit| fit.projective),
-        _ => None,
-    }).collect();
-    let mut maps = Vec::with_capacity(frames.len());
-    let mut last = pyramids.first().and_then(Option::as_ref).map(|_| Homography::IDENTITY);
-    maps.push(last);
-    for pair in pairs {
-        last = last.zip(pair).map(|(m, p)| m.then_after(&p));
-        maps.push(last);
-    }
-    maps
-}
 
 /// Most the camera may move a corner of the reduced frame (pixels of its grid, [`factor`])
-/// between a frame and any other of its run for the frame to count as filmed by a still camera
-/// ([`camera_moved`]).
+/// between any frame of the clip and its first for the clip to count as filmed by a still
+/// camera ([`CameraPath::moved`]).
 pub const STILL_PX: f64 = 1.5;
 
-/// Per frame of a run, from its [`camera_maps`] (frames `w`×`h`): whether the camera moved
-/// between it and another frame of the run by more than [`STILL_PX`] at a corner of the frame.
-/// A frame whose map is unknown did not move, as far as anyone can tell.
-#[must_use]
-pub fn camera_moved(maps: &[Option<Homography>], w: usize, h: usize) -> Vec<bool> {
-    let f = factor(w);
-    let (rw, rh) = ((w.div_ceil(f) - 1) as f64, (h.div_ceil(f) - 1) as f64);
-    let corners = [[0.0, 0.0], [rw, 0.0], [0.0, rh], [rw, rh]];
-    let seen: Vec<Vec<[f64; 2]>> = maps.iter().map(|m| m.map_or_else(Vec::new, |m| corners.iter().map(|c| m.apply(*c)).collect())).collect();
-    let apart = |a: &[[f64; 2]], b: &[[f64; 2]]| a.iter().zip(b).any(|(p, q)| !((p[0] - q[0]).hypot(p[1] - q[1]) <= STILL_PX));
-    seen.iter().map(|a| !a.is_empty() && seen.iter().any(|b| !b.is_empty() && apart(a, b))).collect()
+/// Largest picture of the scene ([`Mosaic`]) kept, in frames' areas: a longer journey's mosaic
+/// would spread the samples too thin to see behind the person anywhere.
+pub const MAX_MOSAIC: f64 = 6.0;
+
+/// The camera's path through a clip, followed a chunk of frames at a time: per frame, the map
+/// from its pixels on the reduced grid ([`factor`]) to the first frame's, or `None` from the
+/// first pair of neighbours the camera tracker could not follow on (a cut, a blur).
+#[derive(Debug, Clone)]
+pub struct CameraPath {
+    w: usize,
+    h: usize,
+    opt: camera::Options,
+    /// The last frame's pyramid, to follow the camera into the next chunk.
+    last: Option<Pyramid>,
+    maps: Vec<Option<Homography>>,
 }
 
-/// Frame `i`'s background from the other frames of its run (`frames`, `w`×`h` RGB8, with their
-/// camera `maps` from [`camera_maps`] and the person's probability in each): each frame whose
-/// map is known warped onto frame `i` (bilinear, on the reduced grid), with the person and
-/// what it does not see left out. `None` with fewer than [`MIN_FRAMES`] such frames.
-#[must_use]
-pub fn for_frame(i: usize, frames: &[Vec<u8>], w: usize, h: usize, maps: &[Option<Homography>], people: &[Option<&PersonProb>]) -> Option<Backdrop> {
-    let f = factor(w);
-    let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
-    let own = maps.get(i).copied().flatten()?;
-    let others: Vec<usize> = (0..frames.len()).filter(|&j| j != i && maps.get(j).copied().flatten().is_some()).collect();
-    if others.len() + 1 < MIN_FRAMES {
+impl CameraPath {
+    /// An empty path for frames `w`×`h`.
+    #[must_use]
+    pub fn new(w: usize, h: usize) -> CameraPath {
+        CameraPath { w, h, opt: camera::Options { model: Model::Homography, ..camera::Options::default() }, last: None, maps: Vec::new() }
+    }
+
+    /// Follows the camera through the next frames of the clip (`w`×`h` RGB8; frames of another
+    /// size have no map).
+    pub fn push(&mut self, chunk: &[Vec<u8>]) {
+        let (w, h, f) = (self.w, self.h, factor(self.w));
+        let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
+        let levels = self.opt.levels;
+        let pyramids: Vec<Option<Pyramid>> = chunk
+            .par_iter()
+            .map(|fr| {
+                if fr.len() != w * h * 3 {
+                    return None;
+                }
+                let grey: Vec<f32> = backdrop::reduce(fr, w, h, f).chunks_exact(3).map(|p| (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0).collect();
+                camera::Gray::new(rw, rh, grey).ok().map(|g| Pyramid::new(g, levels))
+            })
+            .collect();
+        let before = self.last.take();
+        let opt = self.opt;
+        // Pair k: frame k's pixels to the frame before it (the last chunk's last for k = 0).
+        let pairs: Vec<Option<Homography>> = (0..pyramids.len())
+            .into_par_iter()
+            .map(|k| {
+                let prev = if k == 0 { before.as_ref() } else { pyramids[k - 1].as_ref() };
+                match (prev, &pyramids[k]) {
+                    (Some(a), Some(b)) => camera::estimate_pair(a, b, &opt).ok().map(|fit| fit.projective),
+                    _ => None,
+                }
+            })
+            .collect();
+        for (k, pair) in pairs.into_iter().enumerate() {
+            let map = if self.maps.is_empty() {
+                pyramids[k].as_ref().map(|_| Homography::IDENTITY)
+            } else {
+                self.maps.last().copied().flatten().zip(pair).map(|(m, p)| m.then_after(&p))
+            };
+            self.maps.push(map);
+        }
+        self.last = pyramids.into_iter().last().flatten();
+    }
+
+    /// Per frame so far, the map from its reduced grid's pixels to the first frame's.
+    #[must_use]
+    pub fn maps(&self) -> &[Option<Homography>] {
+        &self.maps
+    }
+
+    /// Whether the camera moved: a known frame's map moves a corner of the reduced frame more
+    /// than [`STILL_PX`] from where the first frame has it.
+    #[must_use]
+    pub fn moved(&self) -> bool {
+        let f = factor(self.w);
+        let (rw, rh) = ((self.w.div_ceil(f) - 1) as f64, (self.h.div_ceil(f) - 1) as f64);
+        let corners = [[0.0, 0.0], [rw, 0.0], [0.0, rh], [rw, rh]];
+        self.maps.iter().flatten().any(|m| corners.iter().any(|c| {
+            let q = m.apply(*c);
+            !((q[0] - c[0]).hypot(q[1] - c[1]) <= STILL_PX)
+        }))
+    }
+}
+
+/// The scene the camera saw, as one picture: the background model's samples laid onto the first
+/// frame's view (extended to all the camera's path covers) by the camera's path, and their
+/// median there with the people left out of each; on the samples' grid
+/// ([`backdrop::sample_factor`]).
+#[derive(Debug, Clone)]
+pub struct Mosaic {
+    /// The frames' size and the samples' factor.
+    w: usize,
+    h: usize,
+    f: usize,
+    /// The mosaic's size, RGB8 median, whether the median is settled, and whether any sample saw
+    /// each pixel.
+    mw: usize,
+    mh: usize,
+    rgb: Vec<u8>,
+    settled: Vec<bool>,
+    seen: Vec<bool>,
+    /// Per frame, the map from its pixels on the samples' grid to the mosaic's.
+    maps: Vec<Option<Homography>>,
+}
+
+/// The map between grids: a point of the grid reduced by `from` to the one reduced by `to` (cell
+/// centres).
+fn regrid(from: usize, to: usize) -> Homography {
+    let r = from as f64 / to as f64;
+    let t = 0.5 * (r - 1.0);
+    Homography { m: [[r, 0.0, t], [0.0, r, t], [0.0, 0.0, 1.0]] }
+}
+
+/// `img` (RGB8 `w`×`h`) at `q`, bilinear; `None` outside it or where `seen` (if given) leaves a
+/// neighbour out.
+fn bilinear(img: &[u8], w: usize, h: usize, q: [f64; 2], seen: Option<&[bool]>) -> Option<[u8; 3]> {
+    let (x, y) = (q[0], q[1]);
+    if !(x.is_finite() && y.is_finite() && x >= 0.0 && y >= 0.0 && x <= (w - 1) as f64 && y <= (h - 1) as f64) {
         return None;
     }
-    let views: Vec<(Vec<u8>, Option<Vec<bool>>)> = std::iter::once(i)
-        .chain(others)
-        .collect::<Vec<_>>()
-        .par_iter()
-        .filter_map(|&j| {
-            // Frame i's pixels to frame j's: into the first frame's, then out of it into j's.
-            let to_j = maps[j]?.inverse()?.then_after(&own);
-            let sample = backdrop::reduce(&frames[j], w, h, f);
-            let person = people.get(j).copied().flatten().map(|p| person_on_grid(p, rw, rh, f));
-            Some(warped(&sample, person.as_deref(), rw, rh, &to_j))
-        })
-        .collect();
-    let (v, l): (Vec<Vec<u8>>, Vec<Option<Vec<bool>>>) = views.into_iter().unzip();
-    Backdrop::of_views(&v, &l, w, h, f)
-}
-
-/// The person of `p` on the reduced grid (`rw`×`rh`, each cell `f`×`f` frame pixels): cells
-/// whose centre has a probability of at least ½, grown by [`PERSON_MARGIN`].
-fn person_on_grid(p: &PersonProb, rw: usize, rh: usize, f: usize) -> Vec<u8> {
-    let [x0, y0, pw, ph] = p.region;
-    let m: Vec<u8> = (0..rw * rh)
-        .map(|c| {
-            let (x, y) = ((c % rw) * f + f / 2, (c / rw) * f + f / 2);
-            let inside = x >= x0 && y >= y0 && x < x0 + pw && y < y0 + ph;
-            if inside && p.prob[(y - y0) * pw + x - x0] >= 128 { 255 } else { 0 }
-        })
-        .collect();
-    super::segment::dilate(&m, rw, rh, PERSON_MARGIN)
-}
-
-/// `sample` (RGB8 `rw`×`rh`) seen from another frame: each pixel of that frame takes the sample
-/// at `to` of it (bilinear); left out where that falls outside the sample or on `person`.
-fn warped(sample: &[u8], person: Option<&[u8]>, rw: usize, rh: usize, to: &Homography) -> (Vec<u8>, Option<Vec<bool>>) {
-    let mut out = vec![0u8; rw * rh * 3];
-    let mut left = vec![false; rw * rh];
-    for c in 0..rw * rh {
-        let q = to.apply([(c % rw) as f64, (c / rw) as f64]);
-        let (x, y) = (q[0], q[1]);
-        if !(x.is_finite() && y.is_finite() && x >= 0.0 && y >= 0.0 && x <= (rw - 1) as f64 && y <= (rh - 1) as f64) {
-            left[c] = true;
-            continue;
-        }
-        let (xi, yi) = (x.floor() as usize, y.floor() as usize);
-        let (x1, y1) = ((xi + 1).min(rw - 1), (yi + 1).min(rh - 1));
-        let (tx, ty) = (x - xi as f64, y - yi as f64);
-        if person.is_some_and(|m| m[(y.round() as usize) * rw + x.round() as usize] != 0) {
-            left[c] = true;
-        }
-        for k in 0..3 {
-            let v = |xx: usize, yy: usize| f64::from(sample[(yy * rw + xx) * 3 + k]);
-            let top = v(xi, yi) * (1.0 - tx) + v(x1, yi) * tx;
-            let bottom = v(xi, y1) * (1.0 - tx) + v(x1, y1) * tx;
-            out[c * 3 + k] = (top * (1.0 - ty) + bottom * ty).round() as u8;
-        }
+    let (xi, yi) = (x.floor() as usize, y.floor() as usize);
+    let (x1, y1) = ((xi + 1).min(w - 1), (yi + 1).min(h - 1));
+    if seen.is_some_and(|s| !(s[yi * w + xi] && s[yi * w + x1] && s[y1 * w + xi] && s[y1 * w + x1])) {
+        return None;
     }
-    (out, Some(left))
+    let (tx, ty) = (x - xi as f64, y - yi as f64);
+    let mut out = [0u8; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let v = |xx: usize, yy: usize| f64::from(img[(yy * w + xx) * 3 + k]);
+        let top = v(xi, yi) * (1.0 - tx) + v(x1, yi) * tx;
+        let bottom = v(xi, y1) * (1.0 - tx) + v(x1, y1) * tx;
+        *o = (top * (1.0 - ty) + bottom * ty).round() as u8;
+    }
+    Some(out)
+}
+
+impl Mosaic {
+    /// The mosaic of `samples` (frame index and the frame reduced by `f` = the samples' factor,
+    /// as [`backdrop::reduce`] gives, of a `w`×`h` frame), `left_out` of each (the people, as
+    /// [`backdrop::people_left_out`] gives), laid out by `path`. Per pixel of the mosaic, the
+    /// median of the samples that see it and not a person there (of all that see it, where
+    /// fewer than [`backdrop::MIN_SEEN_BEHIND`] of them, and under 3, do), settled where at least
+    /// [`backdrop::SETTLED_SHARE`] of those agree with it within [`backdrop::AGREE`]. `None`
+    /// when the camera held still (the clip median is the scene then), when under 3 samples
+    /// have a map, or when the mosaic would be larger than [`MAX_MOSAIC`] frames.
+    #[must_use]
+    pub fn new(samples: &[(usize, &[u8])], left_out: &[Option<Vec<bool>>], path: &CameraPath, w: usize, h: usize, f: usize) -> Option<Mosaic> {
+        let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
+        if !path.moved() || samples.len() != left_out.len() || f == 0 {
+            return None;
+        }
+        // Frame i's samples' grid → its camera grid → the first frame's → the first frame's samples' grid.
+        let (to_cam, from_cam) = (regrid(f, factor(w)), regrid(factor(w), f));
+        let on_first: Vec<Option<Homography>> = path.maps().iter().map(|m| m.map(|m| from_cam.then_after(&m).then_after(&to_cam))).collect();
+        // The mosaic covers every frame's view.
+        let corners = [[0.0, 0.0], [(rw - 1) as f64, 0.0], [0.0, (rh - 1) as f64], [(rw - 1) as f64, (rh - 1) as f64]];
+        let (mut x0, mut y0, mut x1, mut y1) = (0.0f64, 0.0f64, (rw - 1) as f64, (rh - 1) as f64);
+        for m in on_first.iter().flatten() {
+            for c in corners {
+                let q = m.apply(c);
+                if !(q[0].is_finite() && q[1].is_finite()) {
+                    return None;
+                }
+                (x0, y0, x1, y1) = (x0.min(q[0]), y0.min(q[1]), x1.max(q[0]), y1.max(q[1]));
+            }
+        }
+        let (mw, mh) = ((x1 - x0).ceil() as usize + 1, (y1 - y0).ceil() as usize + 1);
+        if (mw * mh) as f64 > MAX_MOSAIC * (rw * rh) as f64 {
+            return None;
+        }
+        let shift = Homography { m: [[1.0, 0.0, -x0.floor()], [0.0, 1.0, -y0.floor()], [0.0, 0.0, 1.0]] };
+        let maps: Vec<Option<Homography>> = on_first.iter().map(|m| m.map(|m| shift.then_after(&m))).collect();
+        // Per sample with a map: the map from the mosaic's pixels into it.
+        let views: Vec<(&[u8], Option<&Vec<bool>>, Homography)> = samples
+            .iter()
+            .zip(left_out)
+            .filter(|((_, s), _)| s.len() == rw * rh * 3)
+            .filter_map(|((i, s), l)| Some((*s, l.as_ref().filter(|l| l.len() == rw * rh), maps.get(*i).copied().flatten()?.inverse()?)))
+            .collect();
+        if views.len() < 3 {
+            return None;
+        }
+        let mut rgb = vec![0u8; mw * mh * 3];
+        let mut settled = vec![false; mw * mh];
+        let mut seen = vec![false; mw * mh];
+        rgb.par_chunks_mut(mw * 3).zip(settled.par_chunks_mut(mw)).zip(seen.par_chunks_mut(mw)).enumerate().for_each(|(y, ((row, set_row), seen_row))| {
+            let (mut clear, mut all): (Vec<[u8; 3]>, Vec<[u8; 3]>) = (Vec::with_capacity(views.len()), Vec::with_capacity(views.len()));
+            let mut v = Vec::with_capacity(views.len());
+            for x in 0..mw {
+                clear.clear();
+                all.clear();
+                for (s, l, into) in &views {
+                    let q = into.apply([x as f64, y as f64]);
+                    let Some(px) = bilinear(s, rw, rh, q, None) else { continue };
+                    all.push(px);
+                    let on_person = l.is_some_and(|l| l[(q[1].round() as usize).min(rh - 1) * rw + (q[0].round() as usize).min(rw - 1)]);
+                    if !on_person {
+                        clear.push(px);
+                    }
+                }
+                if all.is_empty() {
+                    continue;
+                }
+                let least = ((backdrop::MIN_SEEN_BEHIND * all.len() as f64).ceil() as usize).max(3).min(all.len());
+                let used = if clear.len() >= least { &clear } else { &all };
+                let mut m = [0u8; 3];
+                for (c, mc) in m.iter_mut().enumerate() {
+                    v.clear();
+                    v.extend(used.iter().map(|p| p[c]));
+                    let mid = v.len() / 2;
+                    *mc = *v.select_nth_unstable(mid).1;
+                }
+                row[x * 3..x * 3 + 3].copy_from_slice(&m);
+                let agree = used.iter().filter(|p| p.iter().zip(&m).all(|(a, b)| a.abs_diff(*b) <= backdrop::AGREE)).count();
+                set_row[x] = used.len() >= 3 && agree as f64 >= backdrop::SETTLED_SHARE * used.len() as f64;
+                seen_row[x] = true;
+            }
+        });
+        Some(Mosaic { w, h, f, mw, mh, rgb, settled, seen, maps })
+    }
+
+    /// Frames the mosaic knows the camera's map for.
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.maps.len()
+    }
+
+    /// Frame `i`'s background: the mosaic seen from it (bilinear; where the mosaic saw nothing,
+    /// the nearest pixel it saw, not settled). `None` where its map is unknown.
+    #[must_use]
+    pub fn for_frame(&self, i: usize) -> Option<Backdrop> {
+        let to = self.maps.get(i).copied().flatten()?;
+        let (rw, rh) = (self.w.div_ceil(self.f), self.h.div_ceil(self.f));
+        let mut rgb = vec![0u8; rw * rh * 3];
+        let mut settled = vec![false; rw * rh];
+        rgb.par_chunks_mut(rw * 3).zip(settled.par_chunks_mut(rw)).enumerate().for_each(|(y, (row, set_row))| {
+            for x in 0..rw {
+                let q = to.apply([x as f64, y as f64]);
+                if !(q[0].is_finite() && q[1].is_finite()) {
+                    continue;
+                }
+                let (nx, ny) = (q[0].round().clamp(0.0, (self.mw - 1) as f64) as usize, q[1].round().clamp(0.0, (self.mh - 1) as f64) as usize);
+                let n = ny * self.mw + nx;
+                if let Some(px) = bilinear(&self.rgb, self.mw, self.mh, q, Some(&self.seen)) {
+                    row[x * 3..x * 3 + 3].copy_from_slice(&px);
+                    set_row[x] = self.settled[n];
+                } else if self.seen[n] {
+                    row[x * 3..x * 3 + 3].copy_from_slice(&self.rgb[n * 3..n * 3 + 3]);
+                }
+            }
+        });
+        Backdrop::of_median(rgb, settled, self.w, self.h, self.f)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A world 260×120 of random 4×4 blocks (grey steps well over the median's texture edge)
-    /// with a red cone at world x 110–117, y 80–87, filmed 160×120 by a camera that pans 3 px a
-    /// frame to the right and follows a blue person who stays at frame x 70–85, y 50–89. The
-    /// person model's probability (inside the region x 50–119, y 30–109) covers the person, and
-    /// the cone too in the frames where it stands within 12 px of him.
-    fn panned(frames: usize) -> (Vec<Vec<u8>>, Vec<PersonProb>, [usize; 2]) {
+    /// A world 300×120 of random 4×4 blocks (grey steps well over the median's texture edge),
+    /// filmed 160×120 by a camera that pans `pan` px a frame to the right, with a blue person
+    /// 40×40 at world x `x0 + speed·t`, y 50–89: the frames and, per frame, the person's pixels.
+    fn filmed(frames: usize, pan: usize, x0: usize, speed: usize) -> (Vec<Vec<u8>>, Vec<Vec<bool>>, [usize; 2]) {
         let (w, h) = (160usize, 120usize);
         let block = |x: usize, y: usize| {
             let mut v = (x / 4) as u64 * 0x9E37_79B9 ^ (y / 4) as u64 * 0x85EB_CA6B;
@@ -170,91 +306,89 @@ mod tests {
             v = v.wrapping_mul(0xC2B2_AE35);
             [(v & 0xFF) as u8, ((v >> 8) & 0xFF) as u8, ((v >> 16) & 0xFF) as u8]
         };
-        let cone = |wx: usize, y: usize| (110..118).contains(&wx) && (80..88).contains(&y);
-        let person = |x: usize, y: usize| (70..86).contains(&x) && (50..90).contains(&y);
-        let region = [50usize, 30, 70, 80];
         let mut out = Vec::new();
-        let mut probs = Vec::new();
+        let mut people = Vec::new();
         for t in 0..frames {
-            let cam = 3 * t;
-            let near = (110usize).saturating_sub(86 + cam) <= 12 && 118 + 12 >= 70 + cam;
-            let mut f = Vec::with_capacity(w * h * 3);
-            for y in 0..h {
-                for x in 0..w {
-                    f.extend(if person(x, y) { [30, 40, 200] } else if cone(x + cam, y) { [230, 30, 20] } else { block(x + cam, y) });
-                }
-            }
-            let prob = (0..region[2] * region[3])
-                .map(|i| {
-                    let (x, y) = (region[0] + i % region[2], region[1] + i / region[2]);
-                    if person(x, y) || (near && cone(x + cam, y)) { 250 } else { 0 }
-                })
-                .collect();
-            out.push(f);
-            probs.push(PersonProb { region, prob, landmarks: None });
+            let (cam, px) = (pan * t, x0 + speed * t);
+            let on = |x: usize, y: usize| (px..px + 40).contains(&(x + cam)) && (50..90).contains(&y);
+            out.push((0..w * h).flat_map(|i| if on(i % w, i / w) { [30, 40, 200] } else { block(i % w + cam, i / w) }).collect());
+            people.push((0..w * h).map(|i| on(i % w, i / w)).collect());
         }
-        (out, probs, [w, h])
+        (out, people, [w, h])
     }
 
     #[test]
-    fn the_camera_maps_follow_the_pan() {
-        let (frames, _, [w, h]) = panned(8);
-        let maps = camera_maps(&frames, w, h);
-        assert_eq!(maps.len(), 8);
-        for (t, m) in maps.iter().enumerate() {
+    fn the_camera_path_follows_the_pan_across_chunks() {
+        let (frames, _, [w, h]) = filmed(10, 3, 100, 0);
+        let mut path = CameraPath::new(w, h);
+        path.push(&frames[..4]);
+        path.push(&frames[4..]);
+        assert_eq!(path.maps().len(), 10);
+        for (t, m) in path.maps().iter().enumerate() {
             let q = m.expect("every pair tracked").apply([40.0, 60.0]);
             assert!((q[0] - (40.0 + 3.0 * t as f64)).abs() < 0.5 && (q[1] - 60.0).abs() < 0.5, "frame {t}: {q:?}");
         }
+        assert!(path.moved());
+        let mut still = CameraPath::new(w, h);
+        still.push(&vec![frames[0].clone(); 6]);
+        assert!(!still.moved());
+        // A frame of another size breaks the path: it and every frame after have no map.
+        let mut broken = CameraPath::new(w, h);
+        broken.push(&[frames[0].clone(), frames[1].clone(), vec![0; 30], frames[3].clone()]);
+        assert!(broken.maps()[1].is_some() && broken.maps()[2].is_none() && broken.maps()[3].is_none());
+    }
+
+    /// Whether frame pixel (`x`, 70) differs from `b`'s median, the camera holding still against it.
+    fn differs_at(b: &Backdrop, frame: &[u8], w: usize, h: usize, x: usize) -> bool {
+        // `moving` marks what differs from the median: the person, where the median is the scene.
+        let (m, f, sw) = b.moving(frame, w, h, 30).expect("the camera holds still against it");
+        m[(70 / f) * sw + x / f] != 0
     }
 
     #[test]
-    fn a_still_camera_did_not_move_and_a_pan_did() {
-        let (frames, _, [w, h]) = panned(8);
-        let maps = camera_maps(&frames, w, h);
-        assert_eq!(camera_moved(&maps, w, h), vec![true; 8]);
+    fn the_mosaic_sees_behind_a_slow_walker_and_holds_the_scene_still_under_the_pan() {
+        // The camera pans 3 px a frame past a person 40 px wide who walks 1 px a frame: in frame
+        // 20 he stands at frame x 60–99, and of the 40 frames that see the scene at his x 65
+        // (world x 125), 26 see him there.
+        let (frames, people, [w, h]) = filmed(40, 3, 100, 1);
+        let mut path = CameraPath::new(w, h);
+        path.push(&frames);
+        let samples: Vec<(usize, &[u8])> = frames.iter().enumerate().map(|(i, f)| (i, f.as_slice())).collect();
+        let left_out: Vec<Option<Vec<bool>>> = people.iter().map(|p| Some(p.clone())).collect();
+        let mosaic = Mosaic::new(&samples, &left_out, &path, w, h, 1).expect("the camera moved");
+        assert_eq!(mosaic.frames(), 40);
+        let i = 20;
+        let own = mosaic.for_frame(i).expect("frame 20 has a map");
+        // Its surroundings match the frame: the camera holds still against its own view.
+        let region = [50, 40, 60, 60];
+        assert!(own.holds_still(&frames[i], w, h, region, 30));
+        // The person differs from it (the scene behind him), and the scene beside him does not.
+        assert!(differs_at(&own, &frames[i], w, h, 65), "the person is no background");
+        assert!(!differs_at(&own, &frames[i], w, h, 110), "the scene is background");
+        // The clip median of the same samples, unaligned, sees the camera move.
+        let clip = Backdrop::of_samples(&samples.iter().map(|s| s.1).collect::<Vec<_>>(), &left_out, w, h, 1).unwrap();
+        assert!(!clip.holds_still(&frames[i], w, h, region, 30));
+        // Without the people left out, the median holds the slow walker where he lingers.
+        let plain = Mosaic::new(&samples, &vec![None; 40], &path, w, h, 1).unwrap();
+        assert!(!differs_at(&plain.for_frame(i).unwrap(), &frames[i], w, h, 65));
+        // A still camera has no mosaic: the clip median is the scene.
         let still: Vec<Vec<u8>> = vec![frames[0].clone(); 8];
-        assert_eq!(camera_moved(&camera_maps(&still, w, h), w, h), vec![false; 8]);
-        // A frame whose map is unknown is not taken to have moved, nor makes the others move.
-        let mut some = camera_maps(&still, w, h);
-        some[3] = None;
-        assert_eq!(camera_moved(&some, w, h), vec![false; 8]);
+        let mut still_path = CameraPath::new(w, h);
+        still_path.push(&still);
+        let s8: Vec<(usize, &[u8])> = still.iter().enumerate().map(|(i, f)| (i, f.as_slice())).collect();
+        assert!(Mosaic::new(&s8, &vec![None; 8], &still_path, w, h, 1).is_none());
+        // A frame beyond the path has no view.
+        assert!(mosaic.for_frame(40).is_none());
     }
 
     #[test]
-    fn a_cone_the_camera_passes_is_background_and_the_person_it_follows_is_not() {
-        let (frames, probs, [w, h]) = panned(16);
-        let maps = camera_maps(&frames, w, h);
-        let people: Vec<Option<&PersonProb>> = probs.iter().map(Some).collect();
-        let i = 8;
-        let p = &probs[i];
-        // The clip median of a panning camera sees the camera move: no evidence.
-        let reduced: Vec<Vec<u8>> = frames.iter().map(|f| backdrop::reduce(f, w, h, 1)).collect();
-        let clip = Backdrop::new(&reduced, w, h, 1).unwrap();
-        assert!(!clip.holds_still(&frames[i], w, h, p.region, 30));
-        // The frame's own background from its neighbours holds still, and the model's cone,
-        // which is the scene's, matches it, while the person does not.
-        let local = for_frame(i, &frames, w, h, &maps, &people).expect("16 frames tracked");
-        assert!(local.holds_still(&frames[i], w, h, p.region, 30));
-        let m = local.matching(&frames[i], w, h, p, 30).expect("the cone matches");
-        let [rx, ry, rw, _] = p.region;
-        let (mut cone, mut cone_on, mut person, mut person_on) = (0, 0, 0, 0);
-        for (k, &on) in m.iter().enumerate() {
-            let (x, y) = (rx + k % rw, ry + k / rw);
-            if (110..118).contains(&(x + 3 * i)) && (80..88).contains(&y) {
-                cone += 1;
-                cone_on += usize::from(on);
-            } else if (70..86).contains(&x) && (50..90).contains(&y) {
-                person += 1;
-                person_on += usize::from(on);
-            }
-        }
-        assert_eq!(cone, 64);
-        assert!(cone_on >= 60, "{cone_on} of the cone's 64 pixels match");
-        assert_eq!(person_on, 0, "none of the person's {person} pixels match");
-        // Without the camera's motion the neighbours do not line up, and say nothing either.
-        let unaligned = for_frame(i, &frames, w, h, &vec![Some(Homography::IDENTITY); 16], &people).unwrap();
-        assert!(!unaligned.holds_still(&frames[i], w, h, p.region, 30));
-        // Too few frames: no background.
-        assert!(for_frame(2, &frames[..4], w, h, &maps[..4], &people[..4]).is_none());
+    fn a_journey_too_long_for_one_mosaic_gets_none() {
+        // 6 px a frame for 200 frames: 1354 px of scene for a 160 px frame, over MAX_MOSAIC.
+        let (w, h) = (160usize, 120usize);
+        let mut path = CameraPath::new(w, h);
+        path.maps = (0..200).map(|t| Some(Homography { m: [[1.0, 0.0, 6.0 * f64::from(t)], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] })).collect();
+        let frame = vec![128u8; w * h * 3];
+        let samples: Vec<(usize, &[u8])> = (0..200).step_by(5).map(|i| (i, frame.as_slice())).collect();
+        assert!(Mosaic::new(&samples, &vec![None; samples.len()], &path, w, h, 1).is_none());
     }
 }

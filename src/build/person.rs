@@ -425,6 +425,12 @@ pub struct PersonTracker {
     /// The clip's background and the difference threshold, to tell the person from scenery the
     /// selfie model takes for one ([`PersonTracker::set_backdrop`]).
     backdrop: Option<(super::backdrop::Backdrop, u8)>,
+    /// Where the camera moved through the clip, the scene's mosaic: detection asks the frame's
+    /// view of it what moves instead ([`super::moving_backdrop::Mosaic::for_frame`]).
+    mosaic: Option<std::sync::Arc<super::moving_backdrop::Mosaic>>,
+    /// The clip's index of the frame being tracked, and of the next chunk's first frame.
+    index: usize,
+    tracked_to: usize,
     /// Detections where the selfie model's blobs did not move and the moving figure was taken.
     pub moving_detections: usize,
     /// Whether the person was found in any frame so far.
@@ -447,9 +453,12 @@ impl PersonTracker {
     /// Gives the tracker the clip's background (read in a first pass): where the camera holds
     /// still, a detection keeps only the selfie model's blobs that move, and when none does, it
     /// looks where the background model sees a figure move. A person moves; a cluttered backdrop
-    /// the selfie model takes for a person does not.
-    pub fn set_backdrop(&mut self, backdrop: Option<super::backdrop::Backdrop>, threshold: u8) {
+    /// the selfie model takes for a person does not. Where the camera moved through the clip,
+    /// the scene's `mosaic` seen from each frame stands in for the clip's background, which sees
+    /// the whole scene move.
+    pub fn set_backdrop(&mut self, backdrop: Option<super::backdrop::Backdrop>, mosaic: Option<std::sync::Arc<super::moving_backdrop::Mosaic>>, threshold: u8) {
         self.backdrop = backdrop.map(|b| (b, threshold));
+        self.mosaic = mosaic;
     }
 
     /// Where the selfie model sees a person in a `w`×`h` RGB8 frame (probability above ½): what
@@ -470,7 +479,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, moving_detections: 0, found_any: false, tracked_back: 0, passed_over: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, tracked_back: 0, passed_over: 0 })
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
@@ -478,7 +487,8 @@ impl PersonTracker {
     fn detect(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
         let p = self.selfie.mask(frame, w, h)?;
         let mut mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
-        if let Some((moving, f, sw)) = self.backdrop.as_ref().and_then(|(b, t)| b.moving(frame, w, h, *t)) {
+        let own = self.mosaic.as_ref().and_then(|m| m.for_frame(self.index));
+        if let Some((moving, f, sw)) = self.backdrop.as_ref().and_then(|(b, t)| own.as_ref().unwrap_or(b).moving(frame, w, h, *t)) {
             let (labels, comps) = segment::components(&mask, w, h);
             let mut on = vec![(0usize, 0usize); comps.len() + 1];
             for (i, &l) in labels.iter().enumerate() {
@@ -683,7 +693,10 @@ impl PersonTracker {
     pub fn track(&mut self, frames: &[Vec<u8>], w: usize, h: usize) -> Result<Vec<Option<PersonProb>>, LearnedError> {
         let mut probs = Vec::with_capacity(frames.len());
         let (mut first, mut known) = (None, None);
-        for f in frames {
+        let base = self.tracked_to;
+        self.tracked_to += frames.len();
+        for (j, f) in frames.iter().enumerate() {
+            self.index = base + j;
             let before = self.heights.len();
             let p = self.next(f, w, h)?;
             if p.is_some() && !self.found_any {
@@ -699,6 +712,7 @@ impl PersonTracker {
             let forward = self.state();
             self.set_state(from);
             for j in (0..k).rev() {
+                self.index = base + j;
                 let Some(p) = self.next(&frames[j], w, h)? else { break };
                 probs[j] = Some(p);
                 self.tracked_back += 1;

@@ -181,9 +181,9 @@ pub struct BuildOptions {
     /// in a first pass over the video) for the parts of the figure the models missed, where the
     /// camera holds still ([`super::backdrop`]).
     pub background_model: bool,
-    /// Where the clip median says the camera moved, the learned segmenter's refinement takes the
-    /// cues from the frame's own background instead, its chunk's frames warped onto it by the
-    /// camera's motion ([`super::moving_backdrop`]). Off by default: on the panned synthetic
+    /// Where the camera moved through the clip, the learned segmenter's detection and refinement
+    /// take each frame's view of the scene's mosaic for its background instead of the clip
+    /// median ([`super::moving_backdrop`]). Off by default: on the panned synthetic
     /// actors it changes next to nothing and on the moving-camera real clips it trades chunks for
     /// others (README).
     pub moving_camera_background: bool,
@@ -286,26 +286,16 @@ pub fn chunk_frames(w: usize, h: usize) -> usize {
 /// it changed nothing (0.956 against 0.955 without it, `bench quality --seeds 35..39`).
 const CONFIRM: bool = false;
 
-/// The learned segmenter's second step on one chunk, whose person
-/// [`person::PersonTracker::track`] has found (in order: sequential, the tracker carries over
-/// between chunks): each frame's probability refined by GrabCut (parallel), with the background
-/// model's cues (the clip median's, or where the camera moved the frame's own background from
-/// the chunk, [`moving_backdrop`]), and the landmarks.
+/// The learned segmenter's second step on one chunk (its first frame the clip's `at`-th), whose
+/// person [`person::PersonTracker::track`] has found (in order: sequential, the tracker carries
+/// over between chunks): each frame's probability refined by GrabCut (parallel), with the
+/// background model's cues (the clip median's, or where the camera moved through the clip the
+/// scene's mosaic seen from the frame, [`moving_backdrop::Mosaic::for_frame`]), and the
+/// landmarks.
 #[allow(clippy::too_many_arguments)]
-fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
+fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<&moving_backdrop::Mosaic>, at: usize, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
-    // Where the clip median says the camera moved, with `--moving-camera-background`, each
-    // frame's own background from the frames around it, warped onto it by the camera's motion.
-    let still: Vec<bool> = probs.iter().zip(frames).map(|(p, f)| match (p, backdrop) {
-        (Some(p), Some((b, _))) if opts.moving_camera_background => b.holds_still(f, w, h, p.region, opts.threshold),
-        _ => true,
-    }).collect();
-    // Only where the camera's own motion says it moved: a frame the median rejects for a hedge
-    // in the wind keeps no cues, as before.
-    let maps = if still.iter().any(|s| !s) && frames.len() >= moving_backdrop::MIN_FRAMES { moving_backdrop::camera_maps(frames, w, h) } else { Vec::new() };
-    let moved = moving_backdrop::camera_moved(&maps, w, h);
-    let people: Vec<Option<&person::PersonProb>> = probs.iter().map(Option::as_ref).collect();
-    let local: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|i| if still[i] || !moved.get(i).copied().unwrap_or(false) { None } else { moving_backdrop::for_frame(i, frames, w, h, &maps, &people) }).collect();
+    let own: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|k| if probs[k].is_some() { mosaic.and_then(|m| m.for_frame(at + k)) } else { None }).collect();
     let out = probs
         .into_par_iter()
         .zip(frames.par_iter())
@@ -313,7 +303,7 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
         .map(|(k, (p, f))| match p {
             None => Ok(None),
             Some(p) => {
-                let backdrop = backdrop.and_then(|(b, n)| if still[k] { Some((b, n)) } else { local[k].as_ref().map(|l| (l, n)) });
+                let backdrop = backdrop.map(|(b, n)| (own[k].as_ref().unwrap_or(b), n));
                 let differs = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold, CONFIRM).inspect(|_| {
                     n.fetch_add(1, Ordering::Relaxed);
                 }));
@@ -340,30 +330,44 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
 /// The learned segmenter's background model: a first pass over the video keeping frames reduced
 /// to about [`backdrop::SAMPLE_WIDTH`] pixels wide, evenly spread and at most twice the
 /// [`backdrop::SAMPLES`] the median is taken over (every other one goes when there are more, so a
-/// long 1080p clip keeps about a hundred MiB), and their median.
-fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&person::PersonTracker>) -> Result<Option<backdrop::Backdrop>, BuildError> {
+/// long 1080p clip keeps about a hundred MiB), and their median; with `moving_camera`, the
+/// camera's path through every frame too, and where it moved the scene's mosaic of the same
+/// samples ([`moving_backdrop::Mosaic`]).
+fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&person::PersonTracker>, moving_camera: bool) -> Result<(Option<backdrop::Backdrop>, Option<moving_backdrop::Mosaic>), BuildError> {
     let mut reader = video::Reader::open(input, read)?;
-    let (mut reduced, mut seen, mut every) = (Vec::new(), 0usize, 1usize);
+    let (mut reduced, mut seen, mut every): (Vec<(usize, Vec<u8>)>, usize, usize) = (Vec::new(), 0, 1);
+    let mut path = None;
     loop {
         let chunk = reader.next_chunk(CHUNK_FRAMES)?;
-        let Some((w, h)) = reader.size() else { return Ok(None) };
+        let Some((w, h)) = reader.size() else { return Ok((None, None)) };
         if chunk.is_empty() {
             break;
         }
         let (w, h) = (w as usize, h as usize);
+        if moving_camera {
+            path.get_or_insert_with(|| moving_backdrop::CameraPath::new(w, h)).push(&chunk);
+        }
         let f = backdrop::sample_factor(w);
-        let picked: Vec<&Vec<u8>> = chunk.iter().enumerate().filter(|(i, _)| (seen + i) % every == 0).map(|(_, c)| c).collect();
+        let picked: Vec<(usize, &Vec<u8>)> = chunk.iter().enumerate().filter(|(i, _)| (seen + i) % every == 0).map(|(i, c)| (seen + i, c)).collect();
         seen += chunk.len();
-        reduced.extend(picked.par_iter().map(|c| backdrop::reduce(c, w, h, f)).collect::<Vec<_>>());
+        reduced.extend(picked.par_iter().map(|(i, c)| (*i, backdrop::reduce(c, w, h, f))).collect::<Vec<_>>());
         while reduced.len() > 2 * backdrop::SAMPLES {
             reduced = reduced.into_iter().step_by(2).collect();
             every *= 2;
         }
     }
-    let Some((w, h)) = reader.size() else { return Ok(None) };
+    let Some((w, h)) = reader.size() else { return Ok((None, None)) };
+    let (w, h) = (w as usize, h as usize);
+    let f = backdrop::sample_factor(w);
+    let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
+    let picked: Vec<(usize, &[u8])> = backdrop::picked(reduced.len()).map(|k| (reduced[k].0, reduced[k].1.as_slice())).filter(|(_, r)| r.len() == rw * rh * 3).collect();
+    let samples: Vec<&[u8]> = picked.iter().map(|(_, s)| *s).collect();
     // The person is left out of the samples where the selfie model sees them (a person who
     // stays in one place would otherwise be the median there); a sample it fails on keeps all.
-    Ok(backdrop::Backdrop::leaving_out(&reduced, w as usize, h as usize, backdrop::sample_factor(w as usize), |sample, sw, sh| tracker.and_then(|t| t.people(sample, sw, sh).ok())))
+    let left_out = backdrop::people_left_out(&samples, rw, rh, |sample, sw, sh| tracker.and_then(|t| t.people(sample, sw, sh).ok()));
+    let clip = backdrop::Backdrop::of_samples(&samples, &left_out, w, h, f);
+    let mosaic = path.and_then(|p| moving_backdrop::Mosaic::new(&picked, &left_out, &p, w, h, f));
+    Ok((clip, mosaic))
 }
 
 /// The main figure of a region's mask (0/255, region-sized), holes smaller than the shape
@@ -672,16 +676,18 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let mut person_tracker = None;
     let matte_files = opts.mattes.as_deref().map(matte_files).transpose()?;
     let mut backdrop = None;
+    let mut mosaic: Option<std::sync::Arc<moving_backdrop::Mosaic>> = None;
     let completed = AtomicUsize::new(0);
     let unlike = AtomicUsize::new(0);
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
         if opts.background_model {
             let t = Instant::now();
-            backdrop = learned_backdrop(input, &opts.read, person_tracker.as_ref())?;
+            let (clip, scene) = learned_backdrop(input, &opts.read, person_tracker.as_ref(), opts.moving_camera_background)?;
             seconds.decode += t.elapsed().as_secs_f64();
+            (backdrop, mosaic) = (clip, scene.map(std::sync::Arc::new));
             if let Some(p) = person_tracker.as_mut() {
-                p.set_backdrop(backdrop.clone(), opts.threshold);
+                p.set_backdrop(backdrop.clone(), mosaic.clone(), opts.threshold);
             }
         }
     }
@@ -737,7 +743,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 let before = tracked.take();
                 let (refined, probs) = std::thread::scope(|s| {
                     let track = s.spawn(|| pt.track(&chunk, w, h));
-                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), &unlike, &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
+                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref(), at, &unlike, &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
                     (refined, track.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
                 });
                 let probs = probs?;

@@ -50,10 +50,10 @@ pub struct BuildArgs {
     /// as probable figure: a head or feet the pose model missed).
     #[arg(long)]
     no_background_model: bool,
-    /// Where the camera moves (a pan, a hand-held camera), give the learned segmenter's GrabCut
-    /// the background model's cues from each frame's own background: the frames around it
-    /// warped onto it by the camera's motion, and their median (by default such frames get no
-    /// cues).
+    /// Where the camera moves (a pan, a hand-held camera), follow it through the clip and lay
+    /// the background model's samples into one picture of the scene by its motion: each frame's
+    /// view of that mosaic is its background, for the learned segmenter's detection (what moves
+    /// against the scene) and its GrabCut cues (by default such frames get no cues).
     #[arg(long, conflicts_with = "no_background_model")]
     moving_camera_background: bool,
     /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation
