@@ -417,28 +417,43 @@ fn someone_else_in_view_is_not_taken_for_the_person_while_they_are_hidden() {
     assert!(mean >= 0.8, "the first person is not found again once back: IoU {mean}");
 }
 
-/// A panned synthetic actor (seed 58, held out: the camera follows 0.6 of his walk over a ground
-/// plane in perspective): the clip median sees the camera move and gives GrabCut no cues; with
-/// `--moving-camera-background` each frame's own background (its chunk warped onto it) does in
-/// half the frames or more, and the masks stay within 0.01 of their IoU (100 frames at 320×240:
-/// 0 and 52 frames, IoU 0.976 and 0.970).
+/// A panned synthetic actor (seed 53, tuning: the camera follows 0.6 of his walk past a
+/// cluttered backdrop the selfie model takes for a person): the clip median sees the whole scene
+/// move, so without the mosaic (`--no-moving-camera-background`) detection cannot tell him from
+/// it and loses him; by default each frame's view of the scene's mosaic says what moves against
+/// the scene, and he is found (100 frames at 320×240: IoU 0.072 without, 57 frames missed in
+/// view; 0.885 and none missed with it). A still camera gets no mosaic.
 #[test]
-fn a_moving_camera_gets_its_background_cues_from_each_frames_own_background() {
+fn a_moving_camera_is_followed_into_a_mosaic_of_the_scene_that_tells_the_person_from_it() {
     if !models_present() {
         return;
     }
     let frames: u32 = 100;
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path();
-    let actor = spritegraph::tools::synth::Actor::new(320, 240, 58);
+    let actor = spritegraph::tools::synth::Actor::new(320, 240, 53);
     assert!(actor.camera_x(40) > actor.camera_x(0) + 10.0, "the camera pans over the first walk");
     spritegraph::tools::synth::write_dataset(root, &actor, frames, &|| {}).unwrap();
     let input = root.join("frames/frame_%04d.png");
-    let (_, plain) = build(&input, &root.join("plain.sgraph"), &learned()).unwrap();
-    let (_, moving) = build(&input, &root.join("moving.sgraph"), &BuildOptions { moving_camera_background: true, ..learned() }).unwrap();
-    let counts = |r: &BuildReport| r.learned.as_ref().expect("the learned segmenter's counts").background_completed;
+    let (_, plain) = build(&input, &root.join("plain.sgraph"), &BuildOptions { moving_camera_background: false, ..learned() }).unwrap();
+    let (_, moving) = build(&input, &root.join("moving.sgraph"), &learned()).unwrap();
+    let counts = |r: &BuildReport| r.learned.clone().expect("the learned segmenter's counts");
     let ((pm, pw), (mm, mw)) = (scores(root, &plain.masks), scores(root, &moving.masks));
-    eprintln!("completed by the background model: {} of {frames} frames by default, {} with the moving camera's; IoU {pm:.3} / {pw:.3} and {mm:.3} / {mw:.3}", counts(&plain), counts(&moving));
-    assert!(counts(&moving) >= counts(&plain) + frames as usize / 4, "{} against {}", counts(&moving), counts(&plain));
-    assert!(mm >= 0.95 && mm + 0.01 >= pm, "IoU {mm} with it, {pm} without");
+    let (pc, mc) = (counts(&plain), counts(&moving));
+    eprintln!("mosaic {:?}, {} frames refined against it; frames with a figure {} and {}; IoU {pm:.3} / {pw:.3} by default, {mm:.3} / {mw:.3} with it", mc.mosaic_size, mc.mosaic_frames, plain.cut_frames, moving.cut_frames);
+    assert!(pc.mosaic_size.is_none() && pc.mosaic_frames == 0, "no mosaic when turned off");
+    let [mw_, mh_] = mc.mosaic_size.expect("the camera moved: a mosaic");
+    assert!(mw_ > 320 && mh_ >= 240, "the mosaic {mw_}×{mh_} is wider than a frame");
+    assert!(mc.mosaic_frames >= 90, "{} frames refined against the mosaic", mc.mosaic_frames);
+    assert!(mm >= 0.85 && mm >= pm + 0.3, "IoU {mm} with it, {pm} without");
+    assert!(moving.cut_frames >= frames as usize - 5, "{} frames with a figure", moving.cut_frames);
+    // A still camera (the standard actor): no mosaic, the same masks.
+    let still = spritegraph::tools::synth::Actor::new(320, 240, 1);
+    let sroot = root.join("still");
+    spritegraph::tools::synth::write_dataset(&sroot, &still, 40, &|| {}).unwrap();
+    let sinput = sroot.join("frames/frame_%04d.png");
+    let (_, a) = build(&sinput, &sroot.join("a.sgraph"), &BuildOptions { moving_camera_background: false, ..learned() }).unwrap();
+    let (_, b) = build(&sinput, &sroot.join("b.sgraph"), &learned()).unwrap();
+    assert!(counts(&b).mosaic_size.is_none(), "a still camera has no mosaic");
+    assert!(a.masks == b.masks, "a still camera's masks do not change");
 }

@@ -23,8 +23,9 @@
 //!   refined by GrabCut.
 //! - [`backdrop`]: its background model: the parts of the figure the models missed, found where
 //!   the frame differs from a low-resolution clip median (still cameras).
-//! - [`moving_backdrop`]: the same where the camera moves: each frame's neighbours warped onto
-//!   it by the camera's motion ([`crate::core::camera`]) and their median.
+//! - [`moving_backdrop`]: the same where the camera moves: the camera followed through the clip
+//!   ([`crate::core::camera`]), the samples laid into a mosaic of the scene by its path, and each
+//!   frame's view of it.
 //!
 //! [`pipeline`] runs the stages in order (`spritegraph build`).
 

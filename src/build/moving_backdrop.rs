@@ -257,6 +257,12 @@ impl Mosaic {
         Some(Mosaic { w, h, f, mw, mh, rgb, settled, seen, maps })
     }
 
+    /// The mosaic's width and height, pixels of the samples' grid.
+    #[must_use]
+    pub fn size(&self) -> [usize; 2] {
+        [self.mw, self.mh]
+    }
+
     /// Frames the mosaic knows the camera's map for.
     #[must_use]
     pub fn frames(&self) -> usize {

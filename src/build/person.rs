@@ -374,6 +374,12 @@ pub struct TrackCounts {
     /// Fragments apart from the figure, of colours it does not hold, dropped from its matte
     /// ([`segment::drop_unlike_fragments`], set by the pipeline).
     pub unlike_dropped: usize,
+    /// Where the camera moved through the clip (not with `--no-moving-camera-background`), the size of the
+    /// scene's mosaic on the samples' grid ([`super::moving_backdrop::Mosaic`], set by the
+    /// pipeline).
+    pub mosaic_size: Option<[usize; 2]>,
+    /// Frames refined against their view of that mosaic (set by the pipeline).
+    pub mosaic_frames: usize,
 }
 
 /// What [`PersonTracker`] carries from one frame to the next (see its fields of the same names).
@@ -676,7 +682,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, unlike_dropped: 0 }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, unlike_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
     }
 
     /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Frames tracked

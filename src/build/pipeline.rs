@@ -183,9 +183,8 @@ pub struct BuildOptions {
     pub background_model: bool,
     /// Where the camera moved through the clip, the learned segmenter's detection and refinement
     /// take each frame's view of the scene's mosaic for its background instead of the clip
-    /// median ([`super::moving_backdrop`]). Off by default: on the panned synthetic
-    /// actors it changes next to nothing and on the moving-camera real clips it trades chunks for
-    /// others (README).
+    /// median ([`super::moving_backdrop`]). On by default; off (`--no-moving-camera-background`)
+    /// the camera's path is not followed.
     pub moving_camera_background: bool,
     /// Show progress bars.
     pub progress: bool,
@@ -193,7 +192,7 @@ pub struct BuildOptions {
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: false, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, moving_camera_background: false, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: false, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, moving_camera_background: true, progress: true }
     }
 }
 
@@ -293,9 +292,12 @@ const CONFIRM: bool = false;
 /// scene's mosaic seen from the frame, [`moving_backdrop::Mosaic::for_frame`]), and the
 /// landmarks.
 #[allow(clippy::too_many_arguments)]
-fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<&moving_backdrop::Mosaic>, at: usize, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
+fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
-    let own: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|k| if probs[k].is_some() { mosaic.and_then(|m| m.for_frame(at + k)) } else { None }).collect();
+    let own: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|k| if probs[k].is_some() { mosaic.and_then(|(m, _)| m.for_frame(at + k)) } else { None }).collect();
+    if let Some((_, n)) = mosaic {
+        n.fetch_add(own.iter().flatten().count(), Ordering::Relaxed);
+    }
     let out = probs
         .into_par_iter()
         .zip(frames.par_iter())
@@ -679,6 +681,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let mut mosaic: Option<std::sync::Arc<moving_backdrop::Mosaic>> = None;
     let completed = AtomicUsize::new(0);
     let unlike = AtomicUsize::new(0);
+    let against_mosaic = AtomicUsize::new(0);
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
         if opts.background_model {
@@ -743,7 +746,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 let before = tracked.take();
                 let (refined, probs) = std::thread::scope(|s| {
                     let track = s.spawn(|| pt.track(&chunk, w, h));
-                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref(), at, &unlike, &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
+                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, &unlike, &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
                     (refined, track.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
                 });
                 let probs = probs?;
@@ -796,7 +799,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
     }
     pb.finish();
-    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), ..t.counts() });
+    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
     let frames_read = reader.frames_read();
     let CutFrames { mut cuts, masks, cut_off: cut_off_frames, found } = cut;

@@ -160,9 +160,9 @@ pub struct BenchArgs {
     /// Build with `spritegraph build --reject-overlays` (classic segmenter).
     #[arg(long)]
     reject_overlays: bool,
-    /// Build with `spritegraph build --moving-camera-background` (learned segmenter).
+    /// Build with `spritegraph build --no-moving-camera-background` (learned segmenter).
     #[arg(long)]
-    moving_camera_background: bool,
+    no_moving_camera_background: bool,
     /// `bench quality` only: also list, per actor, the frames missed with the whole figure in
     /// view and the frames cut with an IoU under 0.8 (with the cut's area over the true area).
     #[arg(long)]
@@ -264,7 +264,7 @@ fn base_options(a: &BenchArgs) -> Result<spritegraph::build::BuildOptions> {
     o.matching.max_joint = a.max_joint;
     o.matching.minima_radius = a.minima_radius.max(1);
     o.reject_overlays = a.reject_overlays;
-    o.moving_camera_background = a.moving_camera_background;
+    o.moving_camera_background = !a.no_moving_camera_background;
     Ok(o)
 }
 

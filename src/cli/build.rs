@@ -50,12 +50,13 @@ pub struct BuildArgs {
     /// as probable figure: a head or feet the pose model missed).
     #[arg(long)]
     no_background_model: bool,
-    /// Where the camera moves (a pan, a hand-held camera), follow it through the clip and lay
-    /// the background model's samples into one picture of the scene by its motion: each frame's
-    /// view of that mosaic is its background, for the learned segmenter's detection (what moves
-    /// against the scene) and its GrabCut cues (by default such frames get no cues).
-    #[arg(long, conflicts_with = "no_background_model")]
-    moving_camera_background: bool,
+    /// Do not follow a moving camera (a pan, a hand-held camera) into a mosaic of the scene:
+    /// by default, where the camera moved through the clip, the background model's samples are
+    /// laid into one picture of the scene by its motion, and each frame's view of it is that
+    /// frame's background for the learned segmenter's detection (what moves against the scene)
+    /// and its GrabCut cues; without it such frames get no cues from the clip median.
+    #[arg(long)]
+    no_moving_camera_background: bool,
     /// Your own mattes: a folder with one grey image per frame (sorted by name); skips segmentation
     /// (the same as `--segmenter mattes`).
     #[arg(long)]
@@ -285,7 +286,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         keep_masks: false,
         write_mattes: a.write_mattes.clone(),
         background_model: !a.no_background_model,
-        moving_camera_background: a.moving_camera_background,
+        moving_camera_background: !a.no_moving_camera_background,
         reject_overlays: a.reject_overlays,
         classic_background: match a.classic_background {
             BackgroundArg::LeastMotion => ClassicBackground::LeastMotion,
@@ -416,6 +417,9 @@ pub fn run(a: BuildArgs) -> Result<()> {
     }
     if let Some(c) = report.learned {
         println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model (or what moves) alone, {} completed by the background model, {} detections of what moves (the selfie model's blobs stood still), {} frames tracked again backwards (before the figure's height was known, or before it was first found), {} detections passed over as someone else (away from where the person was a moment before), {} fragments apart from the figure dropped as unlike it in colour", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames, c.background_completed, c.moving_detections, c.tracked_back, c.passed_over, c.unlike_dropped);
+        if let Some([mw, mh]) = c.mosaic_size {
+            println!("moving camera         the scene's mosaic {mw}×{mh} (samples' grid), {} frames refined against their view of it", c.mosaic_frames);
+        }
     }
     let sec = report.seconds;
     println!("stage seconds         decode {:.2}  segment {:.2}  match+attributes {:.2}  points {:.2}  write {:.2}", sec.decode, sec.segment, sec.matching, sec.points, sec.write);
