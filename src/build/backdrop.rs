@@ -228,16 +228,37 @@ impl Backdrop {
             return None;
         }
         let diff = segment::difference_mask(&reduce(frame, w, h, self.f), &self.rgb, threshold);
-        // The background's textured pixels, or all of them where it has next to no texture.
-        let mut textured = self.textured.iter().filter(|&&t| t).count();
-        let mut moved = self.textured.iter().zip(&diff).filter(|(&t, &d)| t && d != 0).count();
-        if textured < 50 {
-            (textured, moved) = (diff.len(), diff.iter().filter(|&&d| d != 0).count());
-        }
-        if moved as f64 > STILL_SHARE * textured as f64 {
+        if self.differing(&diff) > STILL_SHARE {
             return None;
         }
         Some((segment::open(&diff, self.sw, self.sh), self.f, self.sw))
+    }
+
+    /// The share of the background's textured pixels (of all of them where it has next to no
+    /// texture) that `diff` (reduced grid) marks.
+    fn differing(&self, diff: &[u8]) -> f64 {
+        let mut textured = self.textured.iter().filter(|&&t| t).count();
+        let mut moved = self.textured.iter().zip(diff).filter(|(&t, &d)| t && d != 0).count();
+        if textured < 50 {
+            (textured, moved) = (diff.len(), diff.iter().filter(|&&d| d != 0).count());
+        }
+        moved as f64 / textured.max(1) as f64
+    }
+
+    /// Whether the background explains `sample` (a frame reduced by the samples' factor, as the
+    /// median was taken over): at most [`STILL_SHARE`] of its textured pixels differ by more
+    /// than `threshold`, as [`Backdrop::moving`] asks of a frame. `false` for a sample of another
+    /// size.
+    #[must_use]
+    pub fn explains(&self, sample: &[u8], threshold: u8) -> bool {
+        let (fk, rw, _) = (self.fine.0, self.fine.1, &self.fine.2);
+        let rh = self.fine.2.len() / 3 / rw.max(1);
+        if sample.len() != self.fine.2.len() || fk == 0 {
+            return false;
+        }
+        let k = self.f / fk;
+        let diff = segment::difference_mask(&reduce(sample, rw, rh, k), &self.rgb, threshold);
+        diff.len() == self.rgb.len() / 3 && self.differing(&diff) <= STILL_SHARE
     }
 
     /// The reduced pixels outside `cells` (`[x0, y0, x1, y1]`, reduced pixels) that `only`
@@ -604,6 +625,19 @@ fn grow(m: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_median_explains_a_still_cameras_samples_and_not_a_panned_ones() {
+        // Random 4×4 blocks, 160×120: nine still samples, and the same scene 12 px to the side.
+        let (w, h) = (160usize, 120usize);
+        let block = |x: usize, y: usize| ((((x / 4) * 7919 + (y / 4) * 104_729) * 2_654_435_761) >> 7) as u8;
+        let scene = |dx: usize| -> Vec<u8> { (0..w * h).flat_map(|i| [block(i % w + dx, i / w); 3]).collect() };
+        let samples: Vec<Vec<u8>> = (0..9).map(|_| scene(0)).collect();
+        let b = Backdrop::new(&samples, w, h, 1).unwrap();
+        assert!(b.explains(&scene(0), 28));
+        assert!(!b.explains(&scene(12), 28), "a panned view is not explained");
+        assert!(!b.explains(&scene(0)[..300], 28), "a sample of another size is not");
+    }
 
     #[test]
     fn light_is_the_median_backgrounds_statistics() {

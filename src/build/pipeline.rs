@@ -333,9 +333,10 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
 /// to about [`backdrop::SAMPLE_WIDTH`] pixels wide, evenly spread and at most twice the
 /// [`backdrop::SAMPLES`] the median is taken over (every other one goes when there are more, so a
 /// long 1080p clip keeps about a hundred MiB), and their median; with `moving_camera`, the
-/// camera's path through every frame too, and where it moved the scene's mosaic of the same
-/// samples ([`moving_backdrop::Mosaic`]).
-fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&person::PersonTracker>, moving_camera: bool) -> Result<(Option<backdrop::Backdrop>, Option<moving_backdrop::Mosaic>), BuildError> {
+/// camera's path through every frame too, and where it moved (and the median does not explain a
+/// quarter of the samples, `threshold` their difference) the scene's mosaic of the same samples
+/// ([`moving_backdrop::Mosaic`]).
+fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&person::PersonTracker>, moving_camera: bool, threshold: u8) -> Result<(Option<backdrop::Backdrop>, Option<moving_backdrop::Mosaic>), BuildError> {
     let mut reader = video::Reader::open(input, read)?;
     let (mut reduced, mut seen, mut every): (Vec<(usize, Vec<u8>)>, usize, usize) = (Vec::new(), 0, 1);
     let mut path = None;
@@ -368,7 +369,11 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&pe
     // stays in one place would otherwise be the median there); a sample it fails on keeps all.
     let left_out = backdrop::people_left_out(&samples, rw, rh, |sample, sw, sh| tracker.and_then(|t| t.people(sample, sw, sh).ok()));
     let clip = backdrop::Backdrop::of_samples(&samples, &left_out, w, h, f);
-    let mosaic = path.and_then(|p| moving_backdrop::Mosaic::new(&picked, &left_out, &p, w, h, f));
+    // The camera's path drifts by a few pixels over a long clip even where it holds still: the
+    // mosaic is made only where the clip median does not explain a quarter of the samples or more.
+    let explained = clip.as_ref().map_or(0, |c| samples.iter().filter(|s| c.explains(s, threshold)).count());
+    let moved = 4 * (samples.len() - explained) >= samples.len();
+    let mosaic = path.filter(|_| moved).and_then(|p| moving_backdrop::Mosaic::new(&picked, &left_out, &p, w, h, f));
     Ok((clip, mosaic))
 }
 
@@ -686,7 +691,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
         if opts.background_model {
             let t = Instant::now();
-            let (clip, scene) = learned_backdrop(input, &opts.read, person_tracker.as_ref(), opts.moving_camera_background)?;
+            let (clip, scene) = learned_backdrop(input, &opts.read, person_tracker.as_ref(), opts.moving_camera_background, opts.threshold)?;
             seconds.decode += t.elapsed().as_secs_f64();
             (backdrop, mosaic) = (clip, scene.map(std::sync::Arc::new));
             if let Some(p) = person_tracker.as_mut() {
