@@ -106,19 +106,40 @@ impl CameraPath {
         &self.maps
     }
 
+    /// The farthest a known frame's map moves a corner of the reduced frame from where the first
+    /// frame has it (pixels of the reduced grid, [`factor`]).
+    #[must_use]
+    pub fn travel(&self) -> f64 {
+        let f = factor(self.w);
+        let (rw, rh) = ((self.w.div_ceil(f) - 1) as f64, (self.h.div_ceil(f) - 1) as f64);
+        let corners = [[0.0, 0.0], [rw, 0.0], [0.0, rh], [rw, rh]];
+        self.maps.iter().flatten().flat_map(|m| corners.iter().map(move |c| {
+            let q = m.apply(*c);
+            let d = (q[0] - c[0]).hypot(q[1] - c[1]);
+            if d.is_finite() { d } else { f64::INFINITY }
+        })).fold(0.0, f64::max)
+    }
+
     /// Whether the camera moved: a known frame's map moves a corner of the reduced frame more
     /// than [`STILL_PX`] from where the first frame has it.
     #[must_use]
     pub fn moved(&self) -> bool {
-        let f = factor(self.w);
-        let (rw, rh) = ((self.w.div_ceil(f) - 1) as f64, (self.h.div_ceil(f) - 1) as f64);
-        let corners = [[0.0, 0.0], [rw, 0.0], [0.0, rh], [rw, rh]];
-        self.maps.iter().flatten().any(|m| corners.iter().any(|c| {
-            let q = m.apply(*c);
-            !((q[0] - c[0]).hypot(q[1] - c[1]) <= STILL_PX)
-        }))
+        self.travel() > STILL_PX
+    }
+
+    /// Whether the camera travelled far: a corner of the reduced frame more than [`FAR`] of its
+    /// width, beyond the drift of a still camera's path over a long clip.
+    #[must_use]
+    pub fn moved_far(&self) -> bool {
+        self.travel() > FAR * (self.w.div_ceil(factor(self.w))) as f64
     }
 }
+
+/// Share of the frame's width a corner must travel along the camera's path for the camera to
+/// count as moving even where the clip median explains most samples (a pan over a plain lawn):
+/// a still camera's path drifts by a few pixels over a long clip (synthetic actor 8, 300 frames:
+/// 3.5 px of a 320 px grid).
+pub const FAR: f64 = 0.08;
 
 /// The scene the camera saw, as one picture: the background model's samples laid onto the first
 /// frame's view (extended to all the camera's path covers) by the camera's path, and their
@@ -334,10 +355,11 @@ mod tests {
             let q = m.expect("every pair tracked").apply([40.0, 60.0]);
             assert!((q[0] - (40.0 + 3.0 * t as f64)).abs() < 0.5 && (q[1] - 60.0).abs() < 0.5, "frame {t}: {q:?}");
         }
-        assert!(path.moved());
+        assert!(path.moved() && path.moved_far(), "27 px of a 160 px frame");
+        assert!((path.travel() - 27.0).abs() < 0.5, "{}", path.travel());
         let mut still = CameraPath::new(w, h);
         still.push(&vec![frames[0].clone(); 6]);
-        assert!(!still.moved());
+        assert!(!still.moved() && !still.moved_far());
         // A frame of another size breaks the path: it and every frame after have no map.
         let mut broken = CameraPath::new(w, h);
         broken.push(&[frames[0].clone(), frames[1].clone(), vec![0; 30], frames[3].clone()]);

@@ -332,13 +332,14 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
 /// The learned segmenter's background model: a first pass over the video keeping frames reduced
 /// to about [`backdrop::SAMPLE_WIDTH`] pixels wide, evenly spread and at most twice the
 /// [`backdrop::SAMPLES`] the median is taken over (every other one goes when there are more, so a
-/// long 1080p clip keeps about a hundred MiB), and their median; with `moving_camera`, where the
-/// median does not explain a quarter of the samples (`threshold` their difference), a second
-/// pass follows the camera through every frame, and where it moved, the scene's mosaic of the
-/// same samples ([`moving_backdrop::Mosaic`]).
+/// long 1080p clip keeps about a hundred MiB), and their median; with `moving_camera`, the
+/// camera's path through every frame too, and where it travelled far, or moved and the median
+/// fails to explain a quarter of the samples (`threshold` their difference), the scene's mosaic
+/// of the same samples ([`moving_backdrop::Mosaic`]).
 fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&person::PersonTracker>, moving_camera: bool, threshold: u8) -> Result<(Option<backdrop::Backdrop>, Option<moving_backdrop::Mosaic>), BuildError> {
     let mut reader = video::Reader::open(input, read)?;
     let (mut reduced, mut seen, mut every): (Vec<(usize, Vec<u8>)>, usize, usize) = (Vec::new(), 0, 1);
+    let mut path = None;
     loop {
         let chunk = reader.next_chunk(CHUNK_FRAMES)?;
         let Some((w, h)) = reader.size() else { return Ok((None, None)) };
@@ -346,6 +347,9 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&pe
             break;
         }
         let (w, h) = (w as usize, h as usize);
+        if moving_camera {
+            path.get_or_insert_with(|| moving_backdrop::CameraPath::new(w, h)).push(&chunk);
+        }
         let f = backdrop::sample_factor(w);
         let picked: Vec<(usize, &Vec<u8>)> = chunk.iter().enumerate().filter(|(i, _)| (seen + i) % every == 0).map(|(i, c)| (seen + i, c)).collect();
         seen += chunk.len();
@@ -365,22 +369,13 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&pe
     // stays in one place would otherwise be the median there); a sample it fails on keeps all.
     let left_out = backdrop::people_left_out(&samples, rw, rh, |sample, sw, sh| tracker.and_then(|t| t.people(sample, sw, sh).ok()));
     let clip = backdrop::Backdrop::of_samples(&samples, &left_out, w, h, f);
-    // Only where the clip median does not explain a quarter of the samples or more is the camera
-    // followed, in a second pass over the video: a still camera costs nothing more, and the
-    // camera's path, which drifts by a few pixels over a long clip where it holds still, makes
-    // no mosaic there.
+    // The camera's path drifts by a few pixels over a long clip where it holds still: it counts
+    // as moved where it travelled far, or where it moved and the clip median fails to explain a
+    // quarter of the samples or more.
+    let Some(path) = path else { return Ok((clip, None)) };
     let explained = clip.as_ref().map_or(0, |c| samples.iter().filter(|s| c.explains(s, threshold)).count());
-    if !moving_camera || 4 * (samples.len() - explained) < samples.len() {
+    if !(path.moved_far() || (path.moved() && 4 * (samples.len() - explained) >= samples.len())) {
         return Ok((clip, None));
-    }
-    let mut reader = video::Reader::open(input, read)?;
-    let mut path = moving_backdrop::CameraPath::new(w, h);
-    loop {
-        let chunk = reader.next_chunk(CHUNK_FRAMES)?;
-        if chunk.is_empty() {
-            break;
-        }
-        path.push(&chunk);
     }
     let mosaic = moving_backdrop::Mosaic::new(&picked, &left_out, &path, w, h, f);
     Ok((clip, mosaic))

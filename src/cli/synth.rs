@@ -18,7 +18,7 @@ pub struct SynthArgs {
     width: u32,
     /// Which actor: 1 is the standard actor the builder was tuned on; any other seed draws its
     /// own proportions, clothes, figure size, background, noise, blur and script (and whether it
-    /// is meant to be built from an mp4, which is then written too); seeds 50–59 are filmed by a
+    /// is meant to be built from an mp4, which is then written too); seeds 50–64 are filmed by a
     /// camera that pans to follow the actor.
     #[arg(long, default_value_t = 1)]
     seed: u64,

@@ -139,7 +139,7 @@ pub enum Act {
 
 /// How one synthetic actor looks and moves: proportions, clothes, background, camera and script.
 /// Seed 1 is the standard actor that the builder was tuned on; every other seed draws its own
-/// ([`Style::from_seed`]), so seeds 10 and up are actors nothing was tuned on; seeds 50–59 are
+/// ([`Style::from_seed`]), so seeds 10 and up are actors nothing was tuned on; seeds 50–64 are
 /// filmed by a camera that pans to follow them ([`Style::pan`]).
 #[derive(Debug, Clone)]
 pub struct Style {
@@ -276,8 +276,9 @@ impl Style {
             total += len;
             i += 1;
         }
-        // Seeds 50–59: a camera that follows the actor (a family of its own, the others still).
-        let pan = if (50..60).contains(&seed) { PANNED_FOLLOW } else { 0.0 };
+        // Seeds 50–64: a camera that follows the actor (a family of its own, the others still; 60–64
+        // added as a second tuning set, 55–59 stay held out).
+        let pan = if (50..65).contains(&seed) { PANNED_FOLLOW } else { 0.0 };
         Style { scale, lengths, girth, torso_girth, clothes, background, horizon, sky, floor, noise, blur, compressed, pan, script }
     }
 
@@ -297,7 +298,7 @@ impl Style {
 /// Frames in the standard script.
 pub const SCRIPT_FRAMES: u32 = 600;
 
-/// [`Style::pan`] of the panned family, seeds 50–59.
+/// [`Style::pan`] of the panned family, seeds 50–64.
 pub const PANNED_FOLLOW: f32 = 0.6;
 
 fn smooth(t: f32) -> f32 {
