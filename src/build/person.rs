@@ -642,7 +642,27 @@ impl PersonTracker {
         let mut out = prob;
         if sorted.len() >= HEIGHT_HISTORY / 2 && height < SHORT_MATTE * median {
             let p = self.selfie.mask(frame, w, h)?;
-            let mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
+            let mut mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
+            // As in detection, the selfie model's blobs that do not move against the background
+            // (the frame's view of the mosaic, else the clip median) are left out first: a
+            // cluttered sky it takes for a person must not make the matte whole (tuning panned
+            // actor 63: IoU 0.453 → 0.559).
+            let own = self.mosaic.as_ref().and_then(|m| m.for_frame(self.index));
+            if let Some((moving, f, sw)) = self.backdrop.as_ref().and_then(|(bd, t)| own.as_ref().unwrap_or(bd).moving(frame, w, h, *t)) {
+                let (labels, comps) = segment::components(&mask, w, h);
+                let mut on = vec![(0usize, 0usize); comps.len() + 1];
+                for (i, &l) in labels.iter().enumerate() {
+                    if l != 0 {
+                        on[l as usize].0 += 1;
+                        on[l as usize].1 += usize::from(moving[(i / w / f) * sw + (i % w) / f] != 0);
+                    }
+                }
+                for (m, &l) in mask.iter_mut().zip(&labels) {
+                    if l != 0 && (on[l as usize].1 as f64) < MOVING_SHARE * on[l as usize].0 as f64 {
+                        *m = 0;
+                    }
+                }
+            }
             let hint = [b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize];
             if let Some((keep, sb)) = segment::main_figure(&mask, w, h, self.min_area, Some(hint)) {
                 let sh = sb[3] as f32;
