@@ -342,6 +342,17 @@ fn prob_box(p: &PersonProb) -> Option<[f32; 4]> {
 /// crop around it.
 type Detection = ([f32; 4], Option<PersonProb>);
 
+/// [`PersonTracker::blob_motion`]'s answer: the moving mask (reduced `f` times, `sw` wide), the
+/// selfie blobs' labels and components, and per label its pixels and moving pixels.
+struct BlobMotion {
+    moving: Vec<u8>,
+    f: usize,
+    sw: usize,
+    labels: Vec<u32>,
+    comps: Vec<segment::Component>,
+    on: Vec<(usize, usize)>,
+}
+
 /// How often the tracker had to fall back, over a clip.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct TrackCounts {
@@ -488,21 +499,29 @@ impl PersonTracker {
         Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, tracked_back: 0, passed_over: 0 })
     }
 
+    /// What of the frame moves against its background (the frame's view of the scene's mosaic,
+    /// else the clip median; `None` without one, or where the camera moved against it), and per
+    /// blob of the selfie model's `mask` its pixels and how many of them move.
+    fn blob_motion(&self, frame: &[u8], mask: &[u8], w: usize, h: usize) -> Option<BlobMotion> {
+        let own = self.mosaic.as_ref().and_then(|m| m.for_frame(self.index));
+        let (moving, f, sw) = self.backdrop.as_ref().and_then(|(b, t)| own.as_ref().unwrap_or(b).moving(frame, w, h, *t))?;
+        let (labels, comps) = segment::components(mask, w, h);
+        let mut on = vec![(0usize, 0usize); comps.len() + 1];
+        for (i, &l) in labels.iter().enumerate() {
+            if l != 0 {
+                on[l as usize].0 += 1;
+                on[l as usize].1 += usize::from(moving[(i / w / f) * sw + (i % w) / f] != 0);
+            }
+        }
+        Some(BlobMotion { moving, f, sw, labels, comps, on })
+    }
+
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
     /// selfie probability inside the crop around it.
     fn detect(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
         let p = self.selfie.mask(frame, w, h)?;
         let mut mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
-        let own = self.mosaic.as_ref().and_then(|m| m.for_frame(self.index));
-        if let Some((moving, f, sw)) = self.backdrop.as_ref().and_then(|(b, t)| own.as_ref().unwrap_or(b).moving(frame, w, h, *t)) {
-            let (labels, comps) = segment::components(&mask, w, h);
-            let mut on = vec![(0usize, 0usize); comps.len() + 1];
-            for (i, &l) in labels.iter().enumerate() {
-                if l != 0 {
-                    on[l as usize].0 += 1;
-                    on[l as usize].1 += usize::from(moving[(i / w / f) * sw + (i % w) / f] != 0);
-                }
-            }
+        if let Some(BlobMotion { moving, f, sw, labels, comps, on }) = self.blob_motion(frame, &mask, w, h) {
             let moves = |c: &segment::Component| on[c.label as usize].1 as f64 >= MOVING_SHARE * on[c.label as usize].0 as f64;
             let big: Vec<&segment::Component> = comps.iter().filter(|c| c.area >= self.min_area).collect();
             if big.is_empty() || big.iter().any(|c| !moves(c)) {
@@ -647,16 +666,7 @@ impl PersonTracker {
             // (the frame's view of the mosaic, else the clip median) are left out first: a
             // cluttered sky it takes for a person must not make the matte whole (tuning panned
             // actor 63: IoU 0.453 → 0.559).
-            let own = self.mosaic.as_ref().and_then(|m| m.for_frame(self.index));
-            if let Some((moving, f, sw)) = self.backdrop.as_ref().and_then(|(bd, t)| own.as_ref().unwrap_or(bd).moving(frame, w, h, *t)) {
-                let (labels, comps) = segment::components(&mask, w, h);
-                let mut on = vec![(0usize, 0usize); comps.len() + 1];
-                for (i, &l) in labels.iter().enumerate() {
-                    if l != 0 {
-                        on[l as usize].0 += 1;
-                        on[l as usize].1 += usize::from(moving[(i / w / f) * sw + (i % w) / f] != 0);
-                    }
-                }
+            if let Some(BlobMotion { labels, on, .. }) = self.blob_motion(frame, &mask, w, h) {
                 for (m, &l) in mask.iter_mut().zip(&labels) {
                     if l != 0 && (on[l as usize].1 as f64) < MOVING_SHARE * on[l as usize].0 as f64 {
                         *m = 0;
