@@ -39,6 +39,11 @@ pub const MIN_AROUND: usize = 50;
 /// Most of the background's textured pixels that may differ, the figure's included, for
 /// [`Backdrop::moving`] to say what moves.
 pub const STILL_SHARE: f64 = 0.3;
+/// Share of the background's pixels that must be textured for [`STILL_SHARE`] to count them
+/// alone: a blurred backdrop whose texture is its horizon line and little else (tuning panned
+/// actor 63: 34–77 textured pixels of 19,200) would otherwise count as the camera moving
+/// whenever the figure crosses that line, and detection would lose the test of what moves.
+pub const FEW_TEXTURED: f64 = 0.01;
 /// Most of the model's figure that may match the median for [`Backdrop::matching`] to say
 /// anything: where more does, the person stood still long enough to be in the median.
 pub const MATCH_SHARE: f64 = 0.25;
@@ -234,12 +239,12 @@ impl Backdrop {
         Some((segment::open(&diff, self.sw, self.sh), self.f, self.sw))
     }
 
-    /// The share of the background's textured pixels (of all of them where it has next to no
-    /// texture) that `diff` (reduced grid) marks.
+    /// The share of the background's textured pixels (of all of them where it has fewer than
+    /// [`FEW_TEXTURED`] of its pixels textured) that `diff` (reduced grid) marks.
     fn differing(&self, diff: &[u8]) -> f64 {
         let mut textured = self.textured.iter().filter(|&&t| t).count();
         let mut moved = self.textured.iter().zip(diff).filter(|(&t, &d)| t && d != 0).count();
-        if textured < 50 {
+        if (textured as f64) < FEW_TEXTURED * diff.len() as f64 {
             (textured, moved) = (diff.len(), diff.iter().filter(|&&d| d != 0).count());
         }
         moved as f64 / textured.max(1) as f64
@@ -637,6 +642,29 @@ mod tests {
         assert!(b.explains(&scene(0), 28));
         assert!(!b.explains(&scene(12), 28), "a panned view is not explained");
         assert!(!b.explains(&scene(0)[..300], 28), "a sample of another size is not");
+    }
+
+    #[test]
+    fn a_figure_crossing_the_little_texture_of_a_blurred_backdrop_leaves_the_camera_still() {
+        // A flat 160×120 backdrop whose only texture is a dark line 40 px long: a figure over
+        // 16 px of it (over a third of the textured pixels) is no camera motion, and is what
+        // moves; a change of light everywhere is.
+        let (w, h) = (160usize, 120usize);
+        let plate: Vec<u8> = (0..w * h).flat_map(|i| [if (60..62).contains(&(i / w)) && (60..100).contains(&(i % w)) { 80 } else { 120 }; 3]).collect();
+        let b = Backdrop::new(&[plate.clone(), plate.clone(), plate.clone()], w, h, 1).unwrap();
+        let textured = b.textured.iter().filter(|&&t| t).count();
+        assert!(textured > 0 && (textured as f64) < FEW_TEXTURED * (w * h) as f64, "{textured} textured pixels");
+        let mut frame = plate.clone();
+        for y in 45..75 {
+            for x in 70..86 {
+                frame[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[220, 40, 200]);
+            }
+        }
+        let (moving, f, sw) = b.moving(&frame, w, h, 28).expect("the camera holds still");
+        assert_eq!((f, sw), (1, w));
+        assert!(moving[60 * w + 78] != 0 && moving[20 * w + 20] == 0, "the figure moves, the backdrop does not");
+        let brighter: Vec<u8> = plate.iter().map(|v| v + 60).collect();
+        assert!(b.moving(&brighter, w, h, 28).is_none(), "a change of light everywhere is no still camera");
     }
 
     #[test]
