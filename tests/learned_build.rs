@@ -417,6 +417,61 @@ fn someone_else_in_view_is_not_taken_for_the_person_while_they_are_hidden() {
     assert!(mean >= 0.8, "the first person is not found again once back: IoU {mean}");
 }
 
+/// A distant passer-by, too small for the selfie model to see as a figure but moving against
+/// the background: while the person followed is hidden (frames 12–21, his clean plate), what
+/// moves is the passer-by, away from where the person was. The pose model would see a person
+/// in a crop around them, so, as with the selfie model's blobs, what moves away from where the
+/// person was a moment ago is passed over (tuning Sports2D at its own size took the woman on
+/// the lawn for the man lost mid-flip): no matte lies on the passer-by.
+#[test]
+fn a_small_passer_by_who_moves_is_not_taken_for_the_person_while_they_are_hidden() {
+    if !models_present() {
+        return;
+    }
+    let (frames, hidden) = (40u32, 12..22u32);
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    spritegraph::tools::synth::write_dataset(&a, &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
+    spritegraph::tools::synth::write_dataset(&b, &spritegraph::tools::synth::Actor::new(640, 480, 3), frames, &|| {}).unwrap();
+    let plate = image::open(a.join("plate.png")).unwrap().to_rgb8();
+    let clip = dir.path().join("clip");
+    std::fs::create_dir_all(&clip).unwrap();
+    let mut other_boxes = Vec::new();
+    for f in 0..frames {
+        let mut frame = if hidden.contains(&f) { plate.clone() } else { image::open(a.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8() };
+        let other = image::open(b.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8();
+        let mask = image::open(b.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8();
+        // The other actor at a third of the size, in the frame's right quarter, on the ground.
+        let (mut x0, mut x1) = (640u32, 0u32);
+        for (x, y, m) in mask.enumerate_pixels() {
+            if m[0] > 127 && x % 3 == 0 && y % 3 == 0 {
+                let (tx, ty) = (480 + x / 3, 260 + y / 3);
+                if tx < 640 && ty < 480 {
+                    frame.put_pixel(tx, ty, *other.get_pixel(x, y));
+                    (x0, x1) = (x0.min(tx), x1.max(tx));
+                }
+            }
+        }
+        other_boxes.push((x0, x1));
+        frame.save(clip.join(format!("frame_{f:04}.png"))).unwrap();
+    }
+    let truth: Vec<Vec<u8>> = (0..frames).map(|f| image::open(a.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+    let (_, report) = build(&clip.join("frame_%04d.png"), &dir.path().join("clip.sgraph"), &learned()).unwrap();
+    let counts = report.learned.expect("the learned segmenter's counts");
+    for f in hidden.clone() {
+        let Some(m) = &report.masks[f as usize] else { continue };
+        let (x0, x1) = other_boxes[f as usize];
+        let on_other = m.iter().enumerate().filter(|(i, v)| **v > 127 && (x0..=x1).contains(&((i % 640) as u32))).count();
+        let all = m.iter().filter(|v| **v > 127).count();
+        assert!(on_other * 2 < all, "frame {f}: the matte lies on the passer-by ({on_other} of {all} pixels)");
+    }
+    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
+    let back: Vec<f64> = scores[hidden.end as usize + 2..].iter().map(|s| s.iou).collect();
+    let mean = back.iter().sum::<f64>() / back.len() as f64;
+    eprintln!("passer-by: {} detections passed over, {} of what moves, IoU {mean:.3} on the person once back", counts.passed_over, counts.moving_detections);
+    assert!(mean >= 0.8, "the person is not found again once back: IoU {mean}");
+}
+
 /// A panned synthetic actor (seed 53, tuning: the camera follows 0.6 of his walk past a
 /// cluttered backdrop the selfie model takes for a person): the clip median sees the whole scene
 /// move, so without the mosaic (`--no-moving-camera-background`) detection cannot tell him from

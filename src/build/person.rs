@@ -516,6 +516,12 @@ impl PersonTracker {
         Some(BlobMotion { moving, f, sw, labels, comps, on })
     }
 
+    /// Whether box `b` (x, y, w, h) lies outside where the person last found may be now
+    /// ([`same_person_reach`]); `false` once that is anywhere.
+    fn away(&self, b: [usize; 4]) -> bool {
+        self.hint.and_then(|last| same_person_reach(last, self.since)).is_some_and(|near| segment::overlap(b, near) == 0)
+    }
+
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
     /// selfie probability inside the crop around it.
     fn detect(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
@@ -549,19 +555,25 @@ impl PersonTracker {
                     // model not see a person there either, what moves stands in for the selfie
                     // model's figure (probable foreground for GrabCut, as the classic path's
                     // difference from the background), where it lies beside the last figure.
+                    // What moves away from where the person just was is someone else, as a blob
+                    // of the selfie model's is below (the pose model would find them in its crop:
+                    // tuning Sports2D at its own size took the woman on the lawn for the man
+                    // lost mid-flip).
+                    if self.away([b[0] * f, b[1] * f, b[2] * f, b[3] * f]) {
+                        self.passed_over += 1;
+                        return Ok(None);
+                    }
                     self.moving_detections += 1;
                     return Ok(Some(self.moving_stand_in(&moving, keep, b, f, sw, w, h)));
                 }
             }
         }
         let Some((keep, b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint) else { return Ok(None) };
-        if let Some(near) = self.hint.and_then(|last| same_person_reach(last, self.since)) {
-            if segment::overlap(b, near) == 0 {
-                // Someone else, away from where the person was a moment ago (another person
-                // walking past while the pose model lost the one followed): not taken.
-                self.passed_over += 1;
-                return Ok(None);
-            }
+        if self.away(b) {
+            // Someone else, away from where the person was a moment ago (another person
+            // walking past while the pose model lost the one followed): not taken.
+            self.passed_over += 1;
+            return Ok(None);
         }
         let bx = [b[0] as f32, b[1] as f32, (b[0] + b[2]) as f32, (b[1] + b[3]) as f32];
         let prob = Square::around(bx).region(w, h).map(|region| {
