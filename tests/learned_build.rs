@@ -355,6 +355,62 @@ fn learned_actor_scores(seed: u64, frames: u32) -> (BuildReport, Vec<spritegraph
     (report, scores)
 }
 
+/// Frames 12–21 of 40 in which the person followed (the synthetic actor of seed 1, walking
+/// right) is hidden: those frames are his clean plate.
+const HIDDEN: std::ops::Range<u32> = 12..22;
+
+/// A clip of the actor of seed 1 with the actor of seed 3 pasted into every frame by `place`
+/// (a pixel of the second actor's 640×480 frame to where it goes, if anywhere), the first hidden
+/// in [`HIDDEN`], built with `opts`. Asserts that no hidden frame's matte lies on the second
+/// actor (the columns they cover) and that the first is found again once back (IoU ≥ 0.8);
+/// returns the build's report and that IoU.
+fn build_with_someone_else(place: impl Fn(u32, u32) -> Option<(u32, u32)>, opts: impl FnOnce([usize; 4]) -> BuildOptions) -> (BuildReport, f64) {
+    let frames = 40u32;
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    spritegraph::tools::synth::write_dataset(&a, &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
+    spritegraph::tools::synth::write_dataset(&b, &spritegraph::tools::synth::Actor::new(640, 480, 3), frames, &|| {}).unwrap();
+    let plate = image::open(a.join("plate.png")).unwrap().to_rgb8();
+    let clip = dir.path().join("clip");
+    std::fs::create_dir_all(&clip).unwrap();
+    let mut other_boxes = Vec::new();
+    for f in 0..frames {
+        let mut frame = if HIDDEN.contains(&f) { plate.clone() } else { image::open(a.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8() };
+        let other = image::open(b.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8();
+        let mask = image::open(b.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8();
+        let (mut x0, mut x1) = (640u32, 0u32);
+        for (x, y, m) in mask.enumerate_pixels() {
+            if let Some((tx, ty)) = place(x, y).filter(|&(tx, ty)| m[0] > 127 && tx < 640 && ty < 480) {
+                frame.put_pixel(tx, ty, *other.get_pixel(x, y));
+                (x0, x1) = (x0.min(tx), x1.max(tx));
+            }
+        }
+        other_boxes.push((x0, x1));
+        frame.save(clip.join(format!("frame_{f:04}.png"))).unwrap();
+    }
+    let truth: Vec<Vec<u8>> = (0..frames).map(|f| image::open(a.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+    let start = {
+        let t = image::open(a.join("masks/mask_0000.png")).unwrap().to_luma8();
+        let xs: Vec<u32> = t.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.0).collect();
+        let ys: Vec<u32> = t.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.1).collect();
+        let (x0, y0) = (*xs.iter().min().unwrap() as usize, *ys.iter().min().unwrap() as usize);
+        [x0, y0, *xs.iter().max().unwrap() as usize - x0 + 1, *ys.iter().max().unwrap() as usize - y0 + 1]
+    };
+    let (_, report) = build(&clip.join("frame_%04d.png"), &dir.path().join("clip.sgraph"), &opts(start)).unwrap();
+    for f in HIDDEN {
+        let Some(m) = &report.masks[f as usize] else { continue };
+        let (x0, x1) = other_boxes[f as usize];
+        let on_other = m.iter().enumerate().filter(|(i, v)| **v > 127 && (x0..=x1).contains(&((i % 640) as u32))).count();
+        let all = m.iter().filter(|v| **v > 127).count();
+        assert!(on_other * 2 < all, "frame {f}: the matte lies on the other person ({on_other} of {all} pixels)");
+    }
+    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
+    let back: Vec<f64> = scores[HIDDEN.end as usize + 2..].iter().map(|s| s.iou).collect();
+    let mean = back.iter().sum::<f64>() / back.len() as f64;
+    assert!(mean >= 0.8, "the first person is not found again once back: IoU {mean}");
+    (report, mean)
+}
+
 /// Two people: the synthetic actor of seed 1 walking right, and the actor of seed 3 mirrored
 /// (walking left) on the right of the frame. The tracker is seeded on the first; in frames 12–21
 /// the first is hidden (the frame is his clean plate with the second pasted in), so the pose
@@ -366,110 +422,29 @@ fn someone_else_in_view_is_not_taken_for_the_person_while_they_are_hidden() {
     if !models_present() {
         return;
     }
-    let (frames, hidden) = (40u32, 12..22u32);
-    let dir = tempfile::tempdir().unwrap();
-    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    spritegraph::tools::synth::write_dataset(&a, &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
-    spritegraph::tools::synth::write_dataset(&b, &spritegraph::tools::synth::Actor::new(640, 480, 3), frames, &|| {}).unwrap();
-    let plate = image::open(a.join("plate.png")).unwrap().to_rgb8();
-    let two = dir.path().join("two");
-    std::fs::create_dir_all(&two).unwrap();
-    let mut other_boxes = Vec::new();
-    for f in 0..frames {
-        let mut frame = if hidden.contains(&f) { plate.clone() } else { image::open(a.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8() };
-        let other = image::open(b.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8();
-        let mask = image::open(b.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8();
-        // The other person mirrored and moved 40 px right, so the two stay apart.
-        let (mut x0, mut x1) = (640u32, 0u32);
-        for (x, y, m) in mask.enumerate_pixels() {
-            let to = 640 - 1 - x + 40;
-            if m[0] > 127 && to < 640 {
-                frame.put_pixel(to, y, *other.get_pixel(x, y));
-                (x0, x1) = (x0.min(to), x1.max(to));
-            }
-        }
-        other_boxes.push((x0, x1));
-        frame.save(two.join(format!("frame_{f:04}.png"))).unwrap();
-    }
-    let truth: Vec<Vec<u8>> = (0..frames).map(|f| image::open(a.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
-    let start = {
-        let t = image::open(a.join("masks/mask_0000.png")).unwrap().to_luma8();
-        let xs: Vec<u32> = t.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.0).collect();
-        let ys: Vec<u32> = t.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.1).collect();
-        let (x0, y0) = (*xs.iter().min().unwrap() as usize, *ys.iter().min().unwrap() as usize);
-        [x0, y0, *xs.iter().max().unwrap() as usize - x0 + 1, *ys.iter().max().unwrap() as usize - y0 + 1]
-    };
-    let opts = BuildOptions { seed_box: Some(start), ..learned() };
-    let (_, report) = build(&two.join("frame_%04d.png"), &dir.path().join("two.sgraph"), &opts).unwrap();
+    // The other person mirrored and moved 40 px right, so the two stay apart.
+    let (report, mean) = build_with_someone_else(|x, y| Some((640 - 1 - x + 40, y)), |start| BuildOptions { seed_box: Some(start), ..learned() });
     let passed = report.learned.expect("the learned segmenter's counts").passed_over;
-    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
-    for f in hidden.clone() {
-        let Some(m) = &report.masks[f as usize] else { continue };
-        let (x0, x1) = other_boxes[f as usize];
-        let on_other = m.iter().enumerate().filter(|(i, v)| **v > 127 && (x0..=x1).contains(&((i % 640) as u32))).count();
-        let all = m.iter().filter(|v| **v > 127).count();
-        assert!(on_other * 2 < all, "frame {f}: the matte lies on the other person ({on_other} of {all} pixels)");
-    }
-    let back: Vec<f64> = scores[hidden.end as usize + 2..].iter().map(|s| s.iou).collect();
-    let mean = back.iter().sum::<f64>() / back.len() as f64;
     eprintln!("two people: {passed} detections passed over, {} frames cut off, IoU {mean:.3} on the first once back", report.cut_off_frames.len());
     assert!(passed >= 1, "no detection was passed over as someone else");
-    assert!(mean >= 0.8, "the first person is not found again once back: IoU {mean}");
 }
 
 /// A distant passer-by, too small for the selfie model to see as a figure but moving against
-/// the background: while the person followed is hidden (frames 12–21, his clean plate), what
+/// the background: while the person followed is hidden ([`HIDDEN`], his clean plate), what
 /// moves is the passer-by, away from where the person was. The pose model would see a person
 /// in a crop around them, so, as with the selfie model's blobs, what moves away from where the
 /// person was a moment ago is passed over (tuning Sports2D at its own size took the woman on
-/// the lawn for the man lost mid-flip): no matte lies on the passer-by.
+/// the lawn for the man lost mid-flip): no matte lies on the passer-by (without the rule, frame
+/// 12's matte is all theirs).
 #[test]
 fn a_small_passer_by_who_moves_is_not_taken_for_the_person_while_they_are_hidden() {
     if !models_present() {
         return;
     }
-    let (frames, hidden) = (40u32, 12..22u32);
-    let dir = tempfile::tempdir().unwrap();
-    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    spritegraph::tools::synth::write_dataset(&a, &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
-    spritegraph::tools::synth::write_dataset(&b, &spritegraph::tools::synth::Actor::new(640, 480, 3), frames, &|| {}).unwrap();
-    let plate = image::open(a.join("plate.png")).unwrap().to_rgb8();
-    let clip = dir.path().join("clip");
-    std::fs::create_dir_all(&clip).unwrap();
-    let mut other_boxes = Vec::new();
-    for f in 0..frames {
-        let mut frame = if hidden.contains(&f) { plate.clone() } else { image::open(a.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8() };
-        let other = image::open(b.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8();
-        let mask = image::open(b.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8();
-        // The other actor at a third of the size, in the frame's right quarter, on the ground.
-        let (mut x0, mut x1) = (640u32, 0u32);
-        for (x, y, m) in mask.enumerate_pixels() {
-            if m[0] > 127 && x % 3 == 0 && y % 3 == 0 {
-                let (tx, ty) = (480 + x / 3, 260 + y / 3);
-                if tx < 640 && ty < 480 {
-                    frame.put_pixel(tx, ty, *other.get_pixel(x, y));
-                    (x0, x1) = (x0.min(tx), x1.max(tx));
-                }
-            }
-        }
-        other_boxes.push((x0, x1));
-        frame.save(clip.join(format!("frame_{f:04}.png"))).unwrap();
-    }
-    let truth: Vec<Vec<u8>> = (0..frames).map(|f| image::open(a.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
-    let (_, report) = build(&clip.join("frame_%04d.png"), &dir.path().join("clip.sgraph"), &learned()).unwrap();
+    // The other actor at a third of the size, in the frame's right quarter, on the ground.
+    let (report, mean) = build_with_someone_else(|x, y| (x % 3 == 0 && y % 3 == 0).then(|| (480 + x / 3, 260 + y / 3)), |_| learned());
     let counts = report.learned.expect("the learned segmenter's counts");
-    for f in hidden.clone() {
-        let Some(m) = &report.masks[f as usize] else { continue };
-        let (x0, x1) = other_boxes[f as usize];
-        let on_other = m.iter().enumerate().filter(|(i, v)| **v > 127 && (x0..=x1).contains(&((i % 640) as u32))).count();
-        let all = m.iter().filter(|v| **v > 127).count();
-        assert!(on_other * 2 < all, "frame {f}: the matte lies on the passer-by ({on_other} of {all} pixels)");
-    }
-    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
-    let back: Vec<f64> = scores[hidden.end as usize + 2..].iter().map(|s| s.iou).collect();
-    let mean = back.iter().sum::<f64>() / back.len() as f64;
     eprintln!("passer-by: {} detections passed over, {} of what moves, IoU {mean:.3} on the person once back", counts.passed_over, counts.moving_detections);
-    assert!(mean >= 0.8, "the person is not found again once back: IoU {mean}");
 }
 
 /// A panned synthetic actor (seed 53, tuning: the camera follows 0.6 of his walk past a
