@@ -81,7 +81,8 @@ pub fn shapes(cuts: &[SpriteCut]) -> Vec<SpriteShape> {
 }
 
 /// The matcher's description of one cut whose pixels are `rgba`.
-fn shape_of(c: &SpriteCut, rgba: &[u8]) -> SpriteShape {
+#[must_use]
+pub fn shape_of(c: &SpriteCut, rgba: &[u8]) -> SpriteShape {
     let (w, h) = (c.bbox.w as usize, c.bbox.h as usize);
     let mask: Vec<u8> = rgba.chunks_exact(4).map(|p| if p[3] >= 128 { 255 } else { 0 }).collect();
     let (_, contexts) = describe(&mask, w, h, CONTOUR_POINTS);
@@ -96,28 +97,33 @@ fn shape_of(c: &SpriteCut, rgba: &[u8]) -> SpriteShape {
     }
 }
 
-/// Builds the graph. `frame_width` is the source width (mirrored boxes are mirrored about it).
+/// Builds the graph, its sprites' pixels in it (each cut's, and each mirror's flipped).
+/// `frame_width` is the source width (mirrored boxes are mirrored about it).
 #[must_use]
 pub fn assemble(cuts: &[SpriteCut], frame_width: u32, opts: &MatchOptions, meta: GraphMeta) -> (MotionGraph, AssembleReport) {
-    assemble_pixels(cuts, cuts.iter().map(|c| c.rgba.clone()).collect(), frame_width, opts, meta)
+    let (mut graph, report) = assemble_graph(cuts, shapes(cuts), frame_width, opts, meta);
+    let cut_of: HashMap<u32, &SpriteCut> = cuts.iter().map(|c| (c.frame, c)).collect();
+    for (n, s) in graph.nodes.iter().zip(&mut graph.sprites) {
+        if let Some(c) = cut_of.get(&n.source_frame) {
+            s.rgba = if n.mirrored { Mirror::new(c.bbox.w).image(&c.rgba, 4) } else { c.rgba.clone() };
+        }
+    }
+    (graph, report)
 }
 
-/// [`assemble`], moving each cut's pixels into the graph instead of copying them (the cuts keep
-/// their boxes, their pixels are left empty): one copy of the sprites in memory, not two.
+/// Builds the graph from the cuts and their [`shapes`] (`shp[i]` cut `i`'s), its sprites
+/// carrying their sizes only: the pixels are kept elsewhere while a clip is built
+/// ([`crate::build::sprite_store`]), and a mirror's are its original's flipped.
 #[must_use]
-pub fn assemble_moving_pixels(cuts: &mut [SpriteCut], frame_width: u32, opts: &MatchOptions, meta: GraphMeta) -> (MotionGraph, AssembleReport) {
-    let pixels = cuts.iter_mut().map(|c| std::mem::take(&mut c.rgba)).collect();
-    assemble_pixels(cuts, pixels, frame_width, opts, meta)
-}
-
-fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, opts: &MatchOptions, mut meta: GraphMeta) -> (MotionGraph, AssembleReport) {
+pub fn assemble_graph(cuts: &[SpriteCut], shp: Vec<SpriteShape>, frame_width: u32, opts: &MatchOptions, mut meta: GraphMeta) -> (MotionGraph, AssembleReport) {
     let n = cuts.len();
+    assert_eq!(shp.len(), n, "one shape per cut");
     let total = if opts.mirrors { 2 * n } else { n };
     let mut nodes = Vec::with_capacity(total);
     let mut sprites = Vec::with_capacity(total);
-    for (i, (c, rgba)) in cuts.iter().zip(pixels).enumerate() {
+    for (i, c) in cuts.iter().enumerate() {
         nodes.push(Node { id: i as u32, source_frame: c.frame, mirrored: false, bbox: c.bbox, anchor: c.anchor() });
-        sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba });
+        sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: Vec::new() });
     }
     if opts.mirrors {
         for (i, c) in cuts.iter().enumerate() {
@@ -125,8 +131,7 @@ fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, o
             let (in_sprite, in_frame) = (Mirror::new(c.bbox.w), Mirror::new(frame_width));
             let b = BBox { x: in_frame.box_x(c.bbox.x, c.bbox.w), ..c.bbox };
             nodes.push(Node { id: (n + i) as u32, source_frame: c.frame, mirrored: true, bbox: b, anchor: in_sprite.point(c.anchor()) });
-            let flipped = in_sprite.image(&sprites[i].rgba, 4);
-            sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: flipped });
+            sprites.push(SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: Vec::new() });
         }
     }
 
@@ -157,7 +162,6 @@ fn assemble_pixels(cuts: &[SpriteCut], pixels: Vec<Vec<u8>>, frame_width: u32, o
     }
 
     // Crossover edges.
-    let shp: Vec<SpriteShape> = cuts.par_iter().zip(&sprites[..n]).map(|(c, s)| shape_of(c, &s.rgba)).collect();
     let (pairs, counts, calibration) = find_pairs(&shp, opts);
     let near_pairs = near_pairs(&shp, opts, calibration.thresholds, &pairs);
     let (turns, turn_loosened) = turn_pairs(&shp, opts, calibration.thresholds, &pairs);

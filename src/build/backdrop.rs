@@ -26,8 +26,8 @@ use rayon::prelude::*;
 
 /// Width the median is kept at (frames are reduced by a whole factor to about this).
 pub const WIDTH: usize = 160;
-/// Width the samples are kept at, and their median taken at, before it is reduced to [`WIDTH`]
-/// (a whole factor of the frame). Per pixel, a small figure's thin legs cover a pixel of the
+/// Longer side the samples are kept at, and their median taken at, before it is reduced to
+/// [`WIDTH`] (a whole factor of the frame, [`sample_factor`]). Per pixel, a small figure's thin legs cover a pixel of the
 /// floor in few of the samples; box-averaged first, they touch a block in many more, and their
 /// colour enters the median there.
 pub const SAMPLE_WIDTH: usize = 640;
@@ -132,10 +132,12 @@ pub struct Backdrop {
     steady: Vec<bool>,
 }
 
-/// The factor the samples of a `w`-wide frame are kept at: about [`SAMPLE_WIDTH`] wide.
+/// The factor the samples of a `w`×`h` frame are kept at: about [`SAMPLE_WIDTH`] along its
+/// longer side (a phone's 1080×1920 is kept at 360×640, as 1920×1080 is at 640×360; by its
+/// width alone it was kept whole, 82 samples 510 MB).
 #[must_use]
-pub fn sample_factor(w: usize) -> usize {
-    (w / SAMPLE_WIDTH).max(1)
+pub fn sample_factor(w: usize, h: usize) -> usize {
+    (w.max(h) / SAMPLE_WIDTH).max(1)
 }
 
 /// The median's factor for a `w`-wide frame sampled at `f`: a multiple of `f` that brings it to
@@ -791,8 +793,8 @@ mod tests {
                 f
             })
             .collect();
-        assert_eq!((sample_factor(w), factor(w, sample_factor(w))), (1, 4));
-        let b = Backdrop::new(&samples, w, h, sample_factor(w)).unwrap();
+        assert_eq!((sample_factor(w, h), factor(w, sample_factor(w, h))), (1, 4));
+        let b = Backdrop::new(&samples, w, h, sample_factor(w, h)).unwrap();
         assert_eq!((b.f, b.sw, b.sh), (4, 160, 120));
         // Blocks 75 and 76 (x 300..308) are the ones the leg touched: each stays floor.
         for x in 74..79 {
@@ -1001,7 +1003,7 @@ mod tests {
         let region = [280, 290, 60, 120];
         let prob = (0..60 * 120).map(|i| { let (x, y) = (280 + i % 60, 290 + i / 60); if (300..320).contains(&x) && (300..360).contains(&y) { 255 } else { 0 } }).collect();
         let p = PersonProb { region, prob, landmarks: Some(vec![[300.0, 305.0, 1.0], [320.0, 398.0, 1.0]]) };
-        let b = Backdrop::new(&vec![floor; 5], w, h, sample_factor(w)).unwrap();
+        let b = Backdrop::new(&vec![floor; 5], w, h, sample_factor(w, h)).unwrap();
         assert_eq!((b.f, b.fine.0), (4, 1));
         let d = b.missed(&frame, w, h, &p, 28, true).expect("a still camera");
         let at = |x: usize, y: usize| d.missed[(y - 290) * 60 + x - 280];

@@ -22,8 +22,9 @@
 
 use crate::build::crossover::{Pair, Thresholds};
 use crate::build::tracking::{self, PointOptions};
+use crate::build::sprite_store::{sized, SpriteStore};
 use crate::build::BuildError;
-use crate::core::graph::{BBox, Edge, EdgeKind, Inbetween, MotionGraph, Node, SpriteImage, LANDMARKS};
+use crate::core::graph::{BBox, Edge, EdgeKind, InGraph, Inbetween, MotionGraph, Node, SpriteImage, SpriteSource, LANDMARKS};
 use crate::core::mirror;
 use crate::core::mls::{grid_step, warp_rgba, Kind, Plan};
 use glam::Vec2;
@@ -165,9 +166,11 @@ struct Chain {
 
 /// Makes the chain between nodes `i` and `j` (`S_j` placed on `S_i` by `d`, `s`) with `k`
 /// in-betweens, or says why not.
-fn chain(g: &MotionGraph, i: u32, j: u32, d: [f32; 2], s: f32, k: usize, o: &InbetweenOptions, po: &PointOptions) -> Result<Option<Chain>, BuildError> {
+fn chain(g: &MotionGraph, source: &dyn SpriteSource, i: u32, j: u32, d: [f32; 2], s: f32, k: usize, o: &InbetweenOptions, po: &PointOptions) -> Result<Option<Chain>, BuildError> {
     let (ni, nj) = (&g.nodes[i as usize], &g.nodes[j as usize]);
-    let (si, sj) = (&g.sprites[i as usize], &g.sprites[j as usize]);
+    let read = |n: u32| source.sprite(g, n as usize).map_err(|cause| BuildError::SpriteStore { what: format!("reading sprite {n} back"), cause });
+    let (si, sj) = (read(i)?, read(j)?);
+    let (si, sj) = (&*si, &*sj);
     let m = tracking::across(g, i as usize, j as usize, d, s, &tracking::grey(si)?, &tracking::grey(sj)?, po)?;
     let (pi, pj) = (&g.points[i as usize], &g.points[j as usize]);
     let end_j = End { sprite: sj, anchor: Vec2::from(nj.anchor), offset: Vec2::from(d), scale: s };
@@ -192,8 +195,10 @@ fn chain(g: &MotionGraph, i: u32, j: u32, d: [f32; 2], s: f32, k: usize, o: &Inb
     Ok(Some(Chain { from: i, to: j, d, s, used, steps }))
 }
 
-/// Appends a chain's nodes and edges (both ways) to the graph.
-fn insert(g: &mut MotionGraph, c: Chain) {
+/// Appends a chain's nodes and edges (both ways) to the graph; with a `store`, the in-between
+/// sprites' pixels go into it and the graph keeps their sizes.
+fn insert(g: &mut MotionGraph, c: Chain, store: Option<&mut SpriteStore>) -> Result<(), BuildError> {
+    let mut store = store;
     let k = c.steps.len();
     let base = g.nodes.len() as u32;
     let ni = g.nodes[c.from as usize];
@@ -206,7 +211,13 @@ fn insert(g: &mut MotionGraph, c: Chain) {
         let y0 = ni.bbox.y as f32 + ni.anchor[1] + delta[1] - sigma * x.anchor[1];
         let id = base + m as u32;
         g.nodes.push(Node { id, source_frame: ni.source_frame, mirrored: ni.mirrored, bbox: BBox { x: x0.round() as i32, y: y0.round() as i32, w: x.sprite.width, h: x.sprite.height }, anchor: x.anchor });
-        g.sprites.push(x.sprite.clone());
+        match store.as_deref_mut() {
+            Some(st) => {
+                st.put_node(id, &x.sprite).map_err(|cause| BuildError::SpriteStore { what: format!("keeping in-between sprite {id}"), cause })?;
+                g.sprites.push(sized(&x.sprite));
+            }
+            None => g.sprites.push(x.sprite.clone()),
+        }
         g.points.push(x.points.clone());
         if has_landmarks {
             g.landmarks.push(x.landmarks.clone());
@@ -228,6 +239,7 @@ fn insert(g: &mut MotionGraph, c: Chain) {
         g.edges.push(Edge { from: node(m + 1), to: node(m), kind: EdgeKind::Inbetween, d: [-step_d[0] / step_s, -step_d[1] / step_s], s: 1.0 / step_s });
         g.matches.push(pairs.iter().map(|p| [p[1], p[0]]).collect());
     }
+    Ok(())
 }
 
 /// Inserts the in-betweens of the looser band's `pairs` (original sprite indices into `frames`,
@@ -239,7 +251,7 @@ fn insert(g: &mut MotionGraph, c: Chain) {
 /// # Errors
 /// OpenCV failures while refining correspondences.
 #[allow(clippy::too_many_arguments)]
-pub fn add_inbetweens(g: &mut MotionGraph, pairs: &[Pair], frames: &[u32], t: Thresholds, band: f64, mirrors: bool, o: &InbetweenOptions, po: &PointOptions) -> Result<InbetweenReport, BuildError> {
+pub fn add_inbetweens(g: &mut MotionGraph, pairs: &[Pair], frames: &[u32], t: Thresholds, band: f64, mirrors: bool, o: &InbetweenOptions, po: &PointOptions, store: Option<&mut SpriteStore>) -> Result<InbetweenReport, BuildError> {
     let t0 = std::time::Instant::now();
     let mut report = InbetweenReport { candidates: pairs.len(), ..InbetweenReport::default() };
     if pairs.is_empty() || g.points.len() != g.nodes.len() {
@@ -255,11 +267,16 @@ pub fn add_inbetweens(g: &mut MotionGraph, pairs: &[Pair], frames: &[u32], t: Th
             jobs.push(((fa, true), (fb, !p.mirror), mirror::displacement(p.d), p.s, k));
         }
     }
+    let mut store = store;
     let made: Vec<Result<Option<Chain>, BuildError>> = {
         let g: &MotionGraph = g;
+        let source: &dyn SpriteSource = match store.as_deref() {
+            Some(st) => st,
+            None => &InGraph,
+        };
         jobs.par_iter()
             .map(|&(a, b, d, s, k)| match (node_of.get(&a), node_of.get(&b)) {
-                (Some(&i), Some(&j)) => chain(g, i, j, d, s, k, o, po),
+                (Some(&i), Some(&j)) => chain(g, source, i, j, d, s, k, o, po),
                 _ => Ok(None),
             })
             .collect()
@@ -270,7 +287,7 @@ pub fn add_inbetweens(g: &mut MotionGraph, pairs: &[Pair], frames: &[u32], t: Th
                 report.chains += 1;
                 report.sprites += c.steps.len();
                 report.transitions_gained += 2;
-                insert(g, c);
+                insert(g, c, store.as_deref_mut())?;
             }
             None if node_of.contains_key(&job.0) && node_of.contains_key(&job.1) => report.too_few_points += 1,
             None => {}

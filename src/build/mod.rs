@@ -9,6 +9,7 @@
 //! - [`edge`]: the figure's edge decided by its colours (compositing equation, α ≥ ½).
 //! - [`assemble`]: nodes, mirrors, sequential and crossover edges, the SCC prune.
 //! - [`stats`]: the paper's Table I columns and edge counts of a graph.
+//! - [`sprite_store`]: the sprites' pixels kept in a temporary file while a graph is built.
 //!
 //! OpenCV edge (its types never leave these modules):
 //! - [`video`]: decoding videos and image sequences (and writing mp4).
@@ -44,6 +45,7 @@ pub mod person;
 pub mod pipeline;
 pub mod segment;
 pub mod shape;
+pub mod sprite_store;
 pub mod stats;
 pub mod tracking;
 pub mod video;

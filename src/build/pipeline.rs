@@ -12,9 +12,11 @@
 //! GrabCut's parallel refinement (`refine_chunk`), on a thread of its own.
 
 use super::{backdrop, moving_backdrop, grabcut, tracking as points, video};
-use crate::build::assemble::{assemble, assemble_moving_pixels, AssembleReport, SpriteCut};
+use crate::build::assemble::{assemble_graph, shape_of, AssembleReport, SpriteCut};
+use crate::build::crossover::SpriteShape;
+use crate::build::sprite_store::SpriteStore;
 use crate::build::crossover::MatchOptions;
-use crate::core::graph::{BBox, GraphMeta, MotionGraph};
+use crate::core::graph::{BBox, GraphMeta, MotionGraph, SpriteImage};
 use crate::build::person::{self, PoseModel};
 use crate::build::segment;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -91,6 +93,15 @@ pub enum BuildError {
     /// OpenCV failed during segmentation.
     #[error("segmentation failed: {0}")]
     Segment(String),
+    /// The sprites kept on disk during the build ([`super::sprite_store`], an unnamed temporary
+    /// file in the output's folder) could not be written or read back.
+    #[error("{what} (the sprites kept on disk during the build): {cause}")]
+    SpriteStore {
+        /// What was being done.
+        what: String,
+        /// Why it failed.
+        cause: std::io::Error,
+    },
     /// Writing the graph failed (nothing is left at the output path).
     #[error(transparent)]
     Write(#[from] crate::core::format::FormatError),
@@ -253,6 +264,7 @@ fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
 #[derive(Default)]
 struct CutFrames {
     cuts: Vec<SpriteCut>,
+    shapes: Vec<SpriteShape>,
     masks: Vec<Option<Vec<u8>>>,
     cut_off: Vec<u32>,
     found: usize,
@@ -330,7 +342,7 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
 }
 
 /// The learned segmenter's background model: a first pass over the video keeping frames reduced
-/// to about [`backdrop::SAMPLE_WIDTH`] pixels wide, evenly spread and at most twice the
+/// to about [`backdrop::SAMPLE_WIDTH`] pixels along the longer side, evenly spread and at most twice the
 /// [`backdrop::SAMPLES`] the median is taken over (every other one goes when there are more, so a
 /// long 1080p clip keeps about a hundred MiB), and their median; with `moving_camera`, the
 /// camera's path through every frame too, and where it travelled far, or moved and the median
@@ -350,7 +362,7 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&pe
         if moving_camera {
             path.get_or_insert_with(|| moving_backdrop::CameraPath::new(w, h)).push(&chunk);
         }
-        let f = backdrop::sample_factor(w);
+        let f = backdrop::sample_factor(w, h);
         let picked: Vec<(usize, &Vec<u8>)> = chunk.iter().enumerate().filter(|(i, _)| (seen + i) % every == 0).map(|(i, c)| (seen + i, c)).collect();
         seen += chunk.len();
         reduced.extend(picked.par_iter().map(|(i, c)| (*i, backdrop::reduce(c, w, h, f))).collect::<Vec<_>>());
@@ -361,7 +373,7 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&pe
     }
     let Some((w, h)) = reader.size() else { return Ok((None, None)) };
     let (w, h) = (w as usize, h as usize);
-    let f = backdrop::sample_factor(w);
+    let f = backdrop::sample_factor(w, h);
     let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
     let picked: Vec<(usize, &[u8])> = backdrop::picked(reduced.len()).map(|k| (reduced[k].0, reduced[k].1.as_slice())).filter(|(_, r)| r.len() == rw * rh * 3).collect();
     let samples: Vec<&[u8]> = picked.iter().map(|(_, s)| *s).collect();
@@ -663,7 +675,9 @@ fn graph_meta(input: &Path, size: (u32, u32), frames: usize, fps: f64, opts: &Bu
     GraphMeta { writer: format!("spritegraph {}", env!("CARGO_PKG_VERSION")), width: size.0, height: size.1, frames: frames as u32, fps, build_seconds: 0.0, source: input.display().to_string(), params, inbetweens: Vec::new(), light: None }
 }
 
-/// Runs the whole build and writes `output` atomically.
+/// Runs the whole build and writes `output` atomically. The graph returned is the file's but
+/// for its sprites' pixels, which went from disk into the file ([`SpriteStore`]): its sprites
+/// carry their sizes only (read the file for the pixels).
 ///
 /// # Errors
 /// The first [`BuildError`]; no file is left at `output` on failure.
@@ -683,6 +697,9 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let pb = bar(opts.progress, expected, "segment");
     let mut reader = video::Reader::open(input, &opts.read)?;
     let mut cut = CutFrames::default();
+    // The sprites' pixels go to disk as each chunk is cut (the build's memory then does not grow
+    // with the clip); what matching needs of them is described first.
+    let mut store = SpriteStore::new_in(dir).map_err(|cause| BuildError::SpriteStore { what: format!("creating a temporary file in {}", dir.display()), cause })?;
     let mut tracker: Option<points::PointTracker> = None;
     let mut person_tracker = None;
     let matte_files = opts.mattes.as_deref().map(matte_files).transpose()?;
@@ -799,6 +816,14 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         pt.push(&inputs)?;
         seconds.points += t.elapsed().as_secs_f64();
         cut.found += masks.iter().filter(|m| m.is_some()).count() + cut_off.len();
+        let t = Instant::now();
+        let mut cuts = cuts;
+        cut.shapes.extend(cuts.par_iter().map(|c| shape_of(c, &c.rgba)).collect::<Vec<_>>());
+        for c in &mut cuts {
+            let sprite = SpriteImage { width: c.bbox.w, height: c.bbox.h, rgba: if opts.keep_masks { c.rgba.clone() } else { std::mem::take(&mut c.rgba) } };
+            store.put_frame(c.frame, &sprite).map_err(|cause| BuildError::SpriteStore { what: format!("keeping frame {}'s sprite", c.frame), cause })?;
+        }
+        seconds.matching += t.elapsed().as_secs_f64();
         cut.cuts.extend(cuts);
         cut.cut_off.extend(cut_off);
         if opts.keep_masks {
@@ -811,7 +836,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
     let frames_read = reader.frames_read();
-    let CutFrames { mut cuts, masks, cut_off: cut_off_frames, found } = cut;
+    let CutFrames { cuts, shapes, masks, cut_off: cut_off_frames, found } = cut;
     if cuts.is_empty() && found > 0 {
         return Err(BuildError::AllCutOff { frames: found });
     }
@@ -827,29 +852,29 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let pb = bar(opts.progress, 1, "match");
     let mut meta = graph_meta(input, size, frames_read, reader.fps, opts);
     meta.light = light.or_else(|| outside.stats());
-    // Without the masks kept for scoring, the report's cuts need not keep their pixels either:
-    // move them into the graph rather than hold two copies of every sprite.
-    let (mut graph, assemble_report) = if opts.keep_masks { assemble(&cuts, size.0, &opts.matching, meta) } else { assemble_moving_pixels(&mut cuts, size.0, &opts.matching, meta) };
+    // The graph's sprites carry their sizes; their pixels stay in the store. Without the masks
+    // kept for scoring, the report's cuts keep no pixels either.
+    let (mut graph, assemble_report) = assemble_graph(&cuts, shapes, size.0, &opts.matching, meta);
     pb.inc(1);
     pb.finish();
-    seconds.matching = t.elapsed().as_secs_f64();
+    seconds.matching += t.elapsed().as_secs_f64();
 
     let t = Instant::now();
     let pb = bar(opts.progress, 1, "points");
-    points::attach(&mut graph, &cuts, &fp, &opts.points)?;
+    points::attach(&mut graph, &cuts, &fp, &opts.points, &store)?;
     pb.inc(1);
     pb.finish();
     seconds.points += t.elapsed().as_secs_f64();
 
     let frames_of_cuts: Vec<u32> = cuts.iter().map(|c| c.frame).collect();
     let a = &assemble_report;
-    let inbetweens = super::inbetween::add_inbetweens(&mut graph, &a.near_pairs, &frames_of_cuts, a.calibration.thresholds, opts.matching.inbetween_band, opts.matching.mirrors, &opts.inbetweens, &opts.points)?;
+    let inbetweens = super::inbetween::add_inbetweens(&mut graph, &a.near_pairs, &frames_of_cuts, a.calibration.thresholds, opts.matching.inbetween_band, opts.matching.mirrors, &opts.inbetweens, &opts.points, Some(&mut store))?;
     seconds.points += inbetweens.seconds;
 
     let t = Instant::now();
     let pb = bar(opts.progress, 1, "write");
     graph.meta.build_seconds = t0.elapsed().as_secs_f64();
-    crate::core::format::write_file(&graph, output)?;
+    crate::core::format::write_file_from(&graph, &store, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
     let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };

@@ -10,7 +10,7 @@
 
 use super::BuildError;
 use crate::build::assemble::SpriteCut;
-use crate::core::graph::{EdgeKind, MotionGraph};
+use crate::core::graph::{EdgeKind, MotionGraph, SpriteSource};
 use crate::core::mirror::{from_pixel_centres, to_pixel_centres, Mirror};
 use crate::core::point_map::{carry, correspondences, nearest};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, Vector, CV_8UC1};
@@ -266,7 +266,7 @@ pub fn grey(sprite: &crate::core::graph::SpriteImage) -> Result<Mat, BuildError>
 ///
 /// # Errors
 /// OpenCV failures.
-pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: &PointOptions) -> Result<(), BuildError> {
+pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: &PointOptions, source: &dyn SpriteSource) -> Result<(), BuildError> {
     let cut_of: HashMap<u32, usize> = cuts.iter().enumerate().map(|(i, c)| (c.frame, i)).collect();
     let node_cut: Vec<usize> = graph.nodes.iter().map(|n| cut_of[&n.source_frame]).collect();
     graph.points = graph
@@ -285,8 +285,14 @@ pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: 
             }
         })
         .collect();
-    let grays: Vec<Mat> = graph.sprites.par_iter().map(|s| sprite_gray(&s.rgba, s.width as usize, s.height as usize)).collect::<Result<_, _>>()?;
-    let matches: Vec<Vec<[u16; 2]>> = graph
+    // Each crossover's two sprites are read and made grey when the edge is refined: the grey
+    // images of every sprite at once would be a quarter of their pixels again.
+    let g: &MotionGraph = graph;
+    let gray = |i: usize| -> Result<Mat, BuildError> {
+        let s = source.sprite(g, i).map_err(|cause| BuildError::SpriteStore { what: format!("reading sprite {i} back"), cause })?;
+        grey(&s)
+    };
+    let matches: Vec<Vec<[u16; 2]>> = g
         .edges
         .par_iter()
         .map(|e| {
@@ -296,7 +302,7 @@ pub fn attach(graph: &mut MotionGraph, cuts: &[SpriteCut], fp: &FramePoints, o: 
                 let m = if cb == ca + 1 { fp.forward[ca].clone() } else if ca == cb + 1 { fp.backward[cb].clone() } else { Vec::new() };
                 return Ok(m);
             }
-            across(graph, a, b, e.d, e.s, &grays[a], &grays[b], o)
+            across(g, a, b, e.d, e.s, &gray(a)?, &gray(b)?, o)
         })
         .collect::<Result<_, BuildError>>()?;
     graph.matches = matches;

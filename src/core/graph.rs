@@ -37,6 +37,14 @@ pub struct Node {
     pub anchor: [f32; 2],
 }
 
+impl Node {
+    /// Bytes of the node's sprite: `bbox.w × bbox.h × 4`.
+    #[must_use]
+    pub fn pixel_len(&self) -> u64 {
+        u64::from(self.bbox.w) * u64::from(self.bbox.h) * 4
+    }
+}
+
 /// The two edge types of Sec. III-B, and the edges of in-between sprites (Sec. V).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -92,6 +100,36 @@ pub struct SpriteImage {
     pub height: u32,
     /// `width * height * 4` bytes.
     pub rgba: Vec<u8>,
+}
+
+/// Where the pixels of a graph's sprites are read from: its own [`MotionGraph::sprites`]
+/// ([`InGraph`]), or a store that keeps them out of memory while a long clip is built (the
+/// graph's sprites then carry their sizes only).
+pub trait SpriteSource: Sync {
+    /// Sprite `index` of `g`.
+    ///
+    /// # Errors
+    /// When the store cannot read it.
+    fn sprite<'g>(&'g self, g: &'g MotionGraph, index: usize) -> std::io::Result<std::borrow::Cow<'g, SpriteImage>>;
+
+    /// The CRC-32 of sprite `index`'s pixels (the file's NODES record carries it): by default
+    /// read and hashed; a store that knows it says so without reading.
+    ///
+    /// # Errors
+    /// As [`SpriteSource::sprite`].
+    fn crc(&self, g: &MotionGraph, index: usize) -> std::io::Result<u32> {
+        Ok(crc32fast::hash(&self.sprite(g, index)?.rgba))
+    }
+}
+
+/// The sprites held by the graph itself.
+#[derive(Debug, Clone, Copy)]
+pub struct InGraph;
+
+impl SpriteSource for InGraph {
+    fn sprite<'g>(&'g self, g: &'g MotionGraph, index: usize) -> std::io::Result<std::borrow::Cow<'g, SpriteImage>> {
+        g.sprites.get(index).map(std::borrow::Cow::Borrowed).ok_or_else(|| std::io::Error::new(std::io::ErrorKind::NotFound, format!("no sprite {index}")))
+    }
 }
 
 /// Describes where a graph came from and how it was built (stored as the file's META section).
@@ -362,6 +400,22 @@ impl MotionGraph {
     /// # Errors
     /// The first [`GraphError`] found.
     pub fn validate(&self) -> Result<(), GraphError> {
+        self.validate_layout()?;
+        for (i, (n, s)) in self.nodes.iter().zip(&self.sprites).enumerate() {
+            let (want, got) = (n.pixel_len(), s.rgba.len() as u64);
+            if want != got {
+                return Err(GraphError::SpriteSize { index: i, w: n.bbox.w, h: n.bbox.h, want, got });
+            }
+        }
+        Ok(())
+    }
+
+    /// [`MotionGraph::validate`] but for the sprites' pixels, which may be kept elsewhere
+    /// ([`SpriteSource`]): each sprite's size must still be its node's box.
+    ///
+    /// # Errors
+    /// The first [`GraphError`] found.
+    pub fn validate_layout(&self) -> Result<(), GraphError> {
         if self.nodes.len() != self.sprites.len() {
             return Err(GraphError::SpriteCount { nodes: self.nodes.len(), sprites: self.sprites.len() });
         }
@@ -370,10 +424,9 @@ impl MotionGraph {
         }
         for (i, (n, s)) in self.nodes.iter().zip(&self.sprites).enumerate() {
             check_node(i, n)?;
-            let want = u64::from(n.bbox.w) * u64::from(n.bbox.h) * 4;
-            let got = s.rgba.len() as u64;
-            if s.width != n.bbox.w || s.height != n.bbox.h || want != got {
-                return Err(GraphError::SpriteSize { index: i, w: n.bbox.w, h: n.bbox.h, want, got });
+            if s.width != n.bbox.w || s.height != n.bbox.h {
+                let got = u64::from(s.width) * u64::from(s.height) * 4;
+                return Err(GraphError::SpriteSize { index: i, w: n.bbox.w, h: n.bbox.h, want: n.pixel_len(), got });
             }
         }
         for (i, e) in self.edges.iter().enumerate() {

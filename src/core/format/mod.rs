@@ -68,7 +68,7 @@ mod sections;
 mod writer;
 
 pub use sections::Section;
-pub use writer::{temp_beside, to_bytes, write_file};
+pub use writer::{temp_beside, to_bytes, write_file, write_file_from};
 
 use crate::core::graph::{self, Edge, GraphError, GraphMeta, MotionGraph, Node};
 use sections::crc_ok;

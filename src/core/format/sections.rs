@@ -190,7 +190,7 @@ pub(super) struct NodeRecord {
 }
 
 /// Appends one 64-byte NODES record.
-pub(super) fn put_node(out: &mut Vec<u8>, n: &Node, pixel_offset: u64, rgba: &[u8]) {
+pub(super) fn put_node(out: &mut Vec<u8>, n: &Node, pixel_offset: u64, pixel_len: u64, pixel_crc: u32) {
     put_u32(out, n.id);
     put_u32(out, n.source_frame);
     put_u32(out, u32::from(n.mirrored));
@@ -202,8 +202,8 @@ pub(super) fn put_node(out: &mut Vec<u8>, n: &Node, pixel_offset: u64, rgba: &[u
     put_f32(out, n.anchor[0]);
     put_f32(out, n.anchor[1]);
     put_u64(out, pixel_offset);
-    put_u64(out, rgba.len() as u64);
-    put_u32(out, crc32fast::hash(rgba));
+    put_u64(out, pixel_len);
+    put_u32(out, pixel_crc);
     put_u32(out, 0);
 }
 
@@ -322,7 +322,7 @@ mod tests {
         assert_eq!(entry.len(), ENTRY_LEN);
         assert_eq!(TableEntry::decode(&mut Cursor::new(&entry)), e);
         let mut node = Vec::new();
-        put_node(&mut node, &g.nodes[1], 40, &g.sprites[1].rgba);
+        put_node(&mut node, &g.nodes[1], 40, g.sprites[1].rgba.len() as u64, crc32fast::hash(&g.sprites[1].rgba));
         assert_eq!(node.len(), NODE_LEN);
         let r = decode_node(&mut Cursor::new(&node));
         assert_eq!((r.node, r.pixel_offset, r.pixel_len, r.pixel_crc), (g.nodes[1], 40, g.sprites[1].rgba.len() as u64, crc32fast::hash(&g.sprites[1].rgba)));

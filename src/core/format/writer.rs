@@ -3,7 +3,7 @@
 
 use super::sections::{align8, data_start, order, put_edge, put_landmark, put_match, put_node, put_point, put_u32, Header, TableEntry, EDGE_LEN, ENTRY_LEN, HEADER_LEN, NODE_LEN};
 use super::{io_err, FormatError, MAX_EDGES, MAX_META_BYTES, MAX_NODES, VERSION};
-use crate::core::graph::{MotionGraph, SpriteImage};
+use crate::core::graph::{GraphError, InGraph, MotionGraph, SpriteSource};
 use std::io::Write;
 use std::path::Path;
 
@@ -35,14 +35,21 @@ enum WriteError {
 /// Serialises a graph into `out` (the bytes of [`to_bytes`]), the sprites' pixels straight from
 /// the graph: no second copy of them is made.
 fn write_to(g: &MotionGraph, out: &mut impl Write) -> Result<(), WriteError> {
+    g.validate().map_err(|e| WriteError::Format(e.into()))?;
+    write_from(g, &InGraph, out)
+}
+
+/// [`write_to`] with the sprites' pixels read one at a time from `source`, each checked against
+/// its node's box as it is written.
+fn write_from(g: &MotionGraph, source: &dyn SpriteSource, out: &mut impl Write) -> Result<(), WriteError> {
     let f = WriteError::Format;
-    g.validate().map_err(|e| f(e.into()))?;
+    g.validate_layout().map_err(|e| f(e.into()))?;
     check_limit("node count", g.nodes.len() as u64, MAX_NODES).map_err(f)?;
     check_limit("edge count", g.edges.len() as u64, MAX_EDGES).map_err(f)?;
     let meta = encode_meta(g).map_err(f)?;
-    let (nodes, pixels_len) = encode_nodes(g);
+    let (nodes, pixels_len) = encode_nodes(g, source).map_err(WriteError::Io)?;
     let bodies = [meta, nodes, encode_edges(g), encode_points(g), encode_matches(g), encode_landmarks(g)];
-    assemble(&bodies, pixels_len, &g.sprites, out).map_err(WriteError::Io)
+    assemble(&bodies, pixels_len, g, source, out)
 }
 
 /// [`FormatError::Limit`] when `value` is over `limit`.
@@ -63,14 +70,14 @@ fn encode_meta(g: &MotionGraph) -> Result<Vec<u8>, FormatError> {
 
 /// NODES: one record per node, each naming its sprite's place in PIXELS. Also returns the length
 /// of PIXELS (all sprites back to back).
-fn encode_nodes(g: &MotionGraph) -> (Vec<u8>, u64) {
+fn encode_nodes(g: &MotionGraph, source: &dyn SpriteSource) -> std::io::Result<(Vec<u8>, u64)> {
     let mut nodes = Vec::with_capacity(g.nodes.len() * NODE_LEN);
     let mut pixel_offset = 0u64;
-    for (n, s) in g.nodes.iter().zip(&g.sprites) {
-        put_node(&mut nodes, n, pixel_offset, &s.rgba);
-        pixel_offset += s.rgba.len() as u64;
+    for (i, n) in g.nodes.iter().enumerate() {
+        put_node(&mut nodes, n, pixel_offset, n.pixel_len(), source.crc(g, i)?);
+        pixel_offset += n.pixel_len();
     }
-    (nodes, pixel_offset)
+    Ok((nodes, pixel_offset))
 }
 
 /// EDGES: one record per edge.
@@ -146,7 +153,8 @@ fn encode_table(offsets: &[usize; SECTION_COUNT], sizes: &[usize; SECTION_COUNT]
 
 /// The whole file: header, table, the sections before PIXELS (`bodies`, zero-padded to their
 /// offsets), then the sprites' pixels (`pixels_len` bytes).
-fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[SpriteImage], out: &mut impl Write) -> std::io::Result<()> {
+fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, g: &MotionGraph, source: &dyn SpriteSource, out: &mut impl Write) -> Result<(), WriteError> {
+    let io = WriteError::Io;
     let [meta, nodes, edges, points, matches, landmarks] = bodies;
     let sizes = [meta.len(), nodes.len(), edges.len(), points.len(), matches.len(), landmarks.len(), pixels_len as usize];
     let (offsets, file_len) = layout(sizes);
@@ -162,8 +170,8 @@ fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[S
         crc: 0,
     };
     let head = header.sealed().encode();
-    out.write_all(&head)?;
-    out.write_all(&table)?;
+    out.write_all(&head).map_err(io)?;
+    out.write_all(&table).map_err(io)?;
     let mut at = head.len() + table.len();
     let pad_to = |out: &mut dyn Write, at: &mut usize, to: usize| -> std::io::Result<()> {
         out.write_all(&vec![0u8; to.saturating_sub(*at)])?;
@@ -171,13 +179,17 @@ fn assemble(bodies: &[Vec<u8>; SECTION_COUNT - 1], pixels_len: u64, sprites: &[S
         Ok(())
     };
     for (i, body) in bodies.iter().enumerate() {
-        pad_to(out, &mut at, offsets[i])?;
-        out.write_all(body)?;
+        pad_to(out, &mut at, offsets[i]).map_err(io)?;
+        out.write_all(body).map_err(io)?;
         at += body.len();
     }
-    pad_to(out, &mut at, offsets[SECTION_COUNT - 1])?;
-    for s in sprites {
-        out.write_all(&s.rgba)?;
+    pad_to(out, &mut at, offsets[SECTION_COUNT - 1]).map_err(io)?;
+    for (i, n) in g.nodes.iter().enumerate() {
+        let s = source.sprite(g, i).map_err(io)?;
+        if s.rgba.len() as u64 != n.pixel_len() {
+            return Err(WriteError::Format(GraphError::SpriteSize { index: i, w: n.bbox.w, h: n.bbox.h, want: n.pixel_len(), got: s.rgba.len() as u64 }.into()));
+        }
+        out.write_all(&s.rgba).map_err(io)?;
         at += s.rgba.len();
     }
     debug_assert_eq!(at, file_len);
@@ -208,6 +220,17 @@ pub fn temp_beside(dir: &Path, prefix: &str) -> std::io::Result<tempfile::NamedT
 /// Validation errors as [`to_bytes`]; [`FormatError::Io`] when the folder is not writable or the
 /// disk is full (the target is then untouched and no temporary file is left behind).
 pub fn write_file(g: &MotionGraph, path: &Path) -> Result<(), FormatError> {
+    g.validate()?;
+    write_file_from(g, &InGraph, path)
+}
+
+/// [`write_file`] with the sprites' pixels read from `source` one at a time (a build that keeps
+/// them out of memory): the graph's own sprites need carry only their sizes.
+///
+/// # Errors
+/// As [`write_file`]; a sprite of the wrong size is [`FormatError::Graph`], a source that cannot
+/// read one [`FormatError::Io`] (the target is untouched either way).
+pub fn write_file_from(g: &MotionGraph, source: &dyn SpriteSource, path: &Path) -> Result<(), FormatError> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -215,7 +238,7 @@ pub fn write_file(g: &MotionGraph, path: &Path) -> Result<(), FormatError> {
     let mut tmp = temp_beside(dir, ".sgraph-").map_err(|e| io_err("create temporary file in", dir, e))?;
     // Straight into the temporary file: the file's bytes are never all in memory at once.
     let mut w = std::io::BufWriter::new(tmp.as_file_mut());
-    let written = write_to(g, &mut w).and_then(|()| w.flush().map_err(WriteError::Io));
+    let written = write_from(g, source, &mut w).and_then(|()| w.flush().map_err(WriteError::Io));
     drop(w);
     match written {
         Ok(()) => {}
