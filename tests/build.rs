@@ -25,7 +25,13 @@ fn built() -> &'static Built {
         let actor = spritegraph::tools::synth::Actor::new(640, 480, 1);
         let truth = spritegraph::tools::synth::write_dataset(&root, &actor, spritegraph::tools::synth::SCRIPT_FRAMES, &|| {}).unwrap();
         let opts = BuildOptions { progress: false, ..BuildOptions::default() };
-        let (graph, report) = build(&root.join("frames/frame_%04d.png"), &root.join("actor.sgraph"), &opts).unwrap();
+        let (returned, report) = build(&root.join("frames/frame_%04d.png"), &root.join("actor.sgraph"), &opts).unwrap();
+        // The sprites' pixels went from disk into the file: the graph returned carries their
+        // sizes, and is the file's in all else.
+        let graph = spritegraph::storage::open_graph(&root.join("actor.sgraph")).unwrap().to_graph().unwrap();
+        assert!(returned.sprites.iter().all(|s| s.rgba.is_empty()));
+        assert_eq!((&returned.nodes, &returned.edges, &returned.points, &returned.matches, &returned.landmarks), (&graph.nodes, &graph.edges, &graph.points, &graph.matches, &graph.landmarks));
+        assert_eq!(returned.sprites.iter().map(|s| (s.width, s.height)).collect::<Vec<_>>(), graph.sprites.iter().map(|s| (s.width, s.height)).collect::<Vec<_>>());
         Built { _dir: dir, root, graph, report, truth }
     })
 }
