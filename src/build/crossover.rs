@@ -320,21 +320,32 @@ pub fn turn_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, pa
     }
     let k = opts.max_turn_loosen;
     let loose = Thresholds { aspect: t.aspect * k, shape: t.shape * k, colour: t.colour * k };
-    let o = MatchOptions { max_joint: JOINT_OFF * k, ..opts.clone() };
-    let (_, _, passing) = match_among(shapes, &o, loose, true);
     let cost = |p: &Pair| joint_cost(p.da, p.dc, p.dt, t);
-    let mut ranked = local_minima(&passing, t, opts.minima_radius);
-    ranked.sort_by(|x, y| cost(x).total_cmp(&cost(y)).then((x.a, x.b).cmp(&(y.a, y.b))));
     let near = |x: usize, y: usize| x.abs_diff(y) <= DISTINCT_SPRITES;
-    let mut chosen: Vec<Pair> = Vec::new();
-    for p in ranked {
-        if chosen.len() == opts.max_turns {
-            break;
+    let pick = |min_overlap: f64| {
+        let o = MatchOptions { max_joint: JOINT_OFF * k, min_overlap, ..opts.clone() };
+        let (_, _, passing) = match_among(shapes, &o, loose, true);
+        let mut ranked = local_minima(&passing, t, opts.minima_radius);
+        ranked.sort_by(|x, y| cost(x).total_cmp(&cost(y)).then((x.a, x.b).cmp(&(y.a, y.b))));
+        let mut chosen: Vec<Pair> = Vec::new();
+        for p in ranked {
+            if chosen.len() == opts.max_turns {
+                break;
+            }
+            if chosen.iter().any(|c| (near(c.a, p.a) && near(c.b, p.b)) || (near(c.a, p.b) && near(c.b, p.a))) {
+                continue;
+            }
+            chosen.push(p);
         }
-        if chosen.iter().any(|c| (near(c.a, p.a) && near(c.b, p.b)) || (near(c.a, p.b) && near(c.b, p.a))) {
-            continue;
-        }
-        chosen.push(p);
+        chosen
+    };
+    // A figure seen at an angle overlaps its own mirror image little (Pose2Sim's gym clip,
+    // tuning camera 1: 0.52–0.54 of the union for the nearest pairs, which pass every threshold
+    // within 1.12 times): where none passes the overlap floor, it is loosened as the thresholds
+    // are.
+    let mut chosen = pick(opts.min_overlap);
+    if chosen.is_empty() {
+        chosen = pick(opts.min_overlap / k);
     }
     let factor = chosen.iter().map(|p| (p.da / t.aspect.max(1e-12)).max(p.dc / t.shape.max(1e-12)).max(p.dt / t.colour.max(1e-12)).max(1.0)).fold(0.0, f64::max);
     (chosen, factor)
@@ -708,6 +719,35 @@ mod tests {
         assert!(turn_pairs(&shapes, &MatchOptions { mirrors: false, ..opts.clone() }, t, &[]).0.is_empty());
         let joined = Pair { mirror: true, ..best };
         assert_eq!(turn_pairs(&shapes, &opts, t, &[joined]), (Vec::new(), 0.0));
+    }
+
+    /// A 40 px tall body 12 px wide leaning across a 20 px wide box (its left side at `y / 5`):
+    /// its mirror image leans the other way and overlaps it by half the union.
+    fn leaning(frame: u32) -> SpriteShape {
+        let (w, h) = (20usize, 40usize);
+        let mut rgba = vec![0u8; w * h * 4];
+        for y in 0..h {
+            for x in y / 5..y / 5 + 12 {
+                rgba[(y * w + x) * 4..][..4].copy_from_slice(&[200, 40, 40, 255]);
+            }
+        }
+        let mask: Vec<u8> = rgba.chunks_exact(4).map(|p| p[3]).collect();
+        let (_, contexts) = describe(&mask, w, h, 48);
+        SpriteShape { frame, size: [w as u32, h as u32], anchor: [w as f32 / 2.0, h as f32], contexts, sprite: MatchSprite::new(&rgba, w, h, false), mirrored: MatchSprite::new(&rgba, w, h, true), landmarks: Vec::new() }
+    }
+
+    /// A figure seen at an angle throughout (leaning one way) overlaps its own mirror image by
+    /// about half the union, under the overlap floor: the floor gives way as the thresholds do,
+    /// so turns still join the two halves.
+    #[test]
+    fn a_figure_seen_at_an_angle_turns_though_it_overlaps_its_mirror_little() {
+        let shapes: Vec<SpriteShape> = (0..30).map(leaning).collect();
+        let wide = Thresholds { aspect: 10.0, shape: 10.0, colour: 10.0 };
+        // With the floor not loosened (the thresholds not either) nothing passes it.
+        let strict = MatchOptions { max_turn_loosen: 1.0, ..MatchOptions::default() };
+        assert!(turn_pairs(&shapes, &strict, wide, &[]).0.is_empty());
+        let (turns, _) = turn_pairs(&shapes, &MatchOptions::default(), wide, &[]);
+        assert!(!turns.is_empty() && turns.iter().all(|p| p.mirror), "{turns:?}");
     }
 
     #[test]
