@@ -180,6 +180,42 @@ fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Op
     Some(PersonProb { region, prob, landmarks: None })
 }
 
+/// How far beyond the user's seed box, as a share of its size on each side, a first detection may
+/// reach ([`within_seed`]).
+pub const SEED_MARGIN: f64 = 0.15;
+
+/// Where the selfie model's figure `keep` (frame-sized, 0/255; box `b`, x, y, w, h) is much larger
+/// than the user's `seed` box (by area, more than twice its grown size), keeps only its part within
+/// the seed box grown by [`SEED_MARGIN`] and returns that part's box; `None` (nothing changed)
+/// otherwise or when nothing of it lies there.
+fn within_seed(keep: &mut [u8], b: [usize; 4], seed: [usize; 4], w: usize, h: usize) -> Option<[usize; 4]> {
+    let (mx, my) = ((seed[2] as f64 * SEED_MARGIN) as usize, (seed[3] as f64 * SEED_MARGIN) as usize);
+    let (x0, y0) = (seed[0].saturating_sub(mx), seed[1].saturating_sub(my));
+    let (x1, y1) = ((seed[0] + seed[2] + mx).min(w), (seed[1] + seed[3] + my).min(h));
+    if x1 <= x0 || y1 <= y0 || b[2] * b[3] <= 2 * (x1 - x0) * (y1 - y0) || keep.len() != w * h {
+        return None;
+    }
+    let (mut bx0, mut by0, mut bx1, mut by1) = (usize::MAX, usize::MAX, 0, 0);
+    for y in b[1]..(b[1] + b[3]).min(h) {
+        for x in b[0]..(b[0] + b[2]).min(w) {
+            if keep[y * w + x] != 0 && x >= x0 && x < x1 && y >= y0 && y < y1 {
+                (bx0, by0, bx1, by1) = (bx0.min(x), by0.min(y), bx1.max(x + 1), by1.max(y + 1));
+            }
+        }
+    }
+    if bx0 == usize::MAX {
+        return None;
+    }
+    for y in b[1]..(b[1] + b[3]).min(h) {
+        for x in b[0]..(b[0] + b[2]).min(w) {
+            if x < x0 || x >= x1 || y < y0 || y >= y1 {
+                keep[y * w + x] = 0;
+            }
+        }
+    }
+    Some([bx0, by0, bx1 - bx0, by1 - by0])
+}
+
 /// The next frame's person box `[x0, y0, x1, y1]` (frame pixels) from this frame's landmarks, as
 /// MediaPipe's own pose tracking sets it: centred on the first auxiliary landmark (the hip-centre
 /// alignment point, index 33), half-side the distance to the second (the scale point, 34), so that
@@ -452,6 +488,8 @@ pub struct PersonTracker {
     pub moving_detections: usize,
     /// Whether the person was found in any frame so far.
     found_any: bool,
+    /// The user's seed box (`--seed-box`), which the first detection keeps to ([`within_seed`]).
+    seed: Option<[usize; 4]>,
     /// Frames before the first one with the person found by tracking back from it.
     tracked_back: usize,
     /// Detections passed over as someone else ([`TrackCounts::passed_over`]).
@@ -496,7 +534,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, tracked_back: 0, passed_over: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0 })
     }
 
     /// What of the frame moves against its background (the frame's view of the scene's mosaic,
@@ -568,7 +606,17 @@ impl PersonTracker {
                 }
             }
         }
-        let Some((keep, b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint) else { return Ok(None) };
+        let Some((mut keep, mut b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint) else { return Ok(None) };
+        if let Some(seed) = self.seed.filter(|_| !self.found_any) {
+            // Before the person is first found: where the selfie model's figure holds much more
+            // than the user's seed box (two people side by side are one blob), only what lies
+            // near it is the person, else the pose model's crop holds both and it takes the more
+            // prominent (held-out Pose2Sim two-person take: a seed box on the man gave the woman
+            // beside him).
+            if let Some(near) = within_seed(&mut keep, b, seed, w, h) {
+                b = near;
+            }
+        }
         if self.away(b) {
             // Someone else, away from where the person was a moment ago (another person
             // walking past while the pose model lost the one followed): not taken.
@@ -1236,6 +1284,26 @@ mod tests {
         assert!(segment::overlap([189, 250, 50, 160], later) > 0);
         assert_eq!(same_person_reach(last, SAME_PERSON_FRAMES + 1), None);
         assert_eq!(same_person_reach(last, usize::MAX), None, "never found: anyone");
+    }
+
+    #[test]
+    fn a_seed_box_on_one_of_two_people_the_selfie_model_sees_as_one_keeps_to_that_one() {
+        // Two people side by side, 40×120 at x 20 and 80×160 at x 60, touching: one blob.
+        let (w, h) = (160usize, 200usize);
+        let on = |x: usize, y: usize| ((20..60).contains(&x) && (30..150).contains(&y)) || ((60..140).contains(&x) && (30..190).contains(&y));
+        let blob: Vec<u8> = (0..w * h).map(|i| if on(i % w, i / w) { 255 } else { 0 }).collect();
+        let b = [20, 30, 120, 160];
+        // The seed box on the first person: only what lies within it, grown by the margin, is kept.
+        let mut keep = blob.clone();
+        let near = within_seed(&mut keep, b, [20, 30, 40, 120], w, h).expect("the blob holds more than the seed box");
+        assert_eq!(near, [20, 30, 40 + 6, 168 - 30], "the first person and the margin's strip of the second");
+        assert!(keep.iter().enumerate().all(|(i, &k)| k == 0 || i % w < 66));
+        assert!(keep[100 * w + 30] != 0 && keep[100 * w + 90] == 0);
+        // A seed box about the blob's size, or away from it: nothing changes.
+        let mut same = blob.clone();
+        assert_eq!(within_seed(&mut same, b, [20, 30, 100, 140], w, h), None);
+        assert_eq!(within_seed(&mut same, b, [120, 0, 20, 20], w, h), None);
+        assert_eq!(same, blob);
     }
 
     #[test]
