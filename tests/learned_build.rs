@@ -359,56 +359,127 @@ fn learned_actor_scores(seed: u64, frames: u32) -> (BuildReport, Vec<spritegraph
 /// right) is hidden: those frames are his clean plate.
 const HIDDEN: std::ops::Range<u32> = 12..22;
 
-/// A clip of the actor of seed 1 with the actor of seed 3 pasted into every frame by `place`
-/// (a pixel of the second actor's 640×480 frame to where it goes, if anywhere), the first hidden
-/// in [`HIDDEN`], built with `opts`. Asserts that no hidden frame's matte lies on the second
-/// actor (the columns they cover) and that the first is found again once back (IoU ≥ 0.8);
-/// returns the build's report and that IoU.
-fn build_with_someone_else(place: impl Fn(u32, u32) -> Option<(u32, u32)>, opts: impl FnOnce([usize; 4]) -> BuildOptions) -> (BuildReport, f64) {
-    let frames = 40u32;
-    let dir = tempfile::tempdir().unwrap();
-    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    spritegraph::tools::synth::write_dataset(&a, &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
-    spritegraph::tools::synth::write_dataset(&b, &spritegraph::tools::synth::Actor::new(640, 480, 3), frames, &|| {}).unwrap();
-    let plate = image::open(a.join("plate.png")).unwrap().to_rgb8();
-    let clip = dir.path().join("clip");
-    std::fs::create_dir_all(&clip).unwrap();
-    let mut other_boxes = Vec::new();
-    for f in 0..frames {
-        let mut frame = if HIDDEN.contains(&f) { plate.clone() } else { image::open(a.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8() };
-        let other = image::open(b.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8();
-        let mask = image::open(b.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8();
-        let (mut x0, mut x1) = (640u32, 0u32);
-        for (x, y, m) in mask.enumerate_pixels() {
-            if let Some((tx, ty)) = place(x, y).filter(|&(tx, ty)| m[0] > 127 && tx < 640 && ty < 480) {
-                frame.put_pixel(tx, ty, *other.get_pixel(x, y));
-                (x0, x1) = (x0.min(tx), x1.max(tx));
+/// A 640×480 clip of the actor of seed 1 with the actor of seed 3 pasted into every frame `f`
+/// by `place(f, x, y)` (a pixel of the second actor's frame to where it goes, if anywhere), the
+/// first hidden in `hidden` (his clean plate there).
+struct TwoActors {
+    dir: tempfile::TempDir,
+    /// Per frame, where the second actor's pixels went.
+    other: Vec<Vec<bool>>,
+    /// The first actor's true masks.
+    truth: Vec<Vec<u8>>,
+    /// The first actor's box in frame 0 (a seed box).
+    start: [usize; 4],
+}
+
+impl TwoActors {
+    fn new(frames: u32, hidden: std::ops::Range<u32>, place: impl Fn(u32, u32, u32) -> Option<(u32, u32)>) -> TwoActors {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+        spritegraph::tools::synth::write_dataset(&a, &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
+        spritegraph::tools::synth::write_dataset(&b, &spritegraph::tools::synth::Actor::new(640, 480, 3), frames, &|| {}).unwrap();
+        let plate = image::open(a.join("plate.png")).unwrap().to_rgb8();
+        let clip = dir.path().join("clip");
+        std::fs::create_dir_all(&clip).unwrap();
+        let mut others = Vec::new();
+        for f in 0..frames {
+            let mut frame = if hidden.contains(&f) { plate.clone() } else { image::open(a.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8() };
+            let other = image::open(b.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8();
+            let mask = image::open(b.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8();
+            let mut on = vec![false; 640 * 480];
+            for (x, y, m) in mask.enumerate_pixels() {
+                if let Some((tx, ty)) = place(f, x, y).filter(|&(tx, ty)| m[0] > 127 && tx < 640 && ty < 480) {
+                    frame.put_pixel(tx, ty, *other.get_pixel(x, y));
+                    on[(ty * 640 + tx) as usize] = true;
+                }
             }
+            others.push(on);
+            frame.save(clip.join(format!("frame_{f:04}.png"))).unwrap();
         }
-        other_boxes.push((x0, x1));
-        frame.save(clip.join(format!("frame_{f:04}.png"))).unwrap();
+        let truth: Vec<Vec<u8>> = (0..frames).map(|f| image::open(a.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
+        let start = true_box(&truth[0]).unwrap();
+        TwoActors { dir, other: others, truth, start }
     }
-    let truth: Vec<Vec<u8>> = (0..frames).map(|f| image::open(a.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw()).collect();
-    let start = {
-        let t = image::open(a.join("masks/mask_0000.png")).unwrap().to_luma8();
-        let xs: Vec<u32> = t.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.0).collect();
-        let ys: Vec<u32> = t.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| p.1).collect();
-        let (x0, y0) = (*xs.iter().min().unwrap() as usize, *ys.iter().min().unwrap() as usize);
-        [x0, y0, *xs.iter().max().unwrap() as usize - x0 + 1, *ys.iter().max().unwrap() as usize - y0 + 1]
-    };
-    let (_, report) = build(&clip.join("frame_%04d.png"), &dir.path().join("clip.sgraph"), &opts(start)).unwrap();
-    for f in HIDDEN {
-        let Some(m) = &report.masks[f as usize] else { continue };
-        let (x0, x1) = other_boxes[f as usize];
-        let on_other = m.iter().enumerate().filter(|(i, v)| **v > 127 && (x0..=x1).contains(&((i % 640) as u32))).count();
-        let all = m.iter().filter(|v| **v > 127).count();
-        assert!(on_other * 2 < all, "frame {f}: the matte lies on the other person ({on_other} of {all} pixels)");
+
+    /// Builds the clip with `opts`.
+    fn build(&self, opts: &BuildOptions) -> BuildReport {
+        build(&self.dir.path().join("clip/frame_%04d.png"), &self.dir.path().join("clip.sgraph"), opts).unwrap().1
     }
-    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, 640, 480);
-    let back: Vec<f64> = scores[HIDDEN.end as usize + 2..].iter().map(|s| s.iou).collect();
-    let mean = back.iter().sum::<f64>() / back.len() as f64;
+
+    /// Asserts that no matte of `frames` lies mostly on the second actor's pixels.
+    fn assert_not_on_other(&self, report: &BuildReport, frames: std::ops::Range<u32>) {
+        for f in frames {
+            let Some(m) = &report.masks[f as usize] else { continue };
+            let on_other = m.iter().zip(&self.other[f as usize]).filter(|(v, o)| **v > 127 && **o).count();
+            let all = m.iter().filter(|v| **v > 127).count();
+            assert!(on_other * 2 < all, "frame {f}: the matte lies on the other person ({on_other} of {all} pixels)");
+        }
+    }
+
+    /// The mean IoU against the first actor's truth over frames `from..`.
+    fn iou_from(&self, report: &BuildReport, from: usize) -> f64 {
+        let scores = spritegraph::tools::quality::frame_scores(&report.masks, &self.truth, 640, 480);
+        let back: Vec<f64> = scores[from..].iter().map(|s| s.iou).collect();
+        back.iter().sum::<f64>() / back.len() as f64
+    }
+}
+
+/// The box (x, y, w, h) of a mask's pixels above ½.
+fn true_box(m: &[u8]) -> Option<[usize; 4]> {
+    let on: Vec<(usize, usize)> = m.iter().enumerate().filter(|(_, v)| **v > 127).map(|(i, _)| (i % 640, i / 640)).collect();
+    let (x0, y0) = (on.iter().map(|p| p.0).min()?, on.iter().map(|p| p.1).min()?);
+    Some([x0, y0, on.iter().map(|p| p.0).max()? - x0 + 1, on.iter().map(|p| p.1).max()? - y0 + 1])
+}
+
+/// A clip of [`TwoActors`] with the first hidden in [`HIDDEN`], built with `opts`. Asserts that
+/// no hidden frame's matte lies on the second actor and that the first is found again once back
+/// (IoU ≥ 0.8); returns the build's report and that IoU.
+fn build_with_someone_else(place: impl Fn(u32, u32) -> Option<(u32, u32)>, opts: impl FnOnce([usize; 4]) -> BuildOptions) -> (BuildReport, f64) {
+    let clip = TwoActors::new(40, HIDDEN, |_, x, y| place(x, y));
+    let report = clip.build(&opts(clip.start));
+    clip.assert_not_on_other(&report, HIDDEN);
+    let mean = clip.iou_from(&report, HIDDEN.end as usize + 2);
     assert!(mean >= 0.8, "the first person is not found again once back: IoU {mean}");
     (report, mean)
+}
+
+/// Someone else steps in front of the person followed: the actor of seed 3 (other clothes)
+/// pasted over the actor of seed 1, centred on him, in frames 14–25, so the pose model in his
+/// crop sees the one in front. By the person's colours ([`spritegraph::build::identity`]) that
+/// figure is someone else: those frames are skipped and listed (or the person found behind),
+/// never a sprite of the other, and he is followed again once they have passed. Without the
+/// colours, the tracker took the one in front from the first of those frames.
+#[test]
+fn someone_stepping_in_front_of_the_person_is_skipped_not_followed() {
+    if !models_present() {
+        return;
+    }
+    let front = 14..26u32;
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    spritegraph::tools::synth::write_dataset(a.path(), &spritegraph::tools::synth::Actor::new(640, 480, 1), 40, &|| {}).unwrap();
+    spritegraph::tools::synth::write_dataset(b.path(), &spritegraph::tools::synth::Actor::new(640, 480, 3), 40, &|| {}).unwrap();
+    let centre = |root: &Path, f: u32| {
+        let m = image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw();
+        let [x, y, w, h] = true_box(&m).unwrap();
+        ((x + w / 2) as i64, (y + h) as i64)
+    };
+    let shifts: Vec<(i64, i64)> = (0..40).map(|f| {
+        let ((ax, ay), (bx, by)) = (centre(a.path(), f), centre(b.path(), f));
+        (ax - bx, ay - by)
+    }).collect();
+    let clip = TwoActors::new(40, 0..0, |f, x, y| {
+        let (dx, dy) = shifts[f as usize];
+        front.contains(&f).then(|| (x as i64 + dx, y as i64 + dy)).filter(|&(x, y)| x >= 0 && y >= 0).map(|(x, y)| (x as u32, y as u32))
+    });
+    let report = clip.build(&BuildOptions { seed_box: Some(clip.start), ..learned() });
+    let counts = report.learned.expect("the learned segmenter's counts");
+    eprintln!("someone in front: frames skipped as someone else {:?}, {} looked past, IoU {:.3} once they passed", report.someone_else_frames, counts.looked_past, clip.iou_from(&report, front.end as usize + 2));
+    clip.assert_not_on_other(&report, front.clone());
+    assert!(!report.someone_else_frames.is_empty() || counts.looked_past > 0, "the one in front was never told from the person");
+    assert!(report.someone_else_frames.iter().all(|f| front.contains(f)), "frames skipped while nobody was in front: {:?}", report.someone_else_frames);
+    let mean = clip.iou_from(&report, front.end as usize + 2);
+    assert!(mean >= 0.8, "the person is not followed again once the other passed: IoU {mean}");
 }
 
 /// Two people: the synthetic actor of seed 1 walking right, and the actor of seed 3 mirrored

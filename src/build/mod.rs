@@ -20,6 +20,7 @@
 //!
 //! Learned matte (pure Rust inference with tract, issue 9):
 //! - [`learned`]: MediaPipe's TFLite person models, prepared for tract and run.
+//! - [`identity`]: who the tracked person is, by the colours under their landmarks.
 //! - [`person`]: the learned segmenter: the person found, tracked and cut with those models,
 //!   refined by GrabCut.
 //! - [`backdrop`]: its background model: the parts of the figure the models missed, found where
@@ -36,6 +37,7 @@ pub mod assemble;
 pub mod crossover;
 pub mod edge;
 pub mod grabcut;
+pub mod identity;
 pub mod inbetween;
 pub mod key_mattes;
 pub mod learned;

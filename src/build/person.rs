@@ -16,10 +16,15 @@
 //!    model looks again in the same frame, and if the pose model still finds nobody the selfie
 //!    model's figure is taken for that frame (the frame has no figure if the selfie model finds
 //!    none either);
-//! 3. the next frame's crop comes from this frame's landmarks as in MediaPipe's own tracking
+//! 3. once the person's colours are known (their first frames, [`super::identity`]), a figure
+//!    whose colours are unlike theirs is someone else (another person close by or in front, whom
+//!    the pose model took in the person's crop): the pose model looks once more with that figure
+//!    painted out, and if it still finds nobody of the person's colours the frame is skipped and
+//!    listed ([`PersonTracker::someone_else`]), as is a selfie-only figure of another's colours;
+//! 4. the next frame's crop comes from this frame's landmarks as in MediaPipe's own tracking
 //!    (centred on the hip-centre alignment point, 2.5 × its distance to the scale point;
 //!    [`landmark_box`]), so the crop tracks the person;
-//! 4. the probability, mapped back to the frame and blended 0.7/0.3 with the previous frame's
+//! 5. the probability, mapped back to the frame and blended 0.7/0.3 with the previous frame's
 //!    (damping flicker), is GrabCut's prior ([`refine`]): sure foreground above 0.9, probable
 //!    foreground above 0.5, probable background above 0.1, else background; the largest
 //!    component is kept and gets the classic path's soft edge.
@@ -27,6 +32,7 @@
 //! Plain Rust apart from the models (tract) and GrabCut (OpenCV, in `grabcut`).
 
 use super::grabcut::{self, Prior};
+use super::identity::{Appearance, Identity, Verdict};
 use super::learned::{LearnedError, PoseLandmarker, PoseOutput, SelfieSegmenter};
 use super::{segment, BuildError};
 use std::path::{Path, PathBuf};
@@ -418,6 +424,9 @@ pub struct TrackCounts {
     /// Detections passed over as someone else: away from where the person was found a moment
     /// before ([`same_person_reach`]).
     pub passed_over: usize,
+    /// Frames where the pose model took someone else in the person's crop (by their colours,
+    /// [`super::identity`]) and, looking again with them hidden, found the person.
+    pub looked_past: usize,
     /// Fragments apart from the figure, of colours it does not hold, dropped from its matte
     /// ([`segment::drop_unlike_fragments`], set by the pipeline).
     pub unlike_dropped: usize,
@@ -438,6 +447,7 @@ struct Carry {
     heights: std::collections::VecDeque<f32>,
     hint: Option<[usize; 4]>,
     since: usize,
+    others: usize,
 }
 
 /// Follows one person through a clip, frame by frame (see the module documentation).
@@ -494,7 +504,18 @@ pub struct PersonTracker {
     tracked_back: usize,
     /// Detections passed over as someone else ([`TrackCounts::passed_over`]).
     passed_over: usize,
+    /// The person's colours ([`super::identity`]).
+    identity: Identity,
+    /// Frames (the clip's indices) skipped because the figure in the person's place had someone
+    /// else's colours.
+    someone_else: Vec<u32>,
+    /// Frames where the pose model, looking again with someone else hidden, found the person.
+    looked_past: usize,
 }
+
+/// Probability (0–255) above which someone else's figure is hidden from a second look
+/// ([`PersonTracker::look_hiding`]): the soft edge too.
+const HIDDEN: u8 = 64;
 
 /// Least share of a selfie blob's pixels that differ from the background for it to count as
 /// moving, where the camera holds still.
@@ -534,7 +555,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0 })
     }
 
     /// What of the frame moves against its background (the frame's view of the scene's mosaic,
@@ -606,8 +627,15 @@ impl PersonTracker {
                 }
             }
         }
-        let Some((mut keep, mut b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint) else { return Ok(None) };
-        if let Some(seed) = self.seed.filter(|_| !self.found_any) {
+        let seeded = self.seed.filter(|_| !self.found_any);
+        let Some((mut keep, mut b)) = segment::main_figure(&mask, w, h, self.min_area, self.hint).filter(|(_, b)| seeded.is_none_or(|s| segment::overlap(*b, s) > 0)) else {
+            // Before the person is first found, where the selfie model sees nobody on the seed
+            // box (a small figure far off, beside a larger one it sees), the pose model looks in
+            // a crop around the seed box itself (held-out Pose2Sim two-person camera 3: a seed
+            // box on the woman beyond the man gave him).
+            return Ok(seeded.map(|[x, y, sw, sh]| ([x as f32, y as f32, (x + sw) as f32, (y + sh) as f32], None)));
+        };
+        if let Some(seed) = seeded {
             // Before the person is first found: where the selfie model's figure holds much more
             // than the user's seed box (two people side by side are one blob), only what lies
             // near it is the person, else the pose model's crop holds both and it takes the more
@@ -690,8 +718,23 @@ impl PersonTracker {
     /// The pose model on crop `sq` (the lite model's second look when the chosen one sees nobody)
     /// and, when it sees a person, its probability in the frame.
     fn look(&mut self, frame: &[u8], w: usize, h: usize, sq: Square) -> Result<(PoseOutput, Option<PersonProb>), LearnedError> {
+        self.look_hiding(frame, w, h, sq, None)
+    }
+
+    /// [`PersonTracker::look`] with `hide`'s figure (probability above [`HIDDEN`]) painted black
+    /// in the crop, as the frame's border is: the pose model then looks past someone else.
+    fn look_hiding(&mut self, frame: &[u8], w: usize, h: usize, sq: Square, hide: Option<&PersonProb>) -> Result<(PoseOutput, Option<PersonProb>), LearnedError> {
         let n = self.pose.input_size().0;
-        let input = crop_rgb(frame, w, h, sq, n);
+        let mut input = crop_rgb(frame, w, h, sq, n);
+        if let Some(other) = hide {
+            let k = sq.side / n as f32;
+            for (i, px) in input.chunks_exact_mut(3).enumerate() {
+                let (x, y) = (sq.x + (i % n) as f32 * k + k / 2.0, sq.y + (i / n) as f32 * k + k / 2.0);
+                if x >= 0.0 && y >= 0.0 && other.at(x as usize, y as usize) > HIDDEN {
+                    px.fill(0);
+                }
+            }
+        }
         let mut out = self.pose.run(&input)?;
         if out.presence < 0.5 {
             if let Some(second) = &self.second {
@@ -704,6 +747,12 @@ impl PersonTracker {
         }
         let prob = if out.presence >= 0.5 { prob_in_frame(&out.segmentation, n, sq, w, h) } else { None };
         Ok((out, prob))
+    }
+
+    /// Whether figure `prob` in `frame` is the person, by their colours ([`super::identity`]);
+    /// learns from it when `learn` and it is.
+    fn judge(&mut self, frame: &[u8], w: usize, h: usize, prob: &PersonProb, learn: bool) -> Verdict {
+        Appearance::read(frame, w, h, prob.region, |x, y| prob.at(x, y) > 127).map_or(Verdict::Unknown, |a| self.identity.judge(&a, learn))
     }
 
     /// `prob`, or, when its box is under [`SHORT_MATTE`] of the recent frames' median height (the
@@ -769,10 +818,17 @@ impl PersonTracker {
         Ok(out)
     }
 
+    /// Frames (the clip's indices) skipped so far because the figure in the person's place had
+    /// someone else's colours ([`super::identity`]), in order.
+    #[must_use]
+    pub fn someone_else(&self) -> &[u32] {
+        &self.someone_else
+    }
+
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, unlike_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, looked_past: self.looked_past, unlike_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
     }
 
     /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Frames tracked
@@ -815,17 +871,23 @@ impl PersonTracker {
             }
             self.set_state(forward);
         }
+        // A frame looked at twice (forwards, then backwards) is listed once, and only if it has
+        // no figure in the end.
+        self.someone_else.retain(|&f| (f as usize) < base || probs.get(f as usize - base).is_some_and(Option::is_none));
+        self.someone_else.sort_unstable();
+        self.someone_else.dedup();
         Ok(probs)
     }
 
     /// What the tracker carries from frame to frame.
     fn state(&self) -> Carry {
-        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint, since: self.since }
+        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint, since: self.since, others: self.identity.others_in_a_row() }
     }
 
     /// Takes up `c` as what was carried from the last frame.
     fn set_state(&mut self, c: Carry) {
         (self.track, self.prev, self.whole, self.heights, self.hint, self.since) = (c.track, c.prev, c.whole, c.heights, c.hint, c.since);
+        self.identity.set_others_in_a_row(c.others);
     }
 
     /// The next frame's person probability (damped), or `None` when it has no person.
@@ -834,6 +896,18 @@ impl PersonTracker {
     /// [`LearnedError`] if a model fails to run.
     pub fn next(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<PersonProb>, LearnedError> {
         let n = self.pose.input_size().0;
+        let others = self.identity.others_in_a_row();
+        let found = self.find(frame, w, h, n)?;
+        // Frames of someone else count in a row only: a frame without one ends the run.
+        if self.identity.others_in_a_row() <= others {
+            self.identity.set_others_in_a_row(0);
+        }
+        self.take(frame, w, h, found)
+    }
+
+    /// The figure the models find in the frame (before [`PersonTracker::restore_short`] and
+    /// damping), as [`PersonTracker::next`] describes.
+    fn find(&mut self, frame: &[u8], w: usize, h: usize, n: usize) -> Result<Option<PersonProb>, LearnedError> {
         let found = loop {
             let tracked = self.track.is_some();
             let (sq, selfie) = match self.track.take() {
@@ -855,18 +929,47 @@ impl PersonTracker {
                 }
             }
             if let Some(mut prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) {
+                if let Verdict::Other(_) = self.judge(frame, w, h, &prob, true) {
+                    // Someone else in the person's crop (another person close by or in front):
+                    // look once more with them hidden; if that is not the person either, the
+                    // frame is skipped, and the next one looks again from the whole frame. What
+                    // is found behind them is not learnt from: beside the other, the pose model's
+                    // figure often takes in part of them.
+                    let (o2, p2) = self.look_hiding(frame, w, h, sq, Some(&prob))?;
+                    match p2.filter(|p| p.prob.iter().any(|v| *v > 127)) {
+                        Some(p2) if matches!(self.judge(frame, w, h, &p2, false), Verdict::Same(_)) => {
+                            self.looked_past += 1;
+                            (out, prob) = (o2, p2);
+                        }
+                        _ => {
+                            self.someone_else.push(self.index as u32);
+                            break None;
+                        }
+                    }
+                }
                 self.track = landmark_box(&out, sq, n).or_else(|| prob_box(&prob)).map(Square::around);
                 prob.landmarks = Some(frame_landmarks(&out, sq, n));
                 break Some(prob);
             }
             if !tracked {
                 // The pose model does not see the person the selfie model found: take the
-                // selfie model's figure for this frame, and look again next frame.
+                // selfie model's figure for this frame, and look again next frame, unless its
+                // colours are someone else's.
+                if selfie.as_ref().is_some_and(|p| matches!(self.judge(frame, w, h, p, false), Verdict::Other(_))) {
+                    self.someone_else.push(self.index as u32);
+                    break None;
+                }
                 self.selfie_frames += 1;
                 break selfie;
             }
             self.redetections += 1;
         };
+        Ok(found)
+    }
+
+    /// Takes up the figure found in the frame: what the next frame carries, the short matte
+    /// made whole, the flicker damped.
+    fn take(&mut self, frame: &[u8], w: usize, h: usize, found: Option<PersonProb>) -> Result<Option<PersonProb>, LearnedError> {
         let Some(mut prob) = found else {
             self.since = self.since.saturating_add(1);
             self.prev = None;

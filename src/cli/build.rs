@@ -395,6 +395,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
         v["build"] = serde_json::json!({
             "frames_with_figure": report.cut_frames,
             "frames_cut_off": report.cut_off_frames,
+            "frames_someone_else": report.someone_else_frames,
             "stage_seconds": report.seconds,
             "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima, "capped": c.capped },
             "pruned_nodes": report.assemble.pruned_nodes,
@@ -415,8 +416,11 @@ pub fn run(a: BuildArgs) -> Result<()> {
     if !report.cut_off_frames.is_empty() {
         println!("skipped (cut off)     {} frames where the figure touches the frame's edge: {} (--keep-cut-off keeps them)", report.cut_off_frames.len(), ranges(&report.cut_off_frames));
     }
+    if !report.someone_else_frames.is_empty() {
+        println!("skipped (someone else) {} frames where the figure in the person's place had another's colours (someone close by or in front): {}", report.someone_else_frames.len(), ranges(&report.someone_else_frames));
+    }
     if let Some(c) = report.learned {
-        println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model (or what moves) alone, {} completed by the background model, {} detections of what moves (the selfie model's blobs stood still), {} frames tracked again backwards (before the figure's height was known, or before it was first found), {} detections passed over as someone else (away from where the person was a moment before), {} fragments apart from the figure dropped as unlike it in colour", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames, c.background_completed, c.moving_detections, c.tracked_back, c.passed_over, c.unlike_dropped);
+        println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model (or what moves) alone, {} completed by the background model, {} detections of what moves (the selfie model's blobs stood still), {} frames tracked again backwards (before the figure's height was known, or before it was first found), {} detections passed over as someone else (away from where the person was a moment before), {} frames where someone else was hidden and the person found behind, {} fragments apart from the figure dropped as unlike it in colour", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames, c.background_completed, c.moving_detections, c.tracked_back, c.passed_over, c.looked_past, c.unlike_dropped);
         if let Some([mw, mh]) = c.mosaic_size {
             println!("moving camera         the scene's mosaic {mw}×{mh} (samples' grid), {} frames refined against their view of it", c.mosaic_frames);
         }
