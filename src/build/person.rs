@@ -513,6 +513,12 @@ pub struct PersonTracker {
     looked_past: usize,
 }
 
+/// How near the person's colours ([`super::identity::Appearance::distance`]) a figure found by
+/// looking past someone else must be: half [`super::identity::SAME_PERSON`]. Beside the other,
+/// the pose model's figure often takes in part of them: on the tuning two-person take, the man's
+/// upper body with the woman's hair, shirt and jeans, 0.28–0.31 from his colours.
+const LOOKED_PAST_WITHIN: f32 = 0.5 * super::identity::SAME_PERSON;
+
 /// Probability (0–255) above which someone else's figure is hidden from a second look
 /// ([`PersonTracker::look_hiding`]): the soft edge too.
 const HIDDEN: u8 = 64;
@@ -937,7 +943,7 @@ impl PersonTracker {
                     // figure often takes in part of them.
                     let (o2, p2) = self.look_hiding(frame, w, h, sq, Some(&prob))?;
                     match p2.filter(|p| p.prob.iter().any(|v| *v > 127)) {
-                        Some(p2) if matches!(self.judge(frame, w, h, &p2, false), Verdict::Same(_)) => {
+                        Some(p2) if matches!(self.judge(frame, w, h, &p2, false), Verdict::Same(d) if d <= LOOKED_PAST_WITHIN) => {
                             self.looked_past += 1;
                             (out, prob) = (o2, p2);
                         }
