@@ -4,12 +4,13 @@
 //! colours are unlike the person's is someone else, and the tracker looks again with them hidden
 //! or skips the frame ([`super::person::PersonTracker`]).
 //!
-//! The measure was chosen on the tuning clips (Pose2Sim's two-person take, camera 1, where the
-//! woman in front takes the man's place from frame 64; the single-person tuning clips): colours
-//! read under the pose model's landmarks (torso, thighs, shins, upper arms) told the two apart by
-//! less than they varied on a cartwheeling gymnast (a mean part distance of 42–56 against up to
-//! 48, and 60 on one frame whose landmarks fell on the shorts), while the histogram of the whole
-//! figure's colours kept them far apart (below).
+//! Two measures were printed on every real clip before one was chosen (the threshold on the
+//! tuning ones: Pose2Sim's two-person take, camera 1, where the woman in front takes the man's
+//! place from frame 64, and the single-person tuning clips): colours read under the pose model's
+//! landmarks (torso, thighs, shins, upper arms) told the two apart by less than they varied on the
+//! held-out cartwheel (a mean part distance of 42–56 against up to 48, and 60 on one frame whose
+//! landmarks fell on the shorts), while the histogram of the whole figure's colours kept them far
+//! apart (below).
 //!
 //! Plain Rust.
 
