@@ -90,7 +90,9 @@ pub struct BuildArgs {
     /// perfectly still as long goes too.
     #[arg(long)]
     reject_overlays: bool,
-    /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too).
+    /// Seed rectangle `x,y,w,h`: the figure's box in the first frame (when other things move too,
+    /// or several people are in view: the learned segmenter then keeps to that person by their
+    /// colours, and skips and lists the frames where someone else takes their place).
     #[arg(long, value_parser = super::parse_rect)]
     seed_box: Option<[u32; 4]>,
     /// Eq. (1) threshold: largest aspect-ratio dissimilarity of a crossover pair (default:
