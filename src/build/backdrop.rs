@@ -20,6 +20,7 @@
 //! margin for the top of the head), so a burned-in counter beside the figure is not either; and
 //! the difference is opened first, which removes such thin strokes where they do touch it.
 
+use super::body::Body;
 use super::person::{shrink_region, PersonProb};
 use super::segment;
 use rayon::prelude::*;
@@ -127,6 +128,10 @@ pub struct Backdrop {
     fine: (usize, usize, Vec<u8>),
     /// Per pixel of `fine`, whether the median is settled there ([`settled`]).
     settled: Vec<bool>,
+    /// Per pixel of `fine`, whether the median there was taken over samples that see behind the
+    /// people ([`median_outside`]): the scene, not a person who stayed put. All `false` where
+    /// nobody was left out (the plain median) or the median came from elsewhere.
+    scene: Vec<bool>,
     /// Per reduced pixel, whether it is textured and the median is settled behind most of it
     /// ([`steady`]).
     steady: Vec<bool>,
@@ -194,9 +199,9 @@ impl Backdrop {
         if picked.is_empty() || picked.len() != left_out.len() || picked.iter().any(|v| v.len() != rw * rh * 3) || left_out.iter().flatten().any(|m| m.len() != rw * rh) {
             return None;
         }
-        let fine_rgb = if left_out.iter().any(Option::is_some) { median_outside(picked, left_out, rw, rh) } else { segment::median_background(picked, rw, rh) };
+        let (fine_rgb, scene) = if left_out.iter().any(Option::is_some) { median_outside(picked, left_out, rw, rh) } else { (segment::median_background(picked, rw, rh), vec![false; rw * rh]) };
         let settled = settled(picked, left_out, &fine_rgb, rw, rh);
-        Some(Backdrop::of_parts(fine_rgb, settled, w, h, f))
+        Some(Backdrop::of_parts(fine_rgb, settled, scene, w, h, f))
     }
 
     /// The background of a `w`×`h` frame from a median made elsewhere at the samples' size (1/`f`
@@ -206,11 +211,11 @@ impl Backdrop {
     #[must_use]
     pub fn of_median(fine_rgb: Vec<u8>, settled: Vec<bool>, w: usize, h: usize, f: usize) -> Option<Backdrop> {
         let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
-        (f > 0 && fine_rgb.len() == rw * rh * 3 && settled.len() == rw * rh).then(|| Backdrop::of_parts(fine_rgb, settled, w, h, f))
+        (f > 0 && fine_rgb.len() == rw * rh * 3 && settled.len() == rw * rh).then(|| Backdrop::of_parts(fine_rgb, settled, vec![false; rw * rh], w, h, f))
     }
 
     /// The median reduced to about [`WIDTH`], its texture and steady pixels.
-    fn of_parts(fine_rgb: Vec<u8>, settled: Vec<bool>, w: usize, h: usize, f: usize) -> Backdrop {
+    fn of_parts(fine_rgb: Vec<u8>, settled: Vec<bool>, scene: Vec<bool>, w: usize, h: usize, f: usize) -> Backdrop {
         let (rw, rh) = (w.div_ceil(f), h.div_ceil(f));
         let k = factor(w, f) / f;
         let (f, sw, sh) = (f * k, rw.div_ceil(k), rh.div_ceil(k));
@@ -222,7 +227,7 @@ impl Backdrop {
             (x + 1 < sw && grey[i].abs_diff(grey[i + 1]) > EDGE) || (y + 1 < sh && grey[i].abs_diff(grey[i + sw]) > EDGE)
         }).collect();
         let steady = steady(&textured, &settled, sw, sh, rw, k);
-        Backdrop { f, sw, sh, rgb, textured, fine, settled, steady }
+        Backdrop { f, sw, sh, rgb, textured, fine, settled, scene, steady }
     }
 
     /// What of `frame` differs from the background by more than `threshold`, as a reduced mask
@@ -379,7 +384,24 @@ impl Backdrop {
                 m
             })
             .collect();
-        (matched > 0 && matched as f64 <= MATCH_SHARE * figure as f64).then(|| solid(&out, rw, rh, SOLID_RADIUS * ff))
+        if matched == 0 {
+            return None;
+        }
+        if matched as f64 > MATCH_SHARE * figure as f64 {
+            // The median holds the person here and there; where it was taken over samples that
+            // see behind them and is settled, it is the scene, and what matches it there is the
+            // scene too (tuning Pose2Sim gym camera 1: the sheet over a skeleton model behind the
+            // man's head, which the pose model takes for his head).
+            let body = Body::from_landmarks(p.landmarks.as_deref()?)?;
+            let fh = self.scene.len() / fw.max(1);
+            let scene = |i: usize| {
+                let (x, y) = ((rx + i % rw) / ff, (ry + i / rw) / ff);
+                x < fw && y < fh && self.scene[y * fw + x] && self.settled[y * fw + x] && !body.contains((rx + i % rw) as f32 + 0.5, (ry + i / rw) as f32 + 0.5)
+            };
+            let out: Vec<bool> = out.iter().enumerate().map(|(i, &m)| m && scene(i)).collect();
+            return out.contains(&true).then(|| solid(&out, rw, rh, SOLID_RADIUS * ff));
+        }
+        Some(solid(&out, rw, rh, SOLID_RADIUS * ff))
     }
 
     /// What the background says of `p`'s region (region-sized, row-major) where the frame
@@ -537,17 +559,20 @@ pub fn people_left_out(picked: &[&[u8]], rw: usize, rh: usize, people: impl Fn(&
 }
 
 /// Per pixel, the median of the samples (RGB8, `w`×`h`) that do not leave it out, or of all of
-/// them where fewer than [`MIN_SEEN_BEHIND`] of them (and under 3) remain.
-fn median_outside(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h: usize) -> Vec<u8> {
+/// them where fewer than [`MIN_SEEN_BEHIND`] of them (and under 3) remain; and per pixel whether
+/// enough remained (the median is the scene there).
+fn median_outside(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h: usize) -> (Vec<u8>, Vec<bool>) {
     let n = samples.len();
     let least = ((MIN_SEEN_BEHIND * n as f64).ceil() as usize).max(3).min(n);
     let mut out = vec![0u8; w * h * 3];
-    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
+    let mut scene = vec![false; w * h];
+    out.par_chunks_mut(w * 3).zip(scene.par_chunks_mut(w)).enumerate().for_each(|(y, (row, scene))| {
         let (mut v, mut seen): (Vec<u8>, Vec<usize>) = (Vec::with_capacity(n), Vec::with_capacity(n));
         for x in 0..w {
             let i = y * w + x;
             seen.clear();
             seen.extend((0..n).filter(|&k| left_out[k].as_ref().is_none_or(|m| !m[i])));
+            scene[x] = seen.len() >= least;
             if seen.len() < least {
                 seen.clear();
                 seen.extend(0..n);
@@ -560,7 +585,7 @@ fn median_outside(samples: &[&[u8]], left_out: &[Option<Vec<bool>>], w: usize, h
             }
         }
     });
-    out
+    (out, scene)
 }
 
 /// Most a sample may differ from the median on any channel (8-bit codes) and still agree with
@@ -917,6 +942,55 @@ mod tests {
         let b = Backdrop::new(&vec![plain; 5], w, h, 1).unwrap();
         let m = b.matching(&frame, w, h, &p, 28).expect("a plain floor that stays the same");
         assert!(m[(20 - 4) * 24 + 26 - 20] && !m[(20 - 4) * 24 + 30 - 20]);
+    }
+
+    #[test]
+    fn where_the_median_holds_the_person_what_matches_the_scene_seen_behind_them_is_still_scene() {
+        // A checked 64×48 floor with a white sheet at x 12..22, y 6..20 that never moves, and a red
+        // 10×30 bar (the person) over x 27..37 in 8 of 10 samples, over x 46..56 in the other 2:
+        // too few see behind him there, so the median holds him. The model's matte takes in the
+        // sheet beside him.
+        let (w, h) = (64usize, 48usize);
+        let mut floor: Vec<u8> = (0..w * h).flat_map(|i| if (i % w / 4 + i / w / 4) % 2 == 0 { [90u8, 90, 90] } else { [170, 170, 170] }).collect();
+        for y in 6..20 {
+            for x in 12..22 {
+                floor[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[240, 240, 235]);
+            }
+        }
+        let with_bar = |f: &[u8], x0: usize| {
+            let mut f = f.to_vec();
+            for y in 8..38 {
+                for x in x0..x0 + 10 {
+                    f[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[220, 30, 30]);
+                }
+            }
+            f
+        };
+        let samples: Vec<Vec<u8>> = (0..10).map(|k| with_bar(&floor, if k < 8 { 27 } else { 46 })).collect();
+        let frame = with_bar(&floor, 27);
+        let region = [8, 4, 34, 38];
+        let prob: Vec<u8> = (0..34 * 38).map(|i| { let (x, y) = (8 + i % 34, 4 + i / 34); if ((26..38).contains(&x) && (8..38).contains(&y)) || ((12..22).contains(&x) && (6..20).contains(&y)) { 255 } else { 0 } }).collect();
+        // His landmarks: shoulders at y 10, hips at y 24 (torso 14 long), legs down to y 37, arms
+        // by his right side, the nose at y 6; the sheet lies off his body.
+        let mut landmarks = vec![[0f32, 0.0, 0.0]; 33];
+        for (i, x, y) in [(0, 32.0, 6.0), (11, 36.0, 10.0), (12, 28.0, 10.0), (13, 38.0, 17.0), (15, 38.0, 24.0), (23, 35.0, 24.0), (24, 29.0, 24.0), (25, 35.0, 31.0), (26, 29.0, 31.0), (27, 35.0, 37.0), (28, 29.0, 37.0)] {
+            landmarks[i] = [x, y, 0.9];
+        }
+        let p = PersonProb { region, prob, landmarks: Some(landmarks) };
+        let at = |m: &[bool], x: usize, y: usize| m[(y - 4) * 34 + x - 8];
+        let people = |s: &[u8], sw: usize, sh: usize| Some((0..sw * sh).map(|i| s[i * 3] == 220 && s[i * 3 + 1] == 30).collect());
+        let b = Backdrop::leaving_out(&samples, w, h, 1, people).unwrap();
+        let m = b.matching(&frame, w, h, &p, 28).expect("the sheet matches the scene seen behind");
+        assert!(at(&m, 16, 12) && at(&m, 13, 7), "the sheet is the scene's");
+        assert!(!at(&m, 30, 20) && !at(&m, 27, 30), "the person the median holds says nothing");
+        // Within his body's reach, what matches the scene seen behind him is left to GrabCut's
+        // colours (dark trousers before a dark wall): the floor just beside his torso.
+        assert!(!at(&m, 25, 15) && at(&m, 12, 30), "on the body's reach it says nothing; away from it, floor");
+        // Without landmarks there is no body to keep it off: nothing.
+        assert_eq!(b.matching(&frame, w, h, &PersonProb { landmarks: None, ..p.clone() }, 28), None);
+        // Without knowing where the people were, the median might hold them anywhere: nothing.
+        let plain = Backdrop::new(&samples, w, h, 1).unwrap();
+        assert_eq!(plain.matching(&frame, w, h, &p, 28), None);
     }
 
     /// A grey 64×48 scene; the figure is a 10×30 red bar whose top 6 rows (a "head") the model

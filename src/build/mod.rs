@@ -20,7 +20,8 @@
 //!
 //! Learned matte (pure Rust inference with tract, issue 9):
 //! - [`learned`]: MediaPipe's TFLite person models, prepared for tract and run.
-//! - [`identity`]: who the tracked person is, by the colours under their landmarks.
+//! - [`identity`]: who the tracked person is, by the colours of their figure.
+//! - [`body`]: the body the pose model's landmarks describe (torso and bones as capsules).
 //! - [`person`]: the learned segmenter: the person found, tracked and cut with those models,
 //!   refined by GrabCut.
 //! - [`backdrop`]: its background model: the parts of the figure the models missed, found where
@@ -34,6 +35,7 @@
 pub mod align;
 pub mod backdrop;
 pub mod assemble;
+pub mod body;
 pub mod crossover;
 pub mod edge;
 pub mod grabcut;

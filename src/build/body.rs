@@ -1,0 +1,120 @@
+//! The body the pose model's landmarks describe: the torso (the quadrilateral of shoulders and
+//! hips) and the bones as capsules sized by the torso's length. What the model's matte holds away
+//! from every bone is not the person's body (see [`super::backdrop::Backdrop::matching`]).
+//!
+//! Plain Rust.
+
+/// Landmark pairs of MediaPipe's 33-point body joined as limb bones: arms, hands, legs, feet.
+const LIMBS: [(usize, usize); 14] = [(11, 13), (13, 15), (12, 14), (14, 16), (15, 19), (16, 20), (23, 25), (25, 27), (24, 26), (26, 28), (27, 29), (28, 30), (29, 31), (30, 32)];
+
+/// A limb capsule's radius, as a share of the torso's length (shoulders' middle to hips').
+pub const LIMB_RADIUS: f32 = 0.25;
+
+/// The radius around the torso's sides, as a share of its length: a belly or a back seen from the
+/// side reaches past the line from shoulders to hips.
+pub const TORSO_RADIUS: f32 = 0.4;
+
+/// The head's capsule (nose to the shoulders' middle) radius, as a share of the torso's length:
+/// the head and the hair round it.
+pub const HEAD_RADIUS: f32 = 0.4;
+
+/// A body: its torso's corners and its bones (segment ends and radius), frame pixels.
+#[derive(Debug, Clone)]
+pub struct Body {
+    torso: [[f32; 2]; 4],
+    bones: Vec<([f32; 2], [f32; 2], f32)>,
+}
+
+impl Body {
+    /// The body of `landmarks` (`[x, y, presence]`, MediaPipe's 33 points in frame pixels): the
+    /// bones whose two ends are present (above ½); `None` without the four torso points or with a
+    /// torso under 2 px long.
+    #[must_use]
+    pub fn from_landmarks(landmarks: &[[f32; 3]]) -> Option<Body> {
+        let at = |i: usize| landmarks.get(i).filter(|l| l[2] > 0.5 && l[0].is_finite() && l[1].is_finite()).map(|l| [l[0], l[1]]);
+        let torso = [at(11)?, at(12)?, at(24)?, at(23)?];
+        let mid = |a: [f32; 2], b: [f32; 2]| [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+        let (shoulders, hips) = (mid(torso[0], torso[1]), mid(torso[2], torso[3]));
+        let length = (shoulders[0] - hips[0]).hypot(shoulders[1] - hips[1]);
+        if length < 2.0 {
+            return None;
+        }
+        let mut bones: Vec<_> = LIMBS.iter().filter_map(|&(a, b)| Some((at(a)?, at(b)?, LIMB_RADIUS * length))).collect();
+        // The torso's sides and its middle line, so that a body seen edge-on keeps its width.
+        for k in 0..4 {
+            bones.push((torso[k], torso[(k + 1) % 4], TORSO_RADIUS * length));
+        }
+        bones.push((shoulders, hips, TORSO_RADIUS * length));
+        if let Some(nose) = at(0) {
+            bones.push((nose, shoulders, HEAD_RADIUS * length));
+        }
+        Some(Body { torso, bones })
+    }
+
+    /// Whether frame point `(x, y)` lies on the body: inside the torso or within a bone's radius.
+    #[must_use]
+    pub fn contains(&self, x: f32, y: f32) -> bool {
+        let near = |a: [f32; 2], b: [f32; 2], r: f32| {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let t = (((x - a[0]) * dx + (y - a[1]) * dy) / (dx * dx + dy * dy).max(1e-6)).clamp(0.0, 1.0);
+            (x - a[0] - t * dx).hypot(y - a[1] - t * dy) <= r
+        };
+        // Crossing number over the torso's quadrilateral.
+        let mut inside = false;
+        for k in 0..4 {
+            let (a, b) = (self.torso[k], self.torso[(k + 1) % 4]);
+            if (a[1] > y) != (b[1] > y) && x < a[0] + (y - a[1]) / (b[1] - a[1]) * (b[0] - a[0]) {
+                inside = !inside;
+            }
+        }
+        inside || self.bones.iter().any(|&(a, b, r)| near(a, b, r))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A standing figure: shoulders at y 100, hips at 200 (torso length 100), arms hanging to
+    /// y 300 at x 60 and 140, legs to y 400 at x 80 and 120, the nose at (100, 60).
+    pub(crate) fn standing() -> Vec<[f32; 3]> {
+        let mut l = vec![[0.0, 0.0, 0.0]; 33];
+        let mut set = |i: usize, x: f32, y: f32| l[i] = [x, y, 0.9];
+        set(0, 100.0, 60.0);
+        set(11, 130.0, 100.0);
+        set(12, 70.0, 100.0);
+        set(13, 140.0, 200.0);
+        set(14, 60.0, 200.0);
+        set(15, 140.0, 300.0);
+        set(16, 60.0, 300.0);
+        set(23, 120.0, 200.0);
+        set(24, 80.0, 200.0);
+        set(25, 120.0, 300.0);
+        set(26, 80.0, 300.0);
+        set(27, 120.0, 400.0);
+        set(28, 80.0, 400.0);
+        l
+    }
+
+    #[test]
+    fn the_body_holds_torso_limbs_and_head_not_what_lies_beside_them() {
+        let b = Body::from_landmarks(&standing()).unwrap();
+        for (x, y) in [(100.0, 150.0), (140.0, 250.0), (60.0, 300.0), (120.0, 350.0), (100.0, 40.0), (40.0, 150.0)] {
+            assert!(b.contains(x, y), "({x}, {y}) should be on the body");
+        }
+        // Beside the head (a sheet behind a shoulder), far right of an arm, below the feet.
+        for (x, y) in [(20.0, 20.0), (200.0, 250.0), (100.0, 430.0), (190.0, 60.0)] {
+            assert!(!b.contains(x, y), "({x}, {y}) should be off the body");
+        }
+        // Without a torso, or with absent points, no body.
+        let mut l = standing();
+        l[23][2] = 0.1;
+        assert!(Body::from_landmarks(&l).is_none());
+        assert!(Body::from_landmarks(&l[..10]).is_none());
+        // An absent wrist drops its forearm only.
+        let mut l = standing();
+        l[15][2] = 0.1;
+        let b = Body::from_landmarks(&l).unwrap();
+        assert!(!b.contains(150.0, 290.0) && b.contains(150.0, 210.0));
+    }
+}
