@@ -394,9 +394,15 @@ impl Backdrop {
             // man's head, which the pose model takes for his head).
             let body = Body::from_landmarks(p.landmarks.as_deref()?)?;
             let fh = self.scene.len() / fw.max(1);
+            // The body's reach per cell of the median's grid (at its centre), not per pixel: a
+            // phone-sized figure's region holds half a million pixels.
+            let (cx0, cy0, cw) = (rx / ff, ry / ff, (rx + rw).div_ceil(ff) - rx / ff);
+            let ch = (ry + rh).div_ceil(ff) - cy0;
+            let half = ff as f32 / 2.0;
+            let on_body: Vec<bool> = (0..cw * ch).map(|c| body.contains(((cx0 + c % cw) * ff) as f32 + half, ((cy0 + c / cw) * ff) as f32 + half)).collect();
             let scene = |i: usize| {
                 let (x, y) = ((rx + i % rw) / ff, (ry + i / rw) / ff);
-                x < fw && y < fh && self.scene[y * fw + x] && self.settled[y * fw + x] && !body.contains((rx + i % rw) as f32 + 0.5, (ry + i / rw) as f32 + 0.5)
+                x < fw && y < fh && self.scene[y * fw + x] && self.settled[y * fw + x] && !on_body[(y - cy0) * cw + x - cx0]
             };
             let out: Vec<bool> = out.iter().enumerate().map(|(i, &m)| m && scene(i)).collect();
             return out.contains(&true).then(|| solid(&out, rw, rh, SOLID_RADIUS * ff));
