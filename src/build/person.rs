@@ -22,8 +22,9 @@
 //!    painted out, and if it still finds nobody of the person's colours the frame is skipped and
 //!    listed ([`PersonTracker::someone_else`]), as is a selfie-only figure of another's colours;
 //! 4. the next frame's crop comes from this frame's landmarks as in MediaPipe's own tracking
-//!    (centred on the hip-centre alignment point, 2.5 × its distance to the scale point;
-//!    [`landmark_box`]), so the crop tracks the person;
+//!    (centred on the hip-centre alignment point, 2.5 × its distance to the scale point, turned
+//!    so that the person stands upright in it; [`landmark_square`]), so the crop tracks the
+//!    person;
 //! 5. the probability, mapped back to the frame and blended 0.7/0.3 with the previous frame's
 //!    (damping flicker), is GrabCut's prior ([`refine`]): sure foreground above 0.9, probable
 //!    foreground above 0.5, probable background above 0.1, else background; the largest
@@ -95,27 +96,59 @@ impl PersonProb {
     }
 }
 
-/// A square in frame pixels (may reach past the frame): top-left corner and side.
+/// A square crop in frame pixels (may reach past the frame): the top-left corner and side of the
+/// square before it turns, and how far it turns about its centre (radians, clockwise on the
+/// frame): the crop's up points along `(sin angle, -cos angle)` in the frame. MediaPipe's pose
+/// model is run on a crop turned so that the person stands upright in it (from the hip centre
+/// to the scale point, [`landmark_square`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Square {
     x: f32,
     y: f32,
     side: f32,
+    angle: f32,
 }
 
 impl Square {
-    /// The crop around a box `[x0, y0, x1, y1]`: same centre, side 1.25 × the larger side.
+    /// The upright crop around a box `[x0, y0, x1, y1]`: same centre, side 1.25 × the larger side.
     fn around(b: [f32; 4]) -> Square {
         let side = (1.25 * (b[2] - b[0]).max(b[3] - b[1])).max(16.0);
-        Square { x: (b[0] + b[2] - side) / 2.0, y: (b[1] + b[3] - side) / 2.0, side }
+        Square { x: (b[0] + b[2] - side) / 2.0, y: (b[1] + b[3] - side) / 2.0, side, angle: 0.0 }
     }
 
-    /// The square clipped to a `w`×`h` frame, x, y, w, h; `None` if nothing is left.
+    /// The square's centre in the frame.
+    fn centre(&self) -> (f32, f32) {
+        (self.x + self.side / 2.0, self.y + self.side / 2.0)
+    }
+
+    /// The frame point of crop point `(u, v)` of an `n`×`n` crop (continuous coordinates).
+    fn to_frame(&self, u: f32, v: f32, n: usize) -> (f32, f32) {
+        let k = self.side / n as f32;
+        let (a, b) = (u * k - self.side / 2.0, v * k - self.side / 2.0);
+        let (s, c) = self.angle.sin_cos();
+        let (cx, cy) = self.centre();
+        (cx + a * c - b * s, cy + a * s + b * c)
+    }
+
+    /// The crop point of frame point `(x, y)` in an `n`×`n` crop (continuous coordinates).
+    fn to_crop(&self, x: f32, y: f32, n: usize) -> (f32, f32) {
+        let k = n as f32 / self.side;
+        let (cx, cy) = self.centre();
+        let (dx, dy) = (x - cx, y - cy);
+        let (s, c) = self.angle.sin_cos();
+        ((dx * c + dy * s) * k + n as f32 / 2.0, (dy * c - dx * s) * k + n as f32 / 2.0)
+    }
+
+    /// The frame box around the (turned) square clipped to a `w`×`h` frame, x, y, w, h; `None` if
+    /// nothing is left.
     fn region(&self, w: usize, h: usize) -> Option<[usize; 4]> {
-        let x0 = self.x.max(0.0).floor() as usize;
-        let y0 = self.y.max(0.0).floor() as usize;
-        let x1 = ((self.x + self.side).ceil().max(0.0) as usize).min(w);
-        let y1 = ((self.y + self.side).ceil().max(0.0) as usize).min(h);
+        let (s, c) = self.angle.sin_cos();
+        let half = if self.angle == 0.0 { self.side / 2.0 } else { self.side / 2.0 * (s.abs() + c.abs()) };
+        let (cx, cy) = self.centre();
+        let x0 = (cx - half).max(0.0).floor() as usize;
+        let y0 = (cy - half).max(0.0).floor() as usize;
+        let x1 = ((cx + half).ceil().max(0.0) as usize).min(w);
+        let y1 = ((cy + half).ceil().max(0.0) as usize).min(h);
         (x1 > x0 + 2 && y1 > y0 + 2).then(|| [x0, y0, x1 - x0, y1 - y0])
     }
 }
@@ -139,7 +172,6 @@ fn sample(map: &[f32], n: usize, u: f32, v: f32) -> f32 {
 
 /// The `n`×`n` RGB crop of `sq` from an RGB8 frame, bilinear, black past the frame.
 fn crop_rgb(frame: &[u8], w: usize, h: usize, sq: Square, n: usize) -> Vec<u8> {
-    let scale = sq.side / n as f32;
     let mut out = vec![0u8; n * n * 3];
     let px = |x: i64, y: i64, c: usize| -> f32 {
         if x < 0 || y < 0 || x as usize >= w || y as usize >= h {
@@ -149,11 +181,11 @@ fn crop_rgb(frame: &[u8], w: usize, h: usize, sq: Square, n: usize) -> Vec<u8> {
         }
     };
     for v in 0..n {
-        let fy = sq.y + (v as f32 + 0.5) * scale - 0.5;
-        let (y0, ty) = (fy.floor() as i64, fy - fy.floor());
         for u in 0..n {
-            let fx = sq.x + (u as f32 + 0.5) * scale - 0.5;
+            let (fx, fy) = sq.to_frame(u as f32 + 0.5, v as f32 + 0.5, n);
+            let (fx, fy) = (fx - 0.5, fy - 0.5);
             let (x0, tx) = (fx.floor() as i64, fx - fx.floor());
+            let (y0, ty) = (fy.floor() as i64, fy - fy.floor());
             for c in 0..3 {
                 let top = px(x0, y0, c) * (1.0 - tx) + px(x0 + 1, y0, c) * tx;
                 let bottom = px(x0, y0 + 1, c) * (1.0 - tx) + px(x0 + 1, y0 + 1, c) * tx;
@@ -169,15 +201,13 @@ fn crop_rgb(frame: &[u8], w: usize, h: usize, sq: Square, n: usize) -> Vec<u8> {
 fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Option<PersonProb> {
     let region = sq.region(w, h)?;
     let [rx, ry, rw, rh] = region;
-    let k = n as f32 / sq.side;
     // The sigmoid on the model's own grid, then bilinear: one exp per model pixel, not per frame
     // pixel (a 1080p crop has 15 times more).
     let probs: Vec<f32> = logits.iter().map(|&l| sigmoid(l)).collect();
     let mut prob = Vec::with_capacity(rw * rh);
     for y in ry..ry + rh {
-        let v = (y as f32 + 0.5 - sq.y) * k;
         for x in rx..rx + rw {
-            let u = (x as f32 + 0.5 - sq.x) * k;
+            let (u, v) = sq.to_crop(x as f32 + 0.5, y as f32 + 0.5, n);
             let inside = u >= 0.0 && v >= 0.0 && u < n as f32 && v < n as f32;
             let p = if inside { sample(&probs, n, u, v) } else { 0.0 };
             prob.push((p * 255.0).round() as u8);
@@ -222,21 +252,22 @@ fn within_seed(keep: &mut [u8], b: [usize; 4], seed: [usize; 4], w: usize, h: us
     Some([bx0, by0, bx1 - bx0, by1 - by0])
 }
 
-/// The next frame's person box `[x0, y0, x1, y1]` (frame pixels) from this frame's landmarks, as
-/// MediaPipe's own pose tracking sets it: centred on the first auxiliary landmark (the hip-centre
-/// alignment point, index 33), half-side the distance to the second (the scale point, 34), so that
-/// [`Square::around`] makes the crop 2.5 times that distance (the upright, unrotated form of
-/// MediaPipe's ROI). When the two points nearly coincide, the box of the visible body landmarks
+/// The next frame's crop from this frame's landmarks (seen in crop `sq`), as MediaPipe's own
+/// pose tracking sets it: centred on the first auxiliary landmark (the hip-centre alignment
+/// point, index 33), side 2.5 times its distance to the second (the scale point, 34), turned so
+/// that the scale point lies straight above the hip centre (the person upright in the crop, as
+/// the model was trained: a man leaning into a lunge, or a gymnast upside down). When the two
+/// points nearly coincide, the upright crop around the box of the visible body landmarks
 /// (visibility above 0.5) grown by 25 %; `None` with fewer than four visible.
-fn landmark_box(out: &PoseOutput, sq: Square, n: usize) -> Option<[f32; 4]> {
-    let k = sq.side / n as f32;
+fn landmark_square(out: &PoseOutput, sq: Square, n: usize) -> Option<Square> {
     let (c, e) = (out.landmarks[33], out.landmarks[34]);
-    let r = ((e[0] - c[0]).powi(2) + (e[1] - c[1]).powi(2)).sqrt() * k;
+    let ((cx, cy), (ex, ey)) = (sq.to_frame(c[0], c[1], n), sq.to_frame(e[0], e[1], n));
+    let r = ((ex - cx).powi(2) + (ey - cy).powi(2)).sqrt();
     if r.is_finite() && r > 4.0 {
-        let (cx, cy) = (sq.x + c[0] * k, sq.y + c[1] * k);
-        return Some([cx - r, cy - r, cx + r, cy + r]);
+        let side = 2.5 * r;
+        return Some(Square { x: cx - side / 2.0, y: cy - side / 2.0, side, angle: (ex - cx).atan2(cy - ey) });
     }
-    let pts: Vec<(f32, f32)> = out.landmarks[..33].iter().filter(|l| sigmoid(l[3]) > 0.5).map(|l| (sq.x + l[0] * k, sq.y + l[1] * k)).collect();
+    let pts: Vec<(f32, f32)> = out.landmarks[..33].iter().filter(|l| sigmoid(l[3]) > 0.5).map(|l| sq.to_frame(l[0], l[1], n)).collect();
     if pts.len() < 4 {
         return None;
     }
@@ -245,15 +276,20 @@ fn landmark_box(out: &PoseOutput, sq: Square, n: usize) -> Option<[f32; 4]> {
         (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
     }
     let (gx, gy) = ((x1 - x0) * 0.125, (y1 - y0) * 0.125);
-    Some([x0 - gx, y0 - gy, x1 + gx, y1 + gy])
+    Some(Square::around([x0 - gx, y0 - gy, x1 + gx, y1 + gy]))
 }
 
 /// The 33 body landmarks of a pose output in frame pixels, with the sigmoid of their presence
 /// logit. The model's landmark x, y are crop pixels of the `n`×`n` input, as the crop's pixel
-/// grid (continuous coordinates), so they scale straight onto the crop square.
+/// grid (continuous coordinates), so they map straight onto the crop square.
 fn frame_landmarks(out: &PoseOutput, sq: Square, n: usize) -> Vec<[f32; 3]> {
-    let k = sq.side / n as f32;
-    out.landmarks[..crate::core::graph::LANDMARKS].iter().map(|l| [sq.x + l[0] * k, sq.y + l[1] * k, sigmoid(l[4])]).collect()
+    out.landmarks[..crate::core::graph::LANDMARKS]
+        .iter()
+        .map(|l| {
+            let (x, y) = sq.to_frame(l[0], l[1], n);
+            [x, y, sigmoid(l[4])]
+        })
+        .collect()
 }
 
 /// How many recent box heights [`PersonTracker`] keeps to judge a short matte.
@@ -341,32 +377,47 @@ fn area(p: &PersonProb) -> usize {
     p.prob.iter().filter(|v| **v > 127).count()
 }
 
-/// A crop grown towards each side of `sq` that cuts the matte `p` (see [`cut_sides`]): the side
-/// × 1.5, the centre moved a quarter side towards each cut side; `None` when no side cuts it.
-fn grown_crop(p: &PersonProb, sq: Square, w: usize, h: usize) -> Option<Square> {
-    let [l, t, r, b] = cut_sides(p, sq, w, h);
+/// A crop grown towards each side of `sq` that cuts the pose model's figure (see
+/// [`cut_sides`]): the side × 1.5, the centre moved a quarter side towards each cut side along
+/// the crop's own axes, turned as `sq`; `None` when no side cuts it.
+fn grown_crop(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Option<Square> {
+    let [l, t, r, b] = cut_sides(logits, n, sq, w, h);
     if !(l || t || r || b) {
         return None;
     }
-    let shift = |neg: bool, pos: bool| 0.25 * sq.side * (f32::from(u8::from(pos)) - f32::from(u8::from(neg)));
-    let (cx, cy) = (sq.x + sq.side / 2.0 + shift(l, r), sq.y + sq.side / 2.0 + shift(t, b));
+    let shift = |neg: bool, pos: bool| 0.25 * n as f32 * (f32::from(u8::from(pos)) - f32::from(u8::from(neg)));
+    let half = n as f32 / 2.0;
+    let (cx, cy) = sq.to_frame(half + shift(l, r), half + shift(t, b), n);
     let side = 1.5 * sq.side;
-    Some(Square { x: cx - side / 2.0, y: cy - side / 2.0, side })
+    Some(Square { x: cx - side / 2.0, y: cy - side / 2.0, side, angle: sq.angle })
 }
 
-/// Which sides of the crop `sq` (left, top, right, bottom) cut the matte `p`: the side lies inside
-/// the frame and the matte covers at least 2 % of it (3 pixels or more) in its outermost two
-/// pixels. A side past the frame's edge is the frame's business (see the cut-off frames).
-fn cut_sides(p: &PersonProb, sq: Square, w: usize, h: usize) -> [bool; 4] {
-    let [_, _, rw, rh] = p.region;
-    let need = ((0.02 * sq.side) as usize).max(3);
-    let on = |x: usize, y: usize| p.prob[y * rw + x] > 127;
-    let count_cols = |xs: std::ops::Range<usize>| (0..rh).filter(|&y| xs.clone().any(|x| on(x, y))).count();
-    let count_rows = |ys: std::ops::Range<usize>| (0..rw).filter(|&x| ys.clone().any(|y| on(x, y))).count();
-    let inside = [sq.x >= 0.0, sq.y >= 0.0, sq.x + sq.side <= w as f32, sq.y + sq.side <= h as f32];
-    let band = 2.min(rw).min(rh);
-    let counts = [count_cols(0..band), count_rows(0..band), count_cols(rw - band..rw), count_rows(rh - band..rh)];
-    [0, 1, 2, 3].map(|k| inside[k] && counts[k] >= need)
+/// Which sides of the crop `sq` (left, top, right, bottom, in the crop's own axes) cut the pose
+/// model's figure (`logits`, its `n`×`n` segmentation, positive on the figure): the figure
+/// covers at least 2 % of the side (3 model pixels or more) in its outermost two model pixels,
+/// counted where that side's edge lies inside the `w`×`h` frame. Past the frame's edge the frame
+/// cuts the figure, not the crop (see the cut-off frames).
+fn cut_sides(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> [bool; 4] {
+    let need = ((0.02 * n as f32) as usize).max(3);
+    let band = 2.min(n);
+    let in_frame = |(x, y): (f32, f32)| x >= 0.0 && y >= 0.0 && x <= w as f32 && y <= h as f32;
+    let last = n as f32;
+    // Per side: the model pixel at depth `j` and position `i` along it, and its edge point.
+    let sides: [&dyn Fn(usize, usize) -> (usize, usize, (f32, f32)); 4] = [
+        &|i, j| (j, i, (0.0, i as f32 + 0.5)),
+        &|i, j| (i, j, (i as f32 + 0.5, 0.0)),
+        &|i, j| (n - 1 - j, i, (last, i as f32 + 0.5)),
+        &|i, j| (i, n - 1 - j, (i as f32 + 0.5, last)),
+    ];
+    sides.map(|side| {
+        let covered = (0..n)
+            .filter(|&i| {
+                let (_, _, edge) = side(i, 0);
+                in_frame(sq.to_frame(edge.0, edge.1, n)) && (0..band).any(|j| { let (u, v, _) = side(i, j); logits[v * n + u] > 0.0 })
+            })
+            .count();
+        covered >= need
+    })
 }
 
 /// The box `[x0, y0, x1, y1]` of a probability map's pixels above one half.
@@ -733,9 +784,8 @@ impl PersonTracker {
         let n = self.pose.input_size().0;
         let mut input = crop_rgb(frame, w, h, sq, n);
         if let Some(other) = hide {
-            let k = sq.side / n as f32;
             for (i, px) in input.chunks_exact_mut(3).enumerate() {
-                let (x, y) = (sq.x + (i % n) as f32 * k + k / 2.0, sq.y + (i / n) as f32 * k + k / 2.0);
+                let (x, y) = sq.to_frame((i % n) as f32 + 0.5, (i / n) as f32 + 0.5, n);
                 if x >= 0.0 && y >= 0.0 && other.at(x as usize, y as usize) > HIDDEN {
                     px.fill(0);
                 }
@@ -927,7 +977,7 @@ impl PersonTracker {
             // A matte cut straight by the crop's side (a raised arm can pull MediaPipe's crop up
             // off the legs): look once more with a crop grown towards that side, and keep that
             // matte if the model still sees the person there and it is no smaller.
-            if let Some((grown, first)) = prob.as_ref().and_then(|p| Some((grown_crop(p, sq, w, h)?, area(p)))) {
+            if let Some((grown, first)) = prob.as_ref().and_then(|p| Some((grown_crop(&out.segmentation, n, sq, w, h)?, area(p)))) {
                 let (o2, p2) = self.look(frame, w, h, grown)?;
                 if let Some(p2) = p2.filter(|q| area(q) >= first) {
                     self.crops_grown += 1;
@@ -953,7 +1003,7 @@ impl PersonTracker {
                         }
                     }
                 }
-                self.track = landmark_box(&out, sq, n).or_else(|| prob_box(&prob)).map(Square::around);
+                self.track = landmark_square(&out, sq, n).or_else(|| prob_box(&prob).map(Square::around));
                 prob.landmarks = Some(frame_landmarks(&out, sq, n));
                 break Some(prob);
             }
@@ -1224,7 +1274,54 @@ mod tests {
         assert_eq!(sq.side, 250.0);
         assert_eq!((sq.x + sq.side / 2.0, sq.y + sq.side / 2.0), (120.0, 150.0));
         assert_eq!(sq.region(640, 480), Some([0, 25, 245, 250]));
-        assert_eq!(Square { x: 700.0, y: 0.0, side: 20.0 }.region(640, 480), None);
+        assert_eq!(Square { x: 700.0, y: 0.0, side: 20.0, angle: 0.0 }.region(640, 480), None);
+        // Turned by 45°, the square's corners reach √2 × half its side from its centre.
+        let turned = Square { x: 150.0, y: 150.0, side: 100.0, angle: std::f32::consts::FRAC_PI_4 };
+        assert_eq!(turned.region(640, 480), Some([129, 129, 142, 142]));
+        // Crop and frame points map to each other; the crop's up points along the turn.
+        let (x, y) = turned.to_frame(50.0, 0.0, 100);
+        assert!((x - (200.0 + 50.0 * 0.5f32.sqrt())).abs() < 1e-3 && (y - (200.0 - 50.0 * 0.5f32.sqrt())).abs() < 1e-3, "{x} {y}");
+        let (u, v) = turned.to_crop(x, y, 100);
+        assert!((u - 50.0).abs() < 1e-3 && v.abs() < 1e-3, "{u} {v}");
+    }
+
+    /// A pose output in an `n`×`n` crop with the hip centre (landmark 33) at `hip` and the scale
+    /// point (34) at `scale`, crop pixels; nothing else seen.
+    fn pose_output(hip: (f32, f32), scale: (f32, f32), n: usize) -> PoseOutput {
+        let mut landmarks = [[0.0, 0.0, 0.0, -9.0, -9.0]; 39];
+        landmarks[33] = [hip.0, hip.1, 0.0, 9.0, 9.0];
+        landmarks[34] = [scale.0, scale.1, 0.0, 9.0, 9.0];
+        PoseOutput { landmarks, presence: 1.0, segmentation: vec![-8.0; n * n] }
+    }
+
+    #[test]
+    fn the_next_crop_turns_so_that_the_person_stands_upright_in_it() {
+        // An upright crop whose pixels are the frame's; a person leaning 30° to the right: the
+        // scale point 80 px from the hip centre, up and to the right.
+        let n = 256;
+        let sq = Square { x: 0.0, y: 0.0, side: n as f32, angle: 0.0 };
+        let (s, c) = 30f32.to_radians().sin_cos();
+        let out = pose_output((128.0, 160.0), (128.0 + 80.0 * s, 160.0 - 80.0 * c), n);
+        let next = landmark_square(&out, sq, n).unwrap();
+        assert!((next.angle - 30f32.to_radians()).abs() < 1e-4, "{}", next.angle.to_degrees());
+        assert!((next.side - 200.0).abs() < 1e-3 && next.centre() == (128.0, 160.0));
+        // Seen in that crop, the scale point lies straight above the hip centre.
+        let (hu, hv) = next.to_crop(128.0, 160.0, n);
+        let (su, sv) = next.to_crop(128.0 + 80.0 * s, 160.0 - 80.0 * c, n);
+        assert!((su - hu).abs() < 1e-3 && sv < hv, "{su} {sv} / {hu} {hv}");
+        // Upright, the crop does not turn; upside down (a gymnast mid-wheel) it turns half round.
+        let up = landmark_square(&pose_output((128.0, 160.0), (128.0, 80.0), n), sq, n).unwrap();
+        assert_eq!(up.angle, 0.0);
+        let down = landmark_square(&pose_output((128.0, 100.0), (128.0, 180.0), n), sq, n).unwrap();
+        assert!((down.angle.abs() - std::f32::consts::PI).abs() < 1e-4, "{}", down.angle);
+        // Landmarks seen in the turned crop come back to the frame where they are.
+        // (The nose 40 crop pixels above the crop's centre lies 40 × 200 / 256 frame pixels
+        // from the hip centre, along the lean.)
+        let mut seen = pose_output((128.0, 128.0), (128.0, 60.0), n);
+        seen.landmarks[0] = [128.0, 88.0, 0.0, 9.0, 9.0];
+        let lm = frame_landmarks(&seen, next, n);
+        let d = 40.0 * 200.0 / 256.0;
+        assert!((lm[0][0] - (128.0 + d * s)).abs() < 1e-3 && (lm[0][1] - (160.0 - d * c)).abs() < 1e-3 && lm[0][2] > 0.99, "{:?}", lm[0]);
     }
 
     /// A probability map over `region` (x, y, w, h) that is 255 on `inside(x, y)` (frame pixels).
@@ -1233,25 +1330,38 @@ mod tests {
         PersonProb { region, prob, landmarks: None }
     }
 
+    /// The pose model's segmentation logits over an `n`×`n` crop: positive on `inside(u, v)`.
+    fn logits(n: usize, inside: impl Fn(usize, usize) -> bool) -> Vec<f32> {
+        (0..n * n).map(|i| if inside(i % n, i / n) { 8.0 } else { -8.0 }).collect()
+    }
+
     #[test]
     fn a_matte_cut_by_the_crop_side_grows_the_crop_that_way() {
-        // A crop 100 px square at (50, 20); a figure from y = 40 down past the crop's bottom.
-        let sq = Square { x: 50.0, y: 20.0, side: 100.0 };
-        let p = map([50, 20, 100, 100], |x, y| (90..110).contains(&x) && y >= 40);
-        assert_eq!(cut_sides(&p, sq, 640, 480), [false, false, false, true]);
-        let g = grown_crop(&p, sq, 640, 480).unwrap();
+        // A crop 100 px square at (50, 20), one model pixel a frame pixel; a figure from 20 px
+        // below the crop's top down past its bottom.
+        let n = 100;
+        let sq = Square { x: 50.0, y: 20.0, side: 100.0, angle: 0.0 };
+        let p = logits(n, |u, v| (40..60).contains(&u) && v >= 20);
+        assert_eq!(cut_sides(&p, n, sq, 640, 480), [false, false, false, true]);
+        let g = grown_crop(&p, n, sq, 640, 480).unwrap();
         assert_eq!(g.side, 150.0);
-        assert_eq!((g.x + g.side / 2.0, g.y + g.side / 2.0), (100.0, 95.0), "centre moved a quarter side down");
+        assert_eq!(g.centre(), (100.0, 95.0), "centre moved a quarter side down");
         // The same figure whole inside the crop: nothing to grow.
-        let whole = map([50, 20, 100, 100], |x, y| (90..110).contains(&x) && (40..110).contains(&y));
-        assert_eq!(grown_crop(&whole, sq, 640, 480), None);
+        let whole = logits(n, |u, v| (40..60).contains(&u) && (20..90).contains(&v));
+        assert_eq!(grown_crop(&whole, n, sq, 640, 480), None);
         // A side beyond the frame's edge does not count (the frame cuts the figure there).
-        let low = Square { x: 50.0, y: 400.0, side: 100.0 };
-        let p = map([50, 400, 100, 80], |x, y| (90..110).contains(&x) && y >= 420);
-        assert_eq!(cut_sides(&p, low, 640, 480), [false; 4]);
+        let low = Square { x: 50.0, y: 400.0, side: 100.0, angle: 0.0 };
+        assert_eq!(cut_sides(&p, n, low, 640, 480), [false; 4]);
         // A touch of one or two pixels is not a cut.
-        let tip = map([50, 20, 100, 100], |x, y| x == 100 && y >= 40);
-        assert_eq!(cut_sides(&tip, sq, 640, 480), [false; 4]);
+        let tip = logits(n, |u, v| u == 50 && v >= 20);
+        assert_eq!(cut_sides(&tip, n, sq, 640, 480), [false; 4]);
+        // In a crop turned a quarter round (its up points to the frame's right), the side the
+        // figure runs past is the crop's bottom, and the crop grows along the crop's down: to
+        // the frame's left.
+        let turned = Square { angle: std::f32::consts::FRAC_PI_2, ..sq };
+        assert_eq!(cut_sides(&p, n, turned, 640, 480), [false, false, false, true]);
+        let (x, y) = grown_crop(&p, n, turned, 640, 480).unwrap().centre();
+        assert!((x - 75.0).abs() < 1e-3 && (y - 70.0).abs() < 1e-3, "{x} {y}");
     }
 
     #[test]
@@ -1299,7 +1409,7 @@ mod tests {
                 frame[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[255, 255, 255]);
             }
         }
-        let sq = Square { x: 10.0, y: 0.0, side: 40.0 };
+        let sq = Square { x: 10.0, y: 0.0, side: 40.0, angle: 0.0 };
         let n = 40;
         let crop = crop_rgb(&frame, w, h, sq, n);
         assert_eq!(crop[(15 * n + 15) * 3], 255);
@@ -1309,6 +1419,15 @@ mod tests {
         assert_eq!(p.region, [10, 0, 40, 40]);
         assert!(p.at(25, 15) > 250 && p.at(12, 5) < 5 && p.at(5, 5) == 0);
         assert_eq!(prob_box(&p), Some([20.0, 10.0, 40.0, 30.0]));
+        // The same through a crop turned by 30°: the square comes back where it was, to within
+        // the resampling's pixel at its edges.
+        let turned = Square { angle: 30f32.to_radians(), ..sq };
+        let crop = crop_rgb(&frame, w, h, turned, n);
+        let logits: Vec<f32> = (0..n * n).map(|i| if crop[i * 3] > 127 { 8.0 } else { -8.0 }).collect();
+        let p = prob_in_frame(&logits, n, turned, w, h).unwrap();
+        let wrong = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| (p.at(x, y) > 127) != ((20..40).contains(&x) && (10..30).contains(&y))).count();
+        assert!(wrong < 60, "{wrong} pixels differ");
+        assert!(p.at(30, 20) > 250 && p.at(12, 40) == 0);
     }
 
     #[test]
