@@ -123,20 +123,34 @@ impl Square {
 
     /// The frame point of crop point `(u, v)` of an `n`×`n` crop (continuous coordinates).
     fn to_frame(&self, u: f32, v: f32, n: usize) -> (f32, f32) {
-        let k = self.side / n as f32;
-        let (a, b) = (u * k - self.side / 2.0, v * k - self.side / 2.0);
-        let (s, c) = self.angle.sin_cos();
-        let (cx, cy) = self.centre();
-        (cx + a * c - b * s, cy + a * s + b * c)
+        self.crop_to_frame(n).apply(u, v)
     }
 
     /// The crop point of frame point `(x, y)` in an `n`×`n` crop (continuous coordinates).
+    #[cfg(test)]
     fn to_crop(&self, x: f32, y: f32, n: usize) -> (f32, f32) {
-        let k = n as f32 / self.side;
-        let (cx, cy) = self.centre();
-        let (dx, dy) = (x - cx, y - cy);
+        self.frame_to_crop(n).apply(x, y)
+    }
+
+    /// The map from an `n`×`n` crop's points to the frame's.
+    fn crop_to_frame(&self, n: usize) -> Affine {
+        let k = self.side / n as f32;
         let (s, c) = self.angle.sin_cos();
-        ((dx * c + dy * s) * k + n as f32 / 2.0, (dy * c - dx * s) * k + n as f32 / 2.0)
+        let (cx, cy) = self.centre();
+        let half = self.side / 2.0;
+        // (a, b) = (u k − half, v k − half); x = cx + a c − b s, y = cy + a s + b c.
+        Affine { m: [k * c, -k * s, k * s, k * c], t: [cx - half * c + half * s, cy - half * s - half * c] }
+    }
+
+    /// The map from the frame's points to an `n`×`n` crop's (the inverse of
+    /// [`Square::crop_to_frame`]).
+    fn frame_to_crop(&self, n: usize) -> Affine {
+        let k = n as f32 / self.side;
+        let (s, c) = self.angle.sin_cos();
+        let (cx, cy) = self.centre();
+        let half = n as f32 / 2.0;
+        // u = ((x − cx) c + (y − cy) s) k + half, v = ((y − cy) c − (x − cx) s) k + half.
+        Affine { m: [k * c, k * s, -k * s, k * c], t: [half - k * (cx * c + cy * s), half - k * (cy * c - cx * s)] }
     }
 
     /// The frame box around the (turned) square clipped to a `w`×`h` frame, x, y, w, h; `None` if
@@ -150,6 +164,19 @@ impl Square {
         let x1 = ((cx + half).ceil().max(0.0) as usize).min(w);
         let y1 = ((cy + half).ceil().max(0.0) as usize).min(h);
         (x1 > x0 + 2 && y1 > y0 + 2).then(|| [x0, y0, x1 - x0, y1 - y0])
+    }
+}
+
+/// A map of the plane `p ↦ m p + t` (`m` row-major).
+#[derive(Debug, Clone, Copy)]
+struct Affine {
+    m: [f32; 4],
+    t: [f32; 2],
+}
+
+impl Affine {
+    fn apply(&self, x: f32, y: f32) -> (f32, f32) {
+        (self.m[0] * x + self.m[1] * y + self.t[0], self.m[2] * x + self.m[3] * y + self.t[1])
     }
 }
 
@@ -180,9 +207,10 @@ fn crop_rgb(frame: &[u8], w: usize, h: usize, sq: Square, n: usize) -> Vec<u8> {
             f32::from(frame[(y as usize * w + x as usize) * 3 + c])
         }
     };
+    let map = sq.crop_to_frame(n);
     for v in 0..n {
         for u in 0..n {
-            let (fx, fy) = sq.to_frame(u as f32 + 0.5, v as f32 + 0.5, n);
+            let (fx, fy) = map.apply(u as f32 + 0.5, v as f32 + 0.5);
             let (fx, fy) = (fx - 0.5, fy - 0.5);
             let (x0, tx) = (fx.floor() as i64, fx - fx.floor());
             let (y0, ty) = (fy.floor() as i64, fy - fy.floor());
@@ -205,9 +233,10 @@ fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Op
     // pixel (a 1080p crop has 15 times more).
     let probs: Vec<f32> = logits.iter().map(|&l| sigmoid(l)).collect();
     let mut prob = Vec::with_capacity(rw * rh);
+    let map = sq.frame_to_crop(n);
     for y in ry..ry + rh {
         for x in rx..rx + rw {
-            let (u, v) = sq.to_crop(x as f32 + 0.5, y as f32 + 0.5, n);
+            let (u, v) = map.apply(x as f32 + 0.5, y as f32 + 0.5);
             let inside = u >= 0.0 && v >= 0.0 && u < n as f32 && v < n as f32;
             let p = if inside { sample(&probs, n, u, v) } else { 0.0 };
             prob.push((p * 255.0).round() as u8);
@@ -784,8 +813,9 @@ impl PersonTracker {
         let n = self.pose.input_size().0;
         let mut input = crop_rgb(frame, w, h, sq, n);
         if let Some(other) = hide {
+            let map = sq.crop_to_frame(n);
             for (i, px) in input.chunks_exact_mut(3).enumerate() {
-                let (x, y) = sq.to_frame((i % n) as f32 + 0.5, (i / n) as f32 + 0.5, n);
+                let (x, y) = map.apply((i % n) as f32 + 0.5, (i / n) as f32 + 0.5);
                 if x >= 0.0 && y >= 0.0 && other.at(x as usize, y as usize) > HIDDEN {
                     px.fill(0);
                 }
