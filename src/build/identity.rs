@@ -12,6 +12,15 @@
 //! landmarks fell on the shorts), while the histogram of the whole figure's colours kept them far
 //! apart (below).
 //!
+//! Other people in view are known by their colours too ([`Identity::see_other`]: the selfie
+//! model's other blobs where the person is detected), and then a figure nearer someone else's
+//! colours than the person's is theirs, only the person's share of each colour is learnt, and
+//! what has someone else's colours leaves the person's figure ([`Identity::theirs`]). Where two
+//! people overlap for long, the pose model's figure takes in both, and learnt from whole it drew
+//! the man's colours towards the woman's until she passed for him (Pose2Sim two-person camera 3,
+//! which these rules were designed on: from frame 57 the figure was hers, 0.27 from his colours
+//! as followed and 0.09 from hers as first seen).
+//!
 //! Plain Rust.
 
 /// Histogram bins: lightness in 4, red–green and yellow–blue in 8 each (16 wide, ±64).
@@ -73,6 +82,16 @@ pub const FIRST_LOOKS: usize = 5;
 /// 0.56–0.67 from his.
 pub const SAME_PERSON: f32 = 0.35;
 
+/// Most other people's colours [`Identity`] keeps.
+const RIVALS: usize = 4;
+
+/// How many times more common a colour must be on someone else than on the person to be theirs
+/// ([`Identity::theirs`]).
+pub const THEIRS: f32 = 4.0;
+
+/// Least share of someone else's figure a colour of theirs must have ([`Identity::theirs`]).
+pub const THEIRS_SHARE: f32 = 0.005;
+
 /// Share of a matching frame's colours blended into the person's (the light changes slowly as
 /// they move).
 const FOLLOW: f32 = 0.1;
@@ -88,6 +107,10 @@ pub struct Identity {
     /// [`WARY_AFTER`] on, until a frame is judged the person again, only a figure within half
     /// [`SAME_PERSON`] is.
     others: usize,
+    /// The colours of other people seen in view ([`Identity::see_other`]), unlike the person's.
+    rivals: Vec<Appearance>,
+    /// Others seen before the person's colours were known, judged once they are.
+    unjudged: Vec<Appearance>,
 }
 
 /// Frames of someone else in a row after which [`Identity`] grows wary. Where two people
@@ -122,12 +145,17 @@ impl Identity {
                     let hist = (0..BINS).map(|k| self.first.iter().map(|f| f.hist[k]).sum::<f32>() / n).collect();
                     self.known = Some(Appearance { hist });
                     self.first.clear();
+                    for o in std::mem::take(&mut self.unjudged) {
+                        self.see_other(o);
+                    }
                 }
             }
             return Verdict::Unknown;
         };
         let d = known.distance(a);
-        if d > if self.others >= WARY_AFTER { 0.5 * SAME_PERSON } else { SAME_PERSON } {
+        // Nearer someone else's colours than the person's: them.
+        let rival = self.rivals.iter().map(|o| o.distance(a)).fold(f32::INFINITY, f32::min);
+        if rival < d || d > if self.others >= WARY_AFTER { 0.5 * SAME_PERSON } else { SAME_PERSON } {
             if learn {
                 self.others += 1;
             }
@@ -137,11 +165,52 @@ impl Identity {
             self.others = 0;
         }
         if learn {
-            for (k, p) in known.hist.iter_mut().zip(&a.hist) {
-                *k += FOLLOW * (p - *k);
+            // Of each colour, only the person's share is learnt: the part of a figure that holds
+            // someone else too (beside or behind the person) must not draw the person's colours
+            // towards theirs.
+            let own: Vec<f32> = a.hist.iter().enumerate().map(|(k, p)| {
+                let theirs = self.rivals.iter().map(|o| o.hist[k]).fold(0.0, f32::max);
+                if theirs > 0.0 { p * known.hist[k] / (known.hist[k] + theirs) } else { *p }
+            }).collect();
+            let total: f32 = own.iter().sum();
+            if total > 0.0 {
+                for (k, p) in known.hist.iter_mut().zip(&own) {
+                    *k += FOLLOW * (p / total - *k);
+                }
             }
         }
         Verdict::Same(d)
+    }
+
+    /// Takes up `a`, the colours of someone else in view (another person the selfie model sees
+    /// apart from the person), once the person's are known: kept if unlike theirs (beyond
+    /// [`SAME_PERSON`]) and unlike every other already kept.
+    pub fn see_other(&mut self, a: Appearance) {
+        let Some(known) = &self.known else {
+            if self.unjudged.len() < RIVALS {
+                self.unjudged.push(a);
+            }
+            return;
+        };
+        if known.distance(&a) > SAME_PERSON && self.rivals.len() < RIVALS && self.rivals.iter().all(|o| o.distance(&a) > 0.5 * SAME_PERSON) {
+            self.rivals.push(a);
+        }
+    }
+
+    /// Whether an RGB8 pixel's colour is someone else's rather than the person's: at least
+    /// [`THEIRS`] times as common on another person seen ([`Identity::see_other`]) as on the
+    /// person, and no rarity on them (a share of [`THEIRS_SHARE`] of their figure at least).
+    #[must_use]
+    pub fn theirs(&self, p: &[u8]) -> bool {
+        let Some(known) = &self.known else { return false };
+        let k = bin(p);
+        self.rivals.iter().any(|o| o.hist[k] >= THEIRS_SHARE && o.hist[k] >= THEIRS * known.hist[k])
+    }
+
+    /// Whether other people's colours are known.
+    #[must_use]
+    pub fn rivals_known(&self) -> bool {
+        !self.rivals.is_empty()
     }
 
     /// Whether the person's colours are known (after [`FIRST_LOOKS`] frames).
@@ -228,5 +297,51 @@ mod tests {
         assert!(!id.wary());
         // Nothing on the figure: nothing to read.
         assert!(Appearance::read(&skin_and_shorts.0, 40, 40, [0, 0, 40, 40], |_, _| false).is_none());
+    }
+
+    #[test]
+    fn another_person_seen_in_view_keeps_the_persons_colours_their_own() {
+        let read = |(f, m): &(Vec<u8>, fn(usize, usize) -> bool)| Appearance::read(f, 40, 40, [0, 0, 40, 40], m).unwrap();
+        let (skin, shorts, shirt, jeans) = ([205, 160, 135], [45, 55, 40], [220, 222, 228], [60, 70, 105]);
+        let person = read(&figure(skin, shorts));
+        let other = read(&figure(shirt, jeans));
+        // Three fifths the person and two the other (the pose model's figure of both), and a
+        // little more the other's than the person's.
+        let both = read(&banded(&[(10, skin), (16, shirt), (20, shorts), (26, jeans)]));
+        let mostly_theirs = read(&banded(&[(10, skin), (15, shorts), (19, shirt), (24, jeans)]));
+        let learnt = |rival: bool| {
+            let mut id = Identity::default();
+            if rival {
+                // Seen before the person's colours are known: judged once they are.
+                id.see_other(other.clone());
+            }
+            for _ in 0..FIRST_LOOKS {
+                id.judge(&person, true);
+            }
+            assert_eq!(id.rivals_known(), rival);
+            id
+        };
+        let (mut plain, mut wary) = (learnt(false), learnt(true));
+        // Someone of the person's own colours is no rival.
+        let mut id = learnt(false);
+        id.see_other(read(&figure([195, 150, 125], shorts)));
+        assert!(!id.rivals_known());
+        // Nearer the other's colours than the person's: the other, though within SAME_PERSON.
+        let Verdict::Same(d) = plain.clone().judge(&mostly_theirs, false) else { panic!("a figure mostly another's taken for someone else without a rival") };
+        assert!(d <= SAME_PERSON);
+        assert!(matches!(wary.clone().judge(&mostly_theirs, false), Verdict::Other(_)));
+        // Learnt from over and over, a figure of both draws the person's colours towards the
+        // other's only where the other's colours are not known.
+        for _ in 0..30 {
+            plain.judge(&both, true);
+            wary.judge(&both, true);
+        }
+        let (p, q) = (plain.known.clone().unwrap(), wary.known.clone().unwrap());
+        assert!(q.distance(&person) < 0.5 * p.distance(&person), "{} {}", q.distance(&person), p.distance(&person));
+        assert!(q.distance(&other) > p.distance(&other));
+        // Their shirt and jeans are theirs, the person's skin and shorts not.
+        assert!(wary.theirs(&shirt) && wary.theirs(&jeans));
+        assert!(!wary.theirs(&skin) && !wary.theirs(&shorts));
+        assert!(!plain.theirs(&shirt));
     }
 }

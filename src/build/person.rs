@@ -21,6 +21,10 @@
 //!    the pose model took in the person's crop): the pose model looks once more with that figure
 //!    painted out, and if it still finds nobody of the person's colours the frame is skipped and
 //!    listed ([`PersonTracker::someone_else`]), as is a selfie-only figure of another's colours;
+//!    where other people were seen apart from the person at detection, their colours are known
+//!    too: a figure nearer theirs is someone else, and what has their colours leaves the
+//!    person's figure ([`leave_out_theirs`]) and is hidden, painted with the background behind
+//!    it where known, from the second look;
 //! 4. the next frame's crop comes from this frame's landmarks as in MediaPipe's own tracking
 //!    (centred on the hip-centre alignment point, 2.5 × its distance to the scale point, turned
 //!    so that the person stands upright in it; [`landmark_square`]), so the crop tracks the
@@ -460,6 +464,26 @@ fn prob_box(p: &PersonProb) -> Option<[f32; 4]> {
     (x0 != usize::MAX).then(|| [x0 as f32, y0 as f32, (x1 + 1) as f32, (y1 + 1) as f32])
 }
 
+/// Lowers `prob` (in a `w`-wide RGB8 `frame`) to probable background ([`THEIRS_PROB`]) where the
+/// pixel's colour is someone else's ([`Identity::theirs`]): beside or behind the person, the pose
+/// model's figure takes in part of another person close by (Pose2Sim two-person camera 3: her
+/// shirt and jeans beside him while he passes in front of her). Returns the pixels lowered.
+fn leave_out_theirs(identity: &Identity, frame: &[u8], w: usize, prob: &mut PersonProb) -> usize {
+    if !identity.rivals_known() {
+        return 0;
+    }
+    let [rx, ry, rw, _] = prob.region;
+    let mut lowered = 0;
+    for (i, v) in prob.prob.iter_mut().enumerate() {
+        let j = (ry + i / rw) * w + rx + i % rw;
+        if *v > THEIRS_PROB && identity.theirs(&frame[j * 3..][..3]) {
+            *v = THEIRS_PROB;
+            lowered += 1;
+        }
+    }
+    lowered
+}
+
 /// A selfie detection: the person's box `[x0, y0, x1, y1]` and the selfie probability in the
 /// crop around it.
 type Detection = ([f32; 4], Option<PersonProb>);
@@ -599,6 +623,14 @@ pub struct PersonTracker {
 /// upper body with the woman's hair, shirt and jeans, 0.28–0.31 from his colours.
 const LOOKED_PAST_WITHIN: f32 = 0.5 * super::identity::SAME_PERSON;
 
+/// Least height of another person's blob, as a share of the person's box height, for their
+/// colours to be taken up ([`PersonTracker::see_others`]).
+const OTHER_HEIGHT: f32 = 0.33;
+
+/// Probability (0–255) a pixel of someone else's colours keeps in the person's figure
+/// ([`PersonTracker::leave_out_theirs`]): probable background for GrabCut.
+const THEIRS_PROB: u8 = 40;
+
 /// Probability (0–255) above which someone else's figure is hidden from a second look
 /// ([`PersonTracker::look_hiding`]): the soft edge too.
 const HIDDEN: u8 = 64;
@@ -672,6 +704,7 @@ impl PersonTracker {
     fn detect(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
         let p = self.selfie.mask(frame, w, h)?;
         let mut mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
+        let raw = mask.clone();
         if let Some(BlobMotion { moving, f, sw, labels, comps, on }) = self.blob_motion(frame, &mask, w, h) {
             let moves = |c: &segment::Component| on[c.label as usize].1 as f64 >= MOVING_SHARE * on[c.label as usize].0 as f64;
             let big: Vec<&segment::Component> = comps.iter().filter(|c| c.area >= self.min_area).collect();
@@ -737,6 +770,7 @@ impl PersonTracker {
             self.passed_over += 1;
             return Ok(None);
         }
+        self.see_others(frame, &raw, b, w, h)?;
         let bx = [b[0] as f32, b[1] as f32, (b[0] + b[2]) as f32, (b[1] + b[3]) as f32];
         let prob = Square::around(bx).region(w, h).map(|region| {
             let [rx, ry, rw, rh] = region;
@@ -744,6 +778,28 @@ impl PersonTracker {
             PersonProb { region, prob, landmarks: None }
         });
         Ok(Some((bx, prob)))
+    }
+
+    /// Tells the person's identity ([`Identity::see_other`]) the colours of each blob of the
+    /// selfie model's `mask` (above ½) that lies apart from the person's box `b` (x, y, w, h), is
+    /// at least [`OTHER_HEIGHT`] of its height and in which the pose model sees a person: other
+    /// people in view. (On tuning Sports2D the selfie model's small blobs on the hedge and lawn,
+    /// taken for people, made the man's backlit landing theirs.)
+    fn see_others(&mut self, frame: &[u8], mask: &[u8], b: [usize; 4], w: usize, h: usize) -> Result<(), LearnedError> {
+        let (labels, comps) = segment::components(mask, w, h);
+        let n = self.pose.input_size().0;
+        for c in comps.iter().filter(|c| c.area >= self.min_area && c.bbox[3] as f32 >= OTHER_HEIGHT * b[3] as f32 && segment::overlap(c.bbox, b) == 0) {
+            let [x, y, cw, ch] = c.bbox;
+            let sq = Square::around([x as f32, y as f32, (x + cw) as f32, (y + ch) as f32]);
+            let presence = self.pose.run(&crop_rgb(frame, w, h, sq, n))?.presence;
+            if presence < 0.5 {
+                continue;
+            }
+            if let Some(a) = Appearance::read(frame, w, h, c.bbox, |x, y| labels[y * w + x] == c.label) {
+                self.identity.see_other(a);
+            }
+        }
+        Ok(())
     }
 
     /// The box of what moves (`moving`, reduced `f` times, `sw` wide; its main figure `keep`, box
@@ -814,9 +870,22 @@ impl PersonTracker {
         let mut input = crop_rgb(frame, w, h, sq, n);
         if let Some(other) = hide {
             let map = sq.crop_to_frame(n);
+            // Painted with the background behind them where it is known: a black silhouette is
+            // still a person's shape.
+            let own = self.mosaic.as_ref().and_then(|m| m.for_frame(self.index));
+            let behind = self.backdrop.as_ref().and_then(|(b, t)| own.as_ref().unwrap_or(b).behind(frame, w, h, other.region, *t));
+            let [ox, oy, ow, oh] = other.region;
             for (i, px) in input.chunks_exact_mut(3).enumerate() {
                 let (x, y) = map.apply((i % n) as f32 + 0.5, (i / n) as f32 + 0.5);
-                if x >= 0.0 && y >= 0.0 && other.at(x as usize, y as usize) > HIDDEN {
+                if let Some(fill) = behind.as_ref().filter(|_| x >= ox as f32 && y >= oy as f32 && (x as usize) < ox + ow && (y as usize) < oy + oh) {
+                    if other.at(x as usize, y as usize) > HIDDEN && (!self.identity.rivals_known() || self.identity.theirs(px)) {
+                        px.copy_from_slice(&fill[((y as usize - oy) * ow + x as usize - ox) * 3..][..3]);
+                    }
+                    continue;
+                }
+                // Where the other person's colours are known, only what has them is hidden: a
+                // figure that took in both holds the person too.
+                if x >= 0.0 && y >= 0.0 && other.at(x as usize, y as usize) > HIDDEN && (!self.identity.rivals_known() || self.identity.theirs(px)) {
                     px.fill(0);
                 }
             }
@@ -1035,6 +1104,7 @@ impl PersonTracker {
                 }
                 self.track = landmark_square(&out, sq, n).or_else(|| prob_box(&prob).map(Square::around));
                 prob.landmarks = Some(frame_landmarks(&out, sq, n));
+                leave_out_theirs(&self.identity, frame, w, &mut prob);
                 break Some(prob);
             }
             if !tracked {
@@ -1526,6 +1596,38 @@ mod tests {
         // there), and a background of the wrong size is not used.
         assert_eq!(refine(&frame, w, &p, Cues { behind: Some((&behind, &vec![false; w * h])), ..Cues::default() }, 1).unwrap(), plain);
         assert_eq!(refine(&frame, w, &p, Cues { behind: Some((&behind[3..], &settled)), ..Cues::default() }, 1).unwrap(), plain);
+    }
+
+    #[test]
+    fn what_has_another_persons_colours_leaves_the_figure() {
+        // 40×40: the person (skin above, shorts below) on the left, someone else's shirt and
+        // jeans on the right, both in one figure.
+        let (skin, shorts, shirt, jeans) = ([205u8, 160, 135], [45u8, 55, 40], [220u8, 222, 228], [60u8, 70, 105]);
+        let mut frame = vec![0u8; 40 * 40 * 3];
+        for (i, px) in frame.chunks_exact_mut(3).enumerate() {
+            let (x, y) = (i % 40, i / 40);
+            px.copy_from_slice(match (x < 20, y < 20) {
+                (true, true) => &skin,
+                (true, false) => &shorts,
+                (false, true) => &shirt,
+                (false, false) => &jeans,
+            });
+        }
+        let read = |left: bool| Appearance::read(&frame, 40, 40, [0, 0, 40, 40], |x, _| (x < 20) == left).unwrap();
+        let figure = || PersonProb { region: [0, 0, 40, 40], prob: vec![255; 1600], landmarks: None };
+        let mut id = Identity::default();
+        for _ in 0..super::super::identity::FIRST_LOOKS {
+            id.judge(&read(true), true);
+        }
+        let mut prob = figure();
+        assert_eq!(leave_out_theirs(&id, &frame, 40, &mut prob), 0, "nobody else seen: nothing is theirs");
+        id.see_other(read(false));
+        assert_eq!(leave_out_theirs(&id, &frame, 40, &mut prob), 800);
+        for (i, &v) in prob.prob.iter().enumerate() {
+            assert_eq!(v, if i % 40 < 20 { 255 } else { THEIRS_PROB }, "pixel {i}");
+        }
+        // GrabCut takes what is left of theirs for probable background.
+        assert_eq!(prior_of(THEIRS_PROB), Prior::ProbableBackground);
     }
 
     #[test]
