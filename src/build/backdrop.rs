@@ -410,6 +410,32 @@ impl Backdrop {
         Some(solid(&out, rw, rh, SOLID_RADIUS * ff))
     }
 
+    /// The share of `p`'s figure (probability ≥ ½) that matches the scene behind it: the median
+    /// at its sample size within half of `threshold` on every channel, where it is settled and
+    /// was taken over samples that see behind the people ([`median_outside`]). `None` where the
+    /// camera may have moved ([`Backdrop::holds_still`]) or the figure is empty.
+    #[must_use]
+    pub fn scene_share(&self, frame: &[u8], w: usize, h: usize, p: &PersonProb, threshold: u8) -> Option<f64> {
+        if !self.holds_still(frame, w, h, p.region, threshold) {
+            return None;
+        }
+        let [rx, ry, rw, rh] = p.region;
+        let (ff, fw, med) = (self.fine.0, self.fine.1, &self.fine.2);
+        let fh = self.scene.len() / fw.max(1);
+        let sample = if ff == 1 { frame.to_vec() } else { reduce(frame, w, h, ff) };
+        let tolerance = i32::from(threshold / 2);
+        let (mut matched, mut figure) = (0usize, 0usize);
+        for i in (0..rw * rh).filter(|&i| p.prob[i] >= 128) {
+            figure += 1;
+            let (x, y) = ((rx + i % rw) / ff, (ry + i / rw) / ff);
+            let c = y * fw + x;
+            if x < fw && y < fh && self.scene[c] && self.settled[c] && (0..3).all(|k| (i32::from(sample[c * 3 + k]) - i32::from(med[c * 3 + k])).abs() <= tolerance) {
+                matched += 1;
+            }
+        }
+        (figure > 0).then(|| matched as f64 / figure as f64)
+    }
+
     /// What the background says of `p`'s region (region-sized, row-major) where the frame
     /// differs from it by more than `threshold`, in a connected part of that difference which
     /// holds the model's figure (probability ≥ ½), inside the body's landmarks: the pixels the
@@ -997,6 +1023,36 @@ mod tests {
         // Without knowing where the people were, the median might hold them anywhere: nothing.
         let plain = Backdrop::new(&samples, w, h, 1).unwrap();
         assert_eq!(plain.matching(&frame, w, h, &p, 28), None);
+    }
+
+    #[test]
+    fn a_figure_that_is_the_scene_behind_it_matches_it_a_person_does_not() {
+        // A checked 64×48 floor; the person a red 10×30 bar that walks across it in the samples.
+        let (w, h) = (64usize, 48usize);
+        let floor: Vec<u8> = (0..w * h).flat_map(|i| if (i % w / 4 + i / w / 4) % 2 == 0 { [90u8, 90, 90] } else { [170, 170, 170] }).collect();
+        let with_bar = |x0: usize| {
+            let mut f = floor.clone();
+            for y in 8..38 {
+                for x in x0..x0 + 10 {
+                    f[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[220, 30, 30]);
+                }
+            }
+            f
+        };
+        let samples: Vec<Vec<u8>> = (0..8).map(|k| with_bar(4 + 7 * k)).collect();
+        let people = |s: &[u8], sw: usize, sh: usize| Some((0..sw * sh).map(|i| s[i * 3] == 220 && s[i * 3 + 1] == 30).collect());
+        let b = Backdrop::leaving_out(&samples, w, h, 1, people).unwrap();
+        // The model's figure: the bar's place, 12×30.
+        let p = PersonProb { region: [20, 4, 24, 38], prob: (0..24 * 38).map(|i| { let (x, y) = (20 + i % 24, 4 + i / 24); if (26..38).contains(&x) && (8..38).contains(&y) { 255 } else { 0 } }).collect(), landmarks: None };
+        let share = |f: &[u8]| b.scene_share(f, w, h, &p, 28);
+        let person = share(&with_bar(27)).expect("a still camera");
+        assert!(person < 0.2, "the person there: {person}");
+        // The person hidden (the floor where the model still sees them): the figure is the scene.
+        let hidden = share(&floor).expect("a still camera");
+        assert!(hidden > 0.9, "nobody there: {hidden}");
+        // The camera moved (the floor shifted by half a check): nothing is said.
+        let moved: Vec<u8> = (0..w * h).flat_map(|i| { let (x, y) = (i % w + 2, i / w + 2); if (x / 4 + y / 4) % 2 == 0 { [90u8, 90, 90] } else { [170, 170, 170] } }).collect();
+        assert_eq!(share(&moved), None);
     }
 
     /// A grey 64×48 scene; the figure is a 10×30 red bar whose top 6 rows (a "head") the model

@@ -615,6 +615,9 @@ pub struct PersonTracker {
     someone_else: Vec<u32>,
     /// Frames where the pose model, looking again with someone else hidden, found the person.
     looked_past: usize,
+    /// Frames (the clip's indices) skipped because the figure the pose model saw there, in doubt,
+    /// was mostly the scene behind it ([`PersonTracker::shows_scene`]).
+    hidden: Vec<u32>,
 }
 
 /// How near the person's colours ([`super::identity::Appearance::distance`]) a figure found by
@@ -622,6 +625,18 @@ pub struct PersonTracker {
 /// the pose model's figure often takes in part of them: on the tuning two-person take, the man's
 /// upper body with the woman's hair, shirt and jeans, 0.28–0.31 from his colours.
 const LOOKED_PAST_WITHIN: f32 = 0.5 * super::identity::SAME_PERSON;
+
+/// The pose model's presence under which its sight of the person is in doubt
+/// ([`PersonTracker::shows_scene`]). MediaPipe's own threshold is 0.5; on the real clips the
+/// frames under 0.8 are 0–12 a clip.
+const DOUBTFUL_PRESENCE: f32 = 0.8;
+
+/// Share of a figure seen in doubt that matches the scene behind it from which it is no person
+/// ([`PersonTracker::shows_scene`]). Printed on the 15 real clips: the figures seen in doubt
+/// matched the scene by at most 0.11 but for the two frames of Sports2D (tuning) where the man
+/// ran behind a tree trunk, 0.70 and 0.92; figures seen with a presence of 0.8 or more matched
+/// it by up to 0.59 (the same man standing on a shed roof in the sun for two seconds).
+const SCENE_FIGURE: f64 = 0.5;
 
 /// Least height of another person's blob, as a share of the person's box height, for their
 /// colours to be taken up ([`PersonTracker::see_others`]).
@@ -673,7 +688,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0 })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, hidden: Vec::new() })
     }
 
     /// What of the frame moves against its background (the frame's view of the scene's mosaic,
@@ -980,6 +995,25 @@ impl PersonTracker {
         &self.someone_else
     }
 
+    /// Frames (the clip's indices) skipped so far because the figure the pose model saw, in
+    /// doubt, was mostly the scene behind it ([`PersonTracker::shows_scene`]), in order.
+    #[must_use]
+    pub fn hidden(&self) -> &[u32] {
+        &self.hidden
+    }
+
+    /// Whether figure `prob`, seen by the pose model with `presence` under [`DOUBTFUL_PRESENCE`],
+    /// is at least [`SCENE_FIGURE`] the scene behind it ([`super::backdrop::Backdrop::scene_share`],
+    /// where the camera holds still): the person hidden behind something, and the model's figure
+    /// what hides them.
+    fn shows_scene(&self, frame: &[u8], w: usize, h: usize, prob: &PersonProb, presence: f32) -> bool {
+        if presence >= DOUBTFUL_PRESENCE {
+            return false;
+        }
+        let own = self.mosaic.as_ref().and_then(|m| m.for_frame(self.index));
+        self.backdrop.as_ref().and_then(|(b, t)| own.as_ref().unwrap_or(b).scene_share(frame, w, h, prob, *t)).is_some_and(|share| share >= SCENE_FIGURE)
+    }
+
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
@@ -1028,9 +1062,11 @@ impl PersonTracker {
         }
         // A frame looked at twice (forwards, then backwards) is listed once, and only if it has
         // no figure in the end.
-        self.someone_else.retain(|&f| (f as usize) < base || probs.get(f as usize - base).is_some_and(Option::is_none));
-        self.someone_else.sort_unstable();
-        self.someone_else.dedup();
+        for list in [&mut self.someone_else, &mut self.hidden] {
+            list.retain(|&f| (f as usize) < base || probs.get(f as usize - base).is_some_and(Option::is_none));
+            list.sort_unstable();
+            list.dedup();
+        }
         Ok(probs)
     }
 
@@ -1084,6 +1120,13 @@ impl PersonTracker {
                 }
             }
             if let Some(mut prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) {
+                if self.shows_scene(frame, w, h, &prob, out.presence) {
+                    // The person hidden (behind a tree trunk on tuning Sports2D, frames 228–229:
+                    // the model's figure there, with a presence of 0.67 and 0.59, was the hedge
+                    // and the trunk): the frame is skipped, and the next one looks again.
+                    self.hidden.push(self.index as u32);
+                    break None;
+                }
                 if let Verdict::Other(_) = self.judge(frame, w, h, &prob, true) {
                     // Someone else in the person's crop (another person close by or in front):
                     // look once more with them hidden; if that is not the person either, the

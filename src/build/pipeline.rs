@@ -234,6 +234,9 @@ pub struct BuildReport {
     /// Source frames skipped by the learned segmenter because the figure in the person's place
     /// had someone else's colours ([`super::identity`]): another person close by or in front.
     pub someone_else_frames: Vec<u32>,
+    /// Source frames skipped by the learned segmenter because the figure the pose model saw there,
+    /// in doubt, was mostly the scene behind it (the person hidden behind something).
+    pub hidden_frames: Vec<u32>,
     /// Per-stage seconds.
     pub seconds: StageSeconds,
     /// Matching report.
@@ -838,6 +841,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     pb.finish();
     let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
     let someone_else_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.someone_else().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
+    let hidden_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.hidden().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
     let frames_read = reader.frames_read();
     let CutFrames { cuts, shapes, masks, cut_off: cut_off_frames, found } = cut;
@@ -881,7 +885,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     crate::core::format::write_file_from(&graph, &store, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, someone_else_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };
+    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, someone_else_frames, hidden_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };
     Ok((graph, report))
 }
 

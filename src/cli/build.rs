@@ -398,6 +398,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
             "frames_with_figure": report.cut_frames,
             "frames_cut_off": report.cut_off_frames,
             "frames_someone_else": report.someone_else_frames,
+            "frames_hidden": report.hidden_frames,
             "stage_seconds": report.seconds,
             "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima, "capped": c.capped },
             "pruned_nodes": report.assemble.pruned_nodes,
@@ -420,6 +421,9 @@ pub fn run(a: BuildArgs) -> Result<()> {
     }
     if !report.someone_else_frames.is_empty() {
         println!("skipped (someone else) {} frames where the figure in the person's place had another's colours (someone close by or in front): {}", report.someone_else_frames.len(), ranges(&report.someone_else_frames));
+    }
+    if !report.hidden_frames.is_empty() {
+        println!("skipped (hidden)      {} frames where the pose model, in doubt, saw a figure that was mostly the scene behind it (the person hidden behind something): {}", report.hidden_frames.len(), ranges(&report.hidden_frames));
     }
     if let Some(c) = report.learned {
         println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model (or what moves) alone, {} completed by the background model, {} detections of what moves (the selfie model's blobs stood still), {} frames tracked again backwards (before the figure's height was known, or before it was first found), {} detections passed over as someone else (away from where the person was a moment before), {} frames where someone else was hidden and the person found behind, {} fragments apart from the figure dropped as unlike it in colour", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames, c.background_completed, c.moving_detections, c.tracked_back, c.passed_over, c.looked_past, c.unlike_dropped);
