@@ -618,6 +618,9 @@ pub struct PersonTracker {
     /// Frames (the clip's indices) skipped because the figure the pose model saw there, in doubt,
     /// was mostly the scene behind it ([`PersonTracker::shows_scene`]).
     hidden: Vec<u32>,
+    /// The selfie model's people (above ½) in the frame of the last detection, for
+    /// [`PersonTracker::see_others`].
+    seen_people: Option<Vec<u8>>,
 }
 
 /// How near the person's colours ([`super::identity::Appearance::distance`]) a figure found by
@@ -688,7 +691,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, hidden: Vec::new() })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, hidden: Vec::new(), seen_people: None })
     }
 
     /// What of the frame moves against its background (the frame's view of the scene's mosaic,
@@ -719,7 +722,7 @@ impl PersonTracker {
     fn detect(&mut self, frame: &[u8], w: usize, h: usize) -> Result<Option<Detection>, LearnedError> {
         let p = self.selfie.mask(frame, w, h)?;
         let mut mask: Vec<u8> = p.iter().map(|v| if *v > 0.5 { 255 } else { 0 }).collect();
-        let raw = mask.clone();
+        self.seen_people = Some(mask.clone());
         if let Some(BlobMotion { moving, f, sw, labels, comps, on }) = self.blob_motion(frame, &mask, w, h) {
             let moves = |c: &segment::Component| on[c.label as usize].1 as f64 >= MOVING_SHARE * on[c.label as usize].0 as f64;
             let big: Vec<&segment::Component> = comps.iter().filter(|c| c.area >= self.min_area).collect();
@@ -785,7 +788,6 @@ impl PersonTracker {
             self.passed_over += 1;
             return Ok(None);
         }
-        self.see_others(frame, &raw, b, w, h)?;
         let bx = [b[0] as f32, b[1] as f32, (b[0] + b[2]) as f32, (b[1] + b[3]) as f32];
         let prob = Square::around(bx).region(w, h).map(|region| {
             let [rx, ry, rw, rh] = region;
@@ -796,14 +798,16 @@ impl PersonTracker {
     }
 
     /// Tells the person's identity ([`Identity::see_other`]) the colours of each blob of the
-    /// selfie model's `mask` (above ½) that lies apart from the person's box `b` (x, y, w, h), is
-    /// at least [`OTHER_HEIGHT`] of its height and in which the pose model sees a person: other
-    /// people in view. (On tuning Sports2D the selfie model's small blobs on the hedge and lawn,
-    /// taken for people, made the man's backlit landing theirs.)
+    /// selfie model's `mask` (above ½) that lies apart from the person's box `b` (x, y, w, h; its
+    /// box under a quarter in it), is at least [`OTHER_HEIGHT`] of its height and in which the
+    /// pose model sees a person: other people in view. (On tuning Sports2D the selfie model's
+    /// small blobs on the hedge and lawn, taken for people, made the man's backlit landing
+    /// theirs; on the tuning two-person camera 1 the woman's box overlaps the man's by an
+    /// eighth of hers.)
     fn see_others(&mut self, frame: &[u8], mask: &[u8], b: [usize; 4], w: usize, h: usize) -> Result<(), LearnedError> {
         let (labels, comps) = segment::components(mask, w, h);
         let n = self.pose.input_size().0;
-        for c in comps.iter().filter(|c| c.area >= self.min_area && c.bbox[3] as f32 >= OTHER_HEIGHT * b[3] as f32 && segment::overlap(c.bbox, b) == 0) {
+        for c in comps.iter().filter(|c| c.area >= self.min_area && c.bbox[3] as f32 >= OTHER_HEIGHT * b[3] as f32 && 4 * segment::overlap(c.bbox, b) < c.bbox[2] * c.bbox[3]) {
             let [x, y, cw, ch] = c.bbox;
             let sq = Square::around([x as f32, y as f32, (x + cw) as f32, (y + ch) as f32]);
             let presence = self.pose.run(&crop_rgb(frame, w, h, sq, n))?.presence;
@@ -1104,8 +1108,17 @@ impl PersonTracker {
             let (sq, selfie) = match self.track.take() {
                 Some(sq) => (sq, None),
                 None => match self.detect(frame, w, h)? {
-                    Some((b, selfie)) => (Square::around(b), selfie),
-                    None => break None,
+                    Some((b, selfie)) => {
+                        if let Some(mask) = self.seen_people.take() {
+                            let found = [b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize];
+                            self.see_others(frame, &mask, found, w, h)?;
+                        }
+                        (Square::around(b), selfie)
+                    }
+                    None => {
+                        self.seen_people = None;
+                        break None;
+                    }
                 },
             };
             let (mut sq, (mut out, mut prob)) = (sq, self.look(frame, w, h, sq)?);
