@@ -800,10 +800,10 @@ impl PersonTracker {
     /// Tells the person's identity ([`Identity::see_other`]) the colours of each blob of the
     /// selfie model's `mask` (above ½) that lies apart from the person's box `b` (x, y, w, h; its
     /// box under a quarter in it), is at least [`OTHER_HEIGHT`] of its height and in which the
-    /// pose model sees a person: other people in view. (On tuning Sports2D the selfie model's
-    /// small blobs on the hedge and lawn, taken for people, made the man's backlit landing
-    /// theirs; on the tuning two-person camera 1 the woman's box overlaps the man's by an
-    /// eighth of hers.)
+    /// pose model sees a person: other people in view. (On tuning Sports2D the pieces the selfie
+    /// model cut the woman walking past into, taken for people, made the man's backlit landing
+    /// theirs; on the tuning two-person camera 1 the woman's box overlaps the man's by an eighth
+    /// of hers.)
     fn see_others(&mut self, frame: &[u8], mask: &[u8], b: [usize; 4], w: usize, h: usize) -> Result<(), LearnedError> {
         let (labels, comps) = segment::components(mask, w, h);
         let n = self.pose.input_size().0;
