@@ -957,7 +957,7 @@ mod tests {
         with_bar(&mut frame);
         let region = [20, 4, 24, 38];
         let prob: Vec<u8> = (0..24 * 38).map(|i| { let (x, y) = (20 + i % 24, 4 + i / 24); if (26..38).contains(&x) && (8..38).contains(&y) { 255 } else { 0 } }).collect();
-        let p = PersonProb { region, prob, landmarks: None };
+        let p = PersonProb { region, prob, landmarks: None, theirs: None };
         let b = Backdrop::new(&vec![floor.clone(); 5], w, h, 1).unwrap();
         let m = b.matching(&frame, w, h, &p, 28).expect("a still camera and a clean median");
         let at = |x: usize, y: usize| m[(y - 4) * 24 + x - 20];
@@ -1008,7 +1008,7 @@ mod tests {
         for (i, x, y) in [(0, 32.0, 6.0), (11, 36.0, 10.0), (12, 28.0, 10.0), (13, 38.0, 17.0), (15, 38.0, 24.0), (23, 35.0, 24.0), (24, 29.0, 24.0), (25, 35.0, 31.0), (26, 29.0, 31.0), (27, 35.0, 37.0), (28, 29.0, 37.0)] {
             landmarks[i] = [x, y, 0.9];
         }
-        let p = PersonProb { region, prob, landmarks: Some(landmarks) };
+        let p = PersonProb { region, prob, landmarks: Some(landmarks), theirs: None };
         let at = |m: &[bool], x: usize, y: usize| m[(y - 4) * 34 + x - 8];
         let people = |s: &[u8], sw: usize, sh: usize| Some((0..sw * sh).map(|i| s[i * 3] == 220 && s[i * 3 + 1] == 30).collect());
         let b = Backdrop::leaving_out(&samples, w, h, 1, people).unwrap();
@@ -1043,7 +1043,7 @@ mod tests {
         let people = |s: &[u8], sw: usize, sh: usize| Some((0..sw * sh).map(|i| s[i * 3] == 220 && s[i * 3 + 1] == 30).collect());
         let b = Backdrop::leaving_out(&samples, w, h, 1, people).unwrap();
         // The model's figure: the bar's place, 12×30.
-        let p = PersonProb { region: [20, 4, 24, 38], prob: (0..24 * 38).map(|i| { let (x, y) = (20 + i % 24, 4 + i / 24); if (26..38).contains(&x) && (8..38).contains(&y) { 255 } else { 0 } }).collect(), landmarks: None };
+        let p = PersonProb { region: [20, 4, 24, 38], prob: (0..24 * 38).map(|i| { let (x, y) = (20 + i % 24, 4 + i / 24); if (26..38).contains(&x) && (8..38).contains(&y) { 255 } else { 0 } }).collect(), landmarks: None, theirs: None };
         let share = |f: &[u8]| b.scene_share(f, w, h, &p, 28);
         let person = share(&with_bar(27)).expect("a still camera");
         assert!(person < 0.2, "the person there: {person}");
@@ -1084,7 +1084,7 @@ mod tests {
         let prob = (0..40 * 40).map(|i| { let (x, y) = (16 + i % 40, 4 + i / 40); if (27..37).contains(&x) && (14..38).contains(&y) { 255 } else { 0 } }).collect();
         // Landmarks from the head's middle to the feet, the bar's width.
         let landmarks = vec![[27.0, 11.0, 1.0], [36.0, 37.0, 1.0]];
-        PersonProb { region, prob, landmarks: Some(landmarks) }
+        PersonProb { region, prob, landmarks: Some(landmarks), theirs: None }
     }
 
     #[test]
@@ -1138,7 +1138,7 @@ mod tests {
         paint(313, 319, 360, 400, [90, 60, 200]);
         let region = [280, 290, 60, 120];
         let prob = (0..60 * 120).map(|i| { let (x, y) = (280 + i % 60, 290 + i / 60); if (300..320).contains(&x) && (300..360).contains(&y) { 255 } else { 0 } }).collect();
-        let p = PersonProb { region, prob, landmarks: Some(vec![[300.0, 305.0, 1.0], [320.0, 398.0, 1.0]]) };
+        let p = PersonProb { region, prob, landmarks: Some(vec![[300.0, 305.0, 1.0], [320.0, 398.0, 1.0]]), theirs: None };
         let b = Backdrop::new(&vec![floor; 5], w, h, sample_factor(w, h)).unwrap();
         assert_eq!((b.f, b.fine.0), (4, 1));
         let d = b.missed(&frame, w, h, &p, 28, true).expect("a still camera");

@@ -86,6 +86,10 @@ pub struct PersonProb {
     /// The pose model's 33 body landmarks `[x, y, presence]` in frame pixels (continuous
     /// coordinates), when the pose model saw the person in this frame.
     pub landmarks: Option<Vec<[f32; 3]>>,
+    /// Per region pixel, whether its colour is someone else's ([`Identity::theirs`]), once other
+    /// people's colours are known: what the background model says the pose model missed is not
+    /// offered to the figure there ([`refine`]).
+    pub theirs: Option<Vec<bool>>,
 }
 
 impl PersonProb {
@@ -246,7 +250,7 @@ fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Op
             prob.push((p * 255.0).round() as u8);
         }
     }
-    Some(PersonProb { region, prob, landmarks: None })
+    Some(PersonProb { region, prob, landmarks: None, theirs: None })
 }
 
 /// How far beyond the user's seed box, as a share of its size on each side, a first detection may
@@ -346,7 +350,7 @@ fn merged(prob: &PersonProb, selfie: &[f32], keep: &[u8], sb: [usize; 4], w: usi
             out.push(prob.at(x, y).max(s));
         }
     }
-    PersonProb { region: [x0, y0, x1 - x0, y1 - y0], prob: out, landmarks: prob.landmarks.clone() }
+    PersonProb { region: [x0, y0, x1 - x0, y1 - y0], prob: out, landmarks: prob.landmarks.clone(), theirs: None }
 }
 
 /// `prob` with an earlier frame's whole matte `prev` moved onto the part this frame kept, as
@@ -385,7 +389,7 @@ fn carried(prob: &PersonProb, prev: &PersonProb, w: usize, h: usize) -> PersonPr
             out.push(prob.at(x, y).max(old));
         }
     }
-    PersonProb { region: [x0, y0, x1 - x0, y1 - y0], prob: out, landmarks: prob.landmarks.clone() }
+    PersonProb { region: [x0, y0, x1 - x0, y1 - y0], prob: out, landmarks: prob.landmarks.clone(), theirs: None }
 }
 
 /// The most a carried-over previous matte says (out of 255): probable foreground, never certain.
@@ -792,7 +796,7 @@ impl PersonTracker {
         let prob = Square::around(bx).region(w, h).map(|region| {
             let [rx, ry, rw, rh] = region;
             let prob = (0..rw * rh).map(|i| (rx + i % rw) + (ry + i / rw) * w).map(|j| if keep[j] != 0 { (p[j] * 255.0).round() as u8 } else { (p[j].min(0.5) * 255.0) as u8 }).collect();
-            PersonProb { region, prob, landmarks: None }
+            PersonProb { region, prob, landmarks: None, theirs: None }
         });
         Ok(Some((bx, prob)))
     }
@@ -871,7 +875,7 @@ impl PersonTracker {
                     }
                 })
                 .collect();
-            PersonProb { region, prob, landmarks: None }
+            PersonProb { region, prob, landmarks: None, theirs: None }
         });
         (bx, prob)
     }
@@ -1208,6 +1212,10 @@ impl PersonTracker {
         if let Some(b) = prob_box(&prob) {
             self.hint = Some([b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize]);
         }
+        if self.identity.rivals_known() {
+            let [rx, ry, rw, _] = prob.region;
+            prob.theirs = Some((0..prob.prob.len()).map(|i| self.identity.theirs(&frame[((ry + i / rw) * w + rx + i % rw) * 3..][..3])).collect());
+        }
         // Only the pose model's sight of the person (its landmarks) says who it is: a figure
         // the selfie model alone found, or what moves, may be someone or something else.
         self.since = if prob.landmarks.is_some() { 0 } else { self.since.saturating_add(1) };
@@ -1411,8 +1419,12 @@ fn prior(p: &PersonProb, cues: Cues<'_>) -> Vec<Prior> {
         }
     }
     if let Some(m) = cues.missed.filter(|m| m.len() == n) {
-        for (q, &missed) in prior.iter_mut().zip(m) {
-            if missed && matches!(q, Prior::Background | Prior::ProbableBackground) {
+        // Not where the colour is someone else's: a person partly in front of the one followed
+        // differs from the background too (tuning Pose2Sim two-person camera 1, the woman's jeans
+        // before his leg).
+        let theirs = p.theirs.as_deref().filter(|t| t.len() == n);
+        for (i, (q, &missed)) in prior.iter_mut().zip(m).enumerate() {
+            if missed && !theirs.is_some_and(|t| t[i]) && matches!(q, Prior::Background | Prior::ProbableBackground) {
                 *q = Prior::ProbableForeground;
             }
         }
@@ -1483,7 +1495,7 @@ mod tests {
     /// A probability map over `region` (x, y, w, h) that is 255 on `inside(x, y)` (frame pixels).
     fn map(region: [usize; 4], inside: impl Fn(usize, usize) -> bool) -> PersonProb {
         let prob = (0..region[2] * region[3]).map(|i| if inside(region[0] + i % region[2], region[1] + i / region[2]) { 255 } else { 0 }).collect();
-        PersonProb { region, prob, landmarks: None }
+        PersonProb { region, prob, landmarks: None, theirs: None }
     }
 
     /// The pose model's segmentation logits over an `n`×`n` crop: positive on `inside(u, v)`.
@@ -1606,7 +1618,7 @@ mod tests {
     fn what_matches_the_background_is_background_where_the_model_saw_no_figure_either() {
         // Four pixels: the model's sure figure, its probable figure, its probable background
         // (a wedge of floor between the legs that a smooth matte fills) and its background.
-        let p = PersonProb { region: [0, 0, 4, 1], prob: vec![250, 180, 100, 10], landmarks: None };
+        let p = PersonProb { region: [0, 0, 4, 1], prob: vec![250, 180, 100, 10], landmarks: None, theirs: None };
         let all = [true; 4];
         let q = prior(&p, Cues { matching: Some(&all), ..Cues::default() });
         assert_eq!(q, [Prior::ProbableBackground, Prior::ProbableBackground, Prior::Background, Prior::Background]);
@@ -1636,7 +1648,7 @@ mod tests {
                 prob.push(if shirt(x, y) { 250 } else if legs(x, y) || rim(x, y) { 180 } else { 0 });
             }
         }
-        let p = PersonProb { region: [0, 0, w, h], prob, landmarks: None };
+        let p = PersonProb { region: [0, 0, w, h], prob, landmarks: None, theirs: None };
         let share = |m: &[u8], on: &dyn Fn(usize, usize) -> bool| {
             let cells: Vec<usize> = (0..w * h).filter(|&i| on(i % w, i / w)).collect();
             cells.iter().filter(|&&i| m[i] != 0).count() as f64 / cells.len() as f64
@@ -1670,7 +1682,7 @@ mod tests {
             });
         }
         let read = |left: bool| Appearance::read(&frame, 40, 40, [0, 0, 40, 40], |x, _| (x < 20) == left).unwrap();
-        let figure = || PersonProb { region: [0, 0, 40, 40], prob: vec![255; 1600], landmarks: None };
+        let figure = || PersonProb { region: [0, 0, 40, 40], prob: vec![255; 1600], landmarks: None, theirs: None };
         let mut id = Identity::default();
         for _ in 0..super::super::identity::FIRST_LOOKS {
             id.judge(&read(true), true);
@@ -1728,5 +1740,17 @@ mod tests {
         assert_eq!(prior_of(200), Prior::ProbableForeground);
         assert_eq!(prior_of(60), Prior::ProbableBackground);
         assert_eq!(prior_of(10), Prior::Background);
+    }
+
+    #[test]
+    fn what_the_model_missed_is_not_offered_to_the_figure_where_it_has_someone_elses_colours() {
+        // Four pixels the model left out, all of which differ from the background; the last two
+        // have someone else's colours.
+        let missed = [true; 4];
+        let mut p = PersonProb { region: [0, 0, 4, 1], prob: vec![10, 60, 10, 60], landmarks: None, theirs: None };
+        let cues = || Cues { missed: Some(&missed[..]), confirmed: None, matching: None, behind: None };
+        assert_eq!(prior(&p, cues()), vec![Prior::ProbableForeground; 4]);
+        p.theirs = Some(vec![false, false, true, true]);
+        assert_eq!(prior(&p, cues()), vec![Prior::ProbableForeground, Prior::ProbableForeground, Prior::Background, Prior::ProbableBackground]);
     }
 }
