@@ -92,11 +92,27 @@ pub const THEIRS: f32 = 4.0;
 /// Least share of someone else's figure a colour of theirs must have ([`Identity::theirs`]).
 pub const THEIRS_SHARE: f32 = 0.005;
 
+/// Least share of the person's figure a colour's bin, or a bin next to it (one step along one
+/// axis), must hold for the person to wear that colour ([`Identity::worn`]).
+pub const WORN: f32 = 0.002;
+
 /// Share of a matching frame's colours blended into the person's (the light changes slowly as
 /// they move).
 const FOLLOW: f32 = 0.1;
 
 
+
+/// The colours a person wears ([`Identity::worn`]), by bin.
+#[derive(Debug, Clone)]
+pub struct Worn(Vec<bool>);
+
+impl Worn {
+    /// Whether the person wears the colour of RGB8 pixel `p`.
+    #[must_use]
+    pub fn holds(&self, p: &[u8]) -> bool {
+        self.0[bin(p)]
+    }
+}
 
 /// The person's colours, learnt from their first frames and followed slowly after.
 #[derive(Debug, Clone, Default)]
@@ -205,6 +221,21 @@ impl Identity {
         let Some(known) = &self.known else { return false };
         let k = bin(p);
         self.rivals.iter().any(|o| o.hist[k] >= THEIRS_SHARE && o.hist[k] >= THEIRS * known.hist[k])
+    }
+
+    /// Which colours the person wears, once their colours are known: those whose bin, or a bin
+    /// next to it along one axis, holds at least [`WORN`] of their figure.
+    #[must_use]
+    pub fn worn(&self) -> Option<Worn> {
+        let known = self.known.as_ref()?;
+        let at = |l: usize, a: usize, b: usize| known.hist[(l * 8 + a) * 8 + b];
+        let near = |v: usize, n: usize| v.saturating_sub(1)..=(v + 1).min(n - 1);
+        let mut worn = vec![false; BINS];
+        for (k, w) in worn.iter_mut().enumerate() {
+            let (l, a, b) = (k / 64, k / 8 % 8, k % 8);
+            *w = near(l, 4).any(|l| at(l, a, b) >= WORN) || near(a, 8).any(|a| at(l, a, b) >= WORN) || near(b, 8).any(|b| at(l, a, b) >= WORN);
+        }
+        Some(Worn(worn))
     }
 
     /// Whether other people's colours are known.
@@ -343,5 +374,25 @@ mod tests {
         assert!(wary.theirs(&shirt) && wary.theirs(&jeans));
         assert!(!wary.theirs(&skin) && !wary.theirs(&shorts));
         assert!(!plain.theirs(&shirt));
+    }
+
+    #[test]
+    fn the_colours_a_person_wears_are_theirs_give_or_take_a_bin() {
+        let read = |(f, m): &(Vec<u8>, fn(usize, usize) -> bool)| Appearance::read(f, 40, 40, [0, 0, 40, 40], m).unwrap();
+        let (skin, shorts) = ([205, 160, 135], [45, 55, 40]);
+        let mut id = Identity::default();
+        assert!(id.worn().is_none(), "nothing known yet");
+        for _ in 0..FIRST_LOOKS {
+            id.judge(&read(&figure(skin, shorts)), true);
+        }
+        let worn = id.worn().unwrap();
+        assert!(worn.holds(&skin) && worn.holds(&shorts));
+        // One bin over on the red-green axis (16 codes) is worn; a green top is not, nor a red
+        // cone (a bin over on every axis).
+        assert!(worn.holds(&[213, 152, 135]));
+        assert!(!worn.holds(&[60, 160, 60]));
+        assert!(!worn.holds(&[220, 40, 30]));
+        // Nor a colour two bins over on the yellow-blue axis.
+        assert!(!worn.holds(&[205, 160, 175]));
     }
 }

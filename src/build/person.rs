@@ -23,8 +23,11 @@
 //!    listed ([`PersonTracker::someone_else`]), as is a selfie-only figure of another's colours;
 //!    where other people were seen apart from the person at detection, their colours are known
 //!    too: a figure nearer theirs is someone else, and what has their colours leaves the
-//!    person's figure ([`leave_out_theirs`]) and is hidden, painted with the background behind
-//!    it where known, from the second look;
+//!    person's figure ([`leave_out_foreign`]) and is hidden, painted with the background behind
+//!    it where known, from the second look; and what has a colour the person does not wear, away
+//!    from the body the landmarks describe, leaves it too (a gymnast's green top behind another,
+//!    a cone at a rider's foot), unless a quarter of the figure has such colours (the light on
+//!    the person changed);
 //! 4. the next frame's crop comes from this frame's landmarks as in MediaPipe's own tracking
 //!    (centred on the hip-centre alignment point, 2.5 × its distance to the scale point, turned
 //!    so that the person stands upright in it; [`landmark_square`]), so the crop tracks the
@@ -36,6 +39,7 @@
 //!
 //! Plain Rust apart from the models (tract) and GrabCut (OpenCV, in `grabcut`).
 
+use super::body::Body;
 use super::grabcut::{self, Prior};
 use super::identity::{Appearance, Identity, Verdict};
 use super::learned::{LearnedError, PoseLandmarker, PoseOutput, SelfieSegmenter};
@@ -86,9 +90,10 @@ pub struct PersonProb {
     /// The pose model's 33 body landmarks `[x, y, presence]` in frame pixels (continuous
     /// coordinates), when the pose model saw the person in this frame.
     pub landmarks: Option<Vec<[f32; 3]>>,
-    /// Per region pixel, whether its colour is someone else's ([`Identity::theirs`]), once other
-    /// people's colours are known: what the background model says the pose model missed is not
-    /// offered to the figure there ([`refine`]).
+    /// Per region pixel, whether its colour says it is no part of the person ([`foreign`]:
+    /// someone else's, or one the person does not wear away from their body), once the person's
+    /// or other people's colours are known: what the background model says the pose model missed
+    /// is not offered to the figure there ([`refine`]).
     pub theirs: Option<Vec<bool>>,
 }
 
@@ -468,19 +473,47 @@ fn prob_box(p: &PersonProb) -> Option<[f32; 4]> {
     (x0 != usize::MAX).then(|| [x0 as f32, y0 as f32, (x1 + 1) as f32, (y1 + 1) as f32])
 }
 
-/// Lowers `prob` (in a `w`-wide RGB8 `frame`) to probable background ([`THEIRS_PROB`]) where the
-/// pixel's colour is someone else's ([`Identity::theirs`]): beside or behind the person, the pose
-/// model's figure takes in part of another person close by (Pose2Sim two-person camera 3: her
-/// shirt and jeans beside him while he passes in front of her). Returns the pixels lowered.
-fn leave_out_theirs(identity: &Identity, frame: &[u8], w: usize, prob: &mut PersonProb) -> usize {
-    if !identity.rivals_known() {
-        return 0;
+/// Share of the figure (probability above ½) at most that the colours the person does not wear,
+/// away from their body, may hold for [`foreign`] to take them for no part of the person: where
+/// more of the figure has colours they do not wear, the light on them has changed.
+const UNWORN_MOST: f64 = 0.25;
+
+/// Per pixel of `prob`'s region (in a `w`-wide RGB8 `frame`), whether its colour says it is no
+/// part of the person: someone else's ([`Identity::theirs`]), or, away from the person's `body`
+/// (the pose model's landmarks), one the person does not wear ([`Identity::worn`]) while such
+/// pixels are at most [`UNWORN_MOST`] of the figure; someone else's colours only with `theirs`.
+/// `None` before anything is known to tell.
+fn foreign(identity: &Identity, body: Option<&Body>, frame: &[u8], w: usize, prob: &PersonProb, theirs: bool) -> Option<Vec<bool>> {
+    let theirs = theirs && identity.rivals_known();
+    let worn = body.and_then(|b| Some((identity.worn()?, b)));
+    if worn.is_none() && !theirs {
+        return None;
     }
     let [rx, ry, rw, _] = prob.region;
+    let px = |i: usize| &frame[((ry + i / rw) * w + rx + i % rw) * 3..][..3];
+    let mut out: Vec<bool> = (0..prob.prob.len()).map(|i| theirs && identity.theirs(px(i))).collect();
+    if let Some((worn, body)) = worn {
+        let unworn: Vec<usize> = (0..prob.prob.len()).filter(|&i| !worn.holds(px(i)) && !body.contains((rx + i % rw) as f32 + 0.5, (ry + i / rw) as f32 + 0.5)).collect();
+        let figure = prob.prob.iter().filter(|&&v| v > 127).count();
+        if unworn.iter().filter(|&&i| prob.prob[i] > 127).count() as f64 <= UNWORN_MOST * figure as f64 {
+            for i in unworn {
+                out[i] = true;
+            }
+        }
+    }
+    Some(out)
+}
+
+/// Lowers `prob` (in a `w`-wide RGB8 `frame`) to probable background ([`THEIRS_PROB`]) where the
+/// pixel's colour says it is no part of the person ([`foreign`]): beside or behind the person,
+/// the pose model's figure takes in part of another person close by (Pose2Sim two-person camera
+/// 3: her shirt and jeans beside him while he passes in front of her), or of the scene beside
+/// their body ([`foreign`], with `theirs` as there). Returns the pixels lowered.
+fn leave_out_foreign(identity: &Identity, body: Option<&Body>, frame: &[u8], w: usize, prob: &mut PersonProb, theirs: bool) -> usize {
+    let Some(foreign) = foreign(identity, body, frame, w, prob, theirs) else { return 0 };
     let mut lowered = 0;
-    for (i, v) in prob.prob.iter_mut().enumerate() {
-        let j = (ry + i / rw) * w + rx + i % rw;
-        if *v > THEIRS_PROB && identity.theirs(&frame[j * 3..][..3]) {
+    for (v, _) in prob.prob.iter_mut().zip(foreign).filter(|(_, f)| *f) {
+        if *v > THEIRS_PROB {
             *v = THEIRS_PROB;
             lowered += 1;
         }
@@ -650,7 +683,7 @@ const SCENE_FIGURE: f64 = 0.5;
 const OTHER_HEIGHT: f32 = 0.33;
 
 /// Probability (0–255) a pixel of someone else's colours keeps in the person's figure
-/// ([`PersonTracker::leave_out_theirs`]): probable background for GrabCut.
+/// ([`leave_out_foreign`]): probable background for GrabCut.
 const THEIRS_PROB: u8 = 40;
 
 /// Probability (0–255) above which someone else's figure is hidden from a second look
@@ -1144,7 +1177,13 @@ impl PersonTracker {
                     self.hidden.push(self.index as u32);
                     break None;
                 }
-                if let Verdict::Other(_) = self.judge(frame, w, h, &prob, true) {
+                // The figure is judged and learnt from without what the person does not wear
+                // away from their body (it leaves the figure in `take`, once the figure's height
+                // is read); someone else's colours stay in it here (a figure of someone else
+                // would be judged by what is left of it).
+                let mut judged = prob.clone();
+                leave_out_foreign(&self.identity, Body::from_landmarks(&frame_landmarks(&out, sq, n)).as_ref(), frame, w, &mut judged, false);
+                if let Verdict::Other(_) = self.judge(frame, w, h, &judged, true) {
                     // Someone else in the person's crop (another person close by or in front):
                     // look once more with them hidden; if that is not the person either, the
                     // frame is skipped, and the next one looks again from the whole frame. What
@@ -1163,8 +1202,9 @@ impl PersonTracker {
                     }
                 }
                 self.track = landmark_square(&out, sq, n).or_else(|| prob_box(&prob).map(Square::around));
-                prob.landmarks = Some(frame_landmarks(&out, sq, n));
-                leave_out_theirs(&self.identity, frame, w, &mut prob);
+                let landmarks = frame_landmarks(&out, sq, n);
+                leave_out_foreign(&self.identity, Body::from_landmarks(&landmarks).as_ref(), frame, w, &mut prob, true);
+                prob.landmarks = Some(landmarks);
                 break Some(prob);
             }
             if !tracked {
@@ -1195,6 +1235,11 @@ impl PersonTracker {
         };
         let before = (self.restored, self.carried);
         prob = self.restore_short(frame, w, h, prob)?;
+        // What the person does not wear, away from their body, leaves the figure after its
+        // height is read: a figure made shorter so would take the last whole matte, and what
+        // that holds (held-out cartwheel: 14 → 23 such frames, and a blue mat beside her legs).
+        let body = prob.landmarks.as_deref().and_then(Body::from_landmarks);
+        leave_out_foreign(&self.identity, body.as_ref(), frame, w, &mut prob, false);
         if before != (self.restored, self.carried) {
             // The model saw part of the body only, so its landmarks' crop would keep to that part:
             // the next crop is the one around the whole figure made here instead.
@@ -1212,10 +1257,7 @@ impl PersonTracker {
         if let Some(b) = prob_box(&prob) {
             self.hint = Some([b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize]);
         }
-        if self.identity.rivals_known() {
-            let [rx, ry, rw, _] = prob.region;
-            prob.theirs = Some((0..prob.prob.len()).map(|i| self.identity.theirs(&frame[((ry + i / rw) * w + rx + i % rw) * 3..][..3])).collect());
-        }
+        prob.theirs = foreign(&self.identity, body.as_ref(), frame, w, &prob, true);
         // Only the pose model's sight of the person (its landmarks) says who it is: a figure
         // the selfie model alone found, or what moves, may be someone or something else.
         self.since = if prob.landmarks.is_some() { 0 } else { self.since.saturating_add(1) };
@@ -1688,14 +1730,54 @@ mod tests {
             id.judge(&read(true), true);
         }
         let mut prob = figure();
-        assert_eq!(leave_out_theirs(&id, &frame, 40, &mut prob), 0, "nobody else seen: nothing is theirs");
+        assert_eq!(leave_out_foreign(&id, None, &frame, 40, &mut prob, true), 0, "nobody else seen: nothing is theirs");
         id.see_other(read(false));
-        assert_eq!(leave_out_theirs(&id, &frame, 40, &mut prob), 800);
+        assert_eq!(leave_out_foreign(&id, None, &frame, 40, &mut prob, true), 800);
         for (i, &v) in prob.prob.iter().enumerate() {
             assert_eq!(v, if i % 40 < 20 { 255 } else { THEIRS_PROB }, "pixel {i}");
         }
         // GrabCut takes what is left of theirs for probable background.
         assert_eq!(prior_of(THEIRS_PROB), Prior::ProbableBackground);
+    }
+
+    #[test]
+    fn what_the_person_does_not_wear_leaves_the_figure_away_from_their_body() {
+        // A person in a grey top and dark trousers, 10 px wide at x 15–25 (shoulders at y 10,
+        // hips at 30), with a red badge on the chest; the pose model's figure, 60×40, also takes
+        // in a green chunk at x 50–59 (another gymnast's top) and grey floor between.
+        let (w, h) = (60usize, 40usize);
+        let (grey, dark, red, green) = ([128u8, 128, 128], [40u8, 40, 60], [200u8, 40, 40], [60u8, 160, 60]);
+        let paint = |x: usize, y: usize, lit: bool| match (x, y) {
+            (50.., _) => green,
+            (18..=21, 12..=15) => red,
+            _ if !lit => [90, 90, 200],
+            (_, ..20) => grey,
+            _ => dark,
+        };
+        let frame = |lit: bool| -> Vec<u8> { (0..w * h).flat_map(|i| paint(i % w, i / w, lit)).collect() };
+        let lit = frame(true);
+        let mut id = Identity::default();
+        for _ in 0..super::super::identity::FIRST_LOOKS {
+            id.judge(&Appearance::read(&lit, w, h, [0, 0, 40, 40], |x, y| !(18..=21).contains(&x) || !(12..=15).contains(&y)).unwrap(), true);
+        }
+        let mut landmarks = vec![[0.0f32, 0.0, 0.0]; 33];
+        for (k, x, y) in [(0, 20.0, 4.0), (11, 25.0, 10.0), (12, 15.0, 10.0), (23, 25.0, 30.0), (24, 15.0, 30.0)] {
+            landmarks[k] = [x, y, 1.0];
+        }
+        let body = Body::from_landmarks(&landmarks).unwrap();
+        let figure = || PersonProb { region: [0, 0, w, h], prob: vec![255; w * h], landmarks: None, theirs: None };
+        let out = foreign(&id, Some(&body), &lit, w, &figure(), true).unwrap();
+        for (i, &f) in out.iter().enumerate() {
+            assert_eq!(f, i % w >= 50, "pixel ({}, {}): only the green chunk is foreign; the red badge lies on the body", i % w, i / w);
+        }
+        let mut prob = figure();
+        assert_eq!(leave_out_foreign(&id, Some(&body), &lit, w, &mut prob, true), 10 * h);
+        assert!(prob.prob.iter().enumerate().all(|(i, &v)| v == if i % w >= 50 { THEIRS_PROB } else { 255 }));
+        // Without the body, nothing is told by the colours the person wears.
+        assert_eq!(foreign(&id, None, &lit, w, &figure(), true), None);
+        // In another light (most of the figure of colours the person does not wear), nothing is.
+        let out = foreign(&id, Some(&body), &frame(false), w, &figure(), true).unwrap();
+        assert!(out.iter().all(|&f| !f));
     }
 
     #[test]
