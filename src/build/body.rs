@@ -54,12 +54,39 @@ impl Body {
     /// Whether frame point `(x, y)` lies on the body: inside the torso or within a bone's radius.
     #[must_use]
     pub fn contains(&self, x: f32, y: f32) -> bool {
-        let near = |a: [f32; 2], b: [f32; 2], r: f32| {
-            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-            let t = (((x - a[0]) * dx + (y - a[1]) * dy) / (dx * dx + dy * dy).max(1e-6)).clamp(0.0, 1.0);
-            (x - a[0] - t * dx).hypot(y - a[1] - t * dy) <= r
+        self.in_torso(x, y) || self.bones.iter().any(|&(a, b, r)| near_bone(x, y, a, b, r))
+    }
+
+    /// Which pixels of `region` (x, y, w, h) lie on the body, by their centres, as
+    /// [`Body::contains`] says, row-major: drawn bone by bone over each one's box, so that it
+    /// costs the body's area, not the region's times the bones.
+    #[must_use]
+    pub fn cover(&self, region: [usize; 4]) -> Vec<bool> {
+        let [rx, ry, rw, rh] = region;
+        let mut out = vec![false; rw * rh];
+        let mut draw = |lo: [f32; 2], hi: [f32; 2], on: &dyn Fn(f32, f32) -> bool| {
+            let clip = |v: f32, from: usize, n: usize| (v.floor().max(from as f32) as usize).clamp(from, from + n) - from;
+            let (x0, x1) = (clip(lo[0], rx, rw), clip(hi[0] + 1.0, rx, rw));
+            let (y0, y1) = (clip(lo[1], ry, rh), clip(hi[1] + 1.0, ry, rh));
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let i = y * rw + x;
+                    if !out[i] && on((rx + x) as f32 + 0.5, (ry + y) as f32 + 0.5) {
+                        out[i] = true;
+                    }
+                }
+            }
         };
-        // Crossing number over the torso's quadrilateral.
+        for &(a, b, r) in &self.bones {
+            draw([a[0].min(b[0]) - r, a[1].min(b[1]) - r], [a[0].max(b[0]) + r, a[1].max(b[1]) + r], &|x, y| near_bone(x, y, a, b, r));
+        }
+        let (lo, hi) = self.torso.iter().fold(([f32::MAX; 2], [f32::MIN; 2]), |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]));
+        draw(lo, hi, &|x, y| self.in_torso(x, y));
+        out
+    }
+
+    /// Whether `(x, y)` lies inside the torso's quadrilateral (crossing number).
+    fn in_torso(&self, x: f32, y: f32) -> bool {
         let mut inside = false;
         for k in 0..4 {
             let (a, b) = (self.torso[k], self.torso[(k + 1) % 4]);
@@ -67,8 +94,16 @@ impl Body {
                 inside = !inside;
             }
         }
-        inside || self.bones.iter().any(|&(a, b, r)| near(a, b, r))
+        inside
     }
+}
+
+/// Whether `(x, y)` lies within `r` of the segment from `a` to `b`.
+fn near_bone(x: f32, y: f32, a: [f32; 2], b: [f32; 2], r: f32) -> bool {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let t = (((x - a[0]) * dx + (y - a[1]) * dy) / (dx * dx + dy * dy).max(1e-6)).clamp(0.0, 1.0);
+    let (ex, ey) = (x - a[0] - t * dx, y - a[1] - t * dy);
+    ex * ex + ey * ey <= r * r
 }
 
 #[cfg(test)]
@@ -106,5 +141,13 @@ mod tests {
         l[15][2] = 0.1;
         let b = Body::from_landmarks(&l).unwrap();
         assert!(!b.contains(150.0, 290.0) && b.contains(150.0, 210.0));
+        // Drawn over a region, the body is the same, pixel by pixel (centres).
+        let region = [30, 20, 150, 420];
+        let cover = b.cover(region);
+        for (i, &on) in cover.iter().enumerate() {
+            let (x, y) = ((region[0] + i % region[2]) as f32 + 0.5, (region[1] + i / region[2]) as f32 + 0.5);
+            assert_eq!(on, b.contains(x, y), "({x}, {y})");
+        }
+        assert!(cover.iter().any(|&c| c) && cover.iter().any(|&c| !c));
     }
 }

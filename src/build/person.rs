@@ -493,7 +493,8 @@ fn foreign(identity: &Identity, body: Option<&Body>, frame: &[u8], w: usize, pro
     let px = |i: usize| &frame[((ry + i / rw) * w + rx + i % rw) * 3..][..3];
     let mut out: Vec<bool> = (0..prob.prob.len()).map(|i| theirs && identity.theirs(px(i))).collect();
     if let Some((worn, body)) = worn {
-        let unworn: Vec<usize> = (0..prob.prob.len()).filter(|&i| !worn.holds(px(i)) && !body.contains((rx + i % rw) as f32 + 0.5, (ry + i / rw) as f32 + 0.5)).collect();
+        let on = body.cover(prob.region);
+        let unworn: Vec<usize> = (0..prob.prob.len()).filter(|&i| !on[i] && !worn.holds(px(i))).collect();
         let figure = prob.prob.iter().filter(|&&v| v > 127).count();
         if unworn.iter().filter(|&&i| prob.prob[i] > 127).count() as f64 <= UNWORN_MOST * figure as f64 {
             for i in unworn {
@@ -1239,7 +1240,14 @@ impl PersonTracker {
         // height is read: a figure made shorter so would take the last whole matte, and what
         // that holds (held-out cartwheel: 14 → 23 such frames, and a blue mat beside her legs).
         let body = prob.landmarks.as_deref().and_then(Body::from_landmarks);
-        leave_out_foreign(&self.identity, body.as_ref(), frame, w, &mut prob, false);
+        let foreign = foreign(&self.identity, body.as_ref(), frame, w, &prob, true);
+        if let Some(mask) = foreign.as_ref().filter(|_| body.is_some()) {
+            // (Someone else's colours were left out of the pose model's figure already; here
+            // they leave what the selfie model's figure or the last matte brought back too.)
+            for (v, _) in prob.prob.iter_mut().zip(mask).filter(|(v, f)| **f && **v > THEIRS_PROB) {
+                *v = THEIRS_PROB;
+            }
+        }
         if before != (self.restored, self.carried) {
             // The model saw part of the body only, so its landmarks' crop would keep to that part:
             // the next crop is the one around the whole figure made here instead.
@@ -1257,7 +1265,7 @@ impl PersonTracker {
         if let Some(b) = prob_box(&prob) {
             self.hint = Some([b[0] as usize, b[1] as usize, (b[2] - b[0]) as usize, (b[3] - b[1]) as usize]);
         }
-        prob.theirs = foreign(&self.identity, body.as_ref(), frame, w, &prob, true);
+        prob.theirs = foreign;
         // Only the pose model's sight of the person (its landmarks) says who it is: a figure
         // the selfie model alone found, or what moves, may be someone or something else.
         self.since = if prob.landmarks.is_some() { 0 } else { self.since.saturating_add(1) };
