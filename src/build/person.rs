@@ -12,10 +12,13 @@
 //!    for the person, on a held-out synthetic actor);
 //! 2. a square crop around the box (side 1.25 × its larger side, padded with black past the
 //!    frame) goes through the pose landmark model at 256×256; the sigmoid of its segmentation
-//!    logits is the person probability in the crop; a presence below 0.5 means lost: the selfie
-//!    model looks again in the same frame, and if the pose model still finds nobody the selfie
-//!    model's figure is taken for that frame (the frame has no figure if the selfie model finds
-//!    none either);
+//!    logits is the person probability in the crop; a presence below 0.5 means lost: in a crop
+//!    the last landmarks gave, the pose model first looks in it turned ([`TURNS`]: a body turning
+//!    over faster than the crop follows), then the selfie model looks again in the same frame,
+//!    and if the pose model still finds nobody the selfie model's figure is taken for that frame
+//!    (the frame has no figure if the selfie model finds none either); while the pose model saw
+//!    the person a moment ago, a figure far from there, or a fragment far smaller than them, is
+//!    passed over ([`same_person_reach`], [`FRAGMENT`]);
 //! 3. once the person's colours are known (their first frames, [`super::identity`]), a figure
 //!    whose colours are unlike theirs is someone else (another person close by or in front, whom
 //!    the pose model took in the person's crop): the pose model looks once more with that figure
@@ -563,12 +566,15 @@ pub struct TrackCounts {
     /// Frames tracked again backwards ([`PersonTracker::track`]): from where the figure's usual
     /// height came to be known, or from the first frame with a person.
     pub tracked_back: usize,
-    /// Detections passed over as someone else: away from where the person was found a moment
-    /// before ([`same_person_reach`]).
+    /// Detections passed over: away from where the pose model saw the person a moment before
+    /// ([`same_person_reach`]), so someone else, or a fragment beside them ([`FRAGMENT`]).
     pub passed_over: usize,
     /// Frames where the pose model took someone else in the person's crop (by their colours,
     /// [`super::identity`]) and, looking again with them hidden, found the person.
     pub looked_past: usize,
+    /// Frames where the pose model lost the person in the crop their last landmarks gave and
+    /// found them in that crop turned ([`TURNS`]): a body turning over faster than the crop.
+    pub turned: usize,
     /// Fragments apart from the figure, of colours it does not hold, dropped from its matte
     /// ([`segment::drop_unlike_fragments`], set by the pipeline).
     pub unlike_dropped: usize,
@@ -588,6 +594,7 @@ struct Carry {
     whole: Option<(PersonProb, usize)>,
     heights: std::collections::VecDeque<f32>,
     hint: Option<[usize; 4]>,
+    seen: Option<[usize; 4]>,
     since: usize,
     others: usize,
 }
@@ -646,6 +653,12 @@ pub struct PersonTracker {
     tracked_back: usize,
     /// Detections passed over as someone else ([`TrackCounts::passed_over`]).
     passed_over: usize,
+    /// Frames found in a turned crop ([`TrackCounts::turned`]).
+    turned: usize,
+    /// The box (x, y, w, h) of the last figure the pose model saw as the person (with
+    /// landmarks): where [`same_person_reach`] grows from. A figure the selfie model alone
+    /// found, or what moves, may be something else and does not move it.
+    seen: Option<[usize; 4]>,
     /// The person's colours ([`super::identity`]).
     identity: Identity,
     /// Frames (the clip's indices) skipped because the figure in the person's place had someone
@@ -729,7 +742,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, hidden: Vec::new(), seen_people: None })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, turned: 0, seen: None, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, hidden: Vec::new(), seen_people: None })
     }
 
     /// What of the frame moves against its background (the frame's view of the scene's mosaic,
@@ -752,7 +765,16 @@ impl PersonTracker {
     /// Whether box `b` (x, y, w, h) lies outside where the person last found may be now
     /// ([`same_person_reach`]); `false` once that is anywhere.
     fn away(&self, b: [usize; 4]) -> bool {
-        self.hint.and_then(|last| same_person_reach(last, self.since)).is_some_and(|near| segment::overlap(b, near) == 0)
+        self.seen.or(self.hint).and_then(|last| same_person_reach(last, self.since)).is_some_and(|near| segment::overlap(b, near) == 0)
+    }
+
+    /// Whether a detection's box `b` (x, y, w, h) is a fragment beside the person the pose model
+    /// saw a moment ago ([`same_person_reach`]'s time): its longer side under [`FRAGMENT`] of
+    /// theirs. (Tuning Sports2D at its own size: while the man flipped against the sun, the
+    /// selfie model's 40 × 39 blob at the bottom of the frame was taken for him, 256 × 372, and
+    /// the search for him moved there.)
+    fn fragment(&self, b: [usize; 4]) -> bool {
+        fragment_of(b, self.seen, self.since)
     }
 
     /// The person's box `[x0, y0, x1, y1]` by the selfie model on the whole frame, and the
@@ -793,7 +815,8 @@ impl PersonTracker {
                     // of the selfie model's is below (the pose model would find them in its crop:
                     // tuning Sports2D at its own size took the woman on the lawn for the man
                     // lost mid-flip).
-                    if self.away([b[0] * f, b[1] * f, b[2] * f, b[3] * f]) {
+                    let full = [b[0] * f, b[1] * f, b[2] * f, b[3] * f];
+                    if self.away(full) || self.fragment(full) {
                         self.passed_over += 1;
                         return Ok(None);
                     }
@@ -820,9 +843,10 @@ impl PersonTracker {
                 b = near;
             }
         }
-        if self.away(b) {
+        if self.away(b) || self.fragment(b) {
             // Someone else, away from where the person was a moment ago (another person
-            // walking past while the pose model lost the one followed): not taken.
+            // walking past while the pose model lost the one followed), or a fragment: not
+            // taken.
             self.passed_over += 1;
             return Ok(None);
         }
@@ -918,6 +942,25 @@ impl PersonTracker {
     /// and, when it sees a person, its probability in the frame.
     fn look(&mut self, frame: &[u8], w: usize, h: usize, sq: Square) -> Result<(PoseOutput, Option<PersonProb>), LearnedError> {
         self.look_hiding(frame, w, h, sq, None)
+    }
+
+    /// The pose model's figure in crop `sq` turned by each of [`TURNS`] in order, the one it is
+    /// surest of (its presence), stopping at one it is sure of ([`SURE_PRESENCE`]); `None` when
+    /// it sees nobody in any.
+    fn look_turned(&mut self, frame: &[u8], w: usize, h: usize, sq: Square) -> Result<Option<(Square, PoseOutput, PersonProb)>, LearnedError> {
+        let mut best: Option<(Square, PoseOutput, PersonProb)> = None;
+        for turn in TURNS {
+            let t = Square { angle: sq.angle + turn, ..sq };
+            let (out, prob) = self.look(frame, w, h, t)?;
+            let Some(prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) else { continue };
+            if best.as_ref().is_none_or(|b| out.presence > b.1.presence) {
+                best = Some((t, out, prob));
+            }
+            if best.as_ref().is_some_and(|b| b.1.presence >= SURE_PRESENCE) {
+                break;
+            }
+        }
+        Ok(best)
     }
 
     /// [`PersonTracker::look`] with `hide`'s figure (probability above [`HIDDEN`]) painted black
@@ -1059,7 +1102,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, looked_past: self.looked_past, unlike_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, looked_past: self.looked_past, turned: self.turned, unlike_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
     }
 
     /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Frames tracked
@@ -1114,12 +1157,12 @@ impl PersonTracker {
 
     /// What the tracker carries from frame to frame.
     fn state(&self) -> Carry {
-        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint, since: self.since, others: self.identity.others_in_a_row() }
+        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint, seen: self.seen, since: self.since, others: self.identity.others_in_a_row() }
     }
 
     /// Takes up `c` as what was carried from the last frame.
     fn set_state(&mut self, c: Carry) {
-        (self.track, self.prev, self.whole, self.heights, self.hint, self.since) = (c.track, c.prev, c.whole, c.heights, c.hint, c.since);
+        (self.track, self.prev, self.whole, self.heights, self.hint, self.seen, self.since) = (c.track, c.prev, c.whole, c.heights, c.hint, c.seen, c.since);
         self.identity.set_others_in_a_row(c.others);
     }
 
@@ -1160,6 +1203,14 @@ impl PersonTracker {
                 },
             };
             let (mut sq, (mut out, mut prob)) = (sq, self.look(frame, w, h, sq)?);
+            if tracked && prob.as_ref().is_none_or(|p| !p.prob.iter().any(|v| *v > 127)) {
+                // Lost in the crop the last landmarks gave: a body turning over (a flip, a
+                // cartwheel) may have turned further than the crop. Look in it turned.
+                if let Some((t, o2, p2)) = self.look_turned(frame, w, h, sq)? {
+                    self.turned += 1;
+                    (sq, out, prob) = (t, o2, Some(p2));
+                }
+            }
             // A matte cut straight by the crop's side (a raised arm can pull MediaPipe's crop up
             // off the legs): look once more with a crop grown towards that side, and keep that
             // matte if the model still sees the person there and it is no smaller.
@@ -1269,6 +1320,9 @@ impl PersonTracker {
         // Only the pose model's sight of the person (its landmarks) says who it is: a figure
         // the selfie model alone found, or what moves, may be someone or something else.
         self.since = if prob.landmarks.is_some() { 0 } else { self.since.saturating_add(1) };
+        if prob.landmarks.is_some() {
+            self.seen = self.hint;
+        }
         self.prev = Some(prob.clone());
         Ok(Some(prob))
     }
@@ -1291,6 +1345,26 @@ pub fn same_person_reach(last: [usize; 4], since: usize) -> Option<[usize; 4]> {
         [x0, y0, last[0] + last[2] + gx - x0, last[1] + last[3] + gy - y0]
     })
 }
+
+/// A detection whose longer side is under this share of the person's, seen a moment before, is a
+/// fragment and not taken for them ([`PersonTracker::fragment`]). A crouch or a tuck keeps more:
+/// the longer side of a body shrinks at most to about half its height.
+const FRAGMENT: f32 = 0.4;
+
+/// Whether box `b` (x, y, w, h) is a fragment beside `seen`, the person's box the pose model saw
+/// `since` frames ago ([`FRAGMENT`]; while [`same_person_reach`] holds).
+fn fragment_of(b: [usize; 4], seen: Option<[usize; 4]>, since: usize) -> bool {
+    seen.filter(|_| since <= SAME_PERSON_FRAMES).is_some_and(|s| (b[2].max(b[3]) as f32) < FRAGMENT * s[2].max(s[3]) as f32)
+}
+
+/// The turns (radians, clockwise) of the lost crop the pose model looks in, nearest first
+/// ([`PersonTracker::look_turned`]): on tuning Sports2D at its own size the man, flipping
+/// backwards against the sun, was found a quarter turn ahead of the crop in four frames where
+/// it had lost him (presence 0.38 in the crop itself, 0.998 turned).
+const TURNS: [f32; 5] = [std::f32::consts::FRAC_PI_4, -std::f32::consts::FRAC_PI_4, std::f32::consts::FRAC_PI_2, -std::f32::consts::FRAC_PI_2, std::f32::consts::PI];
+
+/// A presence the pose model is sure of: the turned crops stop at the first that reaches it.
+const SURE_PRESENCE: f32 = 0.9;
 
 /// The probability (× 255) given to what moves when it stands in for the selfie model's figure.
 const MOVING_PROB: u8 = 230;
@@ -1510,6 +1584,17 @@ mod tests {
         landmarks[33] = [hip.0, hip.1, 0.0, 9.0, 9.0];
         landmarks[34] = [scale.0, scale.1, 0.0, 9.0, 9.0];
         PoseOutput { landmarks, presence: 1.0, segmentation: vec![-8.0; n * n] }
+    }
+
+    #[test]
+    fn a_blob_far_smaller_than_the_person_just_seen_is_a_fragment() {
+        let seen = Some([732, 129, 256, 372]);
+        // Sports2D's 40 × 39 blob while the man flipped: a fragment; crouched to half, not.
+        assert!(fragment_of([354, 886, 40, 39], seen, 15));
+        assert!(!fragment_of([700, 300, 250, 186], seen, 1));
+        // Nobody seen yet, or too long ago: anything may be the person.
+        assert!(!fragment_of([354, 886, 40, 39], None, 0));
+        assert!(!fragment_of([354, 886, 40, 39], seen, SAME_PERSON_FRAMES + 1));
     }
 
     #[test]
