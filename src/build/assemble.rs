@@ -11,7 +11,7 @@
 //! `s_{i,j} = h_i / h_j` (Sec. III-C).
 
 use crate::build::align::MatchSprite;
-use crate::build::crossover::{find_pairs, turn_pairs, near_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
+use crate::build::crossover::{find_pairs, join_pairs, turn_pairs, near_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
 use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage, LANDMARKS, LANDMARK_MIRROR};
 use crate::build::shape::describe;
 use crate::build::stats::scc_sizes;
@@ -72,6 +72,11 @@ pub struct AssembleReport {
     pub turns: usize,
     /// The factor over the crossovers' thresholds the loosest turn needed (0: no turns).
     pub turn_loosened: f64,
+    /// Of [`AssembleReport::pairs`], those that join a run of sprites the prune would have dropped
+    /// to the rest ([`crate::build::crossover::join_pairs`]), after the turns.
+    pub joins: usize,
+    /// The factor over the crossovers' thresholds the loosest join needed (0: no joins).
+    pub join_loosened: f64,
 }
 
 /// The matcher's description of each cut.
@@ -172,6 +177,13 @@ pub fn assemble_graph(cuts: &[SpriteCut], shp: Vec<SpriteShape>, frame_width: u3
         meta.params.insert("turns".to_string(), turn_count.to_string());
         meta.params.insert("turn_loosened".to_string(), format!("{turn_loosened:.3}"));
     }
+    let (joins, join_loosened) = join_pairs(&shp, opts, calibration.thresholds, &pairs);
+    let join_count = joins.len();
+    pairs.extend(joins);
+    if join_count > 0 {
+        meta.params.insert("joins".to_string(), join_count.to_string());
+        meta.params.insert("join_loosened".to_string(), format!("{join_loosened:.3}"));
+    }
     record_thresholds(&mut meta, opts, &calibration);
     let mut joins: Vec<(u32, u32, [f32; 2], f32)> = Vec::new();
     for p in &pairs {
@@ -198,7 +210,7 @@ pub fn assemble_graph(cuts: &[SpriteCut], shp: Vec<SpriteShape>, frame_width: u3
         }
     }
 
-    let mut report = AssembleReport { counts, calibration, pairs, near_pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0, mirror_component: 0, turns: turn_count, turn_loosened };
+    let mut report = AssembleReport { counts, calibration, pairs, near_pairs, nodes_before_prune: nodes.len(), pruned_nodes: 0, pruned_edges: 0, mirror_component: 0, turns: turn_count, turn_loosened, joins: join_count, join_loosened };
     let landmarks = node_landmarks(cuts, opts.mirrors);
     let graph = MotionGraph { meta, nodes, edges, sprites, landmarks, ..MotionGraph::default() };
     let graph = prune_to_largest_scc(graph, &mut report);
@@ -345,7 +357,7 @@ mod tests {
     }
 
     fn report(nodes: usize) -> AssembleReport {
-        AssembleReport { counts: StageCounts::default(), calibration: Calibration { thresholds: crate::build::crossover::Thresholds { aspect: 0.0, shape: 0.0, colour: 0.0 }, pairs: 0, loosened: 1.0, joint: 0.0 }, pairs: Vec::new(), near_pairs: Vec::new(), nodes_before_prune: nodes, pruned_nodes: 0, pruned_edges: 0, mirror_component: 0, turns: 0, turn_loosened: 0.0 }
+        AssembleReport { counts: StageCounts::default(), calibration: Calibration { thresholds: crate::build::crossover::Thresholds { aspect: 0.0, shape: 0.0, colour: 0.0 }, pairs: 0, loosened: 1.0, joint: 0.0 }, pairs: Vec::new(), near_pairs: Vec::new(), nodes_before_prune: nodes, pruned_nodes: 0, pruned_edges: 0, mirror_component: 0, turns: 0, turn_loosened: 0.0, joins: 0, join_loosened: 0.0 }
     }
 
     #[test]

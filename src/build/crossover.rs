@@ -78,6 +78,9 @@ pub struct MatchOptions {
     pub max_turns: usize,
     /// The most the thresholds the crossovers used may be loosened for [`turn_pairs`], as a factor.
     pub max_turn_loosen: f64,
+    /// The most the thresholds the crossovers used may be loosened for [`join_pairs`], as a
+    /// factor; below 1, no joins.
+    pub max_join_loosen: f64,
 }
 
 /// Default [`MatchOptions::max_turns`].
@@ -85,6 +88,11 @@ pub const MAX_TURNS: usize = 4;
 
 /// Default [`MatchOptions::max_turn_loosen`].
 pub const MAX_TURN_LOOSEN: f64 = 2.0;
+
+/// Default [`MatchOptions::max_join_loosen`]: a run the prune would drop joins the graph at up to
+/// 3 times the crossovers' thresholds (a visible cut there, where the source shows a pose nowhere
+/// else: tuning Sports2D's landing and run after the flip).
+pub const MAX_JOIN_LOOSEN: f64 = 3.0;
 
 /// Default [`MatchOptions::max_joint`], set on the tuning actors (seeds 2–4, `bench quality
 /// --seeds 2..4`): half of every threshold on average.
@@ -122,7 +130,7 @@ impl Default for MatchOptions {
     /// to at most [`MAX_JOINT`], local minima within [`MINIMA_RADIUS`], at most
     /// [`CROSSOVERS_PER_SPRITE`] per sprite, shortlist 64, gap 12 frames, radius 6.
     fn default() -> Self {
-        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None, max_crossovers_per_sprite: CROSSOVERS_PER_SPRITE, max_joint: MAX_JOINT, minima_radius: MINIMA_RADIUS, inbetween_band: 0.0, max_turns: MAX_TURNS, max_turn_loosen: MAX_TURN_LOOSEN }
+        MatchOptions { max_aspect: Threshold::Calibrated, max_shape: Threshold::Calibrated, max_colour: Threshold::Calibrated, calibration_gap: 3, shortlist: 64, min_gap: 12, align_radius: 6, mirrors: true, min_overlap: MIN_OVERLAP, min_crossovers_per_sprite: MIN_CROSSOVERS_PER_SPRITE, max_loosen: MAX_LOOSEN, max_landmark_distance: None, max_crossovers_per_sprite: CROSSOVERS_PER_SPRITE, max_joint: MAX_JOINT, minima_radius: MINIMA_RADIUS, inbetween_band: 0.0, max_turns: MAX_TURNS, max_turn_loosen: MAX_TURN_LOOSEN, max_join_loosen: MAX_JOIN_LOOSEN }
     }
 }
 
@@ -324,7 +332,7 @@ pub fn turn_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, pa
     let near = |x: usize, y: usize| x.abs_diff(y) <= DISTINCT_SPRITES;
     let pick = |min_overlap: f64| {
         let o = MatchOptions { max_joint: JOINT_OFF * k, min_overlap, ..opts.clone() };
-        let (_, _, passing) = match_among(shapes, &o, loose, true);
+        let (_, _, passing) = match_among(shapes, &o, loose, &|_, _, mirror| mirror);
         let mut ranked = local_minima(&passing, t, opts.minima_radius);
         ranked.sort_by(|x, y| cost(x).total_cmp(&cost(y)).then((x.a, x.b).cmp(&(y.a, y.b))));
         let mut chosen: Vec<Pair> = Vec::new();
@@ -347,6 +355,92 @@ pub fn turn_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, pa
     if chosen.is_empty() {
         chosen = pick(opts.min_overlap / k);
     }
+    let factor = chosen.iter().map(|p| (p.da / t.aspect.max(1e-12)).max(p.dc / t.shape.max(1e-12)).max(p.dt / t.colour.max(1e-12)).max(1.0)).fold(0.0, f64::max);
+    (chosen, factor)
+}
+
+/// The pieces the graph of `shapes` (originals in frame order) and `pairs` falls into: per node
+/// (originals `0..n`, then with `mirrors` their mirrors `n..2n`, as the graph numbers them) a
+/// piece id, the least node in it. Sequential neighbours and the two sprites of a pair (and its
+/// mirror-symmetric twin) share a piece: the graph's edges taken both ways, as its sequential
+/// edges and a pair's crossovers come.
+#[must_use]
+pub fn pieces(shapes: &[SpriteShape], pairs: &[Pair], mirrors: bool) -> Vec<usize> {
+    let n = shapes.len();
+    let mut parent: Vec<usize> = (0..if mirrors { 2 * n } else { n }).collect();
+    fn root(parent: &mut [usize], x: usize) -> usize {
+        let mut r = x;
+        while parent[r] != r {
+            r = parent[r];
+        }
+        let mut y = x;
+        while parent[y] != r {
+            (parent[y], y) = (r, parent[y]);
+        }
+        r
+    }
+    let mut join = |x: usize, y: usize| {
+        let (a, b) = (root(&mut parent, x), root(&mut parent, y));
+        parent[a.max(b)] = a.min(b);
+    };
+    for i in 0..n.saturating_sub(1) {
+        if shapes[i + 1].frame == shapes[i].frame + 1 {
+            join(i, i + 1);
+            if mirrors {
+                join(n + i, n + i + 1);
+            }
+        }
+    }
+    for p in pairs {
+        join(p.a, if p.mirror { n + p.b } else { p.b });
+        if mirrors {
+            join(n + p.a, if p.mirror { p.b } else { n + p.b });
+        }
+    }
+    (0..parent.len()).map(|x| root(&mut parent, x)).collect()
+}
+
+/// Beyond the paper: where `pairs` leave runs of sprites apart from the graph's largest piece
+/// ([`pieces`]; with its mirror image), so that the prune to the largest strongly connected
+/// component would drop them (a pose the source shows in one stretch only: tuning Sports2D's
+/// landing and run after a flip whose frames have no figure), each such piece of at least two
+/// sprites gets its nearest pair to the rest: the least joint cost ([`joint_cost`]) among pairs
+/// within [`MatchOptions::max_join_loosen`] times each of the thresholds `t` (joint check off).
+/// Each becomes a crossover there, a visible cut, as a turn is. Also returns the factor over `t`
+/// the loosest chosen pair needed (1 when each passes `t`; 0 when none is chosen).
+#[must_use]
+pub fn join_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, pairs: &[Pair]) -> (Vec<Pair>, f64) {
+    let n = shapes.len();
+    if opts.max_join_loosen < 1.0 || n < 4 {
+        return (Vec::new(), 0.0);
+    }
+    let piece = pieces(shapes, pairs, opts.mirrors);
+    let mut size = vec![0usize; piece.len()];
+    for &p in &piece {
+        size[p] += 1;
+    }
+    // The largest piece (ties to the earliest), and its mirror image.
+    let Some(main) = (0..size.len()).max_by_key(|&p| (size[p], std::cmp::Reverse(p))) else { return (Vec::new(), 0.0) };
+    let in_main = |a: usize| piece[a] == main || (opts.mirrors && piece[n + a] == main);
+    let stranded: Vec<bool> = (0..n).map(|a| !in_main(a) && size[piece[a]] >= 2).collect();
+    if !stranded.iter().any(|&x| x) {
+        return (Vec::new(), 0.0);
+    }
+    let kept: Vec<bool> = (0..n).map(in_main).collect();
+    let k = opts.max_join_loosen;
+    let loose = Thresholds { aspect: t.aspect * k, shape: t.shape * k, colour: t.colour * k };
+    let o = MatchOptions { max_joint: JOINT_OFF * k, min_gap: 0, ..opts.clone() };
+    let (_, _, passing) = match_among(shapes, &o, loose, &|a, b, _| (stranded[a] && kept[b]) || (kept[a] && stranded[b]));
+    let cost = |p: &Pair| joint_cost(p.da, p.dc, p.dt, t);
+    let mut best: std::collections::BTreeMap<usize, Pair> = std::collections::BTreeMap::new();
+    for p in passing {
+        let side = if stranded[p.a] { p.a } else { p.b };
+        let e = best.entry(piece[side]).or_insert(p);
+        if cost(&p) < cost(e) || (cost(&p) == cost(e) && (p.a, p.b) < (e.a, e.b)) {
+            *e = p;
+        }
+    }
+    let chosen: Vec<Pair> = best.into_values().collect();
     let factor = chosen.iter().map(|p| (p.da / t.aspect.max(1e-12)).max(p.dc / t.shape.max(1e-12)).max(p.dt / t.colour.max(1e-12)).max(1.0)).fold(0.0, f64::max);
     (chosen, factor)
 }
@@ -437,11 +531,11 @@ fn find_uncapped(shapes: &[SpriteShape], opts: &MatchOptions) -> (Vec<Pair>, Sta
 /// The pairs kept (local minima) at thresholds `t`, the stage counts, and every pair that passed
 /// all three thresholds before the local-minimum selection.
 fn match_at(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds) -> (Vec<Pair>, StageCounts, Vec<Pair>) {
-    match_among(shapes, opts, t, false)
+    match_among(shapes, opts, t, &|_, _, _| true)
 }
 
-/// [`match_at`], over the pairs of an original and a mirror only when `mirrors_only`.
-fn match_among(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, mirrors_only: bool) -> (Vec<Pair>, StageCounts, Vec<Pair>) {
+/// [`match_at`], over the pairs `(a, b, mirror)` that `allow` lets through only.
+fn match_among(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, allow: &(dyn Fn(usize, usize, bool) -> bool + Sync)) -> (Vec<Pair>, StageCounts, Vec<Pair>) {
     let n = shapes.len();
     let mirrored: Vec<Vec<[f32; BINS]>> = shapes.par_iter().map(|s| mirror_contexts(&s.contexts)).collect();
     let sums: Vec<[f32; BINS]> = shapes.par_iter().map(|s| summary(&s.contexts)).collect();
@@ -458,7 +552,7 @@ fn match_among(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, mirro
             let mut considered = 0;
             for b in 0..n {
                 for mirror in [false, true] {
-                    if (mirror && !opts.mirrors) || (mirrors_only && !mirror) {
+                    if (mirror && !opts.mirrors) || !allow(a, b, mirror) {
                         continue;
                     }
                     // Unordered pairs once: originals a < b; mirrors b ≥ a (b' vs a equals a' vs b).
@@ -651,6 +745,35 @@ mod tests {
         let short = calibrate(&shapes[..8], &MatchOptions::default());
         assert_eq!((short.pairs, short.thresholds), (0, TUNED));
         assert_eq!(calibrate(&shapes, &MatchOptions::fixed()).thresholds, TUNED);
+    }
+
+    #[test]
+    fn a_run_no_crossover_reaches_is_joined_by_its_nearest_pair() {
+        // A run of 30 frames, and after a gap one of 10 whose figure is lighter: their widths
+        // come back, but no pair passes the colour threshold (half the two shades' difference).
+        let mut shapes: Vec<SpriteShape> = (0..30).map(|f| rect(f, 12 + f as usize % 15, 100)).collect();
+        shapes.extend((40..50).map(|f| rect(f, 14 + (f as usize - 40), 130)));
+        let dt = align(&shapes[2].sprite, &shapes[30].sprite, 6).dt;
+        let t = Thresholds { aspect: 0.05, shape: 0.5, colour: 0.5 * dt };
+        let opts = MatchOptions { mirrors: false, ..MatchOptions::default() };
+        let piece = pieces(&shapes, &[], false);
+        assert_eq!((piece[29], piece[30], piece[39]), (0, 30, 30), "two runs: {piece:?}");
+        let (joins, factor) = join_pairs(&shapes, &opts, t, &[]);
+        assert_eq!(joins.len(), 1, "{joins:?}");
+        let j = joins[0];
+        assert!(j.a < 30 && j.b >= 30, "{j:?}");
+        assert_eq!(shapes[j.a].size, shapes[j.b].size, "the nearest pair: the same width");
+        assert!((1.9..=2.1).contains(&factor), "twice the colour threshold: ×{factor}");
+        assert!(pieces(&shapes, &joins, false).iter().all(|&p| p == 0), "one piece once joined");
+        // Nothing to join when the runs are one piece, or joins are off, or too far apart.
+        assert!(join_pairs(&shapes, &opts, t, &joins).0.is_empty());
+        assert!(join_pairs(&shapes, &MatchOptions { max_join_loosen: 0.0, ..opts.clone() }, t, &[]).0.is_empty());
+        assert!(join_pairs(&shapes, &MatchOptions { max_join_loosen: 1.5, ..opts.clone() }, t, &[]).0.is_empty());
+        // With mirrors, one join for the run and its mirror image: each sprite, or its mirror,
+        // is then in the first run's piece.
+        let (mj, _) = join_pairs(&shapes, &MatchOptions { mirrors: true, ..opts.clone() }, t, &[]);
+        let pm = pieces(&shapes, &mj, true);
+        assert!(mj.len() == 1 && (0..40).all(|a| pm[a] == 0 || pm[40 + a] == 0), "{mj:?} {pm:?}");
     }
 
     #[test]

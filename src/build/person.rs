@@ -13,8 +13,8 @@
 //! 2. a square crop around the box (side 1.25 × its larger side, padded with black past the
 //!    frame) goes through the pose landmark model at 256×256; the sigmoid of its segmentation
 //!    logits is the person probability in the crop; a presence below 0.5 means lost: in a crop
-//!    the last landmarks gave, the pose model first looks in it turned ([`TURNS`]: a body turning
-//!    over faster than the crop follows), then the selfie model looks again in the same frame,
+//!    the last landmarks gave, the pose model first looks in it turned by up to a quarter turn
+//!    ([`TURNS`]: a body turning over faster than the crop follows; taken where it is sure), then the selfie model looks again in the same frame,
 //!    and if the pose model still finds nobody the selfie model's figure is taken for that frame
 //!    (the frame has no figure if the selfie model finds none either); while the pose model saw
 //!    the person a moment ago, a figure far from there, or a fragment far smaller than them, is
@@ -944,23 +944,17 @@ impl PersonTracker {
         self.look_hiding(frame, w, h, sq, None)
     }
 
-    /// The pose model's figure in crop `sq` turned by each of [`TURNS`] in order, the one it is
-    /// surest of (its presence), stopping at one it is sure of ([`SURE_PRESENCE`]); `None` when
-    /// it sees nobody in any.
+    /// The pose model's figure in crop `sq` turned by each of [`TURNS`] in order, the first it is
+    /// sure of ([`SURE_PRESENCE`]); `None` when it is sure of none.
     fn look_turned(&mut self, frame: &[u8], w: usize, h: usize, sq: Square) -> Result<Option<(Square, PoseOutput, PersonProb)>, LearnedError> {
-        let mut best: Option<(Square, PoseOutput, PersonProb)> = None;
         for turn in TURNS {
             let t = Square { angle: sq.angle + turn, ..sq };
             let (out, prob) = self.look(frame, w, h, t)?;
-            let Some(prob) = prob.filter(|p| p.prob.iter().any(|v| *v > 127)) else { continue };
-            if best.as_ref().is_none_or(|b| out.presence > b.1.presence) {
-                best = Some((t, out, prob));
-            }
-            if best.as_ref().is_some_and(|b| b.1.presence >= SURE_PRESENCE) {
-                break;
+            if let Some(prob) = prob.filter(|p| out.presence >= SURE_PRESENCE && p.prob.iter().any(|v| *v > 127)) {
+                return Ok(Some((t, out, prob)));
             }
         }
-        Ok(best)
+        Ok(None)
     }
 
     /// [`PersonTracker::look`] with `hide`'s figure (probability above [`HIDDEN`]) painted black
@@ -1359,11 +1353,14 @@ fn fragment_of(b: [usize; 4], seen: Option<[usize; 4]>, since: usize) -> bool {
 
 /// The turns (radians, clockwise) of the lost crop the pose model looks in, nearest first
 /// ([`PersonTracker::look_turned`]): on tuning Sports2D at its own size the man, flipping
-/// backwards against the sun, was found a quarter turn ahead of the crop in four frames where
-/// it had lost him (presence 0.38 in the crop itself, 0.998 turned).
-const TURNS: [f32; 5] = [std::f32::consts::FRAC_PI_4, -std::f32::consts::FRAC_PI_4, std::f32::consts::FRAC_PI_2, -std::f32::consts::FRAC_PI_2, std::f32::consts::PI];
+/// backwards against the sun, was found an eighth of a turn from the crop in five frames where
+/// it had lost him (presence 0.38 in the crop itself, 0.96–1.00 turned). No half turn: on tuning
+/// g24 the pose model saw the upright juggler in the crop turned upside down (presence 0.73),
+/// and the crops after followed its upside-down landmarks onto the hedge.
+const TURNS: [f32; 4] = [std::f32::consts::FRAC_PI_4, -std::f32::consts::FRAC_PI_4, std::f32::consts::FRAC_PI_2, -std::f32::consts::FRAC_PI_2];
 
-/// A presence the pose model is sure of: the turned crops stop at the first that reaches it.
+/// The presence a turned crop must reach ([`PersonTracker::look_turned`]): the pose model sure
+/// of the person there, not guessing at a turned scene.
 const SURE_PRESENCE: f32 = 0.9;
 
 /// The probability (× 255) given to what moves when it stands in for the selfie model's figure.

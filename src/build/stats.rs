@@ -90,6 +90,13 @@ pub struct ThresholdStats {
     /// The factor over the thresholds the loosest turn needed (with `turns`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub turn_loosened: Option<f64>,
+    /// Crossover pairs that join a run of sprites the prune would have dropped to the rest
+    /// ([`crate::build::crossover::join_pairs`]); absent when there are none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joins: Option<u32>,
+    /// The factor over the thresholds the loosest join needed (with `joins`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub join_loosened: Option<f64>,
 }
 
 impl ThresholdStats {
@@ -114,6 +121,8 @@ impl ThresholdStats {
             max_crossovers_per_sprite: p("max_crossovers_per_sprite").and_then(|v| v.parse().ok()),
             turns: p("turns").and_then(|v| v.parse().ok()),
             turn_loosened: num("turn_loosened"),
+            joins: p("joins").and_then(|v| v.parse().ok()),
+            join_loosened: num("join_loosened"),
         })
     }
 }

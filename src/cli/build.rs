@@ -128,6 +128,11 @@ pub struct BuildArgs {
     /// factor (1 to 4).
     #[arg(long, default_value_t = spritegraph::build::crossover::MAX_TURN_LOOSEN)]
     max_turn_loosen: f64,
+    /// Beyond the paper: a run of sprites that no crossover joins to the rest (a pose the source
+    /// shows in one stretch only), which the prune would drop, is kept by its nearest pair to the
+    /// rest within this factor of the thresholds, a visible cut there (1 to 4; 0 drops such runs).
+    #[arg(long, default_value_t = spritegraph::build::crossover::MAX_JOIN_LOOSEN)]
+    max_join_loosen: f64,
     /// Beyond the paper: each source sprite keeps at most this many crossover pairs, its most
     /// similar ones, each reaching a different return of its pose (a pair stays if either of its
     /// sprites keeps it). 0 keeps every pair that passes Eq. 1–4 and is a local minimum.
@@ -316,6 +321,10 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         bail!("--max-turn-loosen must be between 1 and 4, not {}", a.max_turn_loosen);
     }
     o.matching.max_turns = a.max_turns as usize;
+    if !(a.max_join_loosen == 0.0 || (1.0..=4.0).contains(&a.max_join_loosen)) {
+        bail!("--max-join-loosen must be 0 (no joins) or a factor from 1 to 4, not {}", a.max_join_loosen);
+    }
+    o.matching.max_join_loosen = a.max_join_loosen;
     o.matching.max_turn_loosen = a.max_turn_loosen;
     o.matching.min_crossovers_per_sprite = a.crossovers_per_node;
     o.matching.max_loosen = a.max_loosen;
@@ -405,6 +414,8 @@ pub fn run(a: BuildArgs) -> Result<()> {
             "mirror_component_nodes": report.assemble.mirror_component,
             "turns": report.assemble.turns,
             "turn_loosened": report.assemble.turn_loosened,
+            "joins": report.assemble.joins,
+            "join_loosened": report.assemble.join_loosened,
             "overlays_dropped": report.overlays_dropped,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);

@@ -67,5 +67,8 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
         if let Some(n) = t.turns {
             println!("turns                 {n} pairs of an original and a mirror joined as crossovers that turn the figure round (no similar pair joined them; the loosest at ×{:.2} the thresholds; sheet --crossovers --turns shows them)", t.turn_loosened.unwrap_or(f64::NAN));
         }
+        if let Some(n) = t.joins {
+            println!("joins                 {n} runs of sprites no crossover joined to the rest kept by their nearest pair to it, a visible cut there (the loosest at ×{:.2} the thresholds; --max-join-loosen 0 drops such runs)", t.join_loosened.unwrap_or(f64::NAN));
+        }
     }
 }
