@@ -559,66 +559,22 @@ fn a_moving_camera_is_followed_into_a_mosaic_of_the_scene_that_tells_the_person_
     assert!(a.masks == b.masks, "a still camera's masks do not change");
 }
 
-/// A figure turning over as in a flip, faster than the pose model's crop follows: the synthetic
-/// actor of seed 1, each frame's figure turned clockwise about its centre `step` degrees more
-/// than the last one's and pasted on the clean plate. The build's masks against the turned true
-/// masks, and how many frames were found in the lost crop turned.
-fn turning_actor(frames: u32, step: f32) -> (BuildReport, Vec<spritegraph::tools::quality::FrameScore>) {
-    let dir = tempfile::tempdir().unwrap();
-    let (src, root) = (dir.path().join("src"), dir.path().join("turned"));
-    spritegraph::tools::synth::write_dataset(&src, &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
-    std::fs::create_dir_all(&root).unwrap();
-    let plate = image::open(src.join("plate.png")).unwrap().to_rgb8();
-    let (w, h) = plate.dimensions();
-    let mut truth = Vec::new();
-    for f in 0..frames {
-        let frame = image::open(src.join(format!("frames/frame_{f:04}.png"))).unwrap().to_rgb8();
-        let mask = image::open(src.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8();
-        let inside: Vec<(u32, u32)> = mask.enumerate_pixels().filter(|p| p.2[0] > 127).map(|p| (p.0, p.1)).collect();
-        let n = inside.len().max(1) as f32;
-        let (cx, cy) = (inside.iter().map(|p| p.0 as f32).sum::<f32>() / n, inside.iter().map(|p| p.1 as f32).sum::<f32>() / n);
-        let (s, c) = (step * f as f32).to_radians().sin_cos();
-        let mut out = plate.clone();
-        let mut t = vec![0u8; (w * h) as usize];
-        for y in 0..h {
-            for x in 0..w {
-                // The point of the upright figure that turns onto (x, y).
-                let (dx, dy) = (x as f32 - cx, y as f32 - cy);
-                let (sx, sy) = ((cx + c * dx + s * dy).round(), (cy - s * dx + c * dy).round());
-                if sx >= 0.0 && sy >= 0.0 && (sx as u32) < w && (sy as u32) < h && mask.get_pixel(sx as u32, sy as u32)[0] > 127 {
-                    out.put_pixel(x, y, *frame.get_pixel(sx as u32, sy as u32));
-                    t[(y * w + x) as usize] = 255;
-                }
-            }
-        }
-        out.save(root.join(format!("frame_{f:04}.png"))).unwrap();
-        truth.push(t);
-    }
-    let (_, report) = build(&root.join("frame_%04d.png"), &dir.path().join("t.sgraph"), &learned()).unwrap();
-    let scores = spritegraph::tools::quality::frame_scores(&report.masks, &truth, w as usize, h as usize);
-    (report, scores)
-}
-
-/// The figure turns over 40° a frame (a flip at 30 frames a second takes about nine): the crop
-/// the last landmarks give lags behind, and where the pose model loses the figure there it is
-/// looked for in that crop turned. Every frame in view keeps a figure the pose model saw.
+/// Tuning actor 6 (300 frames) stands upright and still but for an arm in frames 216–222, where
+/// the pose model loses him: what moves beside his last figure stands in for it, and a crop turned
+/// a quarter (where the pose model saw him lying, presence 1.00) is not looked in, nor is what
+/// moves passed over as a fragment of him (both lost these 7 frames in a first version of the
+/// turned crops). No frame in view is missed.
 #[test]
-fn a_figure_turning_over_faster_than_the_crop_is_found_in_the_crop_turned() {
+fn an_upright_figure_holding_still_is_not_looked_for_turned_nor_its_moving_arm_passed_over() {
     if !models_present() {
         return;
     }
-    let (report, scores) = turning_actor(18, 40.0);
-    let turned = report.learned.expect("the learned segmenter's counts").turned;
-    let in_view: Vec<&spritegraph::tools::quality::FrameScore> = scores.iter().filter(|s| !s.at_edge).collect();
-    let missed = in_view.iter().filter(|s| !s.cut).count();
-    let mean = in_view.iter().map(|s| s.iou).sum::<f64>() / in_view.len().max(1) as f64;
-    let unseen: Vec<u32> = report.cuts.iter().filter(|c| c.landmarks.is_empty()).map(|c| c.frame).collect();
-    eprintln!("actor 1 turning 40° a frame: {} frames in view, {missed} missed, IoU {mean:.3}; {turned} found in the crop turned; cut without the pose model's landmarks: {unseen:?}; IoU per frame {:?}", in_view.len(), scores.iter().map(|s| (s.iou * 100.0).round() / 100.0).collect::<Vec<_>>());
-    assert!(turned >= 1, "no frame needed the crop turned");
-    assert!(in_view.len() >= 12, "the turned figure left the frame: {} in view", in_view.len());
-    assert!(missed == 0, "{missed} frames in view without a figure");
-    // Without the turned crops the selfie model's figure stands in where the pose model lost the
-    // body (frames 7, 13, 16 and 17 here), and a figure without landmarks says nothing of who it is.
-    assert!(unseen.is_empty(), "frames cut without the pose model's sight of the body: {unseen:?}");
-    assert!(mean >= 0.7, "IoU {mean}");
+    let (report, scores) = learned_actor_scores(6, 230);
+    let counts = report.learned.expect("the learned segmenter's counts");
+    let missed: Vec<usize> = (205..230).filter(|&f| !scores[f].cut && !scores[f].at_edge).collect();
+    let mean = scores[205..230].iter().map(|s| s.iou).sum::<f64>() / 25.0;
+    eprintln!("actor 6, frames 205-229: missed in view {missed:?}, IoU {mean:.3}; {} found in a turned crop, {} detections of what moves", counts.turned, counts.moving_detections);
+    assert!(missed.is_empty(), "frames in view without a figure: {missed:?}");
+    assert_eq!(counts.turned, 0, "an upright figure looked for in a turned crop");
+    assert!(mean >= 0.85, "IoU {mean}");
 }

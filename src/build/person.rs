@@ -595,6 +595,7 @@ struct Carry {
     heights: std::collections::VecDeque<f32>,
     hint: Option<[usize; 4]>,
     seen: Option<[usize; 4]>,
+    last_angle: Option<f32>,
     since: usize,
     others: usize,
 }
@@ -655,6 +656,9 @@ pub struct PersonTracker {
     passed_over: usize,
     /// Frames found in a turned crop ([`TrackCounts::turned`]).
     turned: usize,
+    /// How far the crop the person was last found in was turned (radians): with the crop their
+    /// landmarks give next, how fast the body turns ([`TURNING`]).
+    last_angle: Option<f32>,
     /// The box (x, y, w, h) of the last figure the pose model saw as the person (with
     /// landmarks): where [`same_person_reach`] grows from. A figure the selfie model alone
     /// found, or what moves, may be something else and does not move it.
@@ -742,7 +746,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, turned: 0, seen: None, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, hidden: Vec::new(), seen_people: None })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, turned: 0, last_angle: None, seen: None, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, hidden: Vec::new(), seen_people: None })
     }
 
     /// What of the frame moves against its background (the frame's view of the scene's mosaic,
@@ -815,8 +819,10 @@ impl PersonTracker {
                     // of the selfie model's is below (the pose model would find them in its crop:
                     // tuning Sports2D at its own size took the woman on the lawn for the man
                     // lost mid-flip).
-                    let full = [b[0] * f, b[1] * f, b[2] * f, b[3] * f];
-                    if self.away(full) || self.fragment(full) {
+                    // (A fragment is taken here: beside the last figure, the stand-in joins what
+                    // moves inside its box and carries its matte, tuning actor 6's still body
+                    // around a moving arm.)
+                    if self.away([b[0] * f, b[1] * f, b[2] * f, b[3] * f]) {
                         self.passed_over += 1;
                         return Ok(None);
                     }
@@ -1151,12 +1157,12 @@ impl PersonTracker {
 
     /// What the tracker carries from frame to frame.
     fn state(&self) -> Carry {
-        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint, seen: self.seen, since: self.since, others: self.identity.others_in_a_row() }
+        Carry { track: self.track, prev: self.prev.clone(), whole: self.whole.clone(), heights: self.heights.clone(), hint: self.hint, seen: self.seen, last_angle: self.last_angle, since: self.since, others: self.identity.others_in_a_row() }
     }
 
     /// Takes up `c` as what was carried from the last frame.
     fn set_state(&mut self, c: Carry) {
-        (self.track, self.prev, self.whole, self.heights, self.hint, self.seen, self.since) = (c.track, c.prev, c.whole, c.heights, c.hint, c.seen, c.since);
+        (self.track, self.prev, self.whole, self.heights, self.hint, self.seen, self.last_angle, self.since) = (c.track, c.prev, c.whole, c.heights, c.hint, c.seen, c.last_angle, c.since);
         self.identity.set_others_in_a_row(c.others);
     }
 
@@ -1197,9 +1203,9 @@ impl PersonTracker {
                 },
             };
             let (mut sq, (mut out, mut prob)) = (sq, self.look(frame, w, h, sq)?);
-            if tracked && prob.as_ref().is_none_or(|p| !p.prob.iter().any(|v| *v > 127)) {
-                // Lost in the crop the last landmarks gave: a body turning over (a flip, a
-                // cartwheel) may have turned further than the crop. Look in it turned.
+            if tracked && prob.as_ref().is_none_or(|p| !p.prob.iter().any(|v| *v > 127)) && turning(sq.angle, self.last_angle) {
+                // Lost in the crop the last landmarks gave, while the body turns over (a flip, a
+                // cartwheel): it may have turned further than the crop. Look in it turned.
                 if let Some((t, o2, p2)) = self.look_turned(frame, w, h, sq)? {
                     self.turned += 1;
                     (sq, out, prob) = (t, o2, Some(p2));
@@ -1247,6 +1253,7 @@ impl PersonTracker {
                         }
                     }
                 }
+                self.last_angle = Some(sq.angle);
                 self.track = landmark_square(&out, sq, n).or_else(|| prob_box(&prob).map(Square::around));
                 let landmarks = frame_landmarks(&out, sq, n);
                 leave_out_foreign(&self.identity, Body::from_landmarks(&landmarks).as_ref(), frame, w, &mut prob, true);
@@ -1358,6 +1365,19 @@ fn fragment_of(b: [usize; 4], seen: Option<[usize; 4]>, since: usize) -> bool {
 /// g24 the pose model saw the upright juggler in the crop turned upside down (presence 0.73),
 /// and the crops after followed its upside-down landmarks onto the hedge.
 const TURNS: [f32; 4] = [std::f32::consts::FRAC_PI_4, -std::f32::consts::FRAC_PI_4, std::f32::consts::FRAC_PI_2, -std::f32::consts::FRAC_PI_2];
+
+/// A crop turned this far from upright (radians, 30°), or this much more than the last one
+/// ([`turning`]), follows a body that turns over; an upright one that holds still does not, and
+/// there a turned crop is not looked in: the pose model saw tuning actor 6, upright, lying in a
+/// crop a quarter turned (presence 1.00), and lost him for 7 frames after.
+const TURNING: f32 = std::f32::consts::FRAC_PI_6;
+
+/// Whether crop angle `angle` (radians), after `last` (the crop the person was last found in),
+/// follows a body turning over ([`TURNING`]): far from upright, or turned that much since.
+fn turning(angle: f32, last: Option<f32>) -> bool {
+    let wrapped = |a: f32| (a + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
+    wrapped(angle).abs() >= TURNING || last.is_some_and(|l| wrapped(angle - l).abs() >= TURNING)
+}
 
 /// The presence a turned crop must reach ([`PersonTracker::look_turned`]): the pose model sure
 /// of the person there, not guessing at a turned scene.
@@ -1581,6 +1601,18 @@ mod tests {
         landmarks[33] = [hip.0, hip.1, 0.0, 9.0, 9.0];
         landmarks[34] = [scale.0, scale.1, 0.0, 9.0, 9.0];
         PoseOutput { landmarks, presence: 1.0, segmentation: vec![-8.0; n * n] }
+    }
+
+    #[test]
+    fn a_crop_far_from_upright_or_turned_since_the_last_follows_a_body_turning_over() {
+        let deg = f32::to_radians;
+        assert!(!turning(deg(-2.0), Some(deg(1.0))), "upright and still");
+        assert!(!turning(deg(9.0), None));
+        assert!(turning(deg(-52.0), Some(deg(-57.0))), "far from upright");
+        assert!(turning(deg(0.0), Some(deg(39.0))), "turned since");
+        // Angles wrap: 5° after 355° is 10° on, and 365° is upright.
+        assert!(!turning(deg(5.0), Some(deg(355.0))) && !turning(deg(365.0), None));
+        assert!(!turning(deg(10.0), Some(deg(-10.0))) && turning(deg(20.0), Some(deg(-15.0))));
     }
 
     #[test]
