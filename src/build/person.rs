@@ -13,12 +13,13 @@
 //! 2. a square crop around the box (side 1.25 × its larger side, padded with black past the
 //!    frame) goes through the pose landmark model at 256×256; the sigmoid of its segmentation
 //!    logits is the person probability in the crop; a presence below 0.5 means lost: in a crop
-//!    the last landmarks gave, the pose model first looks in it turned by up to a quarter turn
-//!    ([`TURNS`]: a body turning over faster than the crop follows; taken where it is sure), then the selfie model looks again in the same frame,
+//!    the last landmarks gave, while the body turns over ([`TURNING`]), the pose model first
+//!    looks in it turned by up to a quarter turn ([`TURNS`]: the body may have turned further
+//!    than the crop; taken where it is sure), then the selfie model looks again in the same frame,
 //!    and if the pose model still finds nobody the selfie model's figure is taken for that frame
 //!    (the frame has no figure if the selfie model finds none either); while the pose model saw
-//!    the person a moment ago, a figure far from there, or a fragment far smaller than them, is
-//!    passed over ([`same_person_reach`], [`FRAGMENT`]);
+//!    the person a moment ago, a figure far from there, or a blob of the selfie model far
+//!    smaller than them, is passed over ([`same_person_reach`], [`FRAGMENT`]);
 //! 3. once the person's colours are known (their first frames, [`super::identity`]), a figure
 //!    whose colours are unlike theirs is someone else (another person close by or in front, whom
 //!    the pose model took in the person's crop): the pose model looks once more with that figure
@@ -1353,9 +1354,11 @@ pub fn same_person_reach(last: [usize; 4], since: usize) -> Option<[usize; 4]> {
 const FRAGMENT: f32 = 0.4;
 
 /// Whether box `b` (x, y, w, h) is a fragment beside `seen`, the person's box the pose model saw
-/// `since` frames ago ([`FRAGMENT`]; while [`same_person_reach`] holds).
+/// `since` frames ago ([`FRAGMENT`]; while [`same_person_reach`] holds): far smaller than it and
+/// outside it. (Inside, it is a part of the person the selfie model still sees, which the last
+/// whole matte makes whole: held-out actor 12's legs, 41 × 46 of his 70 × 185.)
 fn fragment_of(b: [usize; 4], seen: Option<[usize; 4]>, since: usize) -> bool {
-    seen.filter(|_| since <= SAME_PERSON_FRAMES).is_some_and(|s| (b[2].max(b[3]) as f32) < FRAGMENT * s[2].max(s[3]) as f32)
+    seen.filter(|_| since <= SAME_PERSON_FRAMES).is_some_and(|s| (b[2].max(b[3]) as f32) < FRAGMENT * s[2].max(s[3]) as f32 && segment::overlap(b, s) == 0)
 }
 
 /// The turns (radians, clockwise) of the lost crop the pose model looks in, nearest first
@@ -1621,6 +1624,8 @@ mod tests {
         // Sports2D's 40 × 39 blob while the man flipped: a fragment; crouched to half, not.
         assert!(fragment_of([354, 886, 40, 39], seen, 15));
         assert!(!fragment_of([700, 300, 250, 186], seen, 1));
+        // Within the box: a part of the person (held-out actor 12's legs).
+        assert!(!fragment_of([98, 368, 41, 46], Some([87, 230, 70, 185]), 0));
         // Nobody seen yet, or too long ago: anything may be the person.
         assert!(!fragment_of([354, 886, 40, 39], None, 0));
         assert!(!fragment_of([354, 886, 40, 39], seen, SAME_PERSON_FRAMES + 1));
