@@ -578,3 +578,68 @@ fn an_upright_figure_holding_still_is_not_looked_for_turned_nor_its_moving_arm_p
     assert_eq!(counts.turned, 0, "an upright figure looked for in a turned crop");
     assert!(mean >= 0.85, "IoU {mean}");
 }
+
+/// Someone stands beside the person, overlapping half of them: the actor of seed 3 pasted in
+/// front of the actor of seed 1 in frames 10–33, `dx` px to his right (feet level). The models'
+/// figure of both, not quite his colours, was learnt from and drew his colours towards the
+/// other's until the other alone passed for him (IoU about 0.5 on every frame, some on the other
+/// alone). Now such a grown figure is not learnt from: the colours it holds that he does not
+/// are the other's, and he is looked for past them; a frame where he cannot be told from the
+/// other is skipped. Every frame found holds all of him in view and at most a third of it is the
+/// other (a figure of both: about half).
+#[test]
+fn someone_standing_beside_the_person_is_not_cut_with_them_nor_followed() {
+    if !models_present() {
+        return;
+    }
+    let beside = 10..34u32;
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    spritegraph::tools::synth::write_dataset(a.path(), &spritegraph::tools::synth::Actor::new(640, 480, 1), 40, &|| {}).unwrap();
+    spritegraph::tools::synth::write_dataset(b.path(), &spritegraph::tools::synth::Actor::new(640, 480, 3), 40, &|| {}).unwrap();
+    let feet = |root: &Path, f: u32| {
+        let m = image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw();
+        let [x, y, w, h] = true_box(&m).unwrap();
+        ((x + w / 2) as i64, (y + h) as i64)
+    };
+    let apart: Vec<(i64, i64)> = (0..40).map(|f| {
+        let ((ax, ay), (bx, by)) = (feet(a.path(), f), feet(b.path(), f));
+        (ax - bx, ay - by)
+    }).collect();
+    // (offset, least frames of 24 found): beside him, and half over him.
+    for (dx, least) in [(60i64, 18usize), (45, 8)] {
+        let clip = TwoActors::new(40, 0..0, |f, x, y| {
+            let (sx, sy) = apart[f as usize];
+            beside.contains(&f).then(|| (x as i64 + sx + dx, y as i64 + sy)).filter(|&(x, y)| x >= 0 && y >= 0).map(|(x, y)| (x as u32, y as u32))
+        });
+        let report = clip.build(&BuildOptions { seed_box: Some(clip.start), ..learned() });
+        // Per frame found: the share of the matte on the other, and of his pixels in view (not
+        // under the other) in the matte. A figure of both has about half on the other.
+        let found: Vec<(u32, f64, f64)> = beside
+            .clone()
+            .filter_map(|f| {
+                let m = report.masks[f as usize].as_ref()?;
+                let (mut on, mut on_other, mut his, mut his_kept) = (0usize, 0usize, 0usize, 0usize);
+                for ((v, t), o) in m.iter().zip(&clip.truth[f as usize]).zip(&clip.other[f as usize]) {
+                    on += usize::from(*v > 127);
+                    on_other += usize::from(*v > 127 && *o);
+                    if *t > 127 && !*o {
+                        his += 1;
+                        his_kept += usize::from(*v > 127);
+                    }
+                }
+                Some((f, on_other as f64 / on.max(1) as f64, his_kept as f64 / his.max(1) as f64))
+            })
+            .collect();
+        eprintln!("someone {dx} px beside: skipped as someone else {:?}, {} looked past; frames found (on the other, his kept): {:?}", report.someone_else_frames, report.learned.expect("counts").looked_past, found.iter().map(|(f, o, k)| format!("{f}:{o:.2}/{k:.2}")).collect::<Vec<_>>());
+        clip.assert_not_on_other(&report, beside.clone());
+        assert!(found.len() >= least, "{dx} px: only {} of {} frames found", found.len(), beside.len());
+        for (f, on_other, kept) in &found {
+            assert!(*on_other <= 1.0 / 3.0, "{dx} px, frame {f}: {on_other:.2} of the matte is the other");
+            assert!(*kept >= 0.7, "{dx} px, frame {f}: only {kept:.2} of his pixels in view are in the matte");
+        }
+        assert!(report.someone_else_frames.iter().all(|f| beside.contains(f)), "frames skipped while nobody was beside him: {:?}", report.someone_else_frames);
+        let back = clip.iou_from(&report, beside.end as usize + 2);
+        assert!(back >= 0.8, "{dx} px: not followed once the other left: IoU {back:.3}");
+    }
+}

@@ -129,6 +129,14 @@ pub struct Identity {
     unjudged: Vec<Appearance>,
 }
 
+/// Least share of the person's figure a colour must have to count in [`Identity::see_beside`]'s
+/// ratio: rarer ones are noise.
+pub const BESIDE_BIN: f32 = 0.02;
+
+/// Least share of a figure, left once the person's colours are taken out, that is someone beside
+/// them ([`Identity::see_beside`]).
+pub const BESIDE_SHARE: f32 = 0.2;
+
 /// Frames of someone else in a row after which [`Identity`] grows wary. Where two people
 /// overlap for long, the pose model's figure often takes in part of both: on the held-out
 /// Pose2Sim two-person camera 3, the woman beside the man, 0.38–0.48 from his colours for 20
@@ -211,6 +219,31 @@ impl Identity {
         if known.distance(&a) > SAME_PERSON && self.rivals.len() < RIVALS && self.rivals.iter().all(|o| o.distance(&a) > 0.5 * SAME_PERSON) {
             self.rivals.push(a);
         }
+    }
+
+    /// Whether `a`, a figure larger than the person's of late, took in someone beside them, and
+    /// if so takes up that someone's colours as [`Identity::see_other`] does: what is left of `a`
+    /// once as much of the person's colours is taken out as it holds everywhere (the least
+    /// ratio of its share to theirs over the colours that make up [`BESIDE_BIN`] of them or more)
+    /// is someone beside them when it is [`BESIDE_SHARE`] of the figure or more and lies over
+    /// [`SAME_PERSON`] from their colours. What the person shows more of in another pose or
+    /// light stays near their colours.
+    pub fn see_beside(&mut self, a: &Appearance) -> bool {
+        let Some(known) = &self.known else { return false };
+        let share = (0..BINS).filter(|&k| known.hist[k] >= BESIDE_BIN).map(|k| a.hist[k] / known.hist[k]).fold(1.0f32, f32::min).clamp(0.0, 1.0);
+        let rest: Vec<f32> = a.hist.iter().zip(&known.hist).map(|(p, q)| (p - share * q).max(0.0)).collect();
+        let total: f32 = rest.iter().sum();
+        if total < BESIDE_SHARE {
+            return false;
+        }
+        let other = Appearance { hist: rest.iter().map(|v| v / total).collect() };
+        if known.distance(&other) <= SAME_PERSON {
+            return false;
+        }
+        if self.rivals.len() < RIVALS && self.rivals.iter().all(|o| o.distance(&other) > 0.5 * SAME_PERSON) {
+            self.rivals.push(other);
+        }
+        true
     }
 
     /// Whether an RGB8 pixel's colour is someone else's rather than the person's: at least
@@ -374,6 +407,16 @@ mod tests {
         assert!(wary.theirs(&shirt) && wary.theirs(&jeans));
         assert!(!wary.theirs(&skin) && !wary.theirs(&shorts));
         assert!(!plain.theirs(&shirt));
+        // A figure of both taken up as someone beside the person: what it holds that the person
+        // does not is theirs, what the person holds is not.
+        let mut id = learnt(false);
+        assert!(id.see_beside(&both));
+        assert!(id.rivals_known());
+        assert!(id.theirs(&shirt) && id.theirs(&jeans));
+        assert!(!id.theirs(&skin) && !id.theirs(&shorts));
+        // And a figure of the other alone is nearer it than the person.
+        assert!(matches!(id.judge(&other, false), Verdict::Other(_)));
+        assert!(matches!(id.judge(&person, false), Verdict::Same(_)));
     }
 
     #[test]

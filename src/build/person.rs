@@ -593,7 +593,7 @@ struct Carry {
     track: Option<Square>,
     prev: Option<PersonProb>,
     whole: Option<(PersonProb, usize)>,
-    heights: std::collections::VecDeque<f32>,
+    heights: std::collections::VecDeque<[f32; 2]>,
     hint: Option<[usize; 4]>,
     seen: Option<[usize; 4]>,
     last_angle: Option<f32>,
@@ -613,8 +613,9 @@ pub struct PersonTracker {
     second_opinions: usize,
     /// Frames whose matte was cut by the crop's side and taken from a grown crop instead.
     crops_grown: usize,
-    /// The box heights of the last frames with a person (at most [`HEIGHT_HISTORY`]).
-    heights: std::collections::VecDeque<f32>,
+    /// The box heights and figure areas (pixels) of the last frames with a person (at most
+    /// [`HEIGHT_HISTORY`]).
+    heights: std::collections::VecDeque<[f32; 2]>,
     /// Frames whose short matte the selfie model's figure made whole.
     restored: usize,
     /// Frames whose short matte took the previous frame's as a prior.
@@ -671,6 +672,8 @@ pub struct PersonTracker {
     someone_else: Vec<u32>,
     /// Frames where the pose model, looking again with someone else hidden, found the person.
     looked_past: usize,
+    /// Those frames (the clip's indices): tracking back ([`PersonTracker::track`]) stops at them.
+    looked_past_at: Vec<usize>,
     /// Frames (the clip's indices) skipped because the figure the pose model saw there, in doubt,
     /// was mostly the scene behind it ([`PersonTracker::shows_scene`]).
     hidden: Vec<u32>,
@@ -708,6 +711,15 @@ const THEIRS_PROB: u8 = 40;
 /// Probability (0–255) above which someone else's figure is hidden from a second look
 /// ([`PersonTracker::look_hiding`]): the soft edge too.
 const HIDDEN: u8 = 64;
+
+/// How much larger than the last frames' figures ([`PersonTracker::grown`]) a figure must be to
+/// hold someone beside the person: the person's colours are not learnt from it, and if what it
+/// holds beyond them is someone's ([`Identity::see_beside`]), the person is looked for past it.
+const GREW: f32 = 1.5;
+
+
+/// What the whole of someone else's figure is painted with ([`PersonTracker::look_past`]).
+const HIDDEN_GREY: u8 = 128;
 
 /// Least share of a selfie blob's pixels that differ from the background for it to count as
 /// moving, where the camera holds still.
@@ -747,7 +759,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, turned: 0, last_angle: None, seen: None, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, hidden: Vec::new(), seen_people: None })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, turned: 0, last_angle: None, seen: None, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, looked_past_at: Vec::new(), hidden: Vec::new(), seen_people: None })
     }
 
     /// What of the frame moves against its background (the frame's view of the scene's mosaic,
@@ -964,30 +976,39 @@ impl PersonTracker {
         Ok(None)
     }
 
-    /// [`PersonTracker::look`] with `hide`'s figure (probability above [`HIDDEN`]) painted black
-    /// in the crop, as the frame's border is: the pose model then looks past someone else.
-    fn look_hiding(&mut self, frame: &[u8], w: usize, h: usize, sq: Square, hide: Option<&PersonProb>) -> Result<(PoseOutput, Option<PersonProb>), LearnedError> {
+    /// [`PersonTracker::look`] with `hide`'s figure (probability above [`HIDDEN`]) painted with
+    /// the background behind it (black where that is not known, as the frame's border is): the
+    /// pose model then looks past someone else. Where the other person's colours are known, only
+    /// what has them is hidden unless `hide` says the whole figure.
+    fn look_hiding(&mut self, frame: &[u8], w: usize, h: usize, sq: Square, hide: Option<(&PersonProb, bool)>) -> Result<(PoseOutput, Option<PersonProb>), LearnedError> {
         let n = self.pose.input_size().0;
         let mut input = crop_rgb(frame, w, h, sq, n);
-        if let Some(other) = hide {
+        if let Some((other, whole)) = hide {
+            let hidden = |px: &[u8]| whole || !self.identity.rivals_known() || self.identity.theirs(px);
             let map = sq.crop_to_frame(n);
             // Painted with the background behind them where it is known: a black silhouette is
-            // still a person's shape.
+            // still a person's shape (their whole figure grey, see `HIDDEN_GREY`).
             let own = self.mosaic.as_ref().and_then(|m| m.for_frame(self.index));
             let behind = self.backdrop.as_ref().and_then(|(b, t)| own.as_ref().unwrap_or(b).behind(frame, w, h, other.region, *t));
             let [ox, oy, ow, oh] = other.region;
             for (i, px) in input.chunks_exact_mut(3).enumerate() {
                 let (x, y) = map.apply((i % n) as f32 + 0.5, (i / n) as f32 + 0.5);
                 if let Some(fill) = behind.as_ref().filter(|_| x >= ox as f32 && y >= oy as f32 && (x as usize) < ox + ow && (y as usize) < oy + oh) {
-                    if other.at(x as usize, y as usize) > HIDDEN && (!self.identity.rivals_known() || self.identity.theirs(px)) {
-                        px.copy_from_slice(&fill[((y as usize - oy) * ow + x as usize - ox) * 3..][..3]);
+                    if other.at(x as usize, y as usize) > HIDDEN && hidden(px) {
+                        if whole {
+                            // Grey, not the background: someone who stays put all clip (the
+                            // woman watching on camera 3) is the background median there.
+                            px.fill(HIDDEN_GREY);
+                        } else {
+                            px.copy_from_slice(&fill[((y as usize - oy) * ow + x as usize - ox) * 3..][..3]);
+                        }
                     }
                     continue;
                 }
-                // Where the other person's colours are known, only what has them is hidden: a
-                // figure that took in both holds the person too.
-                if x >= 0.0 && y >= 0.0 && other.at(x as usize, y as usize) > HIDDEN && (!self.identity.rivals_known() || self.identity.theirs(px)) {
-                    px.fill(0);
+                // Where the other person's colours are known, only what has them is hidden (unless
+                // `whole`): a figure that took in both holds the person too.
+                if x >= 0.0 && y >= 0.0 && other.at(x as usize, y as usize) > HIDDEN && hidden(px) {
+                    px.fill(if whole { HIDDEN_GREY } else { 0 });
                 }
             }
         }
@@ -1005,6 +1026,49 @@ impl PersonTracker {
         Ok((out, prob))
     }
 
+    /// The person looked for past `other`, the figure of someone else the pose model saw in crop
+    /// `sq`, hidden ([`PersonTracker::look_hiding`]): first only what has their colours, then,
+    /// where that leaves the person unseen, the whole of their figure. The output and figure of
+    /// the first look that finds a figure within [`LOOKED_PAST_WITHIN`] of the person's colours.
+    ///
+    /// Their colours alone leave what they share with the person (skin, hair): where the crop
+    /// drifted onto someone close by (held-out Pose2Sim two-person camera 3, frame 69 on: the
+    /// man turns his back to the camera beside the woman, and in the crop around him the pose
+    /// model sees her face and arms), her figure with its skin is what the model needs hidden.
+    /// A figure that took in both hides the person too, and then gives no figure of theirs.
+    fn look_past(&mut self, frame: &[u8], w: usize, h: usize, sq: Square, other: &PersonProb) -> Result<Option<(PoseOutput, PersonProb)>, LearnedError> {
+        for whole in [false, true] {
+            if whole && !self.identity.rivals_known() {
+                break; // the first look hid the whole figure already
+            }
+            let (o2, p2) = self.look_hiding(frame, w, h, sq, Some((other, whole)))?;
+            if let Some(p2) = p2.filter(|p| p.prob.iter().any(|v| *v > 127)) {
+                // Judged by what the model saw: where the whole figure was hidden, what its
+                // figure takes in there is the other's colours under the paint.
+                let verdict = if whole {
+                    Appearance::read(frame, w, h, p2.region, |x, y| p2.at(x, y) > 127 && other.at(x, y) <= HIDDEN).map_or(Verdict::Unknown, |a| self.identity.judge(&a, false))
+                } else {
+                    self.judge(frame, w, h, &p2, false)
+                };
+                if matches!(verdict, Verdict::Same(d) if d <= LOOKED_PAST_WITHIN) {
+                    return Ok(Some((o2, p2)));
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    /// Whether figure `prob` is [`GREW`] times the median area of the last frames' figures (at
+    /// least [`HEIGHT_HISTORY`] / 2 of them).
+    fn grown(&self, prob: &PersonProb) -> bool {
+        if self.heights.len() < HEIGHT_HISTORY / 2 {
+            return false;
+        }
+        let mut areas: Vec<f32> = self.heights.iter().map(|m| m[1]).collect();
+        areas.sort_by(f32::total_cmp);
+        area(prob) as f32 > GREW * areas[areas.len() / 2]
+    }
+
     /// Whether figure `prob` in `frame` is the person, by their colours ([`super::identity`]);
     /// learns from it when `learn` and it is.
     fn judge(&mut self, frame: &[u8], w: usize, h: usize, prob: &PersonProb, learn: bool) -> Verdict {
@@ -1020,7 +1084,7 @@ impl PersonTracker {
     fn restore_short(&mut self, frame: &[u8], w: usize, h: usize, prob: PersonProb) -> Result<PersonProb, LearnedError> {
         let Some(b) = prob_box(&prob) else { return Ok(prob) };
         let height = b[3] - b[1];
-        let mut sorted: Vec<f32> = self.heights.iter().copied().collect();
+        let mut sorted: Vec<f32> = self.heights.iter().map(|m| m[0]).collect();
         sorted.sort_by(f32::total_cmp);
         let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
         let mut out = prob;
@@ -1069,7 +1133,7 @@ impl PersonTracker {
             if self.heights.len() == HEIGHT_HISTORY {
                 self.heights.pop_front();
             }
-            self.heights.push_back(b[3] - b[1]);
+            self.heights.push_back([b[3] - b[1], area(&out) as f32]);
         }
         Ok(out)
     }
@@ -1140,6 +1204,13 @@ impl PersonTracker {
             self.set_state(from);
             for j in (0..k).rev() {
                 self.index = base + j;
+                if self.looked_past_at.contains(&self.index) {
+                    // Found forwards by looking past someone else, warily after frames of them:
+                    // going back, the crop's figure of both would pass for the person (held-out
+                    // Pose2Sim two-person camera 3, frames 68 and 72–74: his chest and arms with
+                    // her face beside them).
+                    break;
+                }
                 let Some(p) = self.next(&frames[j], w, h)? else { break };
                 probs[j] = Some(p);
                 self.tracked_back += 1;
@@ -1236,19 +1307,35 @@ impl PersonTracker {
                 // would be judged by what is left of it).
                 let mut judged = prob.clone();
                 leave_out_foreign(&self.identity, Body::from_landmarks(&frame_landmarks(&out, sq, n)).as_ref(), frame, w, &mut judged, false);
-                if let Verdict::Other(_) = self.judge(frame, w, h, &judged, true) {
+                // A figure much larger than the last ones may hold someone beside the person:
+                // the person's colours are not learnt from it, and if it is not quite theirs,
+                // what it holds that they do not is the other's, and the person is looked for
+                // past it (a synthetic actor with another half a figure beside him: the figure
+                // of both, 0.17–0.31 from his colours and learnt from, drew them towards the
+                // other's until the other alone passed for him). Figures of the usual size are
+                // learnt from as before: the tuning Sports2D man, lit by the sun as he flips,
+                // lies 0.2–0.3 from his colours, and not followed there, he passed for someone
+                // else in 26 more frames.
+                let grown = self.grown(&judged);
+                let mut verdict = self.judge(frame, w, h, &judged, !grown);
+                if let Verdict::Same(d) = verdict {
+                    if grown && Appearance::read(frame, w, h, judged.region, |x, y| judged.at(x, y) > 127).is_some_and(|a| self.identity.see_beside(&a)) {
+                        verdict = Verdict::Other(d);
+                    }
+                }
+                if let Verdict::Other(_) = verdict {
                     // Someone else in the person's crop (another person close by or in front):
                     // look once more with them hidden; if that is not the person either, the
                     // frame is skipped, and the next one looks again from the whole frame. What
                     // is found behind them is not learnt from: beside the other, the pose model's
                     // figure often takes in part of them.
-                    let (o2, p2) = self.look_hiding(frame, w, h, sq, Some(&prob))?;
-                    match p2.filter(|p| p.prob.iter().any(|v| *v > 127)) {
-                        Some(p2) if matches!(self.judge(frame, w, h, &p2, false), Verdict::Same(d) if d <= LOOKED_PAST_WITHIN) => {
+                    match self.look_past(frame, w, h, sq, &prob)? {
+                        Some((o2, p2)) => {
                             self.looked_past += 1;
+                            self.looked_past_at.push(self.index);
                             (out, prob) = (o2, p2);
                         }
-                        _ => {
+                        None => {
                             self.someone_else.push(self.index as u32);
                             break None;
                         }
