@@ -443,6 +443,33 @@ fn build_with_someone_else(place: impl Fn(u32, u32) -> Option<(u32, u32)>, opts:
     (report, mean)
 }
 
+/// [`TwoActors`] of 40 frames, the second pasted in `during` with its feet (the middle of its
+/// box's bottom) `dx` px right of the first's.
+fn pasted_at_his_feet(during: std::ops::Range<u32>, dx: i64) -> TwoActors {
+    let shifts = feet_to_feet(40);
+    TwoActors::new(40, 0..0, |f, x, y| {
+        let (sx, sy) = shifts[f as usize];
+        during.contains(&f).then(|| (x as i64 + sx + dx, y as i64 + sy)).filter(|&(x, y)| x >= 0 && y >= 0).map(|(x, y)| (x as u32, y as u32))
+    })
+}
+
+/// Per frame of the first `frames` of the actors of seeds 1 and 3 (640×480), the shift that
+/// puts the second's feet (the middle of its box's bottom) on the first's.
+fn feet_to_feet(frames: u32) -> Vec<(i64, i64)> {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    spritegraph::tools::synth::write_dataset(a.path(), &spritegraph::tools::synth::Actor::new(640, 480, 1), frames, &|| {}).unwrap();
+    spritegraph::tools::synth::write_dataset(b.path(), &spritegraph::tools::synth::Actor::new(640, 480, 3), frames, &|| {}).unwrap();
+    let feet = |root: &Path, f: u32| {
+        let m = image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw();
+        let [x, y, w, h] = true_box(&m).unwrap();
+        ((x + w / 2) as i64, (y + h) as i64)
+    };
+    (0..frames).map(|f| {
+        let ((ax, ay), (bx, by)) = (feet(a.path(), f), feet(b.path(), f));
+        (ax - bx, ay - by)
+    }).collect()
+}
+
 /// Someone else steps in front of the person followed: the actor of seed 3 (other clothes)
 /// pasted over the actor of seed 1, centred on him, in frames 14–25, so the pose model in his
 /// crop sees the one in front. By the person's colours ([`spritegraph::build::identity`]) that
@@ -455,23 +482,7 @@ fn someone_stepping_in_front_of_the_person_is_skipped_not_followed() {
         return;
     }
     let front = 14..26u32;
-    let a = tempfile::tempdir().unwrap();
-    let b = tempfile::tempdir().unwrap();
-    spritegraph::tools::synth::write_dataset(a.path(), &spritegraph::tools::synth::Actor::new(640, 480, 1), 40, &|| {}).unwrap();
-    spritegraph::tools::synth::write_dataset(b.path(), &spritegraph::tools::synth::Actor::new(640, 480, 3), 40, &|| {}).unwrap();
-    let centre = |root: &Path, f: u32| {
-        let m = image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw();
-        let [x, y, w, h] = true_box(&m).unwrap();
-        ((x + w / 2) as i64, (y + h) as i64)
-    };
-    let shifts: Vec<(i64, i64)> = (0..40).map(|f| {
-        let ((ax, ay), (bx, by)) = (centre(a.path(), f), centre(b.path(), f));
-        (ax - bx, ay - by)
-    }).collect();
-    let clip = TwoActors::new(40, 0..0, |f, x, y| {
-        let (dx, dy) = shifts[f as usize];
-        front.contains(&f).then(|| (x as i64 + dx, y as i64 + dy)).filter(|&(x, y)| x >= 0 && y >= 0).map(|(x, y)| (x as u32, y as u32))
-    });
+    let clip = pasted_at_his_feet(front.clone(), 0);
     let report = clip.build(&BuildOptions { seed_box: Some(clip.start), ..learned() });
     let counts = report.learned.expect("the learned segmenter's counts");
     eprintln!("someone in front: frames skipped as someone else {:?}, {} looked past, IoU {:.3} once they passed", report.someone_else_frames, counts.looked_past, clip.iou_from(&report, front.end as usize + 2));
@@ -593,25 +604,9 @@ fn someone_standing_beside_the_person_is_not_cut_with_them_nor_followed() {
         return;
     }
     let beside = 10..34u32;
-    let a = tempfile::tempdir().unwrap();
-    let b = tempfile::tempdir().unwrap();
-    spritegraph::tools::synth::write_dataset(a.path(), &spritegraph::tools::synth::Actor::new(640, 480, 1), 40, &|| {}).unwrap();
-    spritegraph::tools::synth::write_dataset(b.path(), &spritegraph::tools::synth::Actor::new(640, 480, 3), 40, &|| {}).unwrap();
-    let feet = |root: &Path, f: u32| {
-        let m = image::open(root.join(format!("masks/mask_{f:04}.png"))).unwrap().to_luma8().into_raw();
-        let [x, y, w, h] = true_box(&m).unwrap();
-        ((x + w / 2) as i64, (y + h) as i64)
-    };
-    let apart: Vec<(i64, i64)> = (0..40).map(|f| {
-        let ((ax, ay), (bx, by)) = (feet(a.path(), f), feet(b.path(), f));
-        (ax - bx, ay - by)
-    }).collect();
     // (offset, least frames of 24 found): beside him, and half over him.
     for (dx, least) in [(60i64, 18usize), (45, 8)] {
-        let clip = TwoActors::new(40, 0..0, |f, x, y| {
-            let (sx, sy) = apart[f as usize];
-            beside.contains(&f).then(|| (x as i64 + sx + dx, y as i64 + sy)).filter(|&(x, y)| x >= 0 && y >= 0).map(|(x, y)| (x as u32, y as u32))
-        });
+        let clip = pasted_at_his_feet(beside.clone(), dx);
         let report = clip.build(&BuildOptions { seed_box: Some(clip.start), ..learned() });
         // Per frame found: the share of the matte on the other, and of his pixels in view (not
         // under the other) in the matte. A figure of both has about half on the other.
