@@ -374,16 +374,20 @@ impl Backdrop {
         let sample = if ff == 1 { frame.to_vec() } else { reduce(frame, w, h, ff) };
         let tolerance = i32::from(threshold / 2);
         let (mut matched, mut figure) = (0usize, 0usize);
-        let out: Vec<bool> = (0..rw * rh)
-            .map(|i| {
-                let j = (((ry + i / rw) / ff) * fw + (rx + i % rw) / ff) * 3;
-                let on = p.prob[i] >= 128;
+        // Each pixel's cell of the median's grid, by column and by row (no division per pixel).
+        let cols: Vec<usize> = (rx..rx + rw).map(|x| x / ff).collect();
+        let mut out: Vec<bool> = Vec::with_capacity(rw * rh);
+        for (y, prob) in (ry..ry + rh).zip(p.prob.chunks_exact(rw.max(1))) {
+            let row = (y / ff) * fw;
+            out.extend(cols.iter().zip(prob).map(|(&cx, &v)| {
+                let j = (row + cx) * 3;
+                let on = v >= 128;
                 figure += usize::from(on);
                 let m = j + 2 < med.len() && (0..3).all(|c| (i32::from(sample[j + c]) - i32::from(med[j + c])).abs() <= tolerance);
                 matched += usize::from(m && on);
                 m
-            })
-            .collect();
+            }));
+        }
         if matched == 0 {
             return None;
         }
@@ -400,11 +404,11 @@ impl Backdrop {
             let ch = (ry + rh).div_ceil(ff) - cy0;
             let half = ff as f32 / 2.0;
             let on_body: Vec<bool> = (0..cw * ch).map(|c| body.contains(((cx0 + c % cw) * ff) as f32 + half, ((cy0 + c / cw) * ff) as f32 + half)).collect();
-            let scene = |i: usize| {
-                let (x, y) = ((rx + i % rw) / ff, (ry + i / rw) / ff);
-                x < fw && y < fh && self.scene[y * fw + x] && self.settled[y * fw + x] && !on_body[(y - cy0) * cw + x - cx0]
-            };
-            let out: Vec<bool> = out.iter().enumerate().map(|(i, &m)| m && scene(i)).collect();
+            let scene = |x: usize, y: usize| x < fw && y < fh && self.scene[y * fw + x] && self.settled[y * fw + x] && !on_body[(y - cy0) * cw + x - cx0];
+            let out: Vec<bool> = (ry..ry + rh).zip(out.chunks_exact(rw.max(1))).flat_map(|(y, row)| {
+                let y = y / ff;
+                cols.iter().zip(row).map(move |(&x, &m)| m && scene(x, y))
+            }).collect();
             return out.contains(&true).then(|| solid(&out, rw, rh, SOLID_RADIUS * ff));
         }
         Some(solid(&out, rw, rh, SOLID_RADIUS * ff))
@@ -425,12 +429,15 @@ impl Backdrop {
         let sample = if ff == 1 { frame.to_vec() } else { reduce(frame, w, h, ff) };
         let tolerance = i32::from(threshold / 2);
         let (mut matched, mut figure) = (0usize, 0usize);
-        for i in (0..rw * rh).filter(|&i| p.prob[i] >= 128) {
-            figure += 1;
-            let (x, y) = ((rx + i % rw) / ff, (ry + i / rw) / ff);
-            let c = y * fw + x;
-            if x < fw && y < fh && self.scene[c] && self.settled[c] && (0..3).all(|k| (i32::from(sample[c * 3 + k]) - i32::from(med[c * 3 + k])).abs() <= tolerance) {
-                matched += 1;
+        let cols: Vec<usize> = (rx..rx + rw).map(|x| x / ff).collect();
+        for (y, prob) in (ry..ry + rh).zip(p.prob.chunks_exact(rw.max(1))) {
+            let y = y / ff;
+            for (&x, _) in cols.iter().zip(prob).filter(|(_, v)| **v >= 128) {
+                figure += 1;
+                let c = y * fw + x;
+                if x < fw && y < fh && self.scene[c] && self.settled[c] && (0..3).all(|k| (i32::from(sample[c * 3 + k]) - i32::from(med[c * 3 + k])).abs() <= tolerance) {
+                    matched += 1;
+                }
             }
         }
         (figure > 0).then(|| matched as f64 / figure as f64)

@@ -26,14 +26,15 @@
 /// Histogram bins: lightness in 4, red–green and yellow–blue in 8 each (16 wide, ±64).
 const BINS: usize = 4 * 8 * 8;
 
-/// The bin of an RGB8 pixel, in an opponent space: lightness, red–green, yellow–blue.
+/// The bin of an RGB8 pixel, in an opponent space: lightness ((r + g + b) / 3, 64 a step),
+/// red–green (r − g) and yellow–blue ((r + g) / 2 − b), both 16 a step from −64. In integers:
+/// every step divides exactly, so this is the floor of each coordinate's real value.
 fn bin(p: &[u8]) -> usize {
-    let (r, g, b) = (f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
-    let (l, rg, yb) = ((r + g + b) / 3.0, r - g, (r + g) / 2.0 - b);
-    let l = ((l / 64.0) as usize).min(3);
-    let a = (((rg + 64.0) / 16.0).max(0.0) as usize).min(7);
-    let b = (((yb + 64.0) / 16.0).max(0.0) as usize).min(7);
-    (l * 8 + a) * 8 + b
+    let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
+    let l = ((r + g + b) / 192).min(3);
+    let a = ((r - g + 64).max(0) / 16).min(7);
+    let b = ((r + g - 2 * b + 128).max(0) / 32).min(7);
+    ((l * 8 + a) * 8 + b) as usize
 }
 
 /// Pixels read per figure at most (a grid over its region, every `step`-th pixel both ways).
@@ -102,12 +103,13 @@ const FOLLOW: f32 = 0.1;
 
 
 
-/// The colours a person wears ([`Identity::worn`]), by bin.
+/// A set of colours by bin: those the person wears ([`Identity::worn`]), or other people's
+/// ([`Identity::theirs_set`]).
 #[derive(Debug, Clone)]
 pub struct Worn(Vec<bool>);
 
 impl Worn {
-    /// Whether the person wears the colour of RGB8 pixel `p`.
+    /// Whether the colour of RGB8 pixel `p` is in the set.
     #[must_use]
     pub fn holds(&self, p: &[u8]) -> bool {
         self.0[bin(p)]
@@ -254,6 +256,14 @@ impl Identity {
         let Some(known) = &self.known else { return false };
         let k = bin(p);
         self.rivals.iter().any(|o| o.hist[k] >= THEIRS_SHARE && o.hist[k] >= THEIRS * known.hist[k])
+    }
+
+    /// The colours [`Identity::theirs`] says are someone else's, as a set, to test many pixels
+    /// against (`None` before the person's colours are known).
+    #[must_use]
+    pub fn theirs_set(&self) -> Option<Worn> {
+        let known = self.known.as_ref()?;
+        Some(Worn((0..BINS).map(|k| self.rivals.iter().any(|o| o.hist[k] >= THEIRS_SHARE && o.hist[k] >= THEIRS * known.hist[k])).collect()))
     }
 
     /// Which colours the person wears, once their colours are known: those whose bin, or a bin
@@ -414,9 +424,40 @@ mod tests {
         assert!(id.rivals_known());
         assert!(id.theirs(&shirt) && id.theirs(&jeans));
         assert!(!id.theirs(&skin) && !id.theirs(&shorts));
+        // The set of their colours says what `theirs` says, colour by colour.
+        let set = id.theirs_set().unwrap();
+        for r in (0..=255u8).step_by(3) {
+            for g in (0..=255u8).step_by(5) {
+                for b in (0..=255u8).step_by(7) {
+                    assert_eq!(set.holds(&[r, g, b]), id.theirs(&[r, g, b]));
+                }
+            }
+        }
+        assert!(Identity::default().theirs_set().is_none());
         // And a figure of the other alone is nearer it than the person.
         assert!(matches!(id.judge(&other, false), Verdict::Other(_)));
         assert!(matches!(id.judge(&person, false), Verdict::Same(_)));
+    }
+
+    #[test]
+    fn every_colour_falls_in_the_bin_of_its_opponent_coordinates() {
+        // The bins as defined, in floats: lightness 64 a step, the two opponent axes 16 a step
+        // from −64, each clamped to its range.
+        let by_definition = |p: [u8; 3]| {
+            let (r, g, b) = (f32::from(p[0]), f32::from(p[1]), f32::from(p[2]));
+            let (l, rg, yb) = ((r + g + b) / 3.0, r - g, (r + g) / 2.0 - b);
+            let l = ((l / 64.0).floor() as usize).min(3);
+            let a = ((rg + 64.0) / 16.0).floor().clamp(0.0, 7.0) as usize;
+            let b = ((yb + 64.0) / 16.0).floor().clamp(0.0, 7.0) as usize;
+            (l * 8 + a) * 8 + b
+        };
+        for r in 0..=255u8 {
+            for g in 0..=255u8 {
+                for b in 0..=255u8 {
+                    assert_eq!(bin(&[r, g, b]), by_definition([r, g, b]), "{r} {g} {b}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -197,21 +197,44 @@ impl Affine {
     }
 }
 
+/// `x.round()` for `x` in [0, 2²³), as a plain compare: without SSE4.1 (the x86-64 baseline)
+/// `f32::round` is a library call, and the per-pixel loops below make tens of millions a second.
+/// (`x − trunc x` is exact there, so this is the same value, ties away from zero.)
+fn round_nonneg(x: f32) -> f32 {
+    let t = x as u32 as f32;
+    if x - t >= 0.5 { t + 1.0 } else { t }
+}
+
+/// `x.floor()` for |x| < 2²³, as [`round_nonneg`] is `round`.
+fn floor_small(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
 fn sigmoid(v: f32) -> f32 {
     1.0 / (1.0 + (-v).exp())
+}
+
+/// Where continuous coordinate `u` (pixel centres at +0.5) falls on an `n`-pixel axis, clamped
+/// at its ends: the pixels on either side and the weight of the second.
+fn axis_weights(u: f32, n: usize) -> (usize, usize, f32) {
+    let u = (u - 0.5).clamp(0.0, (n - 1) as f32);
+    // Not negative: truncation is the floor.
+    let u0 = u as usize;
+    (u0, (u0 + 1).min(n - 1), u - u0 as f32)
+}
+
+/// Bilinear sample of a one-channel `n`×`n` map at the points [`axis_weights`] gives.
+fn sample_at(map: &[f32], n: usize, (u0, u1, fu): (usize, usize, f32), (v0, v1, fv): (usize, usize, f32)) -> f32 {
+    let top = map[v0 * n + u0] * (1.0 - fu) + map[v0 * n + u1] * fu;
+    let bottom = map[v1 * n + u0] * (1.0 - fu) + map[v1 * n + u1] * fu;
+    top * (1.0 - fv) + bottom * fv
 }
 
 /// Bilinear sample of a one-channel `n`×`n` map at continuous pixel coordinates (centres at
 /// +0.5), clamped at the borders.
 fn sample(map: &[f32], n: usize, u: f32, v: f32) -> f32 {
-    let u = (u - 0.5).clamp(0.0, (n - 1) as f32);
-    let v = (v - 0.5).clamp(0.0, (n - 1) as f32);
-    let (u0, v0) = (u.floor() as usize, v.floor() as usize);
-    let (u1, v1) = ((u0 + 1).min(n - 1), (v0 + 1).min(n - 1));
-    let (fu, fv) = (u - u0 as f32, v - v0 as f32);
-    let top = map[v0 * n + u0] * (1.0 - fu) + map[v0 * n + u1] * fu;
-    let bottom = map[v1 * n + u0] * (1.0 - fu) + map[v1 * n + u1] * fu;
-    top * (1.0 - fv) + bottom * fv
+    sample_at(map, n, axis_weights(u, n), axis_weights(v, n))
 }
 
 /// The `n`×`n` RGB crop of `sq` from an RGB8 frame, bilinear, black past the frame.
@@ -229,12 +252,13 @@ fn crop_rgb(frame: &[u8], w: usize, h: usize, sq: Square, n: usize) -> Vec<u8> {
         for u in 0..n {
             let (fx, fy) = map.apply(u as f32 + 0.5, v as f32 + 0.5);
             let (fx, fy) = (fx - 0.5, fy - 0.5);
-            let (x0, tx) = (fx.floor() as i64, fx - fx.floor());
-            let (y0, ty) = (fy.floor() as i64, fy - fy.floor());
+            let (x0, y0) = (floor_small(fx), floor_small(fy));
+            let (tx, ty) = (fx - x0, fy - y0);
+            let (x0, y0) = (x0 as i64, y0 as i64);
             for c in 0..3 {
                 let top = px(x0, y0, c) * (1.0 - tx) + px(x0 + 1, y0, c) * tx;
                 let bottom = px(x0, y0 + 1, c) * (1.0 - tx) + px(x0 + 1, y0 + 1, c) * tx;
-                out[(v * n + u) * 3 + c] = (top * (1.0 - ty) + bottom * ty).round().clamp(0.0, 255.0) as u8;
+                out[(v * n + u) * 3 + c] = round_nonneg(top * (1.0 - ty) + bottom * ty).clamp(0.0, 255.0) as u8;
             }
         }
     }
@@ -251,12 +275,27 @@ fn prob_in_frame(logits: &[f32], n: usize, sq: Square, w: usize, h: usize) -> Op
     let probs: Vec<f32> = logits.iter().map(|&l| sigmoid(l)).collect();
     let mut prob = Vec::with_capacity(rw * rh);
     let map = sq.frame_to_crop(n);
+    let inside = |u: f32| u >= 0.0 && u < n as f32;
+    if map.m[1] == 0.0 && map.m[2] == 0.0 {
+        // An upright crop (most frames): u follows x alone and v y alone, by the same sums
+        // `apply` makes less its zero terms, so each column's and row's weights are found once.
+        let cols: Vec<Option<(usize, usize, f32)>> = (rx..rx + rw).map(|x| Some(map.m[0] * (x as f32 + 0.5) + map.t[0]).filter(|&u| inside(u)).map(|u| axis_weights(u, n))).collect();
+        for y in ry..ry + rh {
+            let v = map.m[3] * (y as f32 + 0.5) + map.t[1];
+            let row = inside(v).then(|| axis_weights(v, n));
+            prob.extend(cols.iter().map(|col| match (col, row) {
+                (Some(col), Some(row)) => round_nonneg(sample_at(&probs, n, *col, row) * 255.0) as u8,
+                _ => 0,
+            }));
+        }
+        return Some(PersonProb { region, prob, landmarks: None, theirs: None });
+    }
     for y in ry..ry + rh {
         for x in rx..rx + rw {
             let (u, v) = map.apply(x as f32 + 0.5, y as f32 + 0.5);
             let inside = u >= 0.0 && v >= 0.0 && u < n as f32 && v < n as f32;
             let p = if inside { sample(&probs, n, u, v) } else { 0.0 };
-            prob.push((p * 255.0).round() as u8);
+            prob.push(round_nonneg(p * 255.0) as u8);
         }
     }
     Some(PersonProb { region, prob, landmarks: None, theirs: None })
@@ -493,12 +532,16 @@ fn foreign(identity: &Identity, body: Option<&Body>, frame: &[u8], w: usize, pro
     if worn.is_none() && !theirs {
         return None;
     }
-    let [rx, ry, rw, _] = prob.region;
-    let px = |i: usize| &frame[((ry + i / rw) * w + rx + i % rw) * 3..][..3];
-    let mut out: Vec<bool> = (0..prob.prob.len()).map(|i| theirs && identity.theirs(px(i))).collect();
+    // The region's pixels row by row, in the order of `prob.prob`.
+    let [rx, ry, rw, rh] = prob.region;
+    let pixels = || (ry..ry + rh).flat_map(move |y| frame[(y * w + rx) * 3..][..rw * 3].chunks_exact(3));
+    let mut out: Vec<bool> = match identity.theirs_set().filter(|_| theirs) {
+        Some(set) => pixels().map(|px| set.holds(px)).collect(),
+        None => vec![false; prob.prob.len()],
+    };
     if let Some((worn, body)) = worn {
         let on = body.cover(prob.region);
-        let unworn: Vec<usize> = (0..prob.prob.len()).filter(|&i| !on[i] && !worn.holds(px(i))).collect();
+        let unworn: Vec<usize> = pixels().zip(&on).enumerate().filter(|(_, (px, on))| !**on && !worn.holds(px)).map(|(i, _)| i).collect();
         let figure = prob.prob.iter().filter(|&&v| v > 127).count();
         if unworn.iter().filter(|&&i| prob.prob[i] > 127).count() as f64 <= UNWORN_MOST * figure as f64 {
             for i in unworn {
@@ -1395,11 +1438,13 @@ impl PersonTracker {
                 self.track = Some(Square::around(b));
             }
         }
-        if let Some(prev) = &self.prev {
+        if let Some(prev) = self.prev.as_ref().filter(|_| prob.region[2] > 0) {
             let [rx, ry, rw, _] = prob.region;
-            for (i, v) in prob.prob.iter_mut().enumerate() {
-                let old = prev.at(rx + i % rw, ry + i / rw);
-                *v = (0.7 * f32::from(*v) + 0.3 * f32::from(old)).round() as u8;
+            for (y, row) in prob.prob.chunks_exact_mut(rw).enumerate() {
+                for (x, v) in row.iter_mut().enumerate() {
+                    let old = prev.at(rx + x, ry + y);
+                    *v = round_nonneg(0.7 * f32::from(*v) + 0.3 * f32::from(old)) as u8;
+                }
             }
         }
         if let Some(b) = prob_box(&prob) {
@@ -1485,20 +1530,29 @@ pub(crate) fn shrink_region(frame: &[u8], width: usize, region: [usize; 4], f: u
     let [rx, ry, rw, rh] = region;
     let (sw, sh) = (rw.div_ceil(f), rh.div_ceil(f));
     let mut out = vec![0u8; sw * sh * 3];
-    for sy in 0..sh {
-        for sx in 0..sw {
-            let (mut acc, mut n) = ([0u32; 3], 0u32);
-            for y in ry + sy * f..(ry + (sy + 1) * f).min(ry + rh) {
-                for x in rx + sx * f..(rx + (sx + 1) * f).min(rx + rw) {
-                    let i = (y * width + x) * 3;
-                    for c in 0..3 {
-                        acc[c] += u32::from(frame[i + c]);
-                    }
-                    n += 1;
+    if out.is_empty() {
+        return out;
+    }
+    // A row of blocks at a time: each source row's pixels summed into their block's sums.
+    let mut acc = vec![0u32; sw * 3];
+    for (sy, out_row) in out.chunks_exact_mut(sw * 3).enumerate() {
+        acc.fill(0);
+        let rows = ry + sy * f..(ry + (sy + 1) * f).min(ry + rh);
+        let tall = rows.len() as u32;
+        for y in rows {
+            let row = &frame[(y * width + rx) * 3..][..rw * 3];
+            for (block, sums) in row.chunks(f * 3).zip(acc.chunks_exact_mut(3)) {
+                for px in block.chunks_exact(3) {
+                    sums[0] += u32::from(px[0]);
+                    sums[1] += u32::from(px[1]);
+                    sums[2] += u32::from(px[2]);
                 }
             }
+        }
+        for (sx, (o, sums)) in out_row.chunks_exact_mut(3).zip(acc.chunks_exact(3)).enumerate() {
+            let n = (tall * ((sx + 1) * f).min(rw).saturating_sub(sx * f) as u32).max(1);
             for c in 0..3 {
-                out[(sy * sw + sx) * 3 + c] = (acc[c] / n.max(1)) as u8;
+                o[c] = (sums[c] / n) as u8;
             }
         }
     }
@@ -1666,6 +1720,71 @@ fn prior(p: &PersonProb, cues: Cues<'_>) -> Vec<Prior> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_upright_crops_probability_is_sampled_as_every_crop_is() {
+        // A 256×256 map of logits with texture, mapped back through upright squares that reach
+        // past the frame, small and large against the crop: the column-and-row path gives what
+        // the per-pixel one (affine map, then bilinear) gives, pixel for pixel.
+        let n = 256;
+        let logits: Vec<f32> = (0..n * n).map(|i| ((i % n) as f32 * 0.07).sin() * 4.0 + ((i / n) as f32 * 0.05).cos() * 3.0).collect();
+        let probs: Vec<f32> = logits.iter().map(|&l| sigmoid(l)).collect();
+        let (w, h) = (320, 240);
+        for sq in [Square { x: -30.5, y: 10.25, side: 200.0, angle: 0.0 }, Square { x: 100.0, y: -50.0, side: 700.0, angle: 0.0 }, Square { x: 40.3, y: 60.7, side: 61.0, angle: 0.0 }] {
+            let p = prob_in_frame(&logits, n, sq, w, h).unwrap();
+            let [rx, ry, rw, rh] = p.region;
+            assert_eq!(p.prob.len(), rw * rh);
+            let map = sq.frame_to_crop(n);
+            for y in ry..ry + rh {
+                for x in rx..rx + rw {
+                    let (u, v) = map.apply(x as f32 + 0.5, y as f32 + 0.5);
+                    let inside = u >= 0.0 && v >= 0.0 && u < n as f32 && v < n as f32;
+                    let want = ((if inside { sample(&probs, n, u, v) } else { 0.0 }) * 255.0).round() as u8;
+                    assert_eq!(p.at(x, y), want, "{sq:?} at ({x}, {y})");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_region_shrinks_to_the_mean_of_each_block() {
+        let (w, h) = (53, 41);
+        let frame: Vec<u8> = (0..w * h * 3).map(|i| (i * 37 % 251) as u8).collect();
+        for (region, f) in [([0, 0, w, h], 1), ([0, 0, w, h], 2), ([3, 5, 47, 33], 4), ([1, 2, 13, 7], 5), ([7, 3, 1, 1], 3), ([7, 3, 0, 4], 2)] {
+            let [rx, ry, rw, rh] = region;
+            let small = shrink_region(&frame, w, region, f);
+            let (sw, sh) = (rw.div_ceil(f), rh.div_ceil(f));
+            assert_eq!(small.len(), sw * sh * 3);
+            for sy in 0..sh {
+                for sx in 0..sw {
+                    let ys = ry + sy * f..(ry + sy * f + f).min(ry + rh);
+                    let xs = rx + sx * f..(rx + sx * f + f).min(rx + rw);
+                    for c in 0..3 {
+                        let sum: usize = ys.clone().flat_map(|y| xs.clone().map(move |x| (y, x))).map(|(y, x)| usize::from(frame[(y * w + x) * 3 + c])).sum();
+                        assert_eq!(usize::from(small[(sy * sw + sx) * 3 + c]), sum / (ys.len() * xs.len()), "{region:?} / {f} block ({sx}, {sy})");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_plain_round_and_floor_are_the_library_ones() {
+        // Every f32 in [0, 512) with 14 bits below the point, the halves, and the float just
+        // below and above each of them, then a spread of larger and negative values.
+        let mut xs: Vec<f32> = (0..512 * 16384).map(|k| k as f32 / 16384.0).collect();
+        for k in 0..1024 {
+            let x = k as f32 / 2.0;
+            xs.extend([x, f32::from_bits(x.to_bits().saturating_sub(1)), f32::from_bits(x.to_bits() + 1)]);
+        }
+        xs.extend((0..100_000).map(|k| k as f32 * 83.887));
+        for &x in &xs {
+            assert_eq!(round_nonneg(x).to_bits(), x.round().to_bits(), "round {x}");
+            for x in [x, -x] {
+                assert_eq!(floor_small(x), x.floor(), "floor {x}");
+            }
+        }
+    }
 
     #[test]
     fn square_around_a_box_and_its_region() {

@@ -241,9 +241,10 @@ fn labelled(mask: &[u8], w: usize, h: usize, neighbours: &[(i64, i64)]) -> (Vec<
         let label = comps.len() as u32 + 1;
         let (mut x0, mut y0, mut x1, mut y1, mut area) = (usize::MAX, usize::MAX, 0, 0, 0);
         labels[start] = label;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            let (x, y) = (i % w, i / w);
+        // Positions, not indices: no division per pixel (the inverse mask of a 1080-wide crop
+        // is a million pixels of background).
+        stack.push((start % w, start / w));
+        while let Some((x, y)) = stack.pop() {
             area += 1;
             x0 = x0.min(x);
             y0 = y0.min(y);
@@ -257,7 +258,7 @@ fn labelled(mask: &[u8], w: usize, h: usize, neighbours: &[(i64, i64)]) -> (Vec<
                 let j = yy as usize * w + xx as usize;
                 if mask[j] != 0 && labels[j] == 0 {
                     labels[j] = label;
-                    stack.push(j);
+                    stack.push((xx as usize, yy as usize));
                 }
             }
         }
@@ -396,8 +397,9 @@ pub fn fill_holes(mask: &[u8], w: usize, h: usize) -> Vec<u8> {
 pub fn fill_holes_below(mask: &[u8], w: usize, h: usize, max_area: usize) -> Vec<u8> {
     let inv: Vec<u8> = mask.iter().map(|m| if *m == 0 { 255 } else { 0 }).collect();
     let (labels, comps) = components(&inv, w, h);
-    let filled: std::collections::HashSet<u32> = comps.iter().filter(|c| !(c.bbox[0] == 0 || c.bbox[1] == 0 || c.bbox[0] + c.bbox[2] == w || c.bbox[1] + c.bbox[3] == h) && c.area < max_area).map(|c| c.label).collect();
-    mask.iter().zip(&labels).map(|(m, l)| if *m != 0 || (*l != 0 && filled.contains(l)) { 255 } else { 0 }).collect()
+    // By label (labels run from 1 in the order of `comps`), a hole to fill.
+    let filled: Vec<bool> = std::iter::once(false).chain(comps.iter().map(|c| !(c.bbox[0] == 0 || c.bbox[1] == 0 || c.bbox[0] + c.bbox[2] == w || c.bbox[1] + c.bbox[3] == h) && c.area < max_area)).collect();
+    mask.iter().zip(&labels).map(|(m, l)| if *m != 0 || filled[*l as usize] { 255 } else { 0 }).collect()
 }
 
 /// A soft matte: the 3×3 mean of the binary mask, so the figure's edge gets partial alpha.
