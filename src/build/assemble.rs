@@ -12,7 +12,7 @@
 
 use crate::build::align::MatchSprite;
 use crate::build::crossover::{find_pairs, join_pairs, turn_pairs, near_pairs, Calibration, MatchOptions, Pair, SpriteShape, StageCounts, Threshold};
-use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage, LANDMARKS, LANDMARK_MIRROR};
+use crate::core::graph::{BBox, Edge, EdgeKind, GraphMeta, MotionGraph, Node, SpriteImage};
 use crate::build::shape::describe;
 use crate::build::stats::scc_sizes;
 use crate::core::mirror::{self, Mirror};
@@ -218,7 +218,7 @@ pub fn assemble_graph(cuts: &[SpriteCut], shp: Vec<SpriteShape>, frame_width: u3
 }
 
 /// The nodes' body landmarks: each original's, then (with mirrors) each mirror's — the original's
-/// flipped within its box with left and right swapped ([`LANDMARK_MIRROR`]). Empty when no cut
+/// flipped within its box with left and right swapped ([`Mirror::landmarks`]). Empty when no cut
 /// has landmarks.
 fn node_landmarks(cuts: &[SpriteCut], mirrors: bool) -> Vec<Vec<[f32; 3]>> {
     if cuts.iter().all(|c| c.landmarks.is_empty()) {
@@ -227,12 +227,7 @@ fn node_landmarks(cuts: &[SpriteCut], mirrors: bool) -> Vec<Vec<[f32; 3]>> {
     let mut out: Vec<Vec<[f32; 3]>> = cuts.iter().map(|c| c.landmarks.clone()).collect();
     if mirrors {
         for c in cuts {
-            let flip = Mirror::new(c.bbox.w);
-            out.push(if c.landmarks.len() == LANDMARKS {
-                LANDMARK_MIRROR.iter().map(|&j| { let l = c.landmarks[j]; let p = flip.point([l[0], l[1]]); [p[0], p[1], l[2]] }).collect()
-            } else {
-                Vec::new()
-            });
+            out.push(Mirror::new(c.bbox.w).landmarks(&c.landmarks));
         }
     }
     out
@@ -334,6 +329,7 @@ fn mirror_image(nodes: &[Node], sccs: &[Vec<petgraph::graph::NodeIndex>], compon
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::graph::{LANDMARKS, LANDMARK_MIRROR};
 
     fn cut(frame: u32, w: u32, landmarks: Vec<[f32; 3]>) -> SpriteCut {
         SpriteCut { frame, bbox: BBox { x: 10, y: 5, w, h: 40 }, rgba: vec![255; (w * 40 * 4) as usize], landmarks }

@@ -315,11 +315,15 @@ pub fn near_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, cr
 
 /// Beyond the paper: where none of the `pairs` joins an original to a mirror (a figure seen from
 /// one side only, so the mirrors are a motion graph of their own), the pairs of an original and a
-/// mirror that come nearest: local minima within [`MatchOptions::max_turn_loosen`] times each of
-/// the thresholds `t` the crossovers used (joint check off), the most similar
-/// [`MatchOptions::max_turns`] at different moments ([`DISTINCT_SPRITES`], a pair and its
-/// mirror-symmetric twin being one moment). Each becomes a crossover that turns the figure into its
-/// mirror image, so a performance can change direction. Also returns the factor over `t` the
+/// mirror that come nearest within [`MatchOptions::max_turn_loosen`] times each of the
+/// thresholds `t` the crossovers used (joint check off), ranked by [`sort_for_cut`]: with body
+/// landmarks every passing pair is ranked (a joint-cost minimum may be a pop, legs or lean
+/// swapped) and pops are dropped unless nothing else turns the figure; without, the local minima
+/// of the joint cost are ranked by it. The nearest
+/// [`MatchOptions::max_turns`] at different moments are kept (no sprite of one within
+/// [`DISTINCT_SPRITES`] of a sprite of another, so a pair and its mirror-symmetric twin are one
+/// moment). Each becomes a crossover that turns the figure into its mirror image, so a performance
+/// can change direction. Also returns the factor over `t` the
 /// loosest chosen pair needed (1 when each passes `t`; 0 when none is chosen).
 #[must_use]
 pub fn turn_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, pairs: &[Pair]) -> (Vec<Pair>, f64) {
@@ -328,19 +332,25 @@ pub fn turn_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, pa
     }
     let k = opts.max_turn_loosen;
     let loose = Thresholds { aspect: t.aspect * k, shape: t.shape * k, colour: t.colour * k };
-    let cost = |p: &Pair| joint_cost(p.da, p.dc, p.dt, t);
     let near = |x: usize, y: usize| x.abs_diff(y) <= DISTINCT_SPRITES;
     let pick = |min_overlap: f64| {
         let o = MatchOptions { max_joint: JOINT_OFF * k, min_overlap, ..opts.clone() };
         let (_, _, passing) = match_among(shapes, &o, loose, &|_, _, mirror| mirror);
-        let mut ranked = local_minima(&passing, t, opts.minima_radius);
-        ranked.sort_by(|x, y| cost(x).total_cmp(&cost(y)).then((x.a, x.b).cmp(&(y.a, y.b))));
+        // With body landmarks, every passing pair is ranked (a joint-cost minimum may be a pop);
+        // without, the local minima of the joint cost are.
+        let landmarks = passing.iter().any(|p| landmark_distance(&shapes[p.a], &shapes[p.b], p.mirror, p.d, p.s).is_some());
+        let mut ranked = if landmarks { passing } else { local_minima(&passing, t, opts.minima_radius) };
+        sort_for_cut(shapes, &mut ranked, t);
+        // A pop only where no other pair turns the figure.
+        if ranked.first().is_some_and(|p| !pops(shapes, p)) {
+            ranked.retain(|p| !pops(shapes, p));
+        }
         let mut chosen: Vec<Pair> = Vec::new();
         for p in ranked {
             if chosen.len() == opts.max_turns {
                 break;
             }
-            if chosen.iter().any(|c| (near(c.a, p.a) && near(c.b, p.b)) || (near(c.a, p.b) && near(c.b, p.a))) {
+            if chosen.iter().any(|c| [c.a, c.b].into_iter().any(|x| near(x, p.a) || near(x, p.b))) {
                 continue;
             }
             chosen.push(p);
@@ -431,18 +441,44 @@ pub fn join_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, pa
     let loose = Thresholds { aspect: t.aspect * k, shape: t.shape * k, colour: t.colour * k };
     let o = MatchOptions { max_joint: JOINT_OFF * k, min_gap: 0, ..opts.clone() };
     let (_, _, passing) = match_among(shapes, &o, loose, &|a, b, _| (stranded[a] && kept[b]) || (kept[a] && stranded[b]));
-    let cost = |p: &Pair| joint_cost(p.da, p.dc, p.dt, t);
+    let mut passing = passing;
+    sort_for_cut(shapes, &mut passing, t);
     let mut best: std::collections::BTreeMap<usize, Pair> = std::collections::BTreeMap::new();
     for p in passing {
         let side = if stranded[p.a] { p.a } else { p.b };
-        let e = best.entry(piece[side]).or_insert(p);
-        if cost(&p) < cost(e) || (cost(&p) == cost(e) && (p.a, p.b) < (e.a, e.b)) {
-            *e = p;
-        }
+        best.entry(piece[side]).or_insert(p);
     }
     let chosen: Vec<Pair> = best.into_values().collect();
     let factor = chosen.iter().map(|p| (p.da / t.aspect.max(1e-12)).max(p.dc / t.shape.max(1e-12)).max(p.dt / t.colour.max(1e-12)).max(1.0)).fold(0.0, f64::max);
     (chosen, factor)
+}
+
+/// Beyond the paper: the mean distance between two sprites' body landmarks
+/// ([`landmark_distance`], a share of the height) beyond which a pair chosen for a cut
+/// ([`turn_pairs`], [`join_pairs`]) is a pop: a limb or the lean swapped. Set on the tuning clips
+/// (Pose2Sim's gym camera 1 and the two-person camera 1): their turns chosen by Eq. 1–4 alone
+/// joined the man walking with his back to the camera to his mirror image, legs and lean swapped,
+/// 0.23–0.31 apart, where standing sprites and their own mirrors lie 0.06–0.09 apart; the one-frame
+/// steps of the clips themselves lie under 0.12 in 99 of 100.
+pub const POP_LANDMARK_DISTANCE: f64 = 0.15;
+
+/// Whether the bodies of `p`'s two sprites lie further apart than [`POP_LANDMARK_DISTANCE`] (false
+/// without landmarks).
+fn pops(shapes: &[SpriteShape], p: &Pair) -> bool {
+    landmark_distance(&shapes[p.a], &shapes[p.b], p.mirror, p.d, p.s).is_some_and(|dl| dl > POP_LANDMARK_DISTANCE)
+}
+
+/// Sorts `pairs` for the pairs a cut is made at ([`turn_pairs`], [`join_pairs`]): those whose
+/// bodies lie further apart than [`POP_LANDMARK_DISTANCE`] last, each part by its [`joint_cost`]
+/// at `t`; ties in frame order. Eq. 1–4 say how alike two silhouettes and their colours are, but a
+/// figure seen from behind matches its own mirror image there with its legs swapped; its
+/// landmarks tell. Pairs without landmarks (the classic segmenter) sort by the joint cost alone.
+fn sort_for_cut(shapes: &[SpriteShape], pairs: &mut [Pair], t: Thresholds) {
+    let mut keyed: Vec<(bool, f64, Pair)> = pairs.iter().map(|p| (pops(shapes, p), joint_cost(p.da, p.dc, p.dt, t), *p)).collect();
+    keyed.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)).then((x.2.a, x.2.b, x.2.mirror).cmp(&(y.2.a, y.2.b, y.2.mirror))));
+    for (slot, k) in pairs.iter_mut().zip(keyed) {
+        *slot = k.2;
+    }
 }
 
 /// Each sprite's `k` most similar pairs (0: all): pairs ranked by their three dissimilarities as
@@ -627,33 +663,56 @@ const COMPARED_LANDMARKS: [usize; 23] = [0, 11, 12, 13, 14, 15, 16, 17, 18, 19, 
 /// judge a pair.
 const MIN_COMPARED: usize = 8;
 
+/// Landmarks of the arms and hands ([`landmark_distance`] may read each with its left and right
+/// swapped).
+const ARM_LANDMARKS: std::ops::RangeInclusive<usize> = 11..=22;
+
+/// Landmarks of the hips, legs and feet (likewise).
+const LEG_LANDMARKS: std::ops::RangeInclusive<usize> = 23..=32;
+
 /// Beyond the paper: the mean distance between `a`'s body landmarks and `b`'s (mirrored with left
-/// and right swapped when `mirror`) once `b` is placed on `a` as the crossover places it — point
-/// `p` of `b` lands on `A_a + d + s·(p − A_b)` — as a share of `a`'s height. `None` when either
-/// sprite lacks landmarks or fewer than [`MIN_COMPARED`] are seen in both.
+/// and right swapped when `mirror`, as the build makes a mirrored sprite's) once `b` is placed on
+/// `a` as the crossover places it, by [`landmarks_apart`]. `None` when either sprite lacks
+/// landmarks or fewer than [`MIN_COMPARED`] are seen in both.
 #[must_use]
 pub fn landmark_distance(a: &SpriteShape, b: &SpriteShape, mirror: bool, d: [f32; 2], s: f32) -> Option<f64> {
-    let n = crate::core::graph::LANDMARKS;
-    if a.landmarks.len() != n || b.landmarks.len() != n {
-        return None;
+    if !mirror {
+        return landmarks_apart(&a.landmarks, a.anchor, a.size[1], &b.landmarks, b.anchor, d, s);
     }
     let flip = Mirror::new(b.size[0]);
-    let anchor_b = if mirror { flip.point(b.anchor) } else { b.anchor };
-    let of_b = |j: usize| {
-        let l = b.landmarks[if mirror { crate::core::graph::LANDMARK_MIRROR[j] } else { j }];
-        let p = if mirror { flip.point([l[0], l[1]]) } else { [l[0], l[1]] };
-        ([a.anchor[0] + d[0] + s * (p[0] - anchor_b[0]), a.anchor[1] + d[1] + s * (p[1] - anchor_b[1])], l[2])
-    };
-    let (mut sum, mut count) = (0.0f64, 0usize);
-    for &j in &COMPARED_LANDMARKS {
-        let la = a.landmarks[j];
-        let (pb, presence) = of_b(j);
-        if la[2] > 0.5 && presence > 0.5 {
-            sum += f64::from((la[0] - pb[0]).hypot(la[1] - pb[1]));
-            count += 1;
-        }
+    landmarks_apart(&a.landmarks, a.anchor, a.size[1], &flip.landmarks(&b.landmarks), flip.point(b.anchor), d, s)
+}
+
+/// Beyond the paper: the mean distance between body landmarks `la` of a sprite `height_a` tall
+/// anchored at `anchor_a` and landmarks `lb` of a sprite anchored at `anchor_b`, placed on the
+/// first as a crossover places it — point `p` lands on `anchor_a + d + s·(p − anchor_b)` — as a
+/// share of `height_a`, the least of the four readings with `lb`'s arms, legs, both or neither
+/// taken left for right: the pose model often names a person's left and right limbs the other way
+/// round from one frame to the next (seen from behind or side on), which moves nothing on screen.
+/// `None` unless both hold all [`LANDMARKS`](crate::core::graph::LANDMARKS) and at least
+/// [`MIN_COMPARED`] are seen in both.
+#[must_use]
+pub fn landmarks_apart(la: &[[f32; 3]], anchor_a: [f32; 2], height_a: u32, lb: &[[f32; 3]], anchor_b: [f32; 2], d: [f32; 2], s: f32) -> Option<f64> {
+    use crate::core::graph::LANDMARK_MIRROR;
+    let n = crate::core::graph::LANDMARKS;
+    if la.len() != n || lb.len() != n {
+        return None;
     }
-    (count >= MIN_COMPARED).then(|| sum / count as f64 / f64::from(a.size[1].max(1)))
+    let placed = |j: usize| [anchor_a[0] + d[0] + s * (lb[j][0] - anchor_b[0]), anchor_a[1] + d[1] + s * (lb[j][1] - anchor_b[1])];
+    let reading = |arms: bool, legs: bool| {
+        let (mut sum, mut count) = (0.0f64, 0usize);
+        for &j in &COMPARED_LANDMARKS {
+            let swap = (arms && ARM_LANDMARKS.contains(&j)) || (legs && LEG_LANDMARKS.contains(&j));
+            let k = if swap { LANDMARK_MIRROR[j] } else { j };
+            let pb = placed(k);
+            if la[j][2] > 0.5 && lb[k][2] > 0.5 {
+                sum += f64::from((la[j][0] - pb[0]).hypot(la[j][1] - pb[1]));
+                count += 1;
+            }
+        }
+        (count >= MIN_COMPARED).then(|| sum / count as f64 / f64::from(height_a.max(1)))
+    };
+    [(false, false), (true, false), (false, true), (true, true)].into_iter().filter_map(|(arms, legs)| reading(arms, legs)).min_by(f64::total_cmp)
 }
 
 /// Keeps pairs whose [`joint_cost`] at thresholds `t` is no larger than that of any similar pair
@@ -844,6 +903,52 @@ mod tests {
         assert_eq!(turn_pairs(&shapes, &opts, t, &[joined]), (Vec::new(), 0.0));
     }
 
+    /// A figure with body landmarks: every one at `x` px from its left, spread down the height.
+    fn with_landmarks(mut shape: SpriteShape, x: f32) -> SpriteShape {
+        let h = shape.size[1] as f32;
+        shape.landmarks = (0..crate::core::graph::LANDMARKS).map(|j| [x, h * (0.05 + 0.025 * j as f32), 0.9]).collect();
+        shape
+    }
+
+    /// With body landmarks, a pair that Eq. 1–4 like best but whose bodies lie apart (a pop) gives
+    /// way to one whose bodies agree; where every pair pops, the figure still turns.
+    #[test]
+    fn turns_with_landmarks_leave_out_pairs_whose_bodies_lie_apart() {
+        let stub = |i: usize| i == 10 || i == 25;
+        let figure = |f: u32| one_sided(f, if stub(f as usize) { 2 } else { 14 });
+        let wide = Thresholds { aspect: 10.0, shape: 10.0, colour: 10.0 };
+        let opts = MatchOptions::default();
+        // The stubs' landmarks all down their arm's end (their mirrors' at the other side of the
+        // body); the others' down the middle of the body (their mirrors' too). A stub with a
+        // mirrored stub pops (9 to 11 px apart as aligned); a stub with another sprite's mirror lies 4.75 px
+        // (0.12 of the height) apart, as near as the pose model's one-frame steps.
+        let shapes: Vec<SpriteShape> = (0..30).map(|f| with_landmarks(figure(f), if stub(f as usize) { 9.5 } else { 4.0 })).collect();
+        let stubs_pop = Pair { a: 10, b: 25, mirror: true, da: 0.0, dc: 0.0, dt: 0.0, d: [0.0; 2], s: 1.0 };
+        assert!(pops(&shapes, &stubs_pop));
+        let (turns, _) = turn_pairs(&shapes, &opts, wide, &[]);
+        assert!(!turns.is_empty(), "no turn");
+        for p in &turns {
+            assert!(p.mirror && !(stub(p.a) && stub(p.b)), "the stubs turn, though their bodies lie apart: {p:?}");
+            assert!(!pops(&shapes, p), "{p:?}");
+        }
+        // Without landmarks the stubs win (the test above); with landmarks that all pop, too.
+        let plain: Vec<SpriteShape> = (0..30).map(figure).collect();
+        assert!(turn_pairs(&shapes[..0], &opts, wide, &[]).0.is_empty());
+        let (best, _) = turn_pairs(&plain, &opts, wide, &[]);
+        assert!(stub(best[0].a) && stub(best[0].b), "{best:?}");
+        let all_pop: Vec<SpriteShape> = (0..30).map(|f| { let s = figure(f); let x = s.size[0] as f32 - 0.5; with_landmarks(s, x) }).collect();
+        let (turns, _) = turn_pairs(&all_pop, &opts, wide, &[]);
+        assert!(!turns.is_empty() && turns.iter().all(|p| pops(&all_pop, p)), "{turns:?}");
+        assert!(stub(turns[0].a) && stub(turns[0].b), "all pop: the joint cost decides: {turns:?}");
+        // No two turns share a moment: none of one's sprites within DISTINCT_SPRITES of another's.
+        let (many, _) = turn_pairs(&shapes, &MatchOptions { max_turns: 8, ..opts.clone() }, wide, &[]);
+        for (i, p) in many.iter().enumerate() {
+            for q in &many[..i] {
+                assert!([q.a, q.b].iter().all(|&x| x.abs_diff(p.a) > DISTINCT_SPRITES && x.abs_diff(p.b) > DISTINCT_SPRITES), "{p:?} {q:?}");
+            }
+        }
+    }
+
     /// A 40 px tall body 12 px wide leaning across a 20 px wide box (its left side at `y / 5`):
     /// its mirror image leans the other way and overlaps it by half the union.
     fn leaning(frame: u32) -> SpriteShape {
@@ -932,6 +1037,22 @@ mod tests {
         m.landmarks = (0..LANDMARKS).map(|j| { let l = a.landmarks[LANDMARK_MIRROR[j]]; let p = flip.point([l[0], l[1]]); [p[0], p[1], l[2]] }).collect();
         m.anchor = flip.point(a.anchor);
         assert!(landmark_distance(&a, &m, true, [0.0, 0.0], 1.0).unwrap() < 1e-5);
+        // The pose model naming b's left and right arms, legs or both the other way round moves
+        // nothing on screen: no distance. A wrist truly moved still counts.
+        for (arms, legs) in [(true, false), (false, true), (true, true)] {
+            let mut swapped = a.clone();
+            for j in 0..LANDMARKS {
+                if (arms && ARM_LANDMARKS.contains(&j)) || (legs && LEG_LANDMARKS.contains(&j)) {
+                    swapped.landmarks[j] = a.landmarks[LANDMARK_MIRROR[j]];
+                }
+            }
+            assert_ne!(swapped.landmarks, a.landmarks);
+            assert!(landmark_distance(&a, &swapped, false, [0.0, 0.0], 1.0).unwrap() < 1e-6, "arms {arms} legs {legs}");
+        }
+        let mut moved = a.clone();
+        moved.landmarks[15][1] += 46.0;
+        let one = landmark_distance(&a, &moved, false, [0.0, 0.0], 1.0).unwrap();
+        assert!(one > 0.01, "{one}");
         // Too few seen, or none at all: no judgement.
         let mut dim = b.clone();
         for l in &mut dim.landmarks[4..] {

@@ -48,6 +48,30 @@ pub struct GraphStats {
     /// before thresholds were calibrated).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub thresholds: Option<ThresholdStats>,
+    /// How closely the crossovers that turn the figure into its mirror image hold it in place
+    /// (absent without such crossovers, or when not measured: `info` measures them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mirror_crossovers: Option<MirrorCrossovers>,
+}
+
+/// Beyond the paper: `mirror_crossovers` in [`GraphStats`], over the crossover edges that join an
+/// original sprite to a mirror image (each pair of sprites once), each measured as a performance
+/// shows the cut: the second sprite placed on the first by the edge's displacement and scale ratio.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MirrorCrossovers {
+    /// How many pairs of sprites such edges join.
+    pub edges: usize,
+    /// Mean intersection over union of the two sprites' masks (alpha ≥ ½).
+    pub mean_overlap: f64,
+    /// The least of them.
+    pub worst_overlap: f64,
+    /// Mean distance between the two bodies' landmarks, a share of the first sprite's height
+    /// ([`crate::build::crossover::landmarks_apart`]); absent without landmarks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_landmark_distance: Option<f64>,
+    /// The largest of them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_landmark_distance: Option<f64>,
 }
 
 /// `thresholds` in [`GraphStats`]: the value of each threshold and where it came from
@@ -167,7 +191,58 @@ pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
         sprites_with_landmarks: 0.0,
         mean_landmark_presence: 0.0,
         thresholds: ThresholdStats::from_meta(meta),
+        mirror_crossovers: None,
     }
+}
+
+/// Fills `mirror_crossovers` of `s` ([`MirrorCrossovers`]) from the nodes, edges, per-node
+/// landmark lists (empty, or one per node) and each node's alpha plane (`None`: unreadable, the
+/// edge is left out).
+pub fn add_mirror_crossovers(s: &mut GraphStats, nodes: &[Node], edges: &[Edge], landmarks: &[&[[f32; 3]]], alpha: &dyn Fn(u32) -> Option<Vec<u8>>) {
+    let mut seen = std::collections::BTreeSet::new();
+    let (mut overlaps, mut apart) = (Vec::new(), Vec::new());
+    for e in edges.iter().filter(|e| e.kind == EdgeKind::Crossover) {
+        let (Some(a), Some(b)) = (nodes.get(e.from as usize), nodes.get(e.to as usize)) else { continue };
+        if a.mirrored == b.mirrored || !seen.insert((e.from.min(e.to), e.from.max(e.to))) {
+            continue;
+        }
+        let (Some(ma), Some(mb)) = (alpha(a.id), alpha(b.id)) else { continue };
+        overlaps.push(placed_overlap(a, &ma, b, &mb, e.d, e.s));
+        if let (Some(la), Some(lb)) = (landmarks.get(e.from as usize), landmarks.get(e.to as usize)) {
+            apart.extend(crate::build::crossover::landmarks_apart(la, a.anchor, a.bbox.h, lb, b.anchor, e.d, e.s));
+        }
+    }
+    if overlaps.is_empty() {
+        return;
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    s.mirror_crossovers = Some(MirrorCrossovers {
+        edges: overlaps.len(),
+        mean_overlap: mean(&overlaps),
+        worst_overlap: overlaps.iter().copied().fold(f64::INFINITY, f64::min),
+        mean_landmark_distance: (!apart.is_empty()).then(|| mean(&apart)),
+        worst_landmark_distance: apart.iter().copied().reduce(f64::max),
+    });
+}
+
+/// The intersection over union of sprite `a`'s mask and sprite `b`'s placed on it (`b`'s pixel
+/// centre `p` on `A_a + d + s·(p − A_b)`, each counting `s²` of `a`'s pixels); masks are alpha ≥ ½.
+fn placed_overlap(a: &Node, ma: &[u8], b: &Node, mb: &[u8], d: [f32; 2], s: f32) -> f64 {
+    let (wa, ha) = (a.bbox.w as i64, a.bbox.h as i64);
+    let inside_a = |x: i64, y: i64| x >= 0 && y >= 0 && x < wa && y < ha && ma.get((y * wa + x) as usize).is_some_and(|&v| v >= 128);
+    let (mut inter, mut area_b) = (0u64, 0u64);
+    for (i, _) in mb.iter().enumerate().filter(|(_, &v)| v >= 128) {
+        let (x, y) = ((i % b.bbox.w.max(1) as usize) as f32 + 0.5, (i / b.bbox.w.max(1) as usize) as f32 + 0.5);
+        area_b += 1;
+        let px = a.anchor[0] + d[0] + s * (x - b.anchor[0]);
+        let py = a.anchor[1] + d[1] + s * (y - b.anchor[1]);
+        inter += u64::from(inside_a(px.floor() as i64, py.floor() as i64));
+    }
+    let s2 = f64::from(s * s);
+    let area_a = ma.iter().filter(|&&v| v >= 128).count() as f64;
+    let (i, ab) = (inter as f64 * s2, area_b as f64 * s2);
+    let union = area_a + ab - i;
+    if union > 0.0 { (i / union).clamp(0.0, 1.0) } else { 0.0 }
 }
 
 /// Fills the landmark figures of `s` from per-node landmark lists.
@@ -215,5 +290,38 @@ mod tests {
         assert_eq!(scc_sizes(5, &edges), vec![3, 1, 1]);
         assert_eq!(s.components, 3);
         assert_eq!(stats(&GraphMeta::default(), &[], &[]).largest_scc_fraction, 0.0);
+    }
+
+    /// A 10×20 sprite and its mirror image, joined by a crossover that places the mirror on it
+    /// by d: overlap 1 at d = 0, 1/3 with the mirror half a width aside; landmarks likewise.
+    #[test]
+    fn mirror_crossovers_measure_the_cut_as_placed() {
+        use crate::core::graph::LANDMARKS;
+        let n = |id: u32, mirrored: bool| Node { id, source_frame: 0, mirrored, bbox: BBox { x: 0, y: 0, w: 10, h: 20 }, anchor: [5.0, 20.0] };
+        let nodes = [n(0, false), n(1, true), n(2, false)];
+        let edge = |from: u32, to: u32, d: [f32; 2]| Edge { from, to, kind: EdgeKind::Crossover, d, s: 1.0 };
+        let full = |_: u32| Some(vec![255u8; 200]);
+        let lm: Vec<[f32; 3]> = (0..LANDMARKS).map(|j| [5.0, 0.5 * j as f32, 0.9]).collect();
+        let lms: Vec<&[[f32; 3]]> = vec![&lm, &lm, &lm];
+        let mut s = stats(&GraphMeta::default(), &nodes, &[]);
+        // The pair 0–1 is counted once over its two directions; 0–2 joins two originals.
+        let edges = [edge(0, 1, [0.0, 0.0]), edge(1, 0, [0.0, 0.0]), edge(0, 2, [5.0, 0.0])];
+        add_mirror_crossovers(&mut s, &nodes, &edges, &lms, &full);
+        let m = s.mirror_crossovers.clone().unwrap();
+        assert_eq!(m.edges, 1);
+        assert!((m.mean_overlap - 1.0).abs() < 1e-9 && m.mean_landmark_distance.unwrap() < 1e-9, "{m:?}");
+        // Half a width aside: the masks share half of each, the landmarks lie 5 px = 0.25 apart.
+        add_mirror_crossovers(&mut s, &nodes, &[edge(0, 1, [5.0, 0.0])], &lms, &full);
+        let m = s.mirror_crossovers.clone().unwrap();
+        assert!((m.worst_overlap - 1.0 / 3.0).abs() < 1e-9, "{m:?}");
+        assert!((m.worst_landmark_distance.unwrap() - 0.25).abs() < 1e-6, "{m:?}");
+        // No landmarks, no distance; no such edge or no readable sprite, nothing measured.
+        let mut bare = stats(&GraphMeta::default(), &nodes, &[]);
+        add_mirror_crossovers(&mut bare, &nodes, &edges, &[], &full);
+        assert!(bare.mirror_crossovers.as_ref().is_some_and(|m| m.mean_landmark_distance.is_none()));
+        let mut none = stats(&GraphMeta::default(), &nodes, &[]);
+        add_mirror_crossovers(&mut none, &nodes, &edges[2..], &lms, &full);
+        add_mirror_crossovers(&mut none, &nodes, &edges, &lms, &|_| None);
+        assert_eq!(none.mirror_crossovers, None);
     }
 }

@@ -23,6 +23,8 @@ pub fn run(a: InfoArgs) -> Result<()> {
     let mut s = spritegraph::build::stats::stats_with_points(g.meta(), g.nodes(), g.edges(), &points, &matches);
     let landmarks: Vec<&[[f32; 3]]> = g.nodes().iter().map(|n| g.landmarks(n.id)).collect();
     spritegraph::build::stats::add_landmarks(&mut s, &landmarks);
+    let alpha = |id: u32| g.sprite(id).ok().map(|p| p.rgba.chunks_exact(4).map(|px| px[3]).collect());
+    spritegraph::build::stats::add_mirror_crossovers(&mut s, g.nodes(), g.edges(), &landmarks, &alpha);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&s)?);
     } else {
@@ -70,5 +72,12 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
         if let Some(n) = t.joins {
             println!("joins                 {n} runs of sprites no crossover joined to the rest kept by their nearest pair to it, a visible cut there (the loosest at ×{:.2} the thresholds; --max-join-loosen 0 drops such runs)", t.join_loosened.unwrap_or(f64::NAN));
         }
+    }
+    if let Some(m) = &s.mirror_crossovers {
+        let landmarks = match (m.mean_landmark_distance, m.worst_landmark_distance) {
+            (Some(mean), Some(worst)) => format!(", bodies' landmarks {mean:.3} apart (worst {worst:.3}) of the height"),
+            _ => String::new(),
+        };
+        println!("original to mirror    {} pairs of sprites joined as the cut shows them: masks overlap {:.3} (worst {:.3}){landmarks}", m.edges, m.mean_overlap, m.worst_overlap);
     }
 }

@@ -42,6 +42,26 @@ impl Mirror {
         points.iter().map(|&p| self.point(p)).collect()
     }
 
+    /// A sprite's body landmarks (`[x, y, presence]`, [`LANDMARKS`](crate::core::graph::LANDMARKS)
+    /// of them) as its mirror image has them: each flipped, and left and right swapped
+    /// ([`LANDMARK_MIRROR`](crate::core::graph::LANDMARK_MIRROR)), so the mirror's left wrist is
+    /// where the original's right wrist lands. Empty unless all are given.
+    #[must_use]
+    pub fn landmarks(self, landmarks: &[[f32; 3]]) -> Vec<[f32; 3]> {
+        use crate::core::graph::LANDMARK_MIRROR;
+        if landmarks.len() != LANDMARK_MIRROR.len() {
+            return Vec::new();
+        }
+        LANDMARK_MIRROR
+            .iter()
+            .map(|&j| {
+                let l = landmarks[j];
+                let p = self.point([l[0], l[1]]);
+                [p[0], p[1], l[2]]
+            })
+            .collect()
+    }
+
     /// A pixel column: `i ↦ w − 1 − i`.
     ///
     /// # Panics
