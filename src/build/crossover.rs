@@ -316,7 +316,7 @@ pub fn near_pairs(shapes: &[SpriteShape], opts: &MatchOptions, t: Thresholds, cr
 /// Beyond the paper: where none of the `pairs` joins an original to a mirror (a figure seen from
 /// one side only, so the mirrors are a motion graph of their own), the pairs of an original and a
 /// mirror that come nearest within [`MatchOptions::max_turn_loosen`] times each of the
-/// thresholds `t` the crossovers used (joint check off), ranked by [`sort_for_cut`]: with body
+/// thresholds `t` the crossovers used (joint check off), ranked as cuts are (pops last, by [`POP_LANDMARK_DISTANCE`]): with body
 /// landmarks every passing pair is ranked (a joint-cost minimum may be a pop, legs or lean
 /// swapped) and pops are dropped unless nothing else turns the figure; without, the local minima
 /// of the joint cost are ranked by it. The nearest
