@@ -234,6 +234,11 @@ fn info_and_export_print_the_documented_keys() {
     // The standard actor walks both ways: his mirrors join his sprites in one component.
     assert_eq!(v["components"].as_u64(), Some(1));
     assert!(v["build_seconds"].as_f64().unwrap() > 0.0);
+    // His crossovers from an original to a mirror, as placed: the masks overlap; the classic
+    // segmenter gives no landmarks, so no distance between them.
+    let m = &v["mirror_crossovers"];
+    assert!(m["edges"].as_u64().unwrap() > 0 && m["mean_overlap"].as_f64().unwrap() > 0.5, "{m}");
+    assert!(m.get("mean_landmark_distance").is_none_or(serde_json::Value::is_null), "{m}");
     // The thresholds the build used: calibrated by default, from ~600 pairs 3 frames apart, and the
     // same numbers the matcher applied.
     let t = &v["thresholds"];

@@ -92,6 +92,13 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_spritegraph")).args(["info", "--json"]).arg(root.join("learned.sgraph")).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["sprites_with_landmarks"].as_f64().unwrap() >= 0.5 && v["mean_landmark_presence"].as_f64().unwrap() > 0.5, "{v}");
+    // And the cuts from an original to a mirror as placed: the actor walks both ways, so similar
+    // pairs join them, their masks overlapping and their bodies near alike.
+    let m = &v["mirror_crossovers"];
+    assert!(m["edges"].as_u64().unwrap() > 0, "{m}");
+    let (overlap, apart) = (m["mean_overlap"].as_f64().unwrap(), m["mean_landmark_distance"].as_f64().unwrap());
+    assert!(overlap > 0.5 && overlap <= 1.0 && m["worst_overlap"].as_f64().unwrap() <= overlap, "{m}");
+    assert!(apart >= 0.0 && apart < spritegraph::build::crossover::POP_LANDMARK_DISTANCE && m["worst_landmark_distance"].as_f64().unwrap() >= apart, "{m}");
 }
 
 /// A joint-bound handle is driven by the sprite's landmark placed as the path places the sprite

@@ -75,7 +75,11 @@ pub fn print_stats(file: &Path, s: &GraphStats) {
     }
     if let Some(m) = &s.mirror_crossovers {
         let landmarks = match (m.mean_landmark_distance, m.worst_landmark_distance) {
-            (Some(mean), Some(worst)) => format!(", bodies' landmarks {mean:.3} apart (worst {worst:.3}) of the height"),
+            (Some(mean), Some(worst)) => {
+                let pop = spritegraph::build::crossover::POP_LANDMARK_DISTANCE;
+                let pops = if mean > pop { format!("; over {pop} apart such cuts pop (limbs, lean or facing swapped, as for a figure seen side on): render --morph-frames softens them") } else { String::new() };
+                format!(", bodies' landmarks {mean:.3} apart (worst {worst:.3}) of the height{pops}")
+            }
             _ => String::new(),
         };
         println!("original to mirror    {} pairs of sprites joined as the cut shows them: masks overlap {:.3} (worst {:.3}){landmarks}", m.edges, m.mean_overlap, m.worst_overlap);
