@@ -307,7 +307,7 @@ fn pen_events_bind_a_point_and_key_the_handle() {
 
 /// The global search has a clearly lower mean handle error than the greedy Eq. (6) walk on the
 /// scripted track (the synthetic actor's hand up and down, then the walk; 100 frames from
-/// [320, 40] at scale 1, as `spritegraph bench search` runs it, whose figures the README quotes:
+/// [320, 40] at scale 1, as `spritegraph bench search` runs it, whose figures `docs/measurements.md` quotes:
 /// greedy 41.0 px, global 30.4 px), and neither walk undoes its steps.
 #[test]
 fn global_search_beats_the_greedy_walk_on_the_scripted_track() {

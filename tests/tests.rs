@@ -7,6 +7,7 @@
 mod build;
 mod camera;
 mod common;
+mod docs;
 mod harmonise;
 mod hostsupport;
 mod learned;

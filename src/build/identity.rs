@@ -29,6 +29,7 @@ const BINS: usize = 4 * 8 * 8;
 /// The bin of an RGB8 pixel, in an opponent space: lightness ((r + g + b) / 3, 64 a step),
 /// red–green (r − g) and yellow–blue ((r + g) / 2 − b), both 16 a step from −64. In integers:
 /// every step divides exactly, so this is the floor of each coordinate's real value.
+#[inline]
 fn bin(p: &[u8]) -> usize {
     let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
     let l = ((r + g + b) / 192).min(3);
@@ -111,6 +112,7 @@ pub struct Worn(Vec<bool>);
 impl Worn {
     /// Whether the colour of RGB8 pixel `p` is in the set.
     #[must_use]
+    #[inline]
     pub fn holds(&self, p: &[u8]) -> bool {
         self.0[bin(p)]
     }

@@ -125,7 +125,7 @@ pub enum ClassicBackground {
     /// The per-pixel median of the samples with the least motion around the pixel
     /// ([`segment::least_motion_background`]): survives a person who stays put and keeps moving,
     /// but a shaking camera makes it pick the few still moments, which can leave strips of
-    /// background in the figure (measured on the held-out clips; README, "Classic segmenter").
+    /// background in the figure (measured on the held-out clips: the README, "A background that survives a person who stays put").
     LeastMotion,
     /// The plain per-pixel median of the samples ([`segment::median_background`]).
     #[default]

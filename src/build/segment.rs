@@ -218,51 +218,98 @@ pub struct Component {
 }
 
 /// 8-connected components of a mask: labels per pixel (0 = background) and the components.
+/// Labels count from 1 in the order of each component's first pixel, row by row.
 #[must_use]
 pub fn components(mask: &[u8], w: usize, h: usize) -> (Vec<u32>, Vec<Component>) {
-    labelled(mask, w, h, &[(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)])
+    labelled(mask, w, h, 1)
 }
 
 /// 4-connected components (as [`components`]): background regions that touch only at a corner stay
 /// apart, as the holes of an 8-connected figure must.
 #[must_use]
 pub fn components4(mask: &[u8], w: usize, h: usize) -> (Vec<u32>, Vec<Component>) {
-    labelled(mask, w, h, &[(0, -1), (-1, 0), (1, 0), (0, 1)])
+    labelled(mask, w, h, 0)
 }
 
-fn labelled(mask: &[u8], w: usize, h: usize, neighbours: &[(i64, i64)]) -> (Vec<u32>, Vec<Component>) {
-    let mut labels = vec![0u32; w * h];
-    let mut comps = Vec::new();
-    let mut stack = Vec::new();
-    for start in 0..w * h {
-        if mask[start] == 0 || labels[start] != 0 {
-            continue;
-        }
-        let label = comps.len() as u32 + 1;
-        let (mut x0, mut y0, mut x1, mut y1, mut area) = (usize::MAX, usize::MAX, 0, 0, 0);
-        labels[start] = label;
-        // Positions, not indices: no division per pixel (the inverse mask of a 1080-wide crop
-        // is a million pixels of background).
-        stack.push((start % w, start / w));
-        while let Some((x, y)) = stack.pop() {
-            area += 1;
-            x0 = x0.min(x);
-            y0 = y0.min(y);
-            x1 = x1.max(x);
-            y1 = y1.max(y);
-            for &(dx, dy) in neighbours {
-                let (xx, yy) = (x as i64 + dx, y as i64 + dy);
-                if xx < 0 || yy < 0 || xx as usize >= w || yy as usize >= h {
-                    continue;
-                }
-                let j = yy as usize * w + xx as usize;
-                if mask[j] != 0 && labels[j] == 0 {
-                    labels[j] = label;
-                    stack.push((xx as usize, yy as usize));
-                }
+/// A run of set pixels in row `y`, columns `x0..x1`.
+struct Run {
+    y: usize,
+    x0: usize,
+    x1: usize,
+}
+
+/// The root of run `i` in the union-find forest `parent`, halving the path on the way.
+fn root(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let up = parent[parent[i as usize] as usize];
+        parent[i as usize] = up;
+        i = up;
+    }
+    i
+}
+
+/// Connected components by runs: each row's runs of set pixels are joined to the runs of the row
+/// above they touch (sharing a column, or with `reach` 1 a corner too), by union-find whose root is
+/// always the earlier run, so a component's root is its first run row by row and the labels come
+/// out in the order a flood fill from each first pixel gives them. A large solid region costs its
+/// runs, not its pixels (the inverse mask of a 1080-wide crop is a million pixels of background).
+fn labelled(mask: &[u8], w: usize, h: usize, reach: usize) -> (Vec<u32>, Vec<Component>) {
+    let mut runs: Vec<Run> = Vec::new();
+    let mut row_start = Vec::with_capacity(h + 1);
+    for (y, row) in mask.chunks_exact(w.max(1)).take(h).enumerate() {
+        row_start.push(runs.len());
+        let mut x = 0;
+        while let Some(on) = row[x..].iter().position(|&v| v != 0) {
+            let x0 = x + on;
+            let x1 = row[x0..].iter().position(|&v| v == 0).map_or(w, |off| x0 + off);
+            runs.push(Run { y, x0, x1 });
+            x = x1;
+            if x == w {
+                break;
             }
         }
-        comps.push(Component { label, area, bbox: [x0, y0, x1 - x0 + 1, y1 - y0 + 1] });
+    }
+    row_start.resize(h + 1, runs.len());
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    for y in 1..h {
+        let (above, end) = (row_start[y - 1]..row_start[y], row_start[y + 1]);
+        let mut first = above.start;
+        for c in row_start[y]..end {
+            let (cx0, cx1) = (runs[c].x0, runs[c].x1);
+            while first < above.end && runs[first].x1 + reach <= cx0 {
+                first += 1;
+            }
+            let mut a = first;
+            while a < above.end && runs[a].x0 < cx1 + reach {
+                let (ra, rc) = (root(&mut parent, a as u32), root(&mut parent, c as u32));
+                if ra != rc {
+                    parent[ra.max(rc) as usize] = ra.min(rc);
+                }
+                a += 1;
+            }
+        }
+    }
+    let mut labels = vec![0u32; w * h];
+    let mut comps: Vec<Component> = Vec::new();
+    // Per root run, its component's index; roots come before the runs they join.
+    let mut index = vec![u32::MAX; runs.len()];
+    for (i, run) in runs.iter().enumerate() {
+        let r = root(&mut parent, i as u32) as usize;
+        if index[r] == u32::MAX {
+            index[r] = comps.len() as u32;
+            comps.push(Component { label: comps.len() as u32 + 1, area: 0, bbox: [run.x0, run.y, 0, 0] });
+        }
+        let c = &mut comps[index[r] as usize];
+        labels[run.y * w + run.x0..run.y * w + run.x1].fill(c.label);
+        c.area += run.x1 - run.x0;
+        // bbox as x0, y0, x1, y1 (inclusive) until the end.
+        c.bbox[0] = c.bbox[0].min(run.x0);
+        c.bbox[2] = c.bbox[2].max(run.x1 - 1);
+        c.bbox[3] = run.y;
+    }
+    for c in &mut comps {
+        c.bbox[2] = c.bbox[2] - c.bbox[0] + 1;
+        c.bbox[3] = c.bbox[3] - c.bbox[1] + 1;
     }
     (labels, comps)
 }
@@ -440,6 +487,72 @@ pub fn iou(a: &[u8], b: &[u8]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The flood fill `labelled` replaced, kept as the reference it must agree with.
+    fn flood(mask: &[u8], w: usize, h: usize, reach: i64) -> (Vec<u32>, Vec<Component>) {
+        let mut labels = vec![0u32; w * h];
+        let mut comps = Vec::new();
+        for start in 0..w * h {
+            if mask[start] == 0 || labels[start] != 0 {
+                continue;
+            }
+            let label = comps.len() as u32 + 1;
+            let (mut x0, mut y0, mut x1, mut y1, mut area) = (usize::MAX, usize::MAX, 0, 0, 0);
+            labels[start] = label;
+            let mut stack = vec![(start % w, start / w)];
+            while let Some((x, y)) = stack.pop() {
+                area += 1;
+                (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+                for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+                    if reach == 0 && dx != 0 && dy != 0 {
+                        continue;
+                    }
+                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                    if xx < 0 || yy < 0 || xx as usize >= w || yy as usize >= h {
+                        continue;
+                    }
+                    let j = yy as usize * w + xx as usize;
+                    if mask[j] != 0 && labels[j] == 0 {
+                        labels[j] = label;
+                        stack.push((xx as usize, yy as usize));
+                    }
+                }
+            }
+            comps.push(Component { label, area, bbox: [x0, y0, x1 - x0 + 1, y1 - y0 + 1] });
+        }
+        (labels, comps)
+    }
+
+    #[test]
+    fn components_by_runs_agree_with_a_flood_fill() {
+        let mut seed = 12_345u32;
+        let mut next = || {
+            seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            seed >> 16
+        };
+        let mut compared = 0;
+        for (w, h) in [(1, 1), (1, 9), (9, 1), (2, 2), (7, 5), (16, 16), (33, 21), (64, 3)] {
+            for density in [0, 10, 35, 50, 65, 90, 100] {
+                for _ in 0..6 {
+                    let mask: Vec<u8> = (0..w * h).map(|_| if next() % 100 < density { 255 } else { 0 }).collect();
+                    assert_eq!(components(&mask, w, h), flood(&mask, w, h, 1), "8-connected, {w}x{h}, {density} %: {mask:?}");
+                    assert_eq!(components4(&mask, w, h), flood(&mask, w, h, 0), "4-connected, {w}x{h}, {density} %: {mask:?}");
+                    compared += 1;
+                }
+            }
+        }
+        assert_eq!(compared, 8 * 7 * 6);
+        // Shapes a random mask rarely makes: a U whose arms join only at the bottom row, a
+        // diagonal line, and a ring around a hole.
+        let u = [255, 0, 255, 255, 0, 255, 255, 255, 255];
+        assert_eq!(components(&u, 3, 3).1.len(), 1);
+        let diagonal = [255, 0, 0, 0, 255, 0, 0, 0, 255];
+        assert_eq!(components(&diagonal, 3, 3).1.len(), 1);
+        assert_eq!(components4(&diagonal, 3, 3).1.len(), 3);
+        let ring = [255, 255, 255, 255, 0, 255, 255, 255, 255];
+        let (labels, comps) = components(&ring, 3, 3);
+        assert_eq!((labels[4], comps[0].area, comps[0].bbox), (0, 8, [0, 0, 3, 3]));
+    }
 
     #[test]
     fn least_motion_background_survives_a_figure_that_stays_put() {

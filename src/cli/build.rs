@@ -149,7 +149,7 @@ pub struct BuildArgs {
     /// Sec. V's in-between sprites: pairs within this factor of every Eq. 1/2/4 threshold, but
     /// not within the thresholds, are joined by a chain of morphed sprites (MLS warps of both ends
     /// onto their interpolated feature points) instead of getting no transition. 0 (the default)
-    /// makes none; 1.5 is the band measured in the README.
+    /// makes none; 1.5 is the band measured in `docs/measurements.md` ("In-between sprites").
     #[arg(long, default_value_t = 0.0, value_name = "FACTOR")]
     inbetween_band: f64,
     /// Most in-between sprites per chain (a pair at the band's edge gets this many, one just over

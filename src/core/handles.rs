@@ -74,7 +74,7 @@ fn default_look_ahead() -> usize {
     7
 }
 
-/// The plugin's `morphFrames` default (cut: see the README's temporal-jump figures).
+/// The plugin's `morphFrames` default (cut: see the temporal-jump figures in `docs/measurements.md`).
 fn default_morph_frames() -> usize {
     0
 }

@@ -8,7 +8,7 @@ use crate::core::traversal::{Path as Route, Step};
 use glam::Vec2;
 use serde::Serialize;
 
-/// The temporal jump between two consecutive output frames (defined in the README): the sprites
+/// The temporal jump between two consecutive output frames (defined in `docs/measurements.md`): the sprites
 /// `a` and `b` as placed on screen, compared pixel by pixel on a canvas of canonical units: the
 /// mean colour difference over the union of their silhouettes, Eq. (4)'s way (RGB in 0..1, a
 /// pixel outside one sprite counting as black, divided by `|A| + |B|`), and the silhouette change
