@@ -56,6 +56,7 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
     assert!(mean >= 0.95 && worst >= 0.85, "learned IoU mean {mean} worst {worst}");
     let completed = report.learned.expect("the learned segmenter's counts").background_completed;
     assert!(completed * 2 >= frames as usize, "the background model completed only {completed} frames");
+    assert!(!report.others_in_view(), "a lone actor reported with someone else in view: {:?}", report.learned);
     let (_, nreport) = build(&input, &root.join("plain.sgraph"), &BuildOptions { background_model: false, ..learned() }).unwrap();
     let (nmean, nworst) = scores(root, &nreport.masks);
     eprintln!("without the background model: mean {nmean:.4} worst {nworst:.4}");
@@ -495,6 +496,8 @@ fn someone_stepping_in_front_of_the_person_is_skipped_not_followed() {
     eprintln!("someone in front: frames skipped as someone else {:?}, {} looked past, IoU {:.3} once they passed", report.someone_else_frames, counts.looked_past, clip.iou_from(&report, front.end as usize + 2));
     clip.assert_not_on_other(&report, front.clone());
     assert!(!report.someone_else_frames.is_empty() || counts.looked_past > 0, "the one in front was never told from the person");
+    // So a build without a seed box would be told that more than one person was in view.
+    assert!(report.others_in_view());
     assert!(report.someone_else_frames.iter().all(|f| front.contains(f)), "frames skipped while nobody was in front: {:?}", report.someone_else_frames);
     let mean = clip.iou_from(&report, front.end as usize + 2);
     assert!(mean >= 0.8, "the person is not followed again once the other passed: IoU {mean}");

@@ -616,6 +616,9 @@ pub struct TrackCounts {
     /// Frames where the pose model took someone else in the person's crop (by their colours,
     /// [`super::identity`]) and, looking again with them hidden, found the person.
     pub looked_past: usize,
+    /// Detections at which the selfie model saw another person apart from the person, in whom
+    /// the pose model saw someone too ([`PersonTracker::see_others`]).
+    pub others_seen: usize,
     /// Frames where the pose model lost the person in the crop their last landmarks gave and
     /// found them in that crop turned ([`TURNS`]): a body turning over faster than the crop.
     pub turned: usize,
@@ -715,6 +718,8 @@ pub struct PersonTracker {
     someone_else: Vec<u32>,
     /// Frames where the pose model, looking again with someone else hidden, found the person.
     looked_past: usize,
+    /// Detections that saw someone else apart from the person ([`TrackCounts::others_seen`]).
+    others_seen: usize,
     /// Those frames (the clip's indices): tracking back ([`PersonTracker::track`]) stops at them.
     looked_past_at: Vec<usize>,
     /// Frames (the clip's indices) skipped because the figure the pose model saw there, in doubt,
@@ -802,7 +807,7 @@ impl PersonTracker {
         let pose = PoseLandmarker::load(dir.join(model.file_name()))?;
         let lite = dir.join(PoseModel::Lite.file_name());
         let second = if model != PoseModel::Lite && lite.is_file() { Some(PoseLandmarker::load(lite)?) } else { None };
-        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, turned: 0, last_angle: None, seen: None, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, looked_past_at: Vec::new(), hidden: Vec::new(), seen_people: None })
+        Ok(PersonTracker { selfie, pose, second, second_opinions: 0, crops_grown: 0, heights: std::collections::VecDeque::new(), restored: 0, carried: 0, min_area, hint: seed_box, since: usize::MAX, track: None, prev: None, whole: None, redetections: 0, selfie_frames: 0, backdrop: None, mosaic: None, index: 0, tracked_to: 0, moving_detections: 0, found_any: false, seed: seed_box, tracked_back: 0, passed_over: 0, turned: 0, last_angle: None, seen: None, identity: Identity::default(), someone_else: Vec::new(), looked_past: 0, others_seen: 0, looked_past_at: Vec::new(), hidden: Vec::new(), seen_people: None })
     }
 
     /// What of the frame moves against its background (the frame's view of the scene's mosaic,
@@ -931,6 +936,7 @@ impl PersonTracker {
     fn see_others(&mut self, frame: &[u8], mask: &[u8], b: [usize; 4], w: usize, h: usize) -> Result<(), LearnedError> {
         let (labels, comps) = segment::components(mask, w, h);
         let n = self.pose.input_size().0;
+        let mut seen = false;
         for c in comps.iter().filter(|c| c.area >= self.min_area && c.bbox[3] as f32 >= OTHER_HEIGHT * b[3] as f32 && 4 * segment::overlap(c.bbox, b) < c.bbox[2] * c.bbox[3]) {
             let [x, y, cw, ch] = c.bbox;
             let sq = Square::around([x as f32, y as f32, (x + cw) as f32, (y + ch) as f32]);
@@ -938,10 +944,12 @@ impl PersonTracker {
             if presence < 0.5 {
                 continue;
             }
+            seen = true;
             if let Some(a) = Appearance::read(frame, w, h, c.bbox, |x, y| labels[y * w + x] == c.label) {
                 self.identity.see_other(a);
             }
         }
+        self.others_seen += usize::from(seen);
         Ok(())
     }
 
@@ -1210,7 +1218,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, looked_past: self.looked_past, turned: self.turned, unlike_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, looked_past: self.looked_past, others_seen: self.others_seen, turned: self.turned, unlike_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
     }
 
     /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Frames tracked

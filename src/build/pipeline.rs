@@ -258,6 +258,16 @@ pub struct BuildReport {
     pub overlays_dropped: usize,
 }
 
+impl BuildReport {
+    /// Whether the learned segmenter met someone besides the person: another person seen apart
+    /// from them, someone in their crop it looked past, or frames skipped as someone else. A
+    /// build without `--seed-box` then follows whoever it found first.
+    #[must_use]
+    pub fn others_in_view(&self) -> bool {
+        !self.someone_else_frames.is_empty() || self.learned.is_some_and(|c| c.others_seen > 0 || c.looked_past > 0)
+    }
+}
+
 fn bar(show: bool, len: u64, stage: &str) -> ProgressBar {
     let pb = if show { ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr()) } else { ProgressBar::hidden() };
     pb.set_style(ProgressStyle::with_template("{prefix:>10} {bar:40} {pos}/{len} {elapsed}").unwrap_or_else(|_| ProgressStyle::default_bar()));

@@ -397,6 +397,9 @@ pub fn run(a: BuildArgs) -> Result<()> {
     set_threads(a.threads)?;
     let opts = build_options(&a)?;
     let (g, report) = spritegraph::build::build(&a.input, &a.output, &opts).with_context(|| format!("building {}", a.input.display()))?;
+    if a.seed_box.is_none() && report.others_in_view() {
+        eprintln!("note: more than one person was in view; the build followed the one it found first (see the contact sheet: `spritegraph sheet {} -o sheet.png`); to choose whom, pass --seed-box X,Y,W,H, their box in the first frame read", a.output.display());
+    }
     let mut s = spritegraph::build::stats::stats_with_points(&g.meta, &g.nodes, &g.edges, &g.points, &g.matches);
     let landmarks: Vec<&[[f32; 3]]> = g.landmarks.iter().map(Vec::as_slice).collect();
     spritegraph::build::stats::add_landmarks(&mut s, &landmarks);
@@ -408,6 +411,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
             "frames_cut_off": report.cut_off_frames,
             "frames_someone_else": report.someone_else_frames,
             "frames_hidden": report.hidden_frames,
+            "others_in_view": report.others_in_view(),
             "stage_seconds": report.seconds,
             "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima, "capped": c.capped },
             "pruned_nodes": report.assemble.pruned_nodes,
