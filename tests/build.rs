@@ -305,6 +305,8 @@ fn bad_input_gives_clear_errors_and_no_output_file() {
     if spritegraph::build::person::model_files(&models, spritegraph::build::PoseModel::Full).iter().all(|(_, ok)| *ok) {
         fails_with(&["build".as_ref(), still.join("f_%04d.png").as_os_str(), "-o".as_ref(), o, "-q".as_ref(), "--segmenter".as_ref(), "learned".as_ref()], "no person found");
     }
+    // A seed box beyond the frame is named, with the frame's size.
+    fails_with(&["build".as_ref(), still.join("f_%04d.png").as_os_str(), "-o".as_ref(), o, "-q".as_ref(), "--segmenter".as_ref(), "classic".as_ref(), "--seed-box".as_ref(), "70,10,20,20".as_ref()], "the seed box 70,10,20,20 lies outside the 64x48 frame");
     // Contradictory segmenter options are clear errors.
     fails_with(&["build".as_ref(), still.join("f_%04d.png").as_os_str(), "-o".as_ref(), o, "--segmenter".as_ref(), "mattes".as_ref()], "needs --mattes");
     // An unwritable destination.
@@ -422,6 +424,12 @@ fn bench_segment_prints_the_documented_keys() {
     assert_eq!(clip["frames_with_figure"].as_u64(), Some(20));
     assert!(clip["mean_iou"].as_f64().unwrap() > 0.9, "{v}");
     assert!(clip["box_height_stability"].as_f64().unwrap() > 0.5, "{v}");
+    // The clips' seed box reaches their builds: one beyond the frame is named.
+    let dir = synthesised(6);
+    let clip = dir.path().join("frames/frame_%04d.png");
+    let out = cli().args(["bench", "segment", "--synthetic-frames", "0", "--segmenter", "classic", "--seed-box", "5000,10,40,80"]).arg(&clip).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("seed box 5000,10,40,80 lies outside the 640x480 frame"), "{}", String::from_utf8_lossy(&out.stderr));
     // A clip that is not there is named.
     let out = cli().args(["bench", "segment", "--synthetic-frames", "0", "--segmenter", "classic", "/nonexistent/clip.mp4"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1));

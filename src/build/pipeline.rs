@@ -774,6 +774,9 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
         let Some((fw, fh)) = reader.size() else { break };
         let (w, h) = (fw as usize, fh as usize);
+        if let Some([x, y, bw, bh]) = opts.seed_box.filter(|&[x, y, bw, bh]| x >= w || y >= h || bw == 0 || bh == 0) {
+            return Err(BuildError::BadOption(format!("the seed box {x},{y},{bw},{bh} lies outside the {w}x{h} frame (after --roi and --downscale) or is empty")));
+        }
         if expected == 0 {
             pb.set_length(reader.frames_read() as u64);
         }

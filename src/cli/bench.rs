@@ -97,6 +97,11 @@ pub struct SegmentArgs {
     /// Pose landmark model of the learned segmenter.
     #[arg(long, value_enum, default_value = "full")]
     model: super::build::ModelArg,
+    /// The person's box `x,y,w,h` in the first frame of every clip given (not the synthetic
+    /// actor), as `build --seed-box` takes it: for a clip with several people in view, measured one
+    /// clip per run.
+    #[arg(long, value_parser = super::parse_rect)]
+    seed_box: Option<[u32; 4]>,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -371,7 +376,8 @@ fn segment(a: &SegmentArgs) -> Result<()> {
         "classic" => spritegraph::build::Segmenter::Classic,
         other => anyhow::bail!("--segmenter must be learned or classic, not {other}"),
     };
-    let b = spritegraph::tools::bench::segment::run(&a.clips, a.synthetic_frames, a.synthetic_width, segmenter, &spritegraph::build::BuildOptions { model: a.model.pose_model(), ..spritegraph::build::BuildOptions::default() })?;
+    let seed = a.seed_box.map(|r| r.map(|v| v as usize));
+    let b = spritegraph::tools::bench::segment::run(&a.clips, a.synthetic_frames, a.synthetic_width, segmenter, &spritegraph::build::BuildOptions { model: a.model.pose_model(), ..spritegraph::build::BuildOptions::default() }, seed)?;
     if a.json {
         return json(&b);
     }

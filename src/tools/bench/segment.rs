@@ -117,11 +117,12 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
 }
 
 /// Runs the benchmark: the synthetic actor (`synthetic_frames` frames, 0 for none, scored against
-/// its true masks) and then each clip, all with `segmenter`.
+/// its true masks) and then each clip, all with `segmenter`, the clips with `clip_seed` as their
+/// seed box (`build --seed-box`).
 ///
 /// # Errors
 /// A clip that cannot be read or built, or missing models for the learned segmenter.
-pub fn run(clips: &[PathBuf], synthetic_frames: u32, synthetic_width: u32, segmenter: Segmenter, base: &BuildOptions) -> Result<SegmentBench> {
+pub fn run(clips: &[PathBuf], synthetic_frames: u32, synthetic_width: u32, segmenter: Segmenter, base: &BuildOptions, clip_seed: Option<[usize; 4]>) -> Result<SegmentBench> {
     // The clips are built as the command line builds them (no masks kept); the synthetic actor
     // keeps its masks to be scored.
     let opts = BuildOptions { segmenter, progress: false, keep_masks: false, ..base.clone() };
@@ -137,6 +138,7 @@ pub fn run(clips: &[PathBuf], synthetic_frames: u32, synthetic_width: u32, segme
         clip.frames_below_085 = crate::tools::quality::frame_iou(&report.masks, &masks).into_iter().enumerate().filter(|&(_, v)| v < 0.85).collect();
         out.push(clip);
     }
+    let opts = BuildOptions { seed_box: clip_seed.or(opts.seed_box), ..opts };
     for c in clips {
         let name = c.file_name().map_or_else(|| c.display().to_string(), |n| n.to_string_lossy().into_owned());
         out.push(measure(c, name, &opts)?.0);
