@@ -424,6 +424,7 @@ fn bench_segment_prints_the_documented_keys() {
     assert_eq!(clip["frames_with_figure"].as_u64(), Some(20));
     assert!(clip["mean_iou"].as_f64().unwrap() > 0.9, "{v}");
     assert!(clip["box_height_stability"].as_f64().unwrap() > 0.5, "{v}");
+    assert!(clip["landmark_height_stability"].is_null(), "the classic segmenter has no landmarks: {v}");
     // The clips' seed box reaches their builds: one beyond the frame is named.
     let dir = synthesised(6);
     let clip = dir.path().join("frames/frame_%04d.png");

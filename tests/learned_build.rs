@@ -57,6 +57,11 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
     let completed = report.learned.expect("the learned segmenter's counts").background_completed;
     assert!(completed * 2 >= frames as usize, "the background model completed only {completed} frames");
     assert!(!report.others_in_view(), "a lone actor reported with someone else in view: {:?}", report.learned);
+    // The walking actor's body keeps its height: the box of his landmarks, as `bench segment`
+    // reads it (`landmark_height_stability`), stays within 25 % of its median in every frame.
+    let body: Vec<f64> = report.cuts.iter().filter_map(|c| spritegraph::tools::bench::segment::landmark_height(&c.landmarks)).collect();
+    assert!(body.len() * 10 >= frames as usize * 9, "landmarks on {} of {frames} sprites", body.len());
+    assert!(spritegraph::tools::bench::segment::stability(&body) >= 0.95, "{body:?}");
     let (_, nreport) = build(&input, &root.join("plain.sgraph"), &BuildOptions { background_model: false, ..learned() }).unwrap();
     let (nmean, nworst) = scores(root, &nreport.masks);
     eprintln!("without the background model: mean {nmean:.4} worst {nworst:.4}");

@@ -33,6 +33,12 @@ pub struct ClipSegment {
     /// keeps where its height does not: upright with arms up, on its hands mid-wheel and in a
     /// star on the diagonal, a body spans about its own length.
     pub box_diagonal_stability: f64,
+    /// The same share for the box of the pose model's body landmarks (those present), over the
+    /// frames that have them: how much the body's own height changes, apart from the matte. A
+    /// figure that turns over changes it as much as its box does; a matte that takes in
+    /// something else, or loses a part, changes only the box. `None` without landmarks (the
+    /// classic segmenter).
+    pub landmark_height_stability: Option<f64>,
     /// Mean IoU against the true masks (synthetic actor only).
     pub mean_iou: Option<f64>,
     /// Worst frame's IoU against the true masks (synthetic actor only).
@@ -53,6 +59,14 @@ pub struct SegmentBench {
 #[must_use]
 pub fn box_height_stability(heights: &[u32]) -> f64 {
     stability(&heights.iter().map(|&h| f64::from(h)).collect::<Vec<_>>())
+}
+
+/// The height of the box of `landmarks` (`[x, y, presence]`) present above ½; `None` with
+/// fewer than two.
+#[must_use]
+pub fn landmark_height(landmarks: &[[f32; 3]]) -> Option<f64> {
+    let ys: Vec<f32> = landmarks.iter().filter(|l| l[2] > 0.5 && l[1].is_finite()).map(|l| l[1]).collect();
+    (ys.len() >= 2).then(|| f64::from(ys.iter().copied().fold(f32::MIN, f32::max) - ys.iter().copied().fold(f32::MAX, f32::min)))
 }
 
 /// Share of `values` within 25 % of their median (1 when empty).
@@ -109,6 +123,7 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
         peak_memory_mib: if reset { peak_memory_mib() } else { None },
         box_height_stability: box_height_stability(&heights),
         box_diagonal_stability: stability(&report.cuts.iter().map(|c| f64::from(c.bbox.w).hypot(f64::from(c.bbox.h))).collect::<Vec<_>>()),
+        landmark_height_stability: Some(report.cuts.iter().filter_map(|c| landmark_height(&c.landmarks)).collect::<Vec<_>>()).filter(|v| !v.is_empty()).map(|v| stability(&v)),
         mean_iou: None,
         worst_iou: None,
         frames_below_085: Vec::new(),
@@ -148,7 +163,20 @@ pub fn run(clips: &[PathBuf], synthetic_frames: u32, synthetic_width: u32, segme
 
 #[cfg(test)]
 mod tests {
-    use super::{box_height_stability, stability};
+    use super::{box_height_stability, landmark_height, stability};
+
+    #[test]
+    fn landmark_height_spans_the_present_landmarks() {
+        let mut lm = vec![[0.0f32, 0.0, 0.0]; 33];
+        assert_eq!(landmark_height(&lm), None);
+        lm[0] = [10.0, 20.0, 0.9];
+        assert_eq!(landmark_height(&lm), None, "one landmark has no height");
+        lm[28] = [12.0, 140.0, 0.8];
+        lm[27] = [12.0, 400.0, 0.2];
+        assert_eq!(landmark_height(&lm), Some(120.0), "the absent ankle does not count");
+        lm[5] = [f32::NAN, f32::NAN, 0.9];
+        assert_eq!(landmark_height(&lm), Some(120.0));
+    }
 
     #[test]
     fn stability_counts_boxes_near_the_median_height() {
