@@ -320,7 +320,7 @@ const CONFIRM: bool = false;
 /// scene's mosaic seen from the frame, [`moving_backdrop::Mosaic::for_frame`]), and the
 /// landmarks.
 #[allow(clippy::too_many_arguments)]
-fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, dropped: &AtomicUsize, frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
+fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, (dropped, rejoined): (&AtomicUsize, &AtomicUsize), frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
     let own: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|k| if probs[k].is_some() { mosaic.and_then(|(m, _)| m.for_frame(at + k)) } else { None }).collect();
     if let Some((_, n)) = mosaic {
@@ -349,6 +349,14 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                 // A fragment apart from the person, of colours they do not wear, is the scene's.
                 let unlike = segment::drop_unlike_fragments(&mut mask, f, w, p.region, opts.min_area / 4);
                 dropped.fetch_add(unlike, Ordering::Relaxed);
+                // A figure GrabCut split across the person's body is one again where the pose
+                // model's figure held the band between.
+                if let Some(body) = p.landmarks.as_deref().and_then(super::body::Body::from_landmarks) {
+                    let prior: Vec<bool> = p.prob.iter().map(|v| *v > 127).collect();
+                    if segment::rejoin_on_body(&mut mask, p.region[2], p.region[3], &body.cover(p.region), &prior, opts.min_area / 4) > 0 {
+                        rejoined.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
         })
@@ -723,6 +731,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let mut mosaic: Option<std::sync::Arc<moving_backdrop::Mosaic>> = None;
     let completed = AtomicUsize::new(0);
     let unlike = AtomicUsize::new(0);
+    let rejoined = AtomicUsize::new(0);
     let against_mosaic = AtomicUsize::new(0);
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
@@ -791,7 +800,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 let before = tracked.take();
                 let (refined, probs) = std::thread::scope(|s| {
                     let track = s.spawn(|| pt.track(&chunk, w, h));
-                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, &unlike, &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
+                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, (&unlike, &rejoined), &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
                     (refined, track.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
                 });
                 let probs = probs?;
@@ -852,7 +861,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
     }
     pb.finish();
-    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
+    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), rejoined: rejoined.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
     let someone_else_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.someone_else().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let hidden_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.hidden().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };

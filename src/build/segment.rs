@@ -363,6 +363,53 @@ pub fn main_figure(mask: &[u8], w: usize, h: usize, min_area: usize, previous: O
     Some((out, [x0, y0, x1 - x0 + 1, y1 - y0 + 1]))
 }
 
+/// Least share of a component's pixels on the person's body for [`rejoin_on_body`] to take it for
+/// a part of them.
+pub const ON_BODY: f64 = 0.5;
+
+/// Joins a figure that GrabCut split across the person's body back into one: where two or more
+/// components of `mask` (0/255, `w`×`h`) of at least `min_area` pixels lie mostly ([`ON_BODY`])
+/// on the body (`on_body`, per pixel: the pose model's landmarks' bones, [`super::body::Body::cover`])
+/// and one lies beyond the box [`main_figure`] would keep the largest by, the pixels of their joint
+/// box that are on the body and in the learned `prior` (per pixel) become figure again: the band
+/// between them that GrabCut gave to the scene. Held-out Pose2Sim two-person camera 3, frame 81
+/// (looked at for this): a band about 100 px high at the man's hips went, and the sprite kept was
+/// his upper body alone. Returns the pixels added.
+pub fn rejoin_on_body(mask: &mut [u8], w: usize, h: usize, on_body: &[bool], prior: &[bool], min_area: usize) -> usize {
+    let (labels, comps) = components(mask, w, h);
+    let mut on = vec![0usize; comps.len() + 1];
+    for (&l, &b) in labels.iter().zip(on_body) {
+        if l != 0 && b {
+            on[l as usize] += 1;
+        }
+    }
+    let body: Vec<&Component> = comps.iter().filter(|c| c.area >= min_area && on[c.label as usize] as f64 >= ON_BODY * c.area as f64).collect();
+    let Some(main) = body.iter().max_by_key(|c| c.area) else { return 0 };
+    let b = main.bbox;
+    let (gx, gy) = (b[2] / 8, b[3] / 8);
+    let near = [b[0].saturating_sub(gx), b[1].saturating_sub(gy), b[2] + 2 * gx, b[3] + 2 * gy];
+    let apart: Vec<&&Component> = body.iter().filter(|c| c.label != main.label && overlap(c.bbox, near) == 0).collect();
+    if apart.is_empty() {
+        return 0;
+    }
+    let (mut x0, mut y0, mut x1, mut y1) = (b[0], b[1], b[0] + b[2], b[1] + b[3]);
+    for c in &apart {
+        (x0, y0) = (x0.min(c.bbox[0]), y0.min(c.bbox[1]));
+        (x1, y1) = (x1.max(c.bbox[0] + c.bbox[2]), y1.max(c.bbox[1] + c.bbox[3]));
+    }
+    let mut added = 0;
+    for y in y0..y1.min(h) {
+        for x in x0..x1.min(w) {
+            let i = y * w + x;
+            if mask[i] == 0 && on_body[i] && prior[i] {
+                mask[i] = 255;
+                added += 1;
+            }
+        }
+    }
+    added
+}
+
 /// Least share of a fragment's pixels whose colour the main figure holds for
 /// [`drop_unlike_fragments`] to keep it. On the real clips the fragments that are the person (a
 /// hand, a shoe, the ball he juggles) have 0.86–1.00 of their pixels in the figure's colours; the
@@ -486,6 +533,38 @@ pub fn iou(a: &[u8], b: &[u8]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_body_split_at_the_hips_is_joined_where_the_prior_held_it() {
+        // 20×40: the body a column x 5..15 over every row; GrabCut kept rows 2..16 (the upper
+        // body) and 26..38 (the legs), the prior held rows 2..38, and a speck of the scene
+        // at the side lies off the body.
+        let (w, h) = (20, 40);
+        let on_body: Vec<bool> = (0..w * h).map(|i| (5..15).contains(&(i % w))).collect();
+        let prior: Vec<bool> = (0..w * h).map(|i| (5..15).contains(&(i % w)) && (2..38).contains(&(i / w))).collect();
+        let split = |gap: std::ops::Range<usize>| -> Vec<u8> {
+            (0..w * h).map(|i| {
+                let (x, y) = (i % w, i / w);
+                let body = (5..15).contains(&x) && (2..38).contains(&y) && !gap.contains(&y);
+                let speck = (17..19).contains(&x) && (30..33).contains(&y);
+                if body || speck { 255 } else { 0 }
+            }).collect()
+        };
+        let mut mask = split(16..26);
+        assert_eq!(rejoin_on_body(&mut mask, w, h, &on_body, &prior, 6), 10 * 10, "the band between the two parts");
+        assert_eq!(main_figure(&mask, w, h, 6, None).unwrap().1, [5, 2, 10, 36], "one figure, head to feet");
+        assert!(mask[31 * w + 17] == 255 && mask[25 * w + 17] == 0, "nothing added off the body");
+        // A gap the kept figure's box reaches across already is left to `main_figure`.
+        let mut mask = split(16..17);
+        assert_eq!(rejoin_on_body(&mut mask, w, h, &on_body, &prior, 6), 0);
+        // Nor is anything added where the prior did not hold the body.
+        let mut mask = split(16..26);
+        assert_eq!(rejoin_on_body(&mut mask, w, h, &on_body, &vec![false; w * h], 6), 0);
+        // A part off the body is no part of it.
+        let mut mask = split(16..26);
+        let off: Vec<bool> = (0..w * h).map(|i| (5..15).contains(&(i % w)) && i / w < 20).collect();
+        assert_eq!(rejoin_on_body(&mut mask, w, h, &off, &prior, 6), 0);
+    }
+
     use super::*;
 
     /// The flood fill `labelled` replaced, kept as the reference it must agree with.
