@@ -352,8 +352,8 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                 // A figure GrabCut split across the person's body is one again where the pose
                 // model's figure held the band between.
                 if let Some(body) = p.landmarks.as_deref().and_then(super::body::Body::from_landmarks) {
-                    let prior: Vec<bool> = p.prob.iter().map(|v| *v > 127).collect();
-                    if segment::rejoin_on_body(&mut mask, p.region[2], p.region[3], &body.cover(p.region), &prior, opts.min_area / 4) > 0 {
+                    let prior = || p.prob.iter().map(|v| *v > 127).collect();
+                    if segment::rejoin_on_body(&mut mask, p.region[2], p.region[3], || body.cover(p.region), prior, opts.min_area / 4) > 0 {
                         rejoined.fetch_add(1, Ordering::Relaxed);
                     }
                 }

@@ -374,11 +374,16 @@ pub const ON_BODY: f64 = 0.5;
 /// box that are on the body and in the learned `prior` (per pixel) become figure again: the band
 /// between them that GrabCut gave to the scene. Held-out Pose2Sim two-person camera 3, frame 81
 /// (looked at for this): a band about 100 px high at the man's hips went, and the sprite kept was
-/// his upper body alone. Returns the pixels added.
-pub fn rejoin_on_body(mask: &mut [u8], w: usize, h: usize, on_body: &[bool], prior: &[bool], min_area: usize) -> usize {
+/// his upper body alone. `on_body` and `prior` are asked for only where two parts are that large.
+/// Returns the pixels added.
+pub fn rejoin_on_body(mask: &mut [u8], w: usize, h: usize, on_body: impl FnOnce() -> Vec<bool>, prior: impl FnOnce() -> Vec<bool>, min_area: usize) -> usize {
     let (labels, comps) = components(mask, w, h);
+    if comps.iter().filter(|c| c.area >= min_area).count() < 2 {
+        return 0;
+    }
+    let on_body = on_body();
     let mut on = vec![0usize; comps.len() + 1];
-    for (&l, &b) in labels.iter().zip(on_body) {
+    for (&l, &b) in labels.iter().zip(&on_body) {
         if l != 0 && b {
             on[l as usize] += 1;
         }
@@ -397,6 +402,7 @@ pub fn rejoin_on_body(mask: &mut [u8], w: usize, h: usize, on_body: &[bool], pri
         (x0, y0) = (x0.min(c.bbox[0]), y0.min(c.bbox[1]));
         (x1, y1) = (x1.max(c.bbox[0] + c.bbox[2]), y1.max(c.bbox[1] + c.bbox[3]));
     }
+    let prior = prior();
     let mut added = 0;
     for y in y0..y1.min(h) {
         for x in x0..x1.min(w) {
@@ -550,19 +556,19 @@ mod tests {
             }).collect()
         };
         let mut mask = split(16..26);
-        assert_eq!(rejoin_on_body(&mut mask, w, h, &on_body, &prior, 6), 10 * 10, "the band between the two parts");
+        assert_eq!(rejoin_on_body(&mut mask, w, h, || on_body.clone(), || prior.clone(), 6), 10 * 10, "the band between the two parts");
         assert_eq!(main_figure(&mask, w, h, 6, None).unwrap().1, [5, 2, 10, 36], "one figure, head to feet");
         assert!(mask[31 * w + 17] == 255 && mask[25 * w + 17] == 0, "nothing added off the body");
         // A gap the kept figure's box reaches across already is left to `main_figure`.
         let mut mask = split(16..17);
-        assert_eq!(rejoin_on_body(&mut mask, w, h, &on_body, &prior, 6), 0);
+        assert_eq!(rejoin_on_body(&mut mask, w, h, || on_body.clone(), || prior.clone(), 6), 0);
         // Nor is anything added where the prior did not hold the body.
         let mut mask = split(16..26);
-        assert_eq!(rejoin_on_body(&mut mask, w, h, &on_body, &vec![false; w * h], 6), 0);
+        assert_eq!(rejoin_on_body(&mut mask, w, h, || on_body.clone(), || vec![false; w * h], 6), 0);
         // A part off the body is no part of it.
         let mut mask = split(16..26);
         let off: Vec<bool> = (0..w * h).map(|i| (5..15).contains(&(i % w)) && i / w < 20).collect();
-        assert_eq!(rejoin_on_body(&mut mask, w, h, &off, &prior, 6), 0);
+        assert_eq!(rejoin_on_body(&mut mask, w, h, || off.clone(), || prior.clone(), 6), 0);
     }
 
     use super::*;
