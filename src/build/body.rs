@@ -51,6 +51,12 @@ impl Body {
         Some(Body { torso, bones })
     }
 
+    /// The same body with every bone's radius `k` times as wide: what lies near it.
+    #[must_use]
+    pub fn widened(&self, k: f32) -> Body {
+        Body { torso: self.torso, bones: self.bones.iter().map(|&(a, b, r)| (a, b, k * r)).collect() }
+    }
+
     /// Whether frame point `(x, y)` lies on the body: inside the torso or within a bone's radius.
     #[must_use]
     pub fn contains(&self, x: f32, y: f32) -> bool {
@@ -131,6 +137,12 @@ mod tests {
         for (x, y) in [(20.0, 20.0), (200.0, 250.0), (100.0, 430.0), (190.0, 60.0)] {
             assert!(!b.contains(x, y), "({x}, {y}) should be off the body");
         }
+        // Widened twice, the body reaches twice as far from each bone: the right arm's bone lies at
+        // x 130–140 with a radius of 25, so x 180 is off the body and on the widened one; the
+        // torso stays as it is.
+        let wide = b.widened(2.0);
+        assert!(!b.contains(180.0, 250.0) && wide.contains(180.0, 250.0) && !wide.contains(200.0, 250.0));
+        assert!(wide.contains(100.0, 150.0));
         // Without a torso, or with absent points, no body.
         let mut l = standing();
         l[23][2] = 0.1;

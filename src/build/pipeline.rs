@@ -313,6 +313,11 @@ pub fn chunk_frames(w: usize, h: usize) -> usize {
 /// it changed nothing (0.956 against 0.955 without it, `bench quality --seeds 35..39`).
 const CONFIRM: bool = false;
 
+/// How many times a bone's radius a part apart from the figure must lie beyond to be dropped as
+/// off the body ([`segment::drop_off_body`]): the landmarks of a blurred leg can lie beside it
+/// (tuning g24, frame 104: with the body's own radius, the lower half of his standing leg went).
+const NEAR_BODY: f32 = 2.0;
+
 /// The learned segmenter's second step on one chunk (its first frame the clip's `at`-th), whose
 /// person [`person::PersonTracker::track`] has found (in order: sequential, the tracker carries
 /// over between chunks): each frame's probability refined by GrabCut (parallel), with the
@@ -320,7 +325,7 @@ const CONFIRM: bool = false;
 /// scene's mosaic seen from the frame, [`moving_backdrop::Mosaic::for_frame`]), and the
 /// landmarks.
 #[allow(clippy::too_many_arguments)]
-fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, (dropped, rejoined): (&AtomicUsize, &AtomicUsize), frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
+fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, (dropped, rejoined, dropped_off): (&AtomicUsize, &AtomicUsize, &AtomicUsize), frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
     let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
     let own: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|k| if probs[k].is_some() { mosaic.and_then(|(m, _)| m.for_frame(at + k)) } else { None }).collect();
     if let Some((_, n)) = mosaic {
@@ -350,12 +355,17 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                 let unlike = segment::drop_unlike_fragments(&mut mask, f, w, p.region, opts.min_area / 4);
                 dropped.fetch_add(unlike, Ordering::Relaxed);
                 // A figure GrabCut split across the person's body is one again where the pose
-                // model's figure held the band between.
+                // model's figure held the band between; what lies apart from it and off the body
+                // is someone or something beside the person.
                 if let Some(body) = p.landmarks.as_deref().and_then(super::body::Body::from_landmarks) {
+                    let (rw, rh) = (p.region[2], p.region[3]);
                     let prior = || p.prob.iter().map(|v| *v > 127).collect();
-                    if segment::rejoin_on_body(&mut mask, p.region[2], p.region[3], || body.cover(p.region), prior, opts.min_area / 4) > 0 {
+                    if segment::rejoin_on_body(&mut mask, rw, rh, || body.cover(p.region), prior, opts.min_area / 4) > 0 {
                         rejoined.fetch_add(1, Ordering::Relaxed);
                     }
+                    let near = body.widened(NEAR_BODY);
+                    let off = segment::drop_off_body(&mut mask, rw, rh, || near.cover(p.region));
+                    dropped_off.fetch_add(off, Ordering::Relaxed);
                 }
                 Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
             }
@@ -732,6 +742,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let completed = AtomicUsize::new(0);
     let unlike = AtomicUsize::new(0);
     let rejoined = AtomicUsize::new(0);
+    let off_body = AtomicUsize::new(0);
     let against_mosaic = AtomicUsize::new(0);
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
@@ -800,7 +811,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 let before = tracked.take();
                 let (refined, probs) = std::thread::scope(|s| {
                     let track = s.spawn(|| pt.track(&chunk, w, h));
-                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, (&unlike, &rejoined), &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
+                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, (&unlike, &rejoined, &off_body), &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
                     (refined, track.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
                 });
                 let probs = probs?;
@@ -861,7 +872,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
     }
     pb.finish();
-    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), rejoined: rejoined.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
+    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), rejoined: rejoined.load(Ordering::Relaxed), off_body_dropped: off_body.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
     let someone_else_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.someone_else().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let hidden_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.hidden().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };

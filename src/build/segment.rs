@@ -416,6 +416,40 @@ pub fn rejoin_on_body(mask: &mut [u8], w: usize, h: usize, on_body: impl FnOnce(
     added
 }
 
+/// Most share of a fragment's pixels on the person's body for [`drop_off_body`] to take it for
+/// none of theirs.
+pub const OFF_BODY: f64 = 0.1;
+
+/// Drops from `mask` (0/255, `w`×`h`) the parts apart from its largest that lie off the person's
+/// body (at most [`OFF_BODY`] of their pixels on `on_body`: near the landmarks' bones, as the
+/// caller takes it), when the largest lies mostly ([`ON_BODY`]) on it: what the pose model's
+/// figure took in beside the person, which [`main_figure`] would keep as a limb cut off. On the
+/// tuning Pose2Sim two-person camera 1, the hands of the woman in front of the man by his foot
+/// (frames 89–91). `on_body` is asked for only where there are two parts or more. Returns the
+/// parts dropped.
+pub fn drop_off_body(mask: &mut [u8], w: usize, h: usize, on_body: impl FnOnce() -> Vec<bool>) -> usize {
+    let (labels, comps) = components(mask, w, h);
+    if comps.len() < 2 {
+        return 0;
+    }
+    let on_body = on_body();
+    let mut on = vec![0usize; comps.len() + 1];
+    for (&l, &b) in labels.iter().zip(&on_body) {
+        if l != 0 && b {
+            on[l as usize] += 1;
+        }
+    }
+    let share = |c: &Component| on[c.label as usize] as f64 / c.area.max(1) as f64;
+    let Some(main) = comps.iter().max_by_key(|c| c.area).filter(|c| share(c) >= ON_BODY) else { return 0 };
+    let off: Vec<bool> = std::iter::once(false).chain(comps.iter().map(|c| c.label != main.label && share(c) <= OFF_BODY)).collect();
+    for (m, &l) in mask.iter_mut().zip(&labels) {
+        if off[l as usize] {
+            *m = 0;
+        }
+    }
+    off.iter().filter(|&&o| o).count()
+}
+
 /// Least share of a fragment's pixels whose colour the main figure holds for
 /// [`drop_unlike_fragments`] to keep it. On the real clips the fragments that are the person (a
 /// hand, a shoe, the ball he juggles) have 0.86–1.00 of their pixels in the figure's colours; the
@@ -539,6 +573,36 @@ pub fn iou(a: &[u8], b: &[u8]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn parts_apart_from_the_figure_and_off_the_body_are_dropped() {
+        // 20×40: the body a column x 5..15; the figure on it, a hand apart from it but on a bone
+        // (x 6..9, rows 30..33 after a gap), and a hand of someone else off the body (x 16..19).
+        let (w, h) = (20, 40);
+        let on_body: Vec<bool> = (0..w * h).map(|i| (5..15).contains(&(i % w))).collect();
+        let mask = || -> Vec<u8> {
+            (0..w * h).map(|i| {
+                let (x, y) = (i % w, i / w);
+                let figure = (5..15).contains(&x) && (2..26).contains(&y);
+                let hand = (6..9).contains(&x) && (30..33).contains(&y);
+                let theirs = (16..19).contains(&x) && (28..34).contains(&y);
+                if figure || hand || theirs { 255 } else { 0 }
+            }).collect()
+        };
+        let mut m = mask();
+        assert_eq!(drop_off_body(&mut m, w, h, || on_body.clone()), 1);
+        assert!(m[31 * w + 7] == 255, "the hand on the body stays");
+        assert!(m[30 * w + 17] == 0, "the part off the body goes");
+        assert!(m[10 * w + 10] == 255);
+        // Landmarks that do not describe the figure (its largest part off the body) drop nothing.
+        let elsewhere: Vec<bool> = (0..w * h).map(|i| (16..19).contains(&(i % w))).collect();
+        let mut m = mask();
+        assert_eq!(drop_off_body(&mut m, w, h, || elsewhere.clone()), 0);
+        assert_eq!(m, mask());
+        // One part alone: nothing asked, nothing dropped.
+        let mut one: Vec<u8> = (0..w * h).map(|i| if (5..15).contains(&(i % w)) { 255 } else { 0 }).collect();
+        assert_eq!(drop_off_body(&mut one, w, h, || panic!("the body asked for one part")), 0);
+    }
+
     #[test]
     fn a_body_split_at_the_hips_is_joined_where_the_prior_held_it() {
         // 20×40: the body a column x 5..15 over every row; GrabCut kept rows 2..16 (the upper
