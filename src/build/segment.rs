@@ -382,12 +382,7 @@ pub fn rejoin_on_body(mask: &mut [u8], w: usize, h: usize, on_body: impl FnOnce(
         return 0;
     }
     let on_body = on_body();
-    let mut on = vec![0usize; comps.len() + 1];
-    for (&l, &b) in labels.iter().zip(&on_body) {
-        if l != 0 && b {
-            on[l as usize] += 1;
-        }
-    }
+    let on = on_counts(&labels, comps.len(), &on_body);
     let body: Vec<&Component> = comps.iter().filter(|c| c.area >= min_area && on[c.label as usize] as f64 >= ON_BODY * c.area as f64).collect();
     let Some(main) = body.iter().max_by_key(|c| c.area) else { return 0 };
     let b = main.bbox;
@@ -416,6 +411,17 @@ pub fn rejoin_on_body(mask: &mut [u8], w: usize, h: usize, on_body: impl FnOnce(
     added
 }
 
+/// Per label of `labels` (`n` components, 1-based), how many of its pixels `on_body` holds.
+fn on_counts(labels: &[u32], n: usize, on_body: &[bool]) -> Vec<usize> {
+    let mut on = vec![0usize; n + 1];
+    for (&l, &b) in labels.iter().zip(on_body) {
+        if l != 0 && b {
+            on[l as usize] += 1;
+        }
+    }
+    on
+}
+
 /// Most share of a fragment's pixels on the person's body for [`drop_off_body`] to take it for
 /// none of theirs.
 pub const OFF_BODY: f64 = 0.1;
@@ -433,12 +439,7 @@ pub fn drop_off_body(mask: &mut [u8], w: usize, h: usize, on_body: impl FnOnce()
         return 0;
     }
     let on_body = on_body();
-    let mut on = vec![0usize; comps.len() + 1];
-    for (&l, &b) in labels.iter().zip(&on_body) {
-        if l != 0 && b {
-            on[l as usize] += 1;
-        }
-    }
+    let on = on_counts(&labels, comps.len(), &on_body);
     let share = |c: &Component| on[c.label as usize] as f64 / c.area.max(1) as f64;
     let Some(main) = comps.iter().max_by_key(|c| c.area).filter(|c| share(c) >= ON_BODY) else { return 0 };
     let off: Vec<bool> = std::iter::once(false).chain(comps.iter().map(|c| c.label != main.label && share(c) <= OFF_BODY)).collect();
