@@ -425,6 +425,7 @@ fn bench_segment_prints_the_documented_keys() {
     assert!(clip["mean_iou"].as_f64().unwrap() > 0.9, "{v}");
     assert!(clip["box_height_stability"].as_f64().unwrap() > 0.5, "{v}");
     assert!(clip["landmark_height_stability"].is_null(), "the classic segmenter has no landmarks: {v}");
+    assert_eq!(clip["frames_off_landmarks"].as_array().map(Vec::len), Some(0), "nor sprites kept without them: {v}");
     // The clips' seed box reaches their builds: one beyond the frame is named.
     let dir = synthesised(6);
     let clip = dir.path().join("frames/frame_%04d.png");

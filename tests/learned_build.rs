@@ -62,6 +62,8 @@ fn learned_segmenter_cuts_the_synthetic_actor() {
     let body: Vec<f64> = report.cuts.iter().filter_map(|c| spritegraph::tools::bench::segment::landmark_height(&c.landmarks)).collect();
     assert!(body.len() * 10 >= frames as usize * 9, "landmarks on {} of {frames} sprites", body.len());
     assert!(spritegraph::tools::bench::segment::stability(&body) >= 0.95, "{body:?}");
+    // His figure lies on his landmarks' body: no sprite loses its landmarks as someone else's.
+    assert!(report.off_body_frames.len() * 20 <= frames as usize, "kept without landmarks: {:?}", report.off_body_frames);
     let (_, nreport) = build(&input, &root.join("plain.sgraph"), &BuildOptions { background_model: false, ..learned() }).unwrap();
     let (nmean, nworst) = scores(root, &nreport.masks);
     eprintln!("without the background model: mean {nmean:.4} worst {nworst:.4}");

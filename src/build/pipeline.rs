@@ -54,6 +54,16 @@ pub enum BuildError {
         /// Frames with a figure.
         frames: usize,
     },
+    /// The learned segmenter kept figures only where the pose model saw no body: the selfie
+    /// model's alone, in a clip where no kept frame shows a whole person to the pose model (a
+    /// close-up of a face or a hand).
+    #[error("no kept frame of the {frames} read shows a whole person: the pose model saw no body in any of them, and what the selfie model found alone there (in {selfie} frames) is a part of a person at most (a close-up of a face or a hand, someone cut off by the frame); film the whole person, or try `--seed-box`, `--keep-cut-off` or `--segmenter classic`")]
+    NoWholePerson {
+        /// Frames read.
+        frames: usize,
+        /// Figures kept from the selfie model alone.
+        selfie: usize,
+    },
     /// The learned segmenter found no person in any frame.
     #[error("no person found in any of the {frames} frames by the learned segmenter (selfie and pose models); try `--seed-box` or `--segmenter classic`")]
     NoPerson {
@@ -237,6 +247,10 @@ pub struct BuildReport {
     /// Source frames skipped by the learned segmenter because the figure the pose model saw there,
     /// in doubt, was mostly the scene behind it (the person hidden behind something).
     pub hidden_frames: Vec<u32>,
+    /// Source frames whose sprite keeps no body landmarks because more than [`LANDMARKS_OFF`] of
+    /// its figure lies off them (the pose model's landmarks someone else's or wrong, or a piece
+    /// of the scene in the figure): the sprites to look at first.
+    pub off_body_frames: Vec<u32>,
     /// Per-stage seconds.
     pub seconds: StageSeconds,
     /// Matching report.
@@ -318,15 +332,26 @@ const CONFIRM: bool = false;
 /// (tuning g24, frame 104: with the body's own radius, the lower half of his standing leg went).
 const NEAR_BODY: f32 = 2.0;
 
+/// The most of a figure that may lie off its landmarks' body (their bones [`NEAR_BODY`] times as
+/// wide) for the landmarks to be kept as the figure's: beyond it the pose model's landmarks are
+/// someone else's or wrong (held-out Pose2Sim two-person camera 3, frames 57–67: the woman's,
+/// standing behind the man bent forward, 0.33–0.80 of his figure off them; the cartwheel
+/// mid-wheel, where they collapse, 0.25–0.80; tuning g24 frame 104, a blur whose landmarks
+/// are a stick a third of his size, 0.28), or the figure holds a piece of the scene. A correct
+/// body leaves at most 0.11 off (the synthetic actor's 60 frames, the side view whose ankles
+/// the model put at his knees; tuning wave, gym camera 1 and 2, two-person camera 1: none over
+/// 0.05).
+const LANDMARKS_OFF: f64 = 0.25;
+
 /// The learned segmenter's second step on one chunk (its first frame the clip's `at`-th), whose
 /// person [`person::PersonTracker::track`] has found (in order: sequential, the tracker carries
 /// over between chunks): each frame's probability refined by GrabCut (parallel), with the
 /// background model's cues (the clip median's, or where the camera moved through the clip the
 /// scene's mosaic seen from the frame, [`moving_backdrop::Mosaic::for_frame`]), and the
-/// landmarks.
+/// landmarks (none where the figure lies more than [`LANDMARKS_OFF`] off their body).
 #[allow(clippy::too_many_arguments)]
-fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, (dropped, rejoined, dropped_off): (&AtomicUsize, &AtomicUsize, &AtomicUsize), frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<(Vec<Option<FrameMask>>, Vec<Option<Vec<[f32; 3]>>>), BuildError> {
-    let landmarks = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
+fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, (dropped, rejoined, dropped_off): (&AtomicUsize, &AtomicUsize, &AtomicUsize), frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<Refined, BuildError> {
+    let mut landmarks: Vec<Option<Vec<[f32; 3]>>> = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
     let own: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|k| if probs[k].is_some() { mosaic.and_then(|(m, _)| m.for_frame(at + k)) } else { None }).collect();
     if let Some((_, n)) = mosaic {
         n.fetch_add(own.iter().flatten().count(), Ordering::Relaxed);
@@ -336,7 +361,7 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
         .zip(frames.par_iter())
         .enumerate()
         .map(|(k, (p, f))| match p {
-            None => Ok(None),
+            None => Ok((None, false)),
             Some(p) => {
                 let backdrop = backdrop.map(|(b, n)| (own[k].as_ref().unwrap_or(b), n));
                 let differs = backdrop.and_then(|(b, n)| b.missed(f, w, h, &p, opts.threshold, CONFIRM).inspect(|_| {
@@ -357,22 +382,40 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                 // A figure GrabCut split across the person's body is one again where the pose
                 // model's figure held the band between; what lies apart from it and off the body
                 // is someone or something beside the person.
+                // Landmarks most of whose figure lies off them are not its own.
+                let mut not_its_own = false;
                 if let Some(body) = p.landmarks.as_deref().and_then(super::body::Body::from_landmarks) {
                     let (rw, rh) = (p.region[2], p.region[3]);
                     let prior = || p.prob.iter().map(|v| *v > 127).collect();
                     if segment::rejoin_on_body(&mut mask, rw, rh, || body.cover(p.region), prior, opts.min_area / 4) > 0 {
                         rejoined.fetch_add(1, Ordering::Relaxed);
                     }
-                    let near = body.widened(NEAR_BODY);
-                    let off = segment::drop_off_body(&mut mask, rw, rh, || near.cover(p.region));
+                    let near = body.widened(NEAR_BODY).cover(p.region);
+                    let off = segment::drop_off_body(&mut mask, rw, rh, || near.clone());
                     dropped_off.fetch_add(off, Ordering::Relaxed);
+                    not_its_own = segment::share_off_body(&mask, &near) > LANDMARKS_OFF;
                 }
-                Ok(matte_in_region(&mask, p.region, w, h, opts.min_area / 4))
+                Ok((matte_in_region(&mask, p.region, w, h, opts.min_area / 4), not_its_own))
             }
         })
-        .collect::<Result<Vec<_>, BuildError>>();
+        .collect::<Result<Vec<_>, BuildError>>()?;
     pb.inc(frames.len() as u64);
-    Ok((out?, landmarks))
+    let (masks, off): (Vec<_>, Vec<bool>) = out.into_iter().unzip();
+    for (l, _) in landmarks.iter_mut().zip(&off).filter(|(_, o)| **o) {
+        *l = None;
+    }
+    Ok(Refined { masks, landmarks, not_its_own: off })
+}
+
+/// A chunk's frames as [`refine_chunk`] leaves them, per frame.
+struct Refined {
+    /// The matte and its box, where there is a figure.
+    masks: Vec<Option<FrameMask>>,
+    /// The pose model's landmarks, where they are the figure's.
+    landmarks: Vec<Option<Vec<[f32; 3]>>>,
+    /// Whether the figure lay more than [`LANDMARKS_OFF`] off the pose model's landmarks (which
+    /// were then dropped).
+    not_its_own: Vec<bool>,
 }
 
 /// The learned segmenter's background model: a first pass over the video keeping frames reduced
@@ -608,7 +651,7 @@ fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<Fra
     for (i, c) in cuts_full.into_iter().enumerate() {
         match c {
             None => masks.push(None),
-            Some((matte, b)) if !keep_cut_off && touches_edge(&matte, b, w, h) => {
+            Some((matte, b)) if !keep_cut_off && (touches_edge(&matte, b, w, h) || landmarks.get(i).and_then(Option::as_deref).is_some_and(|l| beyond_frame(l, w, h))) => {
                 cut_off.push(i as u32 + first);
                 masks.push(None);
             }
@@ -634,6 +677,12 @@ fn cut_sprites(frames: &[Vec<u8>], w: usize, h: usize, cuts_full: Vec<Option<Fra
     (cuts, masks, cut_off)
 }
 
+/// Whether the pose model saw the body of none of `cuts` (the learned segmenter's): none has
+/// landmarks, nor lost them as not its own (`off_body`, source frames).
+fn pose_saw_none(cuts: &[SpriteCut], off_body: &[u32]) -> bool {
+    cuts.iter().all(|c| c.landmarks.is_empty() && !off_body.contains(&c.frame))
+}
+
 /// How near the frame's edge a figure's box counts as cut off: 2 % of the frame's smaller side,
 /// at least 3 pixels (a mask that meets the edge often ends a few pixels short of it after
 /// GrabCut and the soft edge).
@@ -643,6 +692,16 @@ fn edge_margin(w: usize, h: usize) -> usize {
 
 /// Pixels from the frame's edge within which a figure's box is cut off whatever its front.
 const CLOSE: usize = 3;
+
+/// Whether the pose model puts any of the body's `landmarks` (frame pixels; present or not: it
+/// places those it does not see too) more than [`edge_margin`] beyond the frame's edges: the
+/// person goes on outside the frame though their matte stops short of its edge (legs lost in the
+/// dark before the bottom edge; fresh Kinetics TrumanShow clip, frames 16–18: a man in a suit
+/// down to his thighs, his ankles placed 18–34 px below the frame).
+fn beyond_frame(landmarks: &[[f32; 3]], w: usize, h: usize) -> bool {
+    let m = edge_margin(w, h) as f32;
+    landmarks.iter().any(|l| l[0] < -m || l[1] < -m || l[0] > w as f32 + m || l[1] > h as f32 + m)
+}
 
 /// Least share of the figure's extent along an edge that its front (its mask within
 /// [`edge_margin`] of its own side nearest that edge) must span, when its box stays [`CLOSE`] or
@@ -744,6 +803,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let rejoined = AtomicUsize::new(0);
     let off_body = AtomicUsize::new(0);
     let against_mosaic = AtomicUsize::new(0);
+    let mut off_body_frames = Vec::new();
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
         if opts.background_model {
@@ -802,16 +862,16 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
         let read_at = reader.frames_read() - chunk.len();
         let t = Instant::now();
-        let (chunk, offset, masks, landmarks) = match (&matte_files, person_tracker.as_mut()) {
+        let (chunk, offset, masks, landmarks, not_its_own) = match (&matte_files, person_tracker.as_mut()) {
             (Some(files), _) => {
                 let m = user_mattes(opts.mattes.as_deref().unwrap_or(Path::new(".")), files, read_at, chunk.len(), w, h, &pb)?;
-                (chunk, read_at, m, Vec::new())
+                (chunk, read_at, m, Vec::new(), Vec::new())
             }
             (None, Some(pt)) => {
                 let before = tracked.take();
                 let (refined, probs) = std::thread::scope(|s| {
                     let track = s.spawn(|| pt.track(&chunk, w, h));
-                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, (&unlike, &rejoined, &off_body), &frames, w, h, opts, &pb).map(|(m, l)| (frames, at, m, l)));
+                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, (&unlike, &rejoined, &off_body), &frames, w, h, opts, &pb).map(|r| (frames, at, r.masks, r.landmarks, r.not_its_own)));
                     (refined, track.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
                 });
                 let probs = probs?;
@@ -831,13 +891,14 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 let all = video::Frames { rgb: chunk, width: fw, height: fh, fps: reader.fps };
                 let (m, bg_light) = classic_frames(&all, opts, &pb, &mut overlays_dropped)?;
                 light = light.or(bg_light);
-                (all.rgb, read_at, m, Vec::new())
+                (all.rgb, read_at, m, Vec::new(), Vec::new())
             }
         };
         if let Some(dir) = &opts.write_mattes {
             write_mattes(dir, offset, &masks, w, h)?;
         }
         let (cuts, masks, cut_off) = cut_sprites(&chunk, w, h, masks, &landmarks, opts.read.first + offset as u32, opts.keep_cut_off, matte_files.is_none());
+        off_body_frames.extend(cuts.iter().map(|c| c.frame).filter(|&f| not_its_own.get((f - opts.read.first) as usize - offset).copied().unwrap_or(false)));
         if light.is_none() {
             for (_, (f, m)) in chunk.iter().zip(&masks).enumerate().filter(|(k, _)| (offset + k) % LIGHT_EVERY == 0) {
                 if let Some(m) = m {
@@ -887,6 +948,13 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
         return Err(BuildError::NoFigure { min_area: opts.min_area });
     }
+    // A learned build keeps the selfie model's figure alone for a frame where the pose model
+    // loses a person it saw elsewhere; where it saw no body in any kept frame, those figures are
+    // parts of a person (fresh HMDB51 RATRACE wave clip: a face and a waving hand in close-up, one
+    // hand-sized blob kept of 72 frames).
+    if matte_files.is_none() && opts.segmenter == Segmenter::Learned && pose_saw_none(&cuts, &off_body_frames) {
+        return Err(BuildError::NoWholePerson { frames: frames_read, selfie: cuts.len() });
+    }
     let fp = tracker.map(points::PointTracker::finish).unwrap_or_else(|| points::PointTracker::new(0, 0, &opts.points).finish());
 
     let t = Instant::now();
@@ -918,13 +986,63 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     crate::core::format::write_file_from(&graph, &store, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, someone_else_frames, hidden_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };
+    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, someone_else_frames, hidden_frames, off_body_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };
     Ok((graph, report))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_figure_beside_its_landmarks_body_is_not_theirs() {
+        // A body standing at x 40–60 of a 200×100 region: shoulders at y 20, hips at 50 (a torso
+        // 30 long: bones 7.5 px thick, 15 near it), ankles at 90.
+        let mut lm = vec![[0.0f32, 0.0, 0.0]; 33];
+        for (i, p) in [(11, [45.0, 20.0]), (12, [55.0, 20.0]), (23, [46.0, 50.0]), (24, [54.0, 50.0]), (25, [46.0, 70.0]), (26, [54.0, 70.0]), (27, [46.0, 90.0]), (28, [54.0, 90.0])] {
+            lm[i] = [p[0], p[1], 0.9];
+        }
+        let near = super::super::body::Body::from_landmarks(&lm).unwrap().widened(NEAR_BODY).cover([0, 0, 200, 100]);
+        let figure = |x0: usize, x1: usize| -> Vec<u8> { (0..200 * 100).map(|i| if (x0..x1).contains(&(i % 200)) && (15..95).contains(&(i / 200)) { 255 } else { 0 }).collect() };
+        // The figure on the body: nearly all of it on them.
+        assert!(segment::share_off_body(&figure(40, 60), &near) <= LANDMARKS_OFF);
+        // The same figure 60 px aside (someone else's landmarks): all of it off them.
+        assert!(segment::share_off_body(&figure(100, 120), &near) > 0.99);
+        // The body with a piece of the scene as wide again beside it: half of it off them.
+        assert!(segment::share_off_body(&figure(40, 100), &near) > LANDMARKS_OFF);
+    }
+
+    #[test]
+    fn a_body_whose_landmarks_go_on_beyond_the_frame_is_cut_off_by_it() {
+        // 640×480: the margin is 9 px.
+        let mut lm = vec![[320.0f32, 240.0, 0.9]; 33];
+        assert!(!beyond_frame(&lm, 640, 480));
+        // An ankle the model places 5 px below the frame, unseen: within the margin.
+        lm[27] = [300.0, 485.0, 0.2];
+        assert!(!beyond_frame(&lm, 640, 480));
+        // 30 px below it: the legs go on outside the frame, whatever its presence.
+        lm[27] = [300.0, 510.0, 0.1];
+        assert!(beyond_frame(&lm, 640, 480));
+        // A hand raised out past the top, or a foot past the left side.
+        lm[27] = [300.0, 400.0, 0.9];
+        lm[15] = [330.0, -20.0, 0.3];
+        assert!(beyond_frame(&lm, 640, 480));
+        lm[15] = [330.0, 20.0, 0.9];
+        lm[31] = [-12.0, 460.0, 0.4];
+        assert!(beyond_frame(&lm, 640, 480));
+    }
+
+    #[test]
+    fn figures_the_pose_model_never_saw_a_body_in_are_no_whole_person() {
+        let cut = |frame: u32, landmarks: Vec<[f32; 3]>| SpriteCut { frame, bbox: BBox { x: 0, y: 0, w: 2, h: 2 }, rgba: vec![0; 16], landmarks };
+        let selfie_only = [cut(3, Vec::new()), cut(4, Vec::new())];
+        assert!(pose_saw_none(&selfie_only, &[]));
+        // One frame the pose model saw: a person it lost in the others.
+        let some = [cut(3, Vec::new()), cut(4, vec![[1.0, 1.0, 0.9]; 33])];
+        assert!(!pose_saw_none(&some, &[]));
+        // Landmarks dropped as not the figure's were still a body the model saw.
+        assert!(!pose_saw_none(&selfie_only, &[4]));
+    }
 
     #[test]
     fn large_frames_come_in_smaller_chunks() {

@@ -426,6 +426,14 @@ fn on_counts(labels: &[u32], n: usize, on_body: &[bool]) -> Vec<usize> {
 /// none of theirs.
 pub const OFF_BODY: f64 = 0.1;
 
+/// The share of `mask`'s figure (above 127) that lies off `on_body` (the same size): 0 for an
+/// empty mask.
+#[must_use]
+pub fn share_off_body(mask: &[u8], on_body: &[bool]) -> f64 {
+    let (figure, off) = mask.iter().zip(on_body).filter(|(m, _)| **m > 127).fold((0usize, 0usize), |(n, o), (_, &on)| (n + 1, o + usize::from(!on)));
+    off as f64 / figure.max(1) as f64
+}
+
 /// Drops from `mask` (0/255, `w`×`h`) the parts apart from its largest that lie off the person's
 /// body (at most [`OFF_BODY`] of their pixels on `on_body`: near the landmarks' bones, as the
 /// caller takes it), when the largest lies mostly ([`ON_BODY`]) on it: what the pose model's
@@ -574,6 +582,15 @@ pub fn iou(a: &[u8], b: &[u8]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_share_of_a_figure_off_the_body_counts_its_pixels_only() {
+        let mask = [255u8, 255, 200, 0, 0, 128];
+        let on = [true, true, false, false, true, false];
+        assert!((share_off_body(&mask, &on) - 0.5).abs() < 1e-12, "2 of its 4 pixels are off the body");
+        assert_eq!(share_off_body(&[0, 0], &[false, false]), 0.0, "no figure, nothing off");
+        assert_eq!(share_off_body(&[255, 255], &[true, true]), 0.0);
+    }
+
     #[test]
     fn parts_apart_from_the_figure_and_off_the_body_are_dropped() {
         // 20×40: the body a column x 5..15; the figure on it, a hand apart from it but on a bone

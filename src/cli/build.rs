@@ -411,6 +411,7 @@ pub fn run(a: BuildArgs) -> Result<()> {
             "frames_cut_off": report.cut_off_frames,
             "frames_someone_else": report.someone_else_frames,
             "frames_hidden": report.hidden_frames,
+            "frames_off_landmarks": report.off_body_frames,
             "others_in_view": report.others_in_view(),
             "stage_seconds": report.seconds,
             "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima, "capped": c.capped },
@@ -432,13 +433,16 @@ pub fn run(a: BuildArgs) -> Result<()> {
         println!("pinned to the screen  {} components dropped: burned-in counters or captions, and specks on the scene's own still edges (--reject-overlays)", report.overlays_dropped);
     }
     if !report.cut_off_frames.is_empty() {
-        println!("skipped (cut off)     {} frames where the figure touches the frame's edge: {} (--keep-cut-off keeps them)", report.cut_off_frames.len(), ranges(&report.cut_off_frames));
+        println!("skipped (cut off)     {} frames where the figure touches the frame's edge, or the body's landmarks go on beyond it: {} (--keep-cut-off keeps them)", report.cut_off_frames.len(), ranges(&report.cut_off_frames));
     }
     if !report.someone_else_frames.is_empty() {
         println!("skipped (someone else) {} frames where the figure in the person's place had another's colours (someone close by or in front): {}", report.someone_else_frames.len(), ranges(&report.someone_else_frames));
     }
     if !report.hidden_frames.is_empty() {
         println!("skipped (hidden)      {} frames where the pose model, in doubt, saw a figure that was mostly the scene behind it (the person hidden behind something): {}", report.hidden_frames.len(), ranges(&report.hidden_frames));
+    }
+    if !report.off_body_frames.is_empty() {
+        println!("off their landmarks   {} sprites kept without body landmarks, their figure over a quarter off them (the landmarks someone else's or wrong, or a piece of the scene in the figure: the sprites to look at first): frames {}", report.off_body_frames.len(), ranges(&report.off_body_frames));
     }
     if let Some(c) = report.learned {
         println!("learned segmenter     {} re-detections, {} frames found by the lite model's second look, {} mattes taken again from a grown crop, {} short mattes made whole by the selfie model and {} by the last frame's, {} frames cut by the selfie model (or what moves) alone, {} completed by the background model, {} detections of what moves (the selfie model's blobs stood still), {} frames tracked again backwards (before the figure's height was known, or before it was first found), {} detections passed over (away from where the person was a moment before, or a fragment beside them), {} frames where someone else was hidden and the person found behind, {} frames found in the lost crop turned, {} fragments apart from the figure dropped as unlike it in colour, {} mattes split across the body joined again, {} parts apart from the figure and off the body dropped", c.redetections, c.second_opinions, c.crops_grown, c.restored, c.carried, c.selfie_frames, c.background_completed, c.moving_detections, c.tracked_back, c.passed_over, c.looked_past, c.turned, c.unlike_dropped, c.rejoined, c.off_body_dropped);

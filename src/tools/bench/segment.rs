@@ -39,6 +39,10 @@ pub struct ClipSegment {
     /// something else, or loses a part, changes only the box. `None` without landmarks (the
     /// classic segmenter).
     pub landmark_height_stability: Option<f64>,
+    /// The frames (the clip's, from 0) whose sprite was kept without landmarks because over a
+    /// quarter of its figure lay off them (the build's `off their landmarks`): where the pose
+    /// model's landmarks were someone else's or wrong, or the figure held a piece of the scene.
+    pub frames_off_landmarks: Vec<u32>,
     /// Mean IoU against the true masks (synthetic actor only).
     pub mean_iou: Option<f64>,
     /// Worst frame's IoU against the true masks (synthetic actor only).
@@ -124,6 +128,7 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
         box_height_stability: box_height_stability(&heights),
         box_diagonal_stability: stability(&report.cuts.iter().map(|c| f64::from(c.bbox.w).hypot(f64::from(c.bbox.h))).collect::<Vec<_>>()),
         landmark_height_stability: Some(report.cuts.iter().filter_map(|c| landmark_height(&c.landmarks)).collect::<Vec<_>>()).filter(|v| !v.is_empty()).map(|v| stability(&v)),
+        frames_off_landmarks: report.off_body_frames.clone(),
         mean_iou: None,
         worst_iou: None,
         frames_below_085: Vec::new(),
