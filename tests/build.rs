@@ -426,6 +426,7 @@ fn bench_segment_prints_the_documented_keys() {
     assert!(clip["box_height_stability"].as_f64().unwrap() > 0.5, "{v}");
     assert!(clip["landmark_height_stability"].is_null(), "the classic segmenter has no landmarks: {v}");
     assert_eq!(clip["frames_off_landmarks"].as_array().map(Vec::len), Some(0), "nor sprites kept without them: {v}");
+    assert_eq!(clip["shot_cuts"].as_array().map(Vec::len), Some(0), "one shot: {v}");
     // The clips' seed box reaches their builds: one beyond the frame is named.
     let dir = synthesised(6);
     let clip = dir.path().join("frames/frame_%04d.png");
@@ -824,4 +825,55 @@ fn a_burned_in_counter_beside_the_actor_is_left_out_of_the_classic_sprites() {
     let mean = |v: &[f64]| touching.iter().map(|&k| v[k]).sum::<f64>() / touching.len().max(1) as f64;
     assert!(mean(&dropped) < 0.5 * mean(&kept), "{:.3} of the caption stays where it joined, against {:.3}", mean(&dropped), mean(&kept));
     assert!(iou_dropped.0 >= iou_kept.0 - 0.005, "the figure's cut is no worse: {iou_kept:?} -> {iou_dropped:?}");
+}
+
+/// A clip cut together from two shots (the standard actor's 40 frames, then 24 of actor 12
+/// before another backdrop, 41 apart in `shots::difference`; actor 11's, 20 apart, is too like
+/// the first for a cut): the build finds the cut, reads the longest shot alone (or the one
+/// `--shot` names) and lists the other's frames; `--shot` beyond the clip's shots is named.
+#[test]
+fn a_clip_of_two_shots_is_built_from_one() {
+    use spritegraph::build::shots::ShotChoice;
+    use spritegraph::tools::synth::{write_dataset, Actor};
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let cut = root.join("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    let mut next = 0;
+    for (seed, frames) in [(1, 40), (12, 24)] {
+        let shot = root.join(format!("shot{seed}"));
+        write_dataset(&shot, &Actor::new(640, 480, seed), frames, &|| {}).unwrap();
+        for k in 0..frames {
+            std::fs::rename(shot.join(format!("frames/frame_{k:04}.png")), cut.join(format!("frame_{next:04}.png"))).unwrap();
+            next += 1;
+        }
+    }
+    let input = cut.join("frame_%04d.png");
+    let opts = BuildOptions { progress: false, ..BuildOptions::default() };
+    let (g, report) = build(&input, &root.join("longest.sgraph"), &opts).unwrap();
+    assert_eq!(report.shots, vec![[0, 39], [40, 63]]);
+    assert_eq!(report.shot_kept, Some(0));
+    assert_eq!(report.frames, 40, "the first shot's frames are read alone");
+    assert!(report.cut_frames >= 36, "{} of 40", report.cut_frames);
+    assert!(g.nodes.iter().all(|n| n.source_frame <= 39), "no sprite from the second shot");
+    let (g, report) = build(&input, &root.join("second.sgraph"), &BuildOptions { shot: ShotChoice::Nth(2), ..opts.clone() }).unwrap();
+    assert_eq!(report.shot_kept, Some(1));
+    assert_eq!(report.frames, 24);
+    assert!(g.nodes.iter().all(|n| (40..=63).contains(&n.source_frame)), "{:?}", g.nodes.iter().map(|n| n.source_frame).collect::<Vec<_>>());
+    assert!(report.cut_frames >= 20, "{} of 24", report.cut_frames);
+    // The CLI names the cut, the shot kept and the frames skipped; a third shot is no shot.
+    let out = cli().arg("build").arg(&input).arg("-o").arg(root.join("cli.sgraph")).arg("-q").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("1 cuts, before frames 40: built from shot 1 of 2, frames 0–39 (the longest); skipped the other shots' frames 40–63"), "{text}");
+    let out = cli().arg("build").arg(&input).arg("-o").arg(root.join("json.sgraph")).args(["-q", "--json", "--shot", "2"]).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((&v["build"]["shots"], &v["build"]["shot_kept"]), (&serde_json::json!([[0, 39], [40, 63]]), &serde_json::json!(2)), "{v}");
+    let out = cli().arg("build").arg(&input).arg("-o").arg(root.join("third.sgraph")).args(["-q", "--shot", "3"]).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--shot 3: the frames read hold 2 shot(s)"), "{err}");
+    assert!(!root.join("third.sgraph").exists());
+    let out = cli().arg("build").arg(&input).arg("-o").arg(root.join("zero.sgraph")).args(["-q", "--shot", "0"]).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("a shot's number from 1"));
 }

@@ -49,6 +49,7 @@ pub mod person;
 pub mod pipeline;
 pub mod segment;
 pub mod shape;
+pub mod shots;
 pub mod sprite_store;
 pub mod stats;
 pub mod tracking;

@@ -11,7 +11,7 @@
 //! learned segmenter the person tracker, sequential frame to frame, runs one chunk ahead of
 //! GrabCut's parallel refinement (`refine_chunk`), on a thread of its own.
 
-use super::{backdrop, moving_backdrop, grabcut, tracking as points, video};
+use super::{backdrop, moving_backdrop, grabcut, shots, tracking as points, video};
 use crate::build::assemble::{assemble_graph, shape_of, AssembleReport, SpriteCut};
 use crate::build::crossover::SpriteShape;
 use crate::build::sprite_store::SpriteStore;
@@ -207,13 +207,17 @@ pub struct BuildOptions {
     /// median ([`super::moving_backdrop`]). On by default; off (`--no-moving-camera-background`)
     /// the camera's path is not followed.
     pub moving_camera_background: bool,
+    /// Which shot of a clip cut together from several the build keeps ([`shots`]): the longest
+    /// by default (the first with a seed box), the frames of the others skipped and reported.
+    /// Not looked for with the user's mattes (`mattes`, `key_mattes`), which are per frame.
+    pub shot: shots::ShotChoice,
     /// Show progress bars.
     pub progress: bool,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
-        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: false, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, moving_camera_background: true, progress: true }
+        BuildOptions { read: video::ReadOptions { downscale: 1, ..Default::default() }, threshold: 28, min_area: 400, grabcut_iterations: 1, background_samples: 41, classic_background: ClassicBackground::Median, reject_overlays: false, plate: None, key_mattes: None, seed_box: None, mattes: None, segmenter: Segmenter::Classic, model: PoseModel::Full, models: super::learned::default_model_dir(), matching: MatchOptions::default(), points: points::PointOptions::default(), inbetweens: super::inbetween::InbetweenOptions::default(), keep_cut_off: false, keep_masks: true, write_mattes: None, background_model: true, moving_camera_background: true, shot: shots::ShotChoice::Longest, progress: true }
     }
 }
 
@@ -251,6 +255,11 @@ pub struct BuildReport {
     /// its figure lies off them (the pose model's landmarks someone else's or wrong, or a piece
     /// of the scene in the figure): the sprites to look at first.
     pub off_body_frames: Vec<u32>,
+    /// The shots found in the frames asked for, each as its first and last source frame (one
+    /// where the clip has no cut; none where cuts were not looked for, [`BuildOptions::shot`]).
+    pub shots: Vec<[u32; 2]>,
+    /// The index into `shots` of the one the build read (the frames of the others skipped).
+    pub shot_kept: Option<usize>,
     /// Per-stage seconds.
     pub seconds: StageSeconds,
     /// Matching report.
@@ -418,17 +427,19 @@ struct Refined {
     not_its_own: Vec<bool>,
 }
 
-/// The learned segmenter's background model: a first pass over the video keeping frames reduced
+/// The learned segmenter's background model (with each frame's [`shots::Signature`] pushed to
+/// `signatures`, where given): a first pass over the video keeping frames reduced
 /// to about [`backdrop::SAMPLE_WIDTH`] pixels along the longer side, evenly spread and at most twice the
 /// [`backdrop::SAMPLES`] the median is taken over (every other one goes when there are more, so a
 /// long 1080p clip keeps about a hundred MiB), and their median; with `moving_camera`, the
 /// camera's path through every frame too, and where it travelled far, or moved and the median
 /// fails to explain a quarter of the samples (`threshold` their difference), the scene's mosaic
 /// of the same samples ([`moving_backdrop::Mosaic`]).
-fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&person::PersonTracker>, moving_camera: bool, threshold: u8) -> Result<(Option<backdrop::Backdrop>, Option<moving_backdrop::Mosaic>), BuildError> {
+fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&person::PersonTracker>, moving_camera: bool, threshold: u8, signatures: Option<&mut Vec<shots::Signature>>) -> Result<(Option<backdrop::Backdrop>, Option<moving_backdrop::Mosaic>), BuildError> {
     let mut reader = video::Reader::open(input, read)?;
     let (mut reduced, mut seen, mut every): (Vec<(usize, Vec<u8>)>, usize, usize) = (Vec::new(), 0, 1);
     let mut path = None;
+    let mut signatures = signatures;
     loop {
         let chunk = reader.next_chunk(CHUNK_FRAMES)?;
         let Some((w, h)) = reader.size() else { return Ok((None, None)) };
@@ -436,6 +447,9 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&pe
             break;
         }
         let (w, h) = (w as usize, h as usize);
+        if let Some(s) = signatures.as_deref_mut() {
+            s.extend(chunk.par_iter().map(|f| shots::Signature::of(f, w, h)).collect::<Vec<_>>());
+        }
         if moving_camera {
             path.get_or_insert_with(|| moving_backdrop::CameraPath::new(w, h)).push(&chunk);
         }
@@ -783,6 +797,46 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         return Err(BuildError::Write(crate::core::format::FormatError::Io { op: "write into", path: dir.display().to_string(), cause: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder") }));
     }
 
+    // The learned segmenter's models, and its background model from a first pass over the video.
+    // The clip's shots are found in that pass (else in a pass of their own): the build reads the
+    // shot it keeps alone, and the background model is made again of that shot's frames.
+    let mut person_tracker = None;
+    let mut backdrop = None;
+    let mut mosaic: Option<std::sync::Arc<moving_backdrop::Mosaic>> = None;
+    let learned_segmenter = opts.mattes.is_none() && opts.segmenter == Segmenter::Learned;
+    if learned_segmenter {
+        person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
+    }
+    let look_for_cuts = opts.shot != shots::ShotChoice::All && opts.mattes.is_none() && opts.key_mattes.is_none();
+    let mut signatures = Vec::new();
+    let t = Instant::now();
+    if learned_segmenter && opts.background_model {
+        (backdrop, mosaic) = learned_backdrop(input, &opts.read, person_tracker.as_ref(), opts.moving_camera_background, opts.threshold, look_for_cuts.then_some(&mut signatures)).map(|(c, s)| (c, s.map(std::sync::Arc::new)))?;
+    } else if look_for_cuts {
+        signatures = shots::scan(input, &opts.read)?;
+    }
+    let (mut shot_ranges, mut shot_kept, mut read) = (Vec::new(), None, opts.read.clone());
+    if look_for_cuts && !signatures.is_empty() {
+        let found = shots::shots(&shots::cuts(&signatures), signatures.len());
+        let k = shots::chosen(&found, opts.shot, opts.seed_box.is_some()).ok_or_else(|| BuildError::BadOption(format!("--shot {}: the frames read hold {} shot(s)", match opts.shot { shots::ShotChoice::Nth(n) => n, _ => 0 }, found.len())))?;
+        let first = opts.read.first as usize;
+        shot_ranges = found.iter().map(|r| [(first + r.start) as u32, (first + r.end - 1) as u32]).collect();
+        shot_kept = Some(k);
+        if found.len() > 1 {
+            read.first = shot_ranges[k][0];
+            read.last = Some(shot_ranges[k][1]);
+            if learned_segmenter && opts.background_model {
+                (backdrop, mosaic) = learned_backdrop(input, &read, person_tracker.as_ref(), opts.moving_camera_background, opts.threshold, None).map(|(c, s)| (c, s.map(std::sync::Arc::new)))?;
+            }
+        }
+    }
+    drop(signatures);
+    seconds.decode += t.elapsed().as_secs_f64();
+    if let Some(p) = person_tracker.as_mut().filter(|_| opts.background_model) {
+        p.set_backdrop(backdrop.clone(), mosaic.clone(), opts.threshold);
+    }
+    let opts = &BuildOptions { read, ..opts.clone() };
+
     // Decode, segment, cut and track points a chunk at a time (the classic segmenter needs the
     // whole clip for its background model, so it takes it as one chunk): only a chunk's frames
     // and mattes are held, the sprites and points are kept.
@@ -794,28 +848,13 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     // with the clip); what matching needs of them is described first.
     let mut store = SpriteStore::new_in(dir).map_err(|cause| BuildError::SpriteStore { what: format!("creating a temporary file in {}", dir.display()), cause })?;
     let mut tracker: Option<points::PointTracker> = None;
-    let mut person_tracker = None;
     let matte_files = opts.mattes.as_deref().map(matte_files).transpose()?;
-    let mut backdrop = None;
-    let mut mosaic: Option<std::sync::Arc<moving_backdrop::Mosaic>> = None;
     let completed = AtomicUsize::new(0);
     let unlike = AtomicUsize::new(0);
     let rejoined = AtomicUsize::new(0);
     let off_body = AtomicUsize::new(0);
     let against_mosaic = AtomicUsize::new(0);
     let mut off_body_frames = Vec::new();
-    if opts.mattes.is_none() && opts.segmenter == Segmenter::Learned {
-        person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
-        if opts.background_model {
-            let t = Instant::now();
-            let (clip, scene) = learned_backdrop(input, &opts.read, person_tracker.as_ref(), opts.moving_camera_background, opts.threshold)?;
-            seconds.decode += t.elapsed().as_secs_f64();
-            (backdrop, mosaic) = (clip, scene.map(std::sync::Arc::new));
-            if let Some(p) = person_tracker.as_mut() {
-                p.set_backdrop(backdrop.clone(), mosaic.clone(), opts.threshold);
-            }
-        }
-    }
     if opts.plate.is_some() && (opts.mattes.is_some() || opts.segmenter != Segmenter::Classic) {
         return Err(BuildError::BadOption("a clean plate (--plate) is the classic segmenter's background; pass --segmenter classic with it".into()));
     }
@@ -986,7 +1025,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     crate::core::format::write_file_from(&graph, &store, output)?;
     pb.finish();
     seconds.write = t.elapsed().as_secs_f64();
-    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, someone_else_frames, hidden_frames, off_body_frames, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };
+    let report = BuildReport { frames: frames_read, cut_frames: cuts.len(), cut_off_frames, someone_else_frames, hidden_frames, off_body_frames, shots: shot_ranges, shot_kept, seconds, assemble: assemble_report, masks, cuts, width: size.0, frame_points: fp, learned, inbetweens, overlays_dropped };
     Ok((graph, report))
 }
 

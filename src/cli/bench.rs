@@ -382,12 +382,12 @@ fn segment(a: &SegmentArgs) -> Result<()> {
         return json(&b);
     }
     println!("ms per frame read: segment = the segmentation stage alone, build = the whole build (decode to write)");
-    println!("stability = the figure's box height within 25 % of its median; diagonal = the same for its diagonal; body = for the box of its body landmarks; off lm = sprites kept without landmarks, over a quarter of the figure off them (--json frames_off_landmarks)");
-    println!("{:<40} {:>9} {:>7} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7} {:>7} {:>7}", "clip", "segmenter", "frames", "figure", "cut off", "segment", "build", "peak MiB", "stability", "diagonal", "body", "off lm", "IoU", "worst");
+    println!("stability = the figure's box height within 25 % of its median; diagonal = the same for its diagonal; body = for the box of its body landmarks; off lm = sprites kept without landmarks, over a quarter of the figure off them (--json frames_off_landmarks); shots = the clip's shots, of which the longest is built and measured (--json shot_cuts)");
+    println!("{:<40} {:>9} {:>7} {:>7} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7} {:>7} {:>7} {:>5}", "clip", "segmenter", "frames", "figure", "cut off", "segment", "build", "peak MiB", "stability", "diagonal", "body", "off lm", "IoU", "worst", "shots");
     for c in &b.clips {
         let f = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
         let mem = c.peak_memory_mib.map_or_else(|| "-".to_string(), |m| format!("{m:.0}"));
-        println!("{:<40} {:>9} {:>7} {:>7} {:>8} {:>9.1} {:>9.1} {:>9} {:>9.3} {:>9.3} {:>7} {:>7} {:>7} {:>7}", c.clip, c.segmenter, c.frames, c.frames_with_figure, c.frames_cut_off, c.ms_per_frame, c.build_ms_per_frame, mem, c.box_height_stability, c.box_diagonal_stability, f(c.landmark_height_stability), c.frames_off_landmarks.len(), f(c.mean_iou), f(c.worst_iou));
+        println!("{:<40} {:>9} {:>7} {:>7} {:>8} {:>9.1} {:>9.1} {:>9} {:>9.3} {:>9.3} {:>7} {:>7} {:>7} {:>7} {:>5}", c.clip, c.segmenter, c.frames, c.frames_with_figure, c.frames_cut_off, c.ms_per_frame, c.build_ms_per_frame, mem, c.box_height_stability, c.box_diagonal_stability, f(c.landmark_height_stability), c.frames_off_landmarks.len(), f(c.mean_iou), f(c.worst_iou), c.shot_cuts.len() + 1);
     }
     Ok(())
 }

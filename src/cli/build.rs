@@ -190,6 +190,12 @@ pub struct BuildArgs {
     /// since the frame cuts the figure off and a fragment must not pass for the figure.
     #[arg(long)]
     keep_cut_off: bool,
+    /// Which shot to build from, where the clip cuts from one shot to another (an edited film or
+    /// TV show): `longest` (the first with --seed-box, drawn on the first frame read), a number
+    /// from 1, or `all` (no cuts looked for: the frames read are one shot). The other shots'
+    /// frames are skipped and listed.
+    #[arg(long, default_value = "longest", value_parser = parse_shot)]
+    shot: spritegraph::build::shots::ShotChoice,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -290,6 +296,7 @@ fn build_options(a: &BuildArgs) -> Result<spritegraph::build::BuildOptions> {
         mattes: a.mattes.clone(),
         progress: super::show_progress(a.quiet || a.json),
         keep_cut_off: a.keep_cut_off,
+        shot: a.shot,
         keep_masks: false,
         write_mattes: a.write_mattes.clone(),
         background_model: !a.no_background_model,
@@ -378,6 +385,19 @@ fn set_threads(n: Option<usize>) -> Result<()> {
 }
 
 /// Frame numbers as ranges: `3–7, 12, 20–21`.
+/// `--shot`: `longest`, `all` or a number from 1.
+fn parse_shot(s: &str) -> std::result::Result<spritegraph::build::shots::ShotChoice, String> {
+    use spritegraph::build::shots::ShotChoice;
+    match s {
+        "longest" => Ok(ShotChoice::Longest),
+        "all" => Ok(ShotChoice::All),
+        n => match n.parse::<usize>() {
+            Ok(n) if n >= 1 => Ok(ShotChoice::Nth(n)),
+            _ => Err(format!("expected `longest`, `all` or a shot's number from 1, got `{n}`")),
+        },
+    }
+}
+
 fn ranges(frames: &[u32]) -> String {
     let mut out: Vec<String> = Vec::new();
     let mut i = 0;
@@ -412,6 +432,8 @@ pub fn run(a: BuildArgs) -> Result<()> {
             "frames_someone_else": report.someone_else_frames,
             "frames_hidden": report.hidden_frames,
             "frames_off_landmarks": report.off_body_frames,
+            "shots": report.shots,
+            "shot_kept": report.shot_kept.map(|k| k + 1),
             "others_in_view": report.others_in_view(),
             "stage_seconds": report.seconds,
             "pairs": { "considered": c.considered, "aspect": c.aspect, "shortlisted": c.shortlisted, "shape": c.shape, "colour": c.colour, "local_minima": c.minima, "capped": c.capped },
@@ -428,6 +450,17 @@ pub fn run(a: BuildArgs) -> Result<()> {
     }
     super::info::print_stats(&a.output, &s);
     let f = report.frames.max(1) as f64;
+    if let Some(k) = report.shot_kept.filter(|_| report.shots.len() > 1) {
+        let [a, b] = report.shots[k];
+        let others: Vec<String> = report.shots.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, [a, b])| if a == b { a.to_string() } else { format!("{a}–{b}") }).collect();
+        let why = match (opts.shot, opts.seed_box.is_some()) {
+            (spritegraph::build::shots::ShotChoice::Longest, true) => " (the first: the seed box is drawn on it)",
+            (spritegraph::build::shots::ShotChoice::Longest, false) => " (the longest)",
+            _ => "",
+        };
+        let cuts: Vec<String> = report.shots.iter().skip(1).map(|s| s[0].to_string()).collect();
+        println!("shots                 {} cuts, before frames {}: built from shot {} of {}, frames {a}–{b}{why}; skipped the other shots' frames {} (--shot N builds from another, --shot all from every frame)", cuts.len(), cuts.join(", "), k + 1, report.shots.len(), others.join(", "));
+    }
     println!("frames with a figure  {}/{}", report.cut_frames, report.frames);
     if report.overlays_dropped > 0 {
         println!("pinned to the screen  {} components dropped: burned-in counters or captions, and specks on the scene's own still edges (--reject-overlays)", report.overlays_dropped);

@@ -43,6 +43,9 @@ pub struct ClipSegment {
     /// quarter of its figure lay off them (the build's `off their landmarks`): where the pose
     /// model's landmarks were someone else's or wrong, or the figure held a piece of the scene.
     pub frames_off_landmarks: Vec<u32>,
+    /// The frames (the clip's, from 0) that begin a new shot ([`crate::build::shots`]); the build
+    /// and these figures are of the longest shot alone (`frames` its frames).
+    pub shot_cuts: Vec<u32>,
     /// Mean IoU against the true masks (synthetic actor only).
     pub mean_iou: Option<f64>,
     /// Worst frame's IoU against the true masks (synthetic actor only).
@@ -129,6 +132,7 @@ fn measure(input: &Path, name: String, opts: &BuildOptions) -> Result<(ClipSegme
         box_diagonal_stability: stability(&report.cuts.iter().map(|c| f64::from(c.bbox.w).hypot(f64::from(c.bbox.h))).collect::<Vec<_>>()),
         landmark_height_stability: Some(report.cuts.iter().filter_map(|c| landmark_height(&c.landmarks)).collect::<Vec<_>>()).filter(|v| !v.is_empty()).map(|v| stability(&v)),
         frames_off_landmarks: report.off_body_frames.clone(),
+        shot_cuts: report.shots.iter().skip(1).map(|s| s[0]).collect(),
         mean_iou: None,
         worst_iou: None,
         frames_below_085: Vec::new(),
