@@ -866,9 +866,13 @@ fn a_clip_of_two_shots_is_built_from_one() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("1 cuts, before frames 40: built from shot 1 of 2, frames 0–39 (the longest); skipped the other shots' frames 40–63"), "{text}");
-    let out = cli().arg("build").arg(&input).arg("-o").arg(root.join("json.sgraph")).args(["-q", "--json", "--shot", "2"]).output().unwrap();
+    let out = cli().arg("build").arg(&input).arg("-o").arg(root.join("json.sgraph")).args(["-q", "--json", "--shot", "2", "--write-mattes"]).arg(root.join("mattes")).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!((&v["build"]["shots"], &v["build"]["shot_kept"]), (&serde_json::json!([[0, 39], [40, 63]]), &serde_json::json!(2)), "{v}");
+    // Its mattes count the frames asked for, as `--mattes` reads them back: the second shot's
+    // from matte_00040.
+    assert!(root.join("mattes/matte_00040.png").exists() && root.join("mattes/matte_00063.png").exists());
+    assert!(!root.join("mattes/matte_00000.png").exists() && !root.join("mattes/matte_00024.png").exists());
     let out = cli().arg("build").arg(&input).arg("-o").arg(root.join("third.sgraph")).args(["-q", "--shot", "3"]).output().unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);

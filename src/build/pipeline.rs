@@ -484,6 +484,16 @@ fn learned_backdrop(input: &Path, read: &video::ReadOptions, tracker: Option<&pe
     Ok((clip, mosaic))
 }
 
+/// The shots of the frames whose `signatures` these are (the frames `opts.read` asks for), each
+/// as its first and last source frame; the index of the one [`BuildOptions::shot`] keeps; and its
+/// frames, as indices into `signatures`.
+fn pick_shot(signatures: &[shots::Signature], opts: &BuildOptions) -> Result<(Vec<[u32; 2]>, usize, std::ops::Range<usize>), BuildError> {
+    let found = shots::shots(&shots::cuts(signatures), signatures.len());
+    let k = shots::chosen(&found, opts.shot, opts.seed_box.is_some()).ok_or_else(|| BuildError::BadOption(format!("--shot {}: the frames read hold {} shot(s)", match opts.shot { shots::ShotChoice::Nth(n) => n, _ => 0 }, found.len())))?;
+    let first = opts.read.first as usize;
+    Ok((found.iter().map(|r| [(first + r.start) as u32, (first + r.end - 1) as u32]).collect(), k, found[k].clone()))
+}
+
 /// The main figure of a region's mask (0/255, region-sized), holes smaller than the shape
 /// contexts' [`crate::build::shape::min_hole`] filled, with a soft edge,
 /// pasted into a full `w`×`h` matte, and its box (one pixel wider than the hard mask).
@@ -798,8 +808,9 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     }
 
     // The learned segmenter's models, and its background model from a first pass over the video.
-    // The clip's shots are found in that pass (else in a pass of their own): the build reads the
-    // shot it keeps alone, and the background model is made again of that shot's frames.
+    // The clip's shots are found in that pass (else in a pass of their own; the classic segmenter
+    // finds them in the whole clip it holds): the build reads the shot it keeps alone, and the
+    // background model is made again of that shot's frames.
     let mut person_tracker = None;
     let mut backdrop = None;
     let mut mosaic: Option<std::sync::Arc<moving_backdrop::Mosaic>> = None;
@@ -807,22 +818,22 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     if learned_segmenter {
         person_tracker = Some(person::PersonTracker::load(&opts.models, opts.model, opts.seed_box, opts.min_area)?);
     }
+    let classic = opts.mattes.is_none() && opts.segmenter == Segmenter::Classic;
+    // The classic segmenter's kept shot, as frames of those it read.
+    let mut classic_shot: Option<std::ops::Range<usize>> = None;
     let look_for_cuts = opts.shot != shots::ShotChoice::All && opts.mattes.is_none() && opts.key_mattes.is_none();
     let mut signatures = Vec::new();
     let t = Instant::now();
     if learned_segmenter && opts.background_model {
         (backdrop, mosaic) = learned_backdrop(input, &opts.read, person_tracker.as_ref(), opts.moving_camera_background, opts.threshold, look_for_cuts.then_some(&mut signatures)).map(|(c, s)| (c, s.map(std::sync::Arc::new)))?;
-    } else if look_for_cuts {
+    } else if look_for_cuts && !classic {
         signatures = shots::scan(input, &opts.read)?;
     }
     let (mut shot_ranges, mut shot_kept, mut read) = (Vec::new(), None, opts.read.clone());
     if look_for_cuts && !signatures.is_empty() {
-        let found = shots::shots(&shots::cuts(&signatures), signatures.len());
-        let k = shots::chosen(&found, opts.shot, opts.seed_box.is_some()).ok_or_else(|| BuildError::BadOption(format!("--shot {}: the frames read hold {} shot(s)", match opts.shot { shots::ShotChoice::Nth(n) => n, _ => 0 }, found.len())))?;
-        let first = opts.read.first as usize;
-        shot_ranges = found.iter().map(|r| [(first + r.start) as u32, (first + r.end - 1) as u32]).collect();
-        shot_kept = Some(k);
-        if found.len() > 1 {
+        let (found, k, _) = pick_shot(&signatures, opts)?;
+        (shot_ranges, shot_kept) = (found, Some(k));
+        if shot_ranges.len() > 1 {
             read.first = shot_ranges[k][0];
             read.last = Some(shot_ranges[k][1]);
             if learned_segmenter && opts.background_model {
@@ -835,6 +846,8 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     if let Some(p) = person_tracker.as_mut().filter(|_| opts.background_model) {
         p.set_backdrop(backdrop.clone(), mosaic.clone(), opts.threshold);
     }
+    // Mattes written (`write_mattes`) count the frames the caller asked for, whichever shot is read.
+    let mattes_base = (read.first - opts.read.first) as usize;
     let opts = &BuildOptions { read, ..opts.clone() };
 
     // Decode, segment, cut and track points a chunk at a time (the classic segmenter needs the
@@ -861,7 +874,6 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     if opts.mattes.is_none() && opts.segmenter == Segmenter::Mattes {
         return Err(BuildError::BadOption("the mattes segmenter needs a folder of mattes (--mattes DIR)".into()));
     }
-    let classic = opts.mattes.is_none() && opts.segmenter == Segmenter::Classic;
     // The light the clip was filmed in (META `light`): the background model's statistics, else
     // (mattes, or no background model) those of every LIGHT_EVERY-th frame outside its matte.
     let mut light = backdrop.as_ref().and_then(backdrop::Backdrop::light);
@@ -883,6 +895,16 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 all.extend(c);
                 pb.set_length(expected.max(all.len() as u64));
             }
+            // The clip's shots, in the frames held: the one kept goes on alone.
+            if let Some((w, h)) = reader.size().filter(|_| look_for_cuts && !all.is_empty()) {
+                let signatures: Vec<shots::Signature> = all.par_iter().map(|f| shots::Signature::of(f, w as usize, h as usize)).collect();
+                let (found, k, kept) = pick_shot(&signatures, opts)?;
+                (shot_ranges, shot_kept) = (found, Some(k));
+                all.truncate(kept.end);
+                all.drain(..kept.start);
+                classic_shot = Some(kept);
+                pb.set_length(all.len() as u64);
+            }
             all
         } else {
             reader.next_chunk(reader.size().map_or(CHUNK_FRAMES, |(w, h)| chunk_frames(w as usize, h as usize)))?
@@ -899,7 +921,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         if expected == 0 {
             pb.set_length(reader.frames_read() as u64);
         }
-        let read_at = reader.frames_read() - chunk.len();
+        let read_at = classic_shot.as_ref().map_or(reader.frames_read() - chunk.len(), |s| s.start);
         let t = Instant::now();
         let (chunk, offset, masks, landmarks, not_its_own) = match (&matte_files, person_tracker.as_mut()) {
             (Some(files), _) => {
@@ -934,7 +956,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
             }
         };
         if let Some(dir) = &opts.write_mattes {
-            write_mattes(dir, offset, &masks, w, h)?;
+            write_mattes(dir, mattes_base + offset, &masks, w, h)?;
         }
         let (cuts, masks, cut_off) = cut_sprites(&chunk, w, h, masks, &landmarks, opts.read.first + offset as u32, opts.keep_cut_off, matte_files.is_none());
         off_body_frames.extend(cuts.iter().map(|c| c.frame).filter(|&f| not_its_own.get((f - opts.read.first) as usize - offset).copied().unwrap_or(false)));
@@ -976,7 +998,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let someone_else_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.someone_else().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let hidden_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.hidden().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };
-    let frames_read = reader.frames_read();
+    let frames_read = classic_shot.as_ref().map_or(reader.frames_read(), ExactSizeIterator::len);
     let CutFrames { cuts, shapes, masks, cut_off: cut_off_frames, found } = cut;
     if cuts.is_empty() && found > 0 {
         return Err(BuildError::AllCutOff { frames: found });

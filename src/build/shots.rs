@@ -47,7 +47,7 @@ impl Signature {
     /// a large frame, enough for block means).
     #[must_use]
     pub fn of(rgb: &[u8], w: usize, h: usize) -> Signature {
-        let step = (w.min(h) / 240).max(1);
+        let step = (w.min(h) / 120).max(1);
         let mut sum = vec![0.0f32; GRID_W * GRID_H * 3];
         let mut count = vec![0u32; GRID_W * GRID_H];
         let col: Vec<usize> = (0..w).map(|x| x * GRID_W / w.max(1)).collect();
