@@ -856,6 +856,7 @@ fn a_clip_of_two_shots_is_built_from_one() {
     assert_eq!(report.frames, 40, "the first shot's frames are read alone");
     assert!(report.cut_frames >= 36, "{} of 40", report.cut_frames);
     assert!(g.nodes.iter().all(|n| n.source_frame <= 39), "no sprite from the second shot");
+    assert_eq!(g.meta.params.get("shot").map(String::as_str), Some("1 of 2, source frames 0–39"), "the file says which shot it holds");
     let (g, report) = build(&input, &root.join("second.sgraph"), &BuildOptions { shot: ShotChoice::Nth(2), ..opts.clone() }).unwrap();
     assert_eq!(report.shot_kept, Some(1));
     assert_eq!(report.frames, 24);

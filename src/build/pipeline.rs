@@ -1022,6 +1022,10 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let pb = bar(opts.progress, 1, "match");
     let mut meta = graph_meta(input, size, frames_read, reader.fps, opts);
     meta.light = light.or_else(|| outside.stats());
+    // Which shot of a clip cut together from several the graph holds.
+    if let Some(k) = shot_kept.filter(|_| shot_ranges.len() > 1) {
+        meta.params.insert("shot".to_string(), format!("{} of {}, source frames {}–{}", k + 1, shot_ranges.len(), shot_ranges[k][0], shot_ranges[k][1]));
+    }
     // The graph's sprites carry their sizes; their pixels stay in the store. Without the masks
     // kept for scoring, the report's cuts keep no pixels either.
     let (mut graph, assemble_report) = assemble_graph(&cuts, shapes, size.0, &opts.matching, meta);
