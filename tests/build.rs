@@ -867,6 +867,10 @@ fn a_clip_of_two_shots_is_built_from_one() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("1 cuts, before frames 40: built from shot 1 of 2, frames 0–39 (the longest); skipped the other shots' frames 40–63"), "{text}");
+    assert!(text.contains("frames                40 (shot 1 of 2, source frames 0–39)"), "{text}");
+    let info = cli().args(["info", "--json"]).arg(root.join("cli.sgraph")).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(v["shot"], "1 of 2, source frames 0–39", "{v}");
     let out = cli().arg("build").arg(&input).arg("-o").arg(root.join("json.sgraph")).args(["-q", "--json", "--shot", "2", "--write-mattes"]).arg(root.join("mattes")).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!((&v["build"]["shots"], &v["build"]["shot_kept"]), (&serde_json::json!([[0, 39], [40, 63]]), &serde_json::json!(2)), "{v}");

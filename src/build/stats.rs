@@ -10,6 +10,9 @@ use serde::Serialize;
 pub struct GraphStats {
     /// Source frames read.
     pub frames: u32,
+    /// Where the clip was cut together from several shots, the one the graph holds (META's
+    /// `shot`: `k of n, source frames a–b`, [`crate::build::shots`]).
+    pub shot: Option<String>,
     /// Nodes (sprites, mirrors included).
     pub sprites: usize,
     /// Of the source's sprites, how many are mirrored (in-betweens not counted).
@@ -174,6 +177,7 @@ pub fn stats(meta: &GraphMeta, nodes: &[Node], edges: &[Edge]) -> GraphStats {
     let inbetween: std::collections::HashSet<u32> = meta.inbetweens.iter().map(|r| r.node).collect();
     GraphStats {
         frames: meta.frames,
+        shot: meta.params.get("shot").cloned(),
         sprites: nodes.len(),
         mirrored_sprites: nodes.iter().filter(|n| n.mirrored && !inbetween.contains(&n.id)).count(),
         sequential_edges: edges.iter().filter(|e| e.kind == EdgeKind::Sequential).count(),

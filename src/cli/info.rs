@@ -36,7 +36,7 @@ pub fn run(a: InfoArgs) -> Result<()> {
 /// Prints the statistics as a table (also after `build`).
 pub fn print_stats(file: &Path, s: &GraphStats) {
     println!("file                  {}", file.display());
-    println!("frames                {}", s.frames);
+    println!("frames                {}{}", s.frames, s.shot.as_ref().map(|k| format!(" (shot {k})")).unwrap_or_default());
     println!("preprocessing (s)     {:.1}", s.build_seconds);
     if s.inbetween_sprites > 0 {
         println!("sprites               {} ({} mirrored, {} in-between)", s.sprites, s.mirrored_sprites, s.inbetween_sprites);
