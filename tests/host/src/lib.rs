@@ -24,7 +24,7 @@ use objects::*;
 use ofx::sys;
 use props::{PropSet, Value};
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 
@@ -67,7 +67,6 @@ pub struct Host {
 /// A loaded plugin.
 pub struct Plugin {
     _lib: libloading::Library,
-    _copy: PathBuf,
     plugin: *const sys::OfxPlugin,
     /// The plugin descriptor after Describe.
     pub descriptor: Option<Box<EffectObj>>,
@@ -154,7 +153,11 @@ impl Host {
         let copy = std::env::temp_dir().join(format!("sg-host-{}-{}.ofx", std::process::id(), COUNTER.fetch_add(1, Ordering::SeqCst)));
         std::fs::copy(&binary, &copy).map_err(|e| format!("copy {}: {e}", binary.display()))?;
         // SAFETY: loading the plugin runs its initialisers; it is the code under test.
-        let lib = unsafe { libloading::Library::new(&copy) }.map_err(|e| e.to_string())?;
+        let lib = unsafe { libloading::Library::new(&copy) };
+        // The copy is mapped once loaded (or useless if not): unlinked now, so no run leaves
+        // plugin copies behind in the temp folder.
+        let _ = std::fs::remove_file(&copy);
+        let lib = lib.map_err(|e| e.to_string())?;
         // SAFETY: OpenFX entry point signatures.
         let (count, get, set_host) = unsafe {
             let count: libloading::Symbol<unsafe extern "C" fn() -> c_int> = lib.get(b"OfxGetNumberOfPlugins\0").map_err(|e| e.to_string())?;
@@ -190,7 +193,7 @@ impl Host {
             // SAFETY: as above.
             unsafe { sh(self.ofx_host()) };
         }
-        let pl = Plugin { _lib: lib, _copy: copy, plugin, descriptor: None, contexts: vec![] };
+        let pl = Plugin { _lib: lib, plugin, descriptor: None, contexts: vec![] };
         let st = pl.call("OfxActionLoad", std::ptr::null(), None, None);
         if st != OK && st != REPLY_DEFAULT {
             return Err(format!("load action = {st}"));
