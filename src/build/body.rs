@@ -18,11 +18,14 @@ pub const TORSO_RADIUS: f32 = 0.4;
 /// the head and the hair round it.
 pub const HEAD_RADIUS: f32 = 0.4;
 
-/// A body: its torso's corners and its bones (segment ends and radius), frame pixels.
+/// A body: its torso's corners and its bones (segment ends and radius), the middle of its face's
+/// landmarks (nose, eyes, ears, mouth) where one is present, and its torso's length, frame pixels.
 #[derive(Debug, Clone)]
 pub struct Body {
     torso: [[f32; 2]; 4],
     bones: Vec<([f32; 2], [f32; 2], f32)>,
+    face: Option<[f32; 2]>,
+    length: f32,
 }
 
 impl Body {
@@ -48,13 +51,43 @@ impl Body {
         if let Some(nose) = at(0) {
             bones.push((nose, shoulders, HEAD_RADIUS * length));
         }
-        Some(Body { torso, bones })
+        let points: Vec<[f32; 2]> = (0..=10).filter_map(at).collect();
+        let n = points.len() as f32;
+        let face = (n > 0.0).then(|| [points.iter().map(|p| p[0]).sum::<f32>() / n, points.iter().map(|p| p[1]).sum::<f32>() / n]);
+        Some(Body { torso, bones, face, length })
     }
 
     /// The same body with every bone's radius `k` times as wide: what lies near it.
     #[must_use]
     pub fn widened(&self, k: f32) -> Body {
-        Body { torso: self.torso, bones: self.bones.iter().map(|&(a, b, r)| (a, b, k * r)).collect() }
+        Body { torso: self.torso, bones: self.bones.iter().map(|&(a, b, r)| (a, b, k * r)).collect(), face: self.face, length: self.length }
+    }
+
+    /// Whether the torso stands within 45° of upright, the shoulders above the hips.
+    #[must_use]
+    pub fn upright(&self) -> bool {
+        let [a, b, c, d] = self.torso;
+        // Shoulders' middle less hips' middle, twice over.
+        let (x, y) = (a[0] + b[0] - c[0] - d[0], a[1] + b[1] - c[1] - d[1]);
+        -y >= x.abs()
+    }
+
+    /// Which pixels of `region` (x, y, w, h) lie within `share` of the torso's length of the
+    /// face's middle (the head's disc), by their centres, row-major; `None` where no face landmark
+    /// is present.
+    #[must_use]
+    pub fn head_cover(&self, region: [usize; 4], share: f32) -> Option<Vec<bool>> {
+        let (c, r) = (self.face?, share * self.length);
+        let [rx, ry, rw, rh] = region;
+        let mut out = vec![false; rw * rh];
+        let clip = |v: f32, from: usize, n: usize| (v.floor().max(from as f32) as usize).clamp(from, from + n) - from;
+        for y in clip(c[1] - r, ry, rh)..clip(c[1] + r + 1.0, ry, rh) {
+            for x in clip(c[0] - r, rx, rw)..clip(c[0] + r + 1.0, rx, rw) {
+                let (dx, dy) = ((rx + x) as f32 + 0.5 - c[0], (ry + y) as f32 + 0.5 - c[1]);
+                out[y * rw + x] = dx * dx + dy * dy <= r * r;
+            }
+        }
+        Some(out)
     }
 
     /// Whether frame point `(x, y)` lies on the body: inside the torso or within a bone's radius.
@@ -161,5 +194,47 @@ mod tests {
             assert_eq!(on, b.contains(x, y), "({x}, {y})");
         }
         assert!(cover.iter().any(|&c| c) && cover.iter().any(|&c| !c));
+    }
+
+    #[test]
+    fn the_head_disc_lies_about_the_face_and_is_missing_without_one() {
+        // The standing figure's face: the nose at (100, 60) and the ears at (90, 55) and (110, 55):
+        // the middle (100, 56.7); a disc of 0.3 of the torso's 100 px is 30 px wide.
+        let mut l = standing();
+        l[7] = [90.0, 55.0, 0.9];
+        l[8] = [110.0, 55.0, 0.9];
+        let b = Body::from_landmarks(&l).unwrap();
+        let region = [40, 0, 120, 120];
+        let head = b.head_cover(region, 0.3).unwrap();
+        let on = |x: usize, y: usize| head[(y - region[1]) * region[2] + x - region[0]];
+        // The top of the head (26 px above the middle), its sides, not beyond 30 px nor the chest.
+        assert!(on(100, 31) && on(75, 56) && on(125, 56));
+        assert!(!on(100, 25) && !on(68, 56) && !on(100, 95));
+        // Every pixel as its centre's distance says.
+        for (i, &h) in head.iter().enumerate() {
+            let (x, y) = ((region[0] + i % region[2]) as f32 + 0.5, (region[1] + i / region[2]) as f32 + 0.5);
+            let d = (x - 100.0).hypot(y - 170.0 / 3.0);
+            assert!(h == (d <= 30.0) || (d - 30.0).abs() < 1e-3, "({x}, {y}) at {d}");
+        }
+        // A region the disc does not reach holds none of it; a body without a face landmark has
+        // no head disc.
+        assert!(b.head_cover([300, 300, 20, 20], 0.3).unwrap().iter().all(|&h| !h));
+        assert!(b.head_cover(region, 0.1).unwrap().iter().filter(|&&h| h).count() < head.iter().filter(|&&h| h).count() / 8);
+        let mut l = standing();
+        l[0][2] = 0.1;
+        assert!(Body::from_landmarks(&l).unwrap().head_cover(region, 0.3).is_none());
+    }
+
+    #[test]
+    fn a_body_is_upright_within_45_degrees_of_the_shoulders_above_the_hips() {
+        // The standing figure turned about its hips' middle (100, 200) by a quarter, an eighth and
+        // a bit less, and upside down.
+        let turned = |deg: f32| {
+            let (s, c) = deg.to_radians().sin_cos();
+            let l: Vec<[f32; 3]> = standing().iter().map(|p| [100.0 + (p[0] - 100.0) * c - (p[1] - 200.0) * s, 200.0 + (p[0] - 100.0) * s + (p[1] - 200.0) * c, p[2]]).collect();
+            Body::from_landmarks(&l).unwrap().upright()
+        };
+        assert!(turned(0.0) && turned(44.0) && turned(-44.0));
+        assert!(!turned(46.0) && !turned(-46.0) && !turned(90.0) && !turned(180.0));
     }
 }

@@ -628,6 +628,9 @@ pub struct TrackCounts {
     /// Frames whose matte GrabCut split across the person's body, joined again where the pose
     /// model's figure held it ([`segment::rejoin_on_body`], set by the pipeline).
     pub rejoined: usize,
+    /// Frames whose matte had lost the head, given it back where the pose model's figure held it
+    /// ([`segment::restore_head`], set by the pipeline).
+    pub heads_restored: usize,
     /// Parts of mattes apart from the figure and off the person's body, dropped
     /// ([`segment::drop_off_body`], set by the pipeline).
     pub off_body_dropped: usize,
@@ -1224,7 +1227,7 @@ impl PersonTracker {
     /// The fall-backs so far.
     #[must_use]
     pub fn counts(&self) -> TrackCounts {
-        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, looked_past: self.looked_past, others_seen: self.others_seen, turned: self.turned, unlike_dropped: 0, rejoined: 0, off_body_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
+        TrackCounts { redetections: self.redetections, selfie_frames: self.selfie_frames, second_opinions: self.second_opinions, crops_grown: self.crops_grown, restored: self.restored, carried: self.carried, background_completed: 0, moving_detections: self.moving_detections, tracked_back: self.tracked_back, passed_over: self.passed_over, looked_past: self.looked_past, others_seen: self.others_seen, turned: self.turned, unlike_dropped: 0, rejoined: 0, heads_restored: 0, off_body_dropped: 0, mosaic_size: None, mosaic_frames: 0 }
     }
 
     /// Each of `frames`' person probability, in order ([`PersonTracker::next`]). Frames tracked

@@ -359,7 +359,7 @@ const LANDMARKS_OFF: f64 = 0.25;
 /// scene's mosaic seen from the frame, [`moving_backdrop::Mosaic::for_frame`]), and the
 /// landmarks (none where the figure lies more than [`LANDMARKS_OFF`] off their body).
 #[allow(clippy::too_many_arguments)]
-fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, (dropped, rejoined, dropped_off): (&AtomicUsize, &AtomicUsize, &AtomicUsize), frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<Refined, BuildError> {
+fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backdrop::Backdrop, &AtomicUsize)>, mosaic: Option<(&moving_backdrop::Mosaic, &AtomicUsize)>, at: usize, (dropped, rejoined, dropped_off, heads): (&AtomicUsize, &AtomicUsize, &AtomicUsize, &AtomicUsize), frames: &[Vec<u8>], w: usize, h: usize, opts: &BuildOptions, pb: &ProgressBar) -> Result<Refined, BuildError> {
     let mut landmarks: Vec<Option<Vec<[f32; 3]>>> = probs.iter().map(|p| p.as_ref().and_then(|p| p.landmarks.clone())).collect();
     let own: Vec<Option<backdrop::Backdrop>> = (0..frames.len()).into_par_iter().map(|k| if probs[k].is_some() { mosaic.and_then(|(m, _)| m.for_frame(at + k)) } else { None }).collect();
     if let Some((_, n)) = mosaic {
@@ -385,6 +385,17 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                 // pixels are decided by their colours (the median behind them where the camera
                 // holds still).
                 let mut mask = super::edge::by_colour(&mask, f, w, p.region, behind.as_deref());
+                let body = p.landmarks.as_deref().and_then(super::body::Body::from_landmarks);
+                // A head GrabCut gave to the scene comes back where the pose model's figure holds
+                // it, on an upright body only: turned over (a flip on tuning Sports2D, frame 178),
+                // the face's landmarks wander off the head, and the disc took in a tree.
+                if let Some((core, disc)) = body.as_ref().filter(|b| b.upright()).and_then(|b| Some((b.head_cover(p.region, segment::HEAD_CORE)?, b.head_cover(p.region, segment::HEAD_DISC)?))) {
+                    let theirs = p.theirs.as_deref().filter(|t| t.len() == mask.len());
+                    let matching = matching.as_deref().filter(|m| m.len() == mask.len());
+                    if segment::restore_head(&mut mask, &core, &disc, &p.prob, |i| matching.is_some_and(|m| m[i]) || theirs.is_some_and(|t| t[i])) > 0 {
+                        heads.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
                 // A fragment apart from the person, of colours they do not wear, is the scene's.
                 let unlike = segment::drop_unlike_fragments(&mut mask, f, w, p.region, opts.min_area / 4);
                 dropped.fetch_add(unlike, Ordering::Relaxed);
@@ -393,7 +404,7 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                 // is someone or something beside the person.
                 // Landmarks most of whose figure lies off them are not its own.
                 let mut not_its_own = false;
-                if let Some(body) = p.landmarks.as_deref().and_then(super::body::Body::from_landmarks) {
+                if let Some(body) = body {
                     let (rw, rh) = (p.region[2], p.region[3]);
                     let prior = || p.prob.iter().map(|v| *v > 127).collect();
                     if segment::rejoin_on_body(&mut mask, rw, rh, || body.cover(p.region), prior, opts.min_area / 4) > 0 {
@@ -865,6 +876,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
     let completed = AtomicUsize::new(0);
     let unlike = AtomicUsize::new(0);
     let rejoined = AtomicUsize::new(0);
+    let heads = AtomicUsize::new(0);
     let off_body = AtomicUsize::new(0);
     let against_mosaic = AtomicUsize::new(0);
     let mut off_body_frames = Vec::new();
@@ -932,7 +944,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
                 let before = tracked.take();
                 let (refined, probs) = std::thread::scope(|s| {
                     let track = s.spawn(|| pt.track(&chunk, w, h));
-                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, (&unlike, &rejoined, &off_body), &frames, w, h, opts, &pb).map(|r| (frames, at, r.masks, r.landmarks, r.not_its_own)));
+                    let refined = before.map(|(frames, at, probs)| refine_chunk(probs, backdrop.as_ref().map(|b| (b, &completed)), mosaic.as_deref().map(|m| (m, &against_mosaic)), at, (&unlike, &rejoined, &off_body, &heads), &frames, w, h, opts, &pb).map(|r| (frames, at, r.masks, r.landmarks, r.not_its_own)));
                     (refined, track.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
                 });
                 let probs = probs?;
@@ -994,7 +1006,7 @@ pub fn build(input: &Path, output: &Path, opts: &BuildOptions) -> Result<(Motion
         }
     }
     pb.finish();
-    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), rejoined: rejoined.load(Ordering::Relaxed), off_body_dropped: off_body.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
+    let learned = person_tracker.as_ref().map(|t| person::TrackCounts { background_completed: completed.load(Ordering::Relaxed), unlike_dropped: unlike.load(Ordering::Relaxed), rejoined: rejoined.load(Ordering::Relaxed), heads_restored: heads.load(Ordering::Relaxed), off_body_dropped: off_body.load(Ordering::Relaxed), mosaic_size: mosaic.as_ref().map(|m| m.size()), mosaic_frames: against_mosaic.load(Ordering::Relaxed), ..t.counts() });
     let someone_else_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.someone_else().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let hidden_frames: Vec<u32> = person_tracker.as_ref().map(|t| t.hidden().iter().map(|f| f + opts.read.first).collect()).unwrap_or_default();
     let Some(size) = reader.size() else { return Err(BuildError::EmptyVideo { path: input.display().to_string() }) };

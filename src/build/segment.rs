@@ -434,6 +434,46 @@ pub fn share_off_body(mask: &[u8], on_body: &[bool]) -> f64 {
     off as f64 / figure.max(1) as f64
 }
 
+/// The head's core, within this share of the torso's length of the face landmarks' middle: where a
+/// matte that kept the head holds most of its pixels ([`restore_head`]).
+pub const HEAD_CORE: f32 = 0.1;
+
+/// The head's disc, within this share of the torso's length of the face landmarks' middle: an
+/// adult's head reaches about a quarter of the torso above the eyes, a child's about as far (g24,
+/// 0.17–0.33). At 0.3 the dark post behind TrumanShow's head came in with it; at 0.2 it stays out
+/// ([`restore_head`]).
+pub const HEAD_DISC: f32 = 0.2;
+
+/// Least share of the head's core ([`HEAD_CORE`]) a matte holds for its head to be kept
+/// ([`restore_head`]).
+pub const HEAD_KEPT: f64 = 0.5;
+
+/// Gives a matte that lost the head the pose model's head back. Blurred as it turns, or dark
+/// against a dark hedge, the head has the scene's colours and GrabCut gives it to the scene though
+/// the model's figure holds it (tuning g24: 43 of its 250 sprites, seen from behind, without their
+/// head). Where `mask` (0/255) holds under [`HEAD_KEPT`] of `core` (the pixels of the head's core,
+/// [`HEAD_CORE`]), the pixels of `disc` ([`HEAD_DISC`]) where the model's figure is (`prob` above
+/// one half) and `scene(i)` does not hold (the background or someone else there) become figure.
+/// All four are the region's, row-major. Returns the pixels added (0 where the head was kept).
+pub fn restore_head(mask: &mut [u8], core: &[bool], disc: &[bool], prob: &[u8], scene: impl Fn(usize) -> bool) -> usize {
+    let n = mask.len();
+    if core.len() != n || disc.len() != n || prob.len() != n {
+        return 0;
+    }
+    let (inside, kept) = mask.iter().zip(core).filter(|(_, &c)| c).fold((0usize, 0usize), |(n, k), (m, _)| (n + 1, k + usize::from(*m > 127)));
+    if inside == 0 || kept as f64 >= HEAD_KEPT * inside as f64 {
+        return 0;
+    }
+    let mut added = 0;
+    for i in 0..n {
+        if disc[i] && mask[i] <= 127 && prob[i] > 127 && !scene(i) {
+            mask[i] = 255;
+            added += 1;
+        }
+    }
+    added
+}
+
 /// Drops from `mask` (0/255, `w`×`h`) the parts apart from its largest that lie off the person's
 /// body (at most [`OFF_BODY`] of their pixels on `on_body`: near the landmarks' bones, as the
 /// caller takes it), when the largest lies mostly ([`ON_BODY`]) on it: what the pose model's
@@ -582,6 +622,30 @@ pub fn iou(a: &[u8], b: &[u8]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_matte_without_its_head_gets_the_models_head_back() {
+        use super::restore_head;
+        // Eight pixels: the first four the head's core, all but the last the disc; the model's
+        // figure everywhere but pixel 5; pixel 6 the background's.
+        let core = [true, true, true, true, false, false, false, false];
+        let disc = [true, true, true, true, true, true, true, false];
+        let prob = [200u8, 200, 200, 200, 200, 100, 200, 200];
+        let scene = |i: usize| i == 6;
+        // One of the core's four kept: the head is lost, and comes back where the model has it.
+        let mut mask = [255u8, 0, 0, 0, 0, 0, 0, 0];
+        assert_eq!(restore_head(&mut mask, &core, &disc, &prob, scene), 4);
+        assert_eq!(mask, [255, 255, 255, 255, 255, 0, 0, 0]);
+        // Two of the four kept: the head is there, nothing changes.
+        let mut mask = [255u8, 255, 0, 0, 0, 0, 0, 0];
+        assert_eq!(restore_head(&mut mask, &core, &disc, &prob, scene), 0);
+        assert_eq!(mask, [255, 255, 0, 0, 0, 0, 0, 0]);
+        // No core in the region, or covers of another size: nothing.
+        let mut mask = [0u8; 8];
+        assert_eq!(restore_head(&mut mask, &[false; 8], &disc, &prob, scene), 0);
+        assert_eq!(restore_head(&mut mask, &core[..4], &disc, &prob, scene), 0);
+        assert_eq!(mask, [0; 8]);
+    }
+
     #[test]
     fn the_share_of_a_figure_off_the_body_counts_its_pixels_only() {
         let mask = [255u8, 255, 200, 0, 0, 128];
