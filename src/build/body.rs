@@ -227,8 +227,8 @@ mod tests {
 
     #[test]
     fn a_body_is_upright_within_45_degrees_of_the_shoulders_above_the_hips() {
-        // The standing figure turned about its hips' middle (100, 200) by a quarter, an eighth and
-        // a bit less, and upside down.
+        // The standing figure turned about its hips' middle (100, 200) by a degree less and a
+        // degree more than 45° either way, by a quarter turn, and upside down.
         let turned = |deg: f32| {
             let (s, c) = deg.to_radians().sin_cos();
             let l: Vec<[f32; 3]> = standing().iter().map(|p| [100.0 + (p[0] - 100.0) * c - (p[1] - 200.0) * s, 200.0 + (p[0] - 100.0) * s + (p[1] - 200.0) * c, p[2]]).collect();
