@@ -387,8 +387,9 @@ fn refine_chunk(probs: Vec<Option<person::PersonProb>>, backdrop: Option<(&backd
                 let mut mask = super::edge::by_colour(&mask, f, w, p.region, behind.as_deref());
                 let body = p.landmarks.as_deref().and_then(super::body::Body::from_landmarks);
                 // A head GrabCut gave to the scene comes back where the pose model's figure holds
-                // it, on an upright body only: turned over (a flip on tuning Sports2D, frame 178),
-                // the face's landmarks wander off the head, and the disc took in a tree.
+                // it, on an upright body only: bent over or turned, the face's landmarks wander off
+                // the head (held-out Pose2Sim two-person camera 3, frame 42: the man bent double,
+                // the face's landmarks on the woman's behind him, whose face came in).
                 if let Some((core, disc)) = body.as_ref().filter(|b| b.upright()).and_then(|b| Some((b.head_cover(p.region, segment::HEAD_CORE)?, b.head_cover(p.region, segment::HEAD_DISC)?))) {
                     let theirs = p.theirs.as_deref().filter(|t| t.len() == mask.len());
                     let matching = matching.as_deref().filter(|m| m.len() == mask.len());
